@@ -1,0 +1,158 @@
+//! The Hertz–Mindlin contact law with tangential history (SPEC §3), written once.
+//!
+//! Grain–grain and grain–wall contacts both call [`hertz_mindlin`]; a wall contact is
+//! a pair whose second body has infinite mass and radius, zero velocity and no spin.
+//!
+//! Sign conventions:
+//! - the normal `n` is a unit vector pointing from body j to body i;
+//! - the overlap δ = Rᵢ + Rⱼ − |xᵢ − xⱼ| is positive when touching;
+//! - `v_rel` is the velocity of i's surface relative to j's at the contact point,
+//!   v_rel = vᵢ − vⱼ − (Rᵢωᵢ + Rⱼωⱼ) × n;
+//! - the returned force acts on i; j receives its negative.
+
+use crate::material::ContactParams;
+use crate::math::{Real, Vec3};
+
+/// Kinematics of one contact at the current time level.
+#[derive(Clone, Copy, Debug)]
+pub struct Kinematics {
+    /// Unit normal from j to i.
+    pub normal: Vec3,
+    /// Overlap δ > 0 (m).
+    pub overlap: Real,
+    /// Relative surface velocity of i with respect to j at the contact point (m/s).
+    pub v_rel: Vec3,
+    /// Effective radius R* = RᵢRⱼ/(Rᵢ+Rⱼ), or Rᵢ against a wall (m).
+    pub r_eff: Real,
+    /// Effective mass m* = mᵢmⱼ/(mᵢ+mⱼ), or mᵢ against a wall (kg).
+    pub m_eff: Real,
+}
+
+/// What one contact produces in one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactForce {
+    /// Total force on i: F_n n + F_t (N).
+    pub force: Vec3,
+    /// Tangential part F_t (N); the torque on a body of radius R is (−R n) × F_t.
+    pub tangential: Vec3,
+    /// Signed normal force F_n = k_n δ − γ_n (v_rel·n) (N); may be slightly negative
+    /// at the end of a contact unless the material clamps it.
+    pub normal_force: Real,
+    /// The tangential spring ξ after this step (m), to be stored for the next one.
+    pub spring: Vec3,
+}
+
+/// The Hertz–Mindlin force of one contact, advancing its tangential spring by `dt`.
+///
+/// With s = √(R*δ) and q = √(m* s) (see [`ContactParams`]):
+/// - F_n = k_n δ − γ_n (v_rel·n), with k_n = (4/3)Y* s;
+/// - ξ is rotated into the current tangent plane keeping its length, then
+///   ξ ← ξ + v_t dt, with v_t = v_rel − (v_rel·n) n;
+/// - F_t = −k_t ξ − γ_t v_t;
+/// - Coulomb: if |k_t ξ| > μ|F_n|, ξ is scaled so that |k_t ξ| = μ|F_n| and
+///   F_t = −k_t ξ (sliding, no damping). Otherwise, if the damped F_t exceeds μ|F_n|,
+///   it is scaled back to μ|F_n| (ξ untouched), so |F_t| ≤ μ|F_n| always holds.
+///
+/// ```
+/// # use silo::{contact::*, material::*, math::Vec3};
+/// // Two 1 mm grains at rest, 1 µm overlap: F_n = (4/3) Y* √(R*δ) δ.
+/// let c = ContactParams::new(&Material::PAPER);
+/// let m = Material::PAPER.sphere_mass(0.5e-3);
+/// let k = Kinematics { normal: Vec3::Z, overlap: 1e-6, v_rel: Vec3::ZERO,
+///                      r_eff: 0.25e-3, m_eff: 0.5 * m };
+/// let f = hertz_mindlin(&c, &k, Vec3::ZERO, 1e-6);
+/// // (4/3)(6.6667e7)(√(2.5e-4 · 1e-6) = 1.5811e-5)(1e-6) = 1.4055e-3 N
+/// assert!((f.normal_force - 1.4055e-3).abs() < 1e-7);
+/// assert_eq!(f.tangential, Vec3::ZERO);
+/// ```
+#[inline]
+pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) -> ContactForce {
+    let n = k.normal;
+    let vn = k.v_rel.dot(n);
+    let vt = k.v_rel - vn * n;
+
+    let s = (k.r_eff * k.overlap).sqrt();
+    let q = (k.m_eff * s).sqrt();
+
+    let mut fn_ = c.kn * s * k.overlap - c.gn * q * vn;
+    if c.clamp_normal && fn_ < 0.0 {
+        fn_ = 0.0;
+    }
+
+    // Rotate the stored spring into the current tangent plane, keeping its length.
+    let mut xi = spring;
+    let len2 = xi.length_squared();
+    if len2 > 0.0 {
+        let rot = xi - xi.dot(n) * n;
+        let rot2 = rot.length_squared();
+        xi = if rot2 > 0.0 { rot * (len2 / rot2).sqrt() } else { Vec3::ZERO };
+    }
+    // ξ(t+Δt) = ξ(t) + Δt·v_t
+    xi += vt * dt;
+
+    let kt = c.kt * s;
+    let cap = c.mu * fn_.abs();
+    let elastic = -kt * xi;
+    let el2 = elastic.length_squared();
+    let ft = if el2 > cap * cap {
+        // Sliding: the spring holds exactly the Coulomb force.
+        let ratio = cap / el2.sqrt();
+        xi *= ratio;
+        elastic * ratio
+    } else {
+        let ft = elastic - c.gt * q * vt;
+        let f2 = ft.length_squared();
+        if f2 > cap * cap {
+            ft * (cap / f2.sqrt())
+        } else {
+            ft
+        }
+    };
+
+    ContactForce {
+        force: fn_ * n + ft,
+        tangential: ft,
+        normal_force: fn_,
+        spring: xi,
+    }
+}
+
+/// Torque on a body of radius `r` whose contact point lies at −r n from its centre:
+/// T = (−r n) × F_t.
+#[inline]
+pub fn torque(r: Real, n: Vec3, ft: Vec3) -> Vec3 {
+    (-r * n).cross(ft)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::Material;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn coulomb_cap_holds_for_random_contacts() {
+        // |F_t| ≤ μ|F_n| for any overlap, spring and velocity, 1e-12 relative.
+        let c = ContactParams::new(&Material::PAPER);
+        let m = Material::PAPER.sphere_mass(0.5e-3);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: Real| {
+            Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s))
+        };
+        for _ in 0..100_000 {
+            let normal = v3(&mut rng, 1.0).normalize();
+            let k = Kinematics {
+                normal,
+                overlap: rng.gen_range(1e-9..5e-5),
+                v_rel: v3(&mut rng, 2.0),
+                r_eff: 0.25e-3,
+                m_eff: 0.5 * m,
+            };
+            let spring = v3(&mut rng, 1e-5);
+            let f = hertz_mindlin(&c, &k, spring, 1.4e-6);
+            let lim = c.mu * f.normal_force.abs();
+            assert!(f.tangential.length() <= lim * (1.0 + 1e-12), "{f:?}");
+            assert!(f.spring.dot(normal).abs() <= 1e-12 * f.spring.length().max(1e-30) + 1e-18);
+        }
+    }
+}

@@ -1,0 +1,64 @@
+//! Walls as exact analytic primitives, and the cell built from them (SPEC §5).
+//!
+//! Two primitives suffice for this study:
+//! - [`Wall::Plane`]: an infinite plane; a grain touches it from the side its normal
+//!   points to (the plates at y = ±l/2, the hopper's side walls, the closed silo's
+//!   floor);
+//! - [`Wall::Profile`]: a chain of segments and rays in the x–z cross-section, extruded
+//!   along y and mirrored about x = 0 (the floor with its outlet, the hopper's
+//!   inclined walls, the hopper's lid).
+//!
+//! A profile bounds a convex solid, so a grain outside it is closest to exactly one
+//! feature: a face (its projection falls inside the face) or a corner (the edge along
+//! y where two faces meet; the outlet lip is one). Each wall therefore gives at most
+//! one contact, with the exact normal, and a grain on a shared edge is never pushed
+//! twice. Concave junctions (plate and floor, lid and hopper wall) are always between
+//! two different walls, and a grain in such a corner correctly touches both.
+
+mod cell;
+mod profile;
+
+pub use cell::{Cell, Container, GeometryError};
+pub use profile::{Corner, Face, Profile};
+
+use crate::math::{Real, Vec3};
+
+/// A wall: one of a closed set of analytic primitives.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Wall {
+    /// The plane n·x = `offset`; grains touch it from the side `normal` points to.
+    Plane {
+        /// Unit normal pointing into the cell.
+        normal: Vec3,
+        /// n·x on the plane (m).
+        offset: Real,
+    },
+    /// An extruded, mirrored cross-section profile.
+    Profile(Profile),
+}
+
+/// A contact between a grain and a wall.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContact {
+    /// Unit normal from the wall to the grain's centre.
+    pub normal: Vec3,
+    /// Overlap δ = R − distance, positive when touching (m).
+    pub overlap: Real,
+}
+
+impl Wall {
+    /// The contact of a grain of radius `r` centred at `p` with this wall, if touching.
+    #[inline]
+    pub fn contact(&self, p: Vec3, r: Real) -> Option<WallContact> {
+        match self {
+            Wall::Plane { normal, offset } => {
+                let dist = normal.dot(p) - offset;
+                (dist > 0.0 && dist < r).then(|| WallContact {
+                    normal: *normal,
+                    overlap: r - dist,
+                })
+            }
+            Wall::Profile(profile) => profile.contact(p, r),
+        }
+    }
+}

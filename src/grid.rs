@@ -1,0 +1,259 @@
+//! Neighbour search: a cell list feeding a Verlet pair list with a skin.
+//!
+//! # Order of pairs (part of the determinism contract)
+//! The pair list holds every pair (i, j), i < j, of grain slots whose centres are
+//! closer than Rᵢ + Rⱼ + skin when the list is built, sorted lexicographically by
+//! (i, j). Slots are in grain-id order, so this is also (idᵢ, idⱼ) order. Forces are
+//! summed by walking this list once, front to back; the result does not depend on the
+//! cell size, the number of cells or how grains fall into them.
+//!
+//! Each pair carries its tangential spring ξ (zero while the grains do not touch). A
+//! rebuild merges the old list into the new one (both sorted), so springs survive
+//! without a hash map. The list is rebuilt when some grain has moved more than skin/2
+//! since the last build, which guarantees that no touching pair is missing.
+
+use crate::math::{Real, Vec3};
+
+/// Minimum-image x separation in a cell periodic with length `w`, or `dx` itself.
+#[inline]
+pub fn wrap_dx(dx: Real, periodic: Option<Real>) -> Real {
+    match periodic {
+        Some(w) if dx > 0.5 * w => dx - w,
+        Some(w) if dx < -0.5 * w => dx + w,
+        _ => dx,
+    }
+}
+
+/// The Verlet pair list, its tangential springs, and the cell list that builds it.
+#[derive(Clone, Debug, Default)]
+pub struct Neighbours {
+    /// Skin distance added to the contact range (m).
+    pub skin: Real,
+    /// Pairs (i, j), i < j, sorted lexicographically.
+    pub pairs: Vec<[u32; 2]>,
+    /// Tangential spring ξ of each pair, in the order of `pairs`.
+    pub springs: Vec<Vec3>,
+    /// Number of builds so far.
+    pub builds: u64,
+    /// Positions at the last build.
+    reference: Vec<Vec3>,
+    // Scratch, kept to avoid allocating in the step.
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    cell_items: Vec<u32>,
+    row: Vec<u32>,
+    new_pairs: Vec<[u32; 2]>,
+    new_springs: Vec<Vec3>,
+}
+
+impl Neighbours {
+    /// An empty list with the given skin.
+    pub fn new(skin: Real) -> Self {
+        Neighbours {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Whether some grain has moved more than skin/2 since the last build.
+    pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
+        if self.reference.len() != pos.len() {
+            return true;
+        }
+        let lim = 0.25 * self.skin * self.skin;
+        pos.iter().zip(&self.reference).any(|(p, r)| {
+            let mut d = *p - *r;
+            d.x = wrap_dx(d.x, periodic);
+            d.length_squared() > lim
+        })
+    }
+
+    /// Rebuilds the pair list for positions `pos` (x wrapped into [−w/2, w/2) when
+    /// periodic), carrying springs over from the previous list.
+    pub fn build(&mut self, pos: &[Vec3], radius: &[Real], periodic: Option<Real>) {
+        let n = pos.len();
+        self.builds += 1;
+        self.reference.clear();
+        self.reference.extend_from_slice(pos);
+        self.new_pairs.clear();
+        self.new_springs.clear();
+        if n == 0 {
+            std::mem::swap(&mut self.pairs, &mut self.new_pairs);
+            std::mem::swap(&mut self.springs, &mut self.new_springs);
+            return;
+        }
+        let rmax = radius.iter().copied().fold(0.0, Real::max);
+        let range = 2.0 * rmax + self.skin;
+
+        // Cells of side >= range in x and z (the gap holds one cell in y).
+        let (mut xmin, mut xmax, mut zmin, mut zmax) = (Real::MAX, Real::MIN, Real::MAX, Real::MIN);
+        for p in pos {
+            xmin = xmin.min(p.x);
+            xmax = xmax.max(p.x);
+            zmin = zmin.min(p.z);
+            zmax = zmax.max(p.z);
+        }
+        let (x0, nx, cw) = match periodic {
+            Some(w) => {
+                let nx = ((w / range).floor() as usize).max(1);
+                // Fewer than 3 cells would visit a cell twice; fall back to one cell.
+                let nx = if nx < 3 { 1 } else { nx };
+                (-0.5 * w, nx, w / nx as Real)
+            }
+            None => {
+                let nx = (((xmax - xmin) / range).floor() as usize).max(1);
+                (xmin, nx, ((xmax - xmin) / nx as Real).max(range))
+            }
+        };
+        let nz = (((zmax - zmin) / range).floor() as usize).max(1);
+        let ch = ((zmax - zmin) / nz as Real).max(range);
+        let ncell = nx * nz;
+
+        // Counting sort of slots into cells; within a cell, slots stay ascending.
+        self.cell_of.clear();
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for p in pos {
+            let cx = (((p.x - x0) / cw).floor().max(0.0) as usize).min(nx - 1);
+            let cz = (((p.z - zmin) / ch).floor().max(0.0) as usize).min(nz - 1);
+            let c = cz * nx + cx;
+            self.cell_of.push(c as u32);
+            self.cell_start[c + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.cell_items.clear();
+        self.cell_items.resize(n, 0);
+        {
+            let mut fill = self.cell_start.clone();
+            for (i, &c) in self.cell_of.iter().enumerate() {
+                self.cell_items[fill[c as usize] as usize] = i as u32;
+                fill[c as usize] += 1;
+            }
+        }
+
+        for i in 0..n {
+            let c = self.cell_of[i] as usize;
+            let (cx, cz) = (c % nx, c / nx);
+            self.row.clear();
+            for dz in -1i64..=1 {
+                let z = cz as i64 + dz;
+                if z < 0 || z >= nz as i64 {
+                    continue;
+                }
+                for dx in -1i64..=1 {
+                    if nx == 1 && dx != 0 {
+                        continue;
+                    }
+                    let mut x = cx as i64 + dx;
+                    if periodic.is_some() {
+                        x = x.rem_euclid(nx as i64);
+                    } else if x < 0 || x >= nx as i64 {
+                        continue;
+                    }
+                    let cell = z as usize * nx + x as usize;
+                    let items = &self.cell_items
+                        [self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize];
+                    for &j in items {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let j = j as usize;
+                        let mut d = pos[i] - pos[j];
+                        d.x = wrap_dx(d.x, periodic);
+                        let lim = radius[i] + radius[j] + self.skin;
+                        if d.length_squared() < lim * lim {
+                            self.row.push(j as u32);
+                        }
+                    }
+                }
+            }
+            self.row.sort_unstable();
+            for &j in &self.row {
+                self.new_pairs.push([i as u32, j]);
+            }
+        }
+
+        // Merge springs from the old list (both lists sorted by (i, j)).
+        let mut k = 0;
+        for p in &self.new_pairs {
+            while k < self.pairs.len() && self.pairs[k] < *p {
+                k += 1;
+            }
+            let s = if k < self.pairs.len() && self.pairs[k] == *p {
+                self.springs[k]
+            } else {
+                Vec3::ZERO
+            };
+            self.new_springs.push(s);
+        }
+        std::mem::swap(&mut self.pairs, &mut self.new_pairs);
+        std::mem::swap(&mut self.springs, &mut self.new_springs);
+    }
+
+    /// Follows a compaction of the grains (`new_slot[old]`, see
+    /// [`crate::particles::Particles::compact`]): drops pairs with a removed grain and
+    /// renumbers the rest. Slot renumbering is monotone, so the order is kept.
+    pub fn compact(&mut self, new_slot: &[Option<u32>]) {
+        let mut w = 0;
+        for k in 0..self.pairs.len() {
+            let [i, j] = self.pairs[k];
+            if let (Some(a), Some(b)) = (new_slot[i as usize], new_slot[j as usize]) {
+                self.pairs[w] = [a, b];
+                self.springs[w] = self.springs[k];
+                w += 1;
+            }
+        }
+        self.pairs.truncate(w);
+        self.springs.truncate(w);
+        let mut w = 0;
+        for (old, slot) in new_slot.iter().enumerate() {
+            if slot.is_some() && old < self.reference.len() {
+                self.reference[w] = self.reference[old];
+                w += 1;
+            }
+        }
+        self.reference.truncate(w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn brute(pos: &[Vec3], r: Real, skin: Real, periodic: Option<Real>) -> Vec<[u32; 2]> {
+        let mut out = vec![];
+        for i in 0..pos.len() {
+            for j in i + 1..pos.len() {
+                let mut d = pos[i] - pos[j];
+                d.x = wrap_dx(d.x, periodic);
+                if d.length() < 2.0 * r + skin {
+                    out.push([i as u32, j as u32]);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn cell_list_finds_exactly_the_brute_force_pairs() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for periodic in [Some(0.02), None] {
+            let pos: Vec<Vec3> = (0..800)
+                .map(|_| {
+                    Vec3::new(
+                        rng.gen_range(-0.01..0.01),
+                        rng.gen_range(-5e-5..5e-5),
+                        rng.gen_range(0.0..0.03),
+                    )
+                })
+                .collect();
+            let radius = vec![5e-4; pos.len()];
+            let mut nb = Neighbours::new(2e-4);
+            nb.build(&pos, &radius, periodic);
+            assert_eq!(nb.pairs, brute(&pos, 5e-4, 2e-4, periodic), "{periodic:?}");
+        }
+    }
+}

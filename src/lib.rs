@@ -1,0 +1,23 @@
+//! `silo`: a bit-reproducible discrete-element model of spheres draining from a
+//! quasi-two-dimensional silo with a bevelled outlet, and from a hopper.
+//!
+//! The engine integrates Hertz–Mindlin spheres with tangential history
+//! ([`contact`]) between exact wall primitives ([`geometry`]) with velocity Verlet
+//! ([`pipeline`]). A realisation is a pure function of its inputs: pairs are visited
+//! and forces summed in a fixed, documented order ([`grid`]), transcendental functions
+//! come from `libm` ([`math`]), and [`scene::Scene::state_hash`] pins the bits.
+#![warn(missing_docs)]
+
+pub mod contact;
+pub mod geometry;
+pub mod grid;
+pub mod material;
+pub mod math;
+pub mod particles;
+pub mod pipeline;
+pub mod pour;
+pub mod protocol;
+pub mod scene;
+
+/// The engine's version, written into every output.
+pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -1,0 +1,145 @@
+//! Grain state as struct-of-arrays with stable grain ids.
+//!
+//! Each field is one contiguous array indexed by the grain's *slot*. Slots are dense
+//! (0..len) and change when grains are removed; the *id* of a grain never changes.
+//! Removal compacts the arrays in place and keeps the relative order of the survivors,
+//! so slot order stays id order and every loop over slots is deterministic.
+
+use crate::math::{Real, Vec3};
+
+/// The state of every grain in the scene.
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    /// Centre positions x (m).
+    pub pos: Vec<Vec3>,
+    /// Translational velocities v (m/s).
+    pub vel: Vec<Vec3>,
+    /// Angular velocities ω (rad/s).
+    pub omega: Vec<Vec3>,
+    /// Forces F acting at the current time level (N).
+    pub force: Vec<Vec3>,
+    /// Torques T acting at the current time level (N·m).
+    pub torque: Vec<Vec3>,
+    /// Radii R (m).
+    pub radius: Vec<Real>,
+    /// Masses m (kg).
+    pub mass: Vec<Real>,
+    /// Stable grain ids, strictly increasing with slot.
+    pub id: Vec<u32>,
+}
+
+impl Particles {
+    /// An empty set of grains.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of grains.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are no grains.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Adds a grain at rest and returns its id (one more than the last id).
+    pub fn push(&mut self, pos: Vec3, radius: Real, mass: Real) -> u32 {
+        let id = self.id.last().map_or(0, |&last| last + 1);
+        self.pos.push(pos);
+        self.vel.push(Vec3::ZERO);
+        self.omega.push(Vec3::ZERO);
+        self.force.push(Vec3::ZERO);
+        self.torque.push(Vec3::ZERO);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.id.push(id);
+        id
+    }
+
+    /// Moment of inertia of grain `i`, a solid sphere: I = (2/5) m R².
+    pub fn inertia(&self, i: usize) -> Real {
+        0.4 * self.mass[i] * self.radius[i] * self.radius[i]
+    }
+
+    /// Removes every grain for which `remove(slot)` is true, keeping the order of the
+    /// others. Fills `new_slot[old] = Some(new)` for survivors and `None` for removed
+    /// grains, and returns how many were removed.
+    pub fn compact(
+        &mut self,
+        mut remove: impl FnMut(usize) -> bool,
+        new_slot: &mut Vec<Option<u32>>,
+    ) -> usize {
+        let n = self.len();
+        new_slot.clear();
+        let mut w = 0;
+        for r in 0..n {
+            if remove(r) {
+                new_slot.push(None);
+                continue;
+            }
+            new_slot.push(Some(w as u32));
+            if w != r {
+                self.pos[w] = self.pos[r];
+                self.vel[w] = self.vel[r];
+                self.omega[w] = self.omega[r];
+                self.force[w] = self.force[r];
+                self.torque[w] = self.torque[r];
+                self.radius[w] = self.radius[r];
+                self.mass[w] = self.mass[r];
+                self.id[w] = self.id[r];
+            }
+            w += 1;
+        }
+        self.pos.truncate(w);
+        self.vel.truncate(w);
+        self.omega.truncate(w);
+        self.force.truncate(w);
+        self.torque.truncate(w);
+        self.radius.truncate(w);
+        self.mass.truncate(w);
+        self.id.truncate(w);
+        n - w
+    }
+
+    /// Total kinetic energy, translational plus rotational (J), summed in slot order.
+    pub fn kinetic_energy(&self) -> Real {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            e += 0.5 * self.mass[i] * self.vel[i].length_squared()
+                + 0.5 * self.inertia(i) * self.omega[i].length_squared();
+        }
+        e
+    }
+
+    /// Largest grain speed |v| (m/s).
+    pub fn max_speed(&self) -> Real {
+        self.vel
+            .iter()
+            .map(|v| v.length_squared())
+            .fold(0.0, Real::max)
+            .sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compaction_keeps_ids_and_order() {
+        let mut p = Particles::new();
+        for k in 0..6 {
+            p.push(Vec3::new(k as Real, 0.0, 0.0), 0.5, 1.0);
+        }
+        let mut map = Vec::new();
+        let removed = p.compact(|s| s == 1 || s == 4, &mut map);
+        assert_eq!(removed, 2);
+        assert_eq!(p.id, vec![0, 2, 3, 5]);
+        assert_eq!(p.pos[3].x, 5.0);
+        assert_eq!(map, vec![Some(0), None, Some(1), Some(2), None, Some(3)]);
+        // New grains continue the id sequence, never reuse a removed id.
+        assert_eq!(p.push(Vec3::ZERO, 0.5, 1.0), 6);
+    }
+}

@@ -1,0 +1,270 @@
+//! One time step, in one place.
+
+use crate::contact::{hertz_mindlin, torque, Kinematics};
+use crate::grid::wrap_dx;
+use crate::math::{Real, Vec3};
+use crate::scene::{wrap_x, Scene, WallSpring};
+
+/// Why a step could not be taken. The scene is left as it was at the failing step.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum StepError {
+    /// An overlap beyond the bound: the time step is too large for the scene.
+    #[error(
+        "time step too large: with dt = {dt:.4e} s, grain {grain} overlaps {with} by \
+         {overlap:.4e} m, beyond the bound of {bound:.4e} m, at t = {time:.6} s \
+         (step {step}); use a smaller time-step fraction"
+    )]
+    Overlap {
+        /// Time step (s).
+        dt: Real,
+        /// Overlap bound (m).
+        bound: Real,
+        /// The overlap found (m).
+        overlap: Real,
+        /// Id of the grain.
+        grain: u32,
+        /// What it overlaps ("grain 17", "wall 2").
+        with: String,
+        /// Simulated time (s).
+        time: Real,
+        /// Step number.
+        step: u64,
+    },
+    /// A position or velocity became NaN or infinite.
+    #[error("non-finite state of grain {grain} at t = {time:.6} s (step {step}), dt = {dt:.4e} s")]
+    NonFinite {
+        /// Id of the grain.
+        grain: u32,
+        /// Simulated time (s).
+        time: Real,
+        /// Step number.
+        step: u64,
+        /// Time step (s).
+        dt: Real,
+    },
+}
+
+/// The largest overlap seen while computing forces, and with what.
+#[derive(Clone, Copy, Debug, Default)]
+struct Worst {
+    overlap: Real,
+    slot: usize,
+    other: Option<(bool, usize)>, // (is_wall, index)
+}
+
+impl Worst {
+    #[inline]
+    fn see(&mut self, overlap: Real, slot: usize, wall: bool, other: usize) {
+        if overlap > self.overlap {
+            *self = Worst {
+                overlap,
+                slot,
+                other: Some((wall, other)),
+            };
+        }
+    }
+}
+
+impl Scene {
+    /// Advances the scene by one time step Δt with velocity Verlet.
+    ///
+    /// The stages, in this order:
+    /// 1. half kick: v(t+Δt/2) = v(t) + (Δt/2)·F(t)/m, ω(t+Δt/2) = ω(t) + (Δt/2)·T(t)/I;
+    /// 2. drift: x(t+Δt) = x(t) + Δt·v(t+Δt/2), wrapped into the periodic range;
+    /// 3. removal: grains below `remove_below` are deleted (stable compaction);
+    /// 4. neighbours: the pair list is rebuilt if a grain moved more than skin/2;
+    /// 5. forces F(t+Δt), T(t+Δt) at x(t+Δt) with the half-step velocities: gravity,
+    ///    then grain pairs in pair-list order, then grain–wall contacts in
+    ///    (slot, wall) order — a fixed order, so the sums are bit-reproducible;
+    /// 6. guard: an overlap above `max_overlap` stops the run with [`StepError::Overlap`];
+    /// 7. half kick: v(t+Δt) = v(t+Δt/2) + (Δt/2)·F(t+Δt)/m, and the same for ω.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        if !self.forces_current {
+            self.compute_forces()?;
+        }
+        let dt = self.params.dt;
+        let half = 0.5 * dt;
+        let p = &mut self.particles;
+
+        // 1–2. v(t+Δt/2) = v(t) + Δt/2·F(t)/m;  x(t+Δt) = x(t) + Δt·v(t+Δt/2)
+        let mut any_below = false;
+        let below = self.params.remove_below.unwrap_or(Real::NEG_INFINITY);
+        for i in 0..p.len() {
+            let inv_m = 1.0 / p.mass[i];
+            let inv_i = 1.0 / p.inertia(i);
+            p.vel[i] += half * inv_m * p.force[i];
+            p.omega[i] += half * inv_i * p.torque[i];
+            let mut x = p.pos[i] + dt * p.vel[i];
+            if let Some(w) = self.periodic_x {
+                x.x = wrap_x(x.x, w);
+            }
+            p.pos[i] = x;
+            any_below |= x.z < below;
+            if !(x.is_finite() && p.vel[i].is_finite() && p.omega[i].is_finite()) {
+                return Err(StepError::NonFinite {
+                    grain: p.id[i],
+                    time: self.time,
+                    step: self.steps,
+                    dt,
+                });
+            }
+        }
+        self.time += dt;
+        self.steps += 1;
+
+        // 3. Removal.
+        if any_below {
+            self.remove_below(below);
+        }
+
+        // 4–6. Neighbours, forces, guard.
+        self.compute_forces()?;
+
+        // 7. v(t+Δt) = v(t+Δt/2) + Δt/2·F(t+Δt)/m;  ω likewise with T/I
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            let inv_m = 1.0 / p.mass[i];
+            let inv_i = 1.0 / p.inertia(i);
+            p.vel[i] += half * inv_m * p.force[i];
+            p.omega[i] += half * inv_i * p.torque[i];
+        }
+        Ok(())
+    }
+
+    /// Takes `n` steps, stopping at the first error.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    fn remove_below(&mut self, below: Real) {
+        let pos = &self.particles.pos;
+        let mut map = std::mem::take(&mut self.new_slot);
+        let flags: Vec<bool> = pos.iter().map(|x| x.z < below).collect();
+        let n = self.particles.compact(|s| flags[s], &mut map);
+        self.removed += n;
+        self.neighbours.compact(&map);
+        self.wall_springs.retain_mut(|w| match map[w.slot as usize] {
+            Some(s) => {
+                w.slot = s;
+                true
+            }
+            None => false,
+        });
+        self.new_slot = map;
+    }
+
+    /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
+    /// velocities, updating the springs.
+    pub(crate) fn compute_forces(&mut self) -> Result<(), StepError> {
+        let periodic = self.periodic_x;
+        if self.neighbours.stale(&self.particles.pos, periodic) {
+            self.neighbours
+                .build(&self.particles.pos, &self.particles.radius, periodic);
+        }
+        let dt = self.params.dt;
+        let c = self.contact;
+        let g = self.params.gravity;
+        let p = &mut self.particles;
+        let mut worst = Worst::default();
+
+        for i in 0..p.len() {
+            p.force[i] = p.mass[i] * g;
+            p.torque[i] = Vec3::ZERO;
+        }
+
+        // Grain pairs, in pair-list order.
+        let nb = &mut self.neighbours;
+        for (k, &[i, j]) in nb.pairs.iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            let mut d = p.pos[i] - p.pos[j];
+            d.x = wrap_dx(d.x, periodic);
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let sum = ri + rj;
+            let r2 = d.length_squared();
+            if r2 >= sum * sum {
+                nb.springs[k] = Vec3::ZERO;
+                continue;
+            }
+            let dist = r2.sqrt();
+            let n = d / dist;
+            let overlap = sum - dist;
+            worst.see(overlap, i, false, j);
+            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let kin = Kinematics {
+                normal: n,
+                overlap,
+                v_rel: p.vel[i] - p.vel[j] - (ri * p.omega[i] + rj * p.omega[j]).cross(n),
+                r_eff: ri * rj / sum,
+                m_eff: mi * mj / (mi + mj),
+            };
+            let f = hertz_mindlin(&c, &kin, nb.springs[k], dt);
+            nb.springs[k] = f.spring;
+            p.force[i] += f.force;
+            p.force[j] -= f.force;
+            p.torque[i] += torque(ri, n, f.tangential);
+            p.torque[j] += torque(rj, n, f.tangential);
+        }
+
+        // Grain–wall contacts, in (slot, wall) order, merging the stored springs.
+        let old = &self.wall_springs;
+        let next = &mut self.wall_springs_next;
+        next.clear();
+        let mut cursor = 0;
+        for i in 0..p.len() {
+            let r = p.radius[i];
+            for (w, wall) in self.walls.iter().enumerate() {
+                let Some(wc) = wall.contact(p.pos[i], r) else {
+                    continue;
+                };
+                let key = (i as u32, w as u32);
+                while cursor < old.len() && (old[cursor].slot, old[cursor].wall) < key {
+                    cursor += 1;
+                }
+                let spring = match old.get(cursor) {
+                    Some(o) if (o.slot, o.wall) == key => o.spring,
+                    _ => Vec3::ZERO,
+                };
+                worst.see(wc.overlap, i, true, w);
+                let n = wc.normal;
+                let kin = Kinematics {
+                    normal: n,
+                    overlap: wc.overlap,
+                    v_rel: p.vel[i] - r * p.omega[i].cross(n),
+                    r_eff: r,
+                    m_eff: p.mass[i],
+                };
+                let f = hertz_mindlin(&c, &kin, spring, dt);
+                p.force[i] += f.force;
+                p.torque[i] += torque(r, n, f.tangential);
+                next.push(WallSpring {
+                    slot: key.0,
+                    wall: key.1,
+                    spring: f.spring,
+                });
+            }
+        }
+        std::mem::swap(&mut self.wall_springs, &mut self.wall_springs_next);
+        self.forces_current = true;
+
+        if worst.overlap > self.params.max_overlap {
+            let with = match worst.other {
+                Some((true, w)) => format!("wall {w}"),
+                Some((false, j)) => format!("grain {}", p.id[j]),
+                None => String::new(),
+            };
+            return Err(StepError::Overlap {
+                dt,
+                bound: self.params.max_overlap,
+                overlap: worst.overlap,
+                grain: p.id[worst.slot],
+                with,
+                time: self.time,
+                step: self.steps,
+            });
+        }
+        Ok(())
+    }
+}

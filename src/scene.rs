@@ -1,0 +1,241 @@
+//! The scene: grains, walls, material and parameters — the state that is hashed.
+
+use crate::geometry::Wall;
+use crate::grid::{wrap_dx, Neighbours};
+use crate::material::{ContactParams, Material};
+use crate::math::{Real, Vec3};
+use crate::particles::Particles;
+use sha2::{Digest, Sha256};
+
+/// Numerical parameters of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Params {
+    /// Time step Δt (s).
+    pub dt: Real,
+    /// Gravitational acceleration (m/s²); (0, 0, −9.81) in the paper.
+    pub gravity: Vec3,
+    /// Neighbour-list skin (m).
+    pub skin: Real,
+    /// Largest overlap allowed before the step is declared too large (m).
+    pub max_overlap: Real,
+    /// Grains whose centre falls below this height are removed (m).
+    pub remove_below: Option<Real>,
+}
+
+impl Params {
+    /// The defaults of SPEC §4 for grains of diameter `d` with material `m`:
+    /// Δt = `fraction`·T_R, skin 0.2 d, overlap bound 5% of d, g = 9.81 m/s².
+    pub fn for_grains(m: &Material, d: Real, fraction: Real) -> Params {
+        Params {
+            dt: fraction * m.rayleigh_time(0.5 * d),
+            gravity: Vec3::new(0.0, 0.0, -9.81),
+            skin: 0.2 * d,
+            max_overlap: 0.05 * d,
+            remove_below: None,
+        }
+    }
+}
+
+/// The tangential spring of a grain–wall contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallSpring {
+    /// Grain slot.
+    pub slot: u32,
+    /// Wall index in [`Scene::walls`].
+    pub wall: u32,
+    /// Spring ξ (m).
+    pub spring: Vec3,
+}
+
+/// Everything a step needs and changes.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Grain state.
+    pub particles: Particles,
+    /// Walls, in a fixed order.
+    pub walls: Vec<Wall>,
+    /// Periodic length in x, if periodic; positions are kept in [−w/2, w/2).
+    pub periodic_x: Option<Real>,
+    /// Material of grains and walls.
+    pub material: Material,
+    /// Numerical parameters.
+    pub params: Params,
+    /// Contact constants derived from `material`.
+    pub contact: ContactParams,
+    /// Simulated time (s).
+    pub time: Real,
+    /// Steps taken.
+    pub steps: u64,
+    /// Grains removed so far.
+    pub removed: usize,
+    pub(crate) neighbours: Neighbours,
+    /// Grain–wall springs, sorted by (slot, wall).
+    pub(crate) wall_springs: Vec<WallSpring>,
+    pub(crate) wall_springs_next: Vec<WallSpring>,
+    pub(crate) new_slot: Vec<Option<u32>>,
+    /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
+    pub(crate) forces_current: bool,
+}
+
+impl Scene {
+    /// A scene at t = 0 from grains, walls and parameters.
+    pub fn new(
+        particles: Particles,
+        walls: Vec<Wall>,
+        periodic_x: Option<Real>,
+        material: Material,
+        params: Params,
+    ) -> Scene {
+        let mut s = Scene {
+            particles,
+            walls,
+            periodic_x,
+            contact: ContactParams::new(&material),
+            material,
+            neighbours: Neighbours::new(params.skin),
+            params,
+            time: 0.0,
+            steps: 0,
+            removed: 0,
+            wall_springs: vec![],
+            wall_springs_next: vec![],
+            new_slot: vec![],
+            forces_current: false,
+        };
+        if let Some(w) = periodic_x {
+            for p in &mut s.particles.pos {
+                p.x = wrap_x(p.x, w);
+            }
+        }
+        s
+    }
+
+    /// Replaces the walls (e.g. removes the lid). Springs of walls whose index no
+    /// longer exists are dropped; the others carry over.
+    pub fn set_walls(&mut self, walls: Vec<Wall>) {
+        let n = walls.len() as u32;
+        self.walls = walls;
+        self.wall_springs.retain(|w| w.wall < n);
+        self.forces_current = false;
+    }
+
+    /// Number of pairs in the neighbour list and number of list builds so far.
+    pub fn neighbour_stats(&self) -> (usize, u64) {
+        (self.neighbours.pairs.len(), self.neighbours.builds)
+    }
+
+    /// Number of touching grain pairs and grain–wall contacts (springs in use).
+    pub fn contact_count(&self) -> (usize, usize) {
+        let pairs = self.pair_overlaps().count();
+        (pairs, self.wall_springs.len())
+    }
+
+    /// Overlapping pairs of the neighbour list: (pair index, unit normal j→i, overlap).
+    fn pair_overlaps(&self) -> impl Iterator<Item = (usize, Vec3, Real)> + '_ {
+        let p = &self.particles;
+        self.neighbours
+            .pairs
+            .iter()
+            .enumerate()
+            .filter_map(move |(k, &[i, j])| {
+                let (i, j) = (i as usize, j as usize);
+                let mut d = p.pos[i] - p.pos[j];
+                d.x = wrap_dx(d.x, self.periodic_x);
+                let dist = d.length();
+                let overlap = p.radius[i] + p.radius[j] - dist;
+                (overlap > 0.0).then(|| (k, d / dist, overlap))
+            })
+    }
+
+    /// Total mechanical energy (J): kinetic (translation and rotation), gravitational
+    /// potential −m g·x, and the elastic energy of the normal springs,
+    /// U = (2/5) k_n δ² = (8/15) Y* √R* δ^{5/2} per contact, plus ½ k_t |ξ|².
+    pub fn total_energy(&self) -> Real {
+        let p = &self.particles;
+        let c = &self.contact;
+        let mut e = p.kinetic_energy();
+        for i in 0..p.len() {
+            e -= p.mass[i] * self.params.gravity.dot(p.pos[i]);
+        }
+        let spring_energy = |r_eff: Real, overlap: Real, xi: Vec3| {
+            let s = (r_eff * overlap).sqrt();
+            0.4 * c.kn * s * overlap * overlap + 0.5 * c.kt * s * xi.length_squared()
+        };
+        for (k, _, overlap) in self.pair_overlaps() {
+            let [i, j] = self.neighbours.pairs[k];
+            let (ri, rj) = (p.radius[i as usize], p.radius[j as usize]);
+            e += spring_energy(ri * rj / (ri + rj), overlap, self.neighbours.springs[k]);
+        }
+        for ws in &self.wall_springs {
+            let i = ws.slot as usize;
+            if let Some(wc) = self.walls[ws.wall as usize].contact(p.pos[i], p.radius[i]) {
+                e += spring_energy(p.radius[i], wc.overlap, ws.spring);
+            }
+        }
+        e
+    }
+
+    /// SHA-256 of the whole dynamic state, as lowercase hex.
+    ///
+    /// Hashed, all little-endian: a format tag; the time and step count; for every
+    /// grain in id order its id (u32), position, velocity, angular velocity, force,
+    /// torque (f64 ×3 each), radius and mass; then every grain–grain spring that is
+    /// not zero, in (idᵢ, idⱼ) order, as idᵢ, idⱼ, ξ; then every grain–wall spring in
+    /// (id, wall) order as id, wall (u32), ξ. A zero spring and an absent one behave
+    /// identically, so the hash depends on the physical state only, not on the skin.
+    pub fn state_hash(&self) -> String {
+        let p = &self.particles;
+        debug_assert!(p.id.windows(2).all(|w| w[0] < w[1]), "slots must be in id order");
+        let mut h = Sha256::new();
+        h.update(b"silo-state-v1");
+        h.update(self.time.to_le_bytes());
+        h.update(self.steps.to_le_bytes());
+        h.update((p.len() as u64).to_le_bytes());
+        let v3 = |h: &mut Sha256, v: Vec3| {
+            h.update(v.x.to_le_bytes());
+            h.update(v.y.to_le_bytes());
+            h.update(v.z.to_le_bytes());
+        };
+        for i in 0..p.len() {
+            h.update(p.id[i].to_le_bytes());
+            v3(&mut h, p.pos[i]);
+            v3(&mut h, p.vel[i]);
+            v3(&mut h, p.omega[i]);
+            v3(&mut h, p.force[i]);
+            v3(&mut h, p.torque[i]);
+            h.update(p.radius[i].to_le_bytes());
+            h.update(p.mass[i].to_le_bytes());
+        }
+        for (&[i, j], &xi) in self.neighbours.pairs.iter().zip(&self.neighbours.springs) {
+            if xi != Vec3::ZERO {
+                h.update(p.id[i as usize].to_le_bytes());
+                h.update(p.id[j as usize].to_le_bytes());
+                v3(&mut h, xi);
+            }
+        }
+        for w in &self.wall_springs {
+            h.update(p.id[w.slot as usize].to_le_bytes());
+            h.update(w.wall.to_le_bytes());
+            v3(&mut h, w.spring);
+        }
+        hex(&h.finalize())
+    }
+}
+
+/// Wraps `x` into [−w/2, w/2).
+#[inline]
+pub fn wrap_x(x: Real, w: Real) -> Real {
+    let h = 0.5 * w;
+    if x >= h {
+        x - w
+    } else if x < -h {
+        x + w
+    } else {
+        x
+    }
+}
+
+/// Lowercase hex of a byte string.
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}

@@ -85,7 +85,11 @@ pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) 
     if len2 > 0.0 {
         let rot = xi - xi.dot(n) * n;
         let rot2 = rot.length_squared();
-        xi = if rot2 > 0.0 { rot * (len2 / rot2).sqrt() } else { Vec3::ZERO };
+        xi = if rot2 > 0.0 {
+            rot * (len2 / rot2).sqrt()
+        } else {
+            Vec3::ZERO
+        };
     }
     // ξ(t+Δt) = ξ(t) + Δt·v_t
     xi += vt * dt;
@@ -136,8 +140,12 @@ mod tests {
         let c = ContactParams::new(&Material::PAPER);
         let m = Material::PAPER.sphere_mass(0.5e-3);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let mut v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: Real| {
-            Vec3::new(rng.gen_range(-s..s), rng.gen_range(-s..s), rng.gen_range(-s..s))
+        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: Real| {
+            Vec3::new(
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+            )
         };
         for _ in 0..100_000 {
             let normal = v3(&mut rng, 1.0).normalize();

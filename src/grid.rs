@@ -40,6 +40,7 @@ pub struct Neighbours {
     // Scratch, kept to avoid allocating in the step.
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
+    cell_fill: Vec<u32>,
     cell_items: Vec<u32>,
     row: Vec<u32>,
     new_pairs: Vec<[u32; 2]>,
@@ -125,12 +126,12 @@ impl Neighbours {
         }
         self.cell_items.clear();
         self.cell_items.resize(n, 0);
-        {
-            let mut fill = self.cell_start.clone();
-            for (i, &c) in self.cell_of.iter().enumerate() {
-                self.cell_items[fill[c as usize] as usize] = i as u32;
-                fill[c as usize] += 1;
-            }
+        self.cell_fill.clear();
+        self.cell_fill.extend_from_slice(&self.cell_start);
+        for (i, &c) in self.cell_of.iter().enumerate() {
+            let f = &mut self.cell_fill[c as usize];
+            self.cell_items[*f as usize] = i as u32;
+            *f += 1;
         }
 
         for i in 0..n {

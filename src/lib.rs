@@ -9,6 +9,7 @@
 #![warn(missing_docs)]
 
 pub mod contact;
+pub mod fixture;
 pub mod geometry;
 pub mod grid;
 pub mod material;

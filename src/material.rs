@@ -62,8 +62,14 @@ impl Material {
     /// Checks that every value is physical; the message names the field and range.
     pub fn validate(&self) -> Result<(), String> {
         let ok = |c: bool, what: &str| if c { Ok(()) } else { Err(what.to_string()) };
-        ok(self.density > 0.0 && self.density.is_finite(), "density must be > 0 kg/m³")?;
-        ok(self.young > 0.0 && self.young.is_finite(), "young must be > 0 Pa")?;
+        ok(
+            self.density > 0.0 && self.density.is_finite(),
+            "density must be > 0 kg/m³",
+        )?;
+        ok(
+            self.young > 0.0 && self.young.is_finite(),
+            "young must be > 0 Pa",
+        )?;
         ok(
             self.poisson > -1.0 && self.poisson < 0.5 + 1e-12,
             "poisson must be in (-1, 0.5]",
@@ -72,7 +78,10 @@ impl Material {
             self.restitution > 0.0 && self.restitution <= 1.0,
             "restitution must be in (0, 1]",
         )?;
-        ok(self.friction >= 0.0 && self.friction.is_finite(), "friction must be >= 0")
+        ok(
+            self.friction >= 0.0 && self.friction.is_finite(),
+            "friction must be >= 0",
+        )
     }
 }
 

@@ -63,19 +63,19 @@ impl Particles {
         0.4 * self.mass[i] * self.radius[i] * self.radius[i]
     }
 
-    /// Removes every grain for which `remove(slot)` is true, keeping the order of the
-    /// others. Fills `new_slot[old] = Some(new)` for survivors and `None` for removed
-    /// grains, and returns how many were removed.
+    /// Removes every grain for which `remove(slot, position)` is true, keeping the
+    /// order of the others. Fills `new_slot[old] = Some(new)` for survivors and `None`
+    /// for removed grains, and returns how many were removed.
     pub fn compact(
         &mut self,
-        mut remove: impl FnMut(usize) -> bool,
+        mut remove: impl FnMut(usize, Vec3) -> bool,
         new_slot: &mut Vec<Option<u32>>,
     ) -> usize {
         let n = self.len();
         new_slot.clear();
         let mut w = 0;
         for r in 0..n {
-            if remove(r) {
+            if remove(r, self.pos[r]) {
                 new_slot.push(None);
                 continue;
             }
@@ -134,7 +134,7 @@ mod tests {
             p.push(Vec3::new(k as Real, 0.0, 0.0), 0.5, 1.0);
         }
         let mut map = Vec::new();
-        let removed = p.compact(|s| s == 1 || s == 4, &mut map);
+        let removed = p.compact(|s, _| s == 1 || s == 4, &mut map);
         assert_eq!(removed, 2);
         assert_eq!(p.id, vec![0, 2, 3, 5]);
         assert_eq!(p.pos[3].x, 5.0);

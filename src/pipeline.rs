@@ -46,8 +46,9 @@ pub enum StepError {
 
 /// The largest overlap seen while computing forces, and with what.
 #[derive(Clone, Copy, Debug, Default)]
-struct Worst {
-    overlap: Real,
+pub struct Worst {
+    /// The largest overlap (m).
+    pub overlap: Real,
     slot: usize,
     other: Option<(bool, usize)>, // (is_wall, index)
 }
@@ -140,42 +141,66 @@ impl Scene {
     }
 
     fn remove_below(&mut self, below: Real) {
-        let pos = &self.particles.pos;
         let mut map = std::mem::take(&mut self.new_slot);
-        let flags: Vec<bool> = pos.iter().map(|x| x.z < below).collect();
-        let n = self.particles.compact(|s| flags[s], &mut map);
+        let n = self.particles.compact(|_, x| x.z < below, &mut map);
         self.removed += n;
         self.neighbours.compact(&map);
-        self.wall_springs.retain_mut(|w| match map[w.slot as usize] {
-            Some(s) => {
-                w.slot = s;
-                true
-            }
-            None => false,
-        });
+        self.wall_springs
+            .retain_mut(|w| match map[w.slot as usize] {
+                Some(s) => {
+                    w.slot = s;
+                    true
+                }
+                None => false,
+            });
         self.new_slot = map;
     }
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
     /// velocities, updating the springs.
     pub(crate) fn compute_forces(&mut self) -> Result<(), StepError> {
-        let periodic = self.periodic_x;
-        if self.neighbours.stale(&self.particles.pos, periodic) {
-            self.neighbours
-                .build(&self.particles.pos, &self.particles.radius, periodic);
-        }
-        let dt = self.params.dt;
-        let c = self.contact;
+        self.update_neighbours();
         let g = self.params.gravity;
         let p = &mut self.particles;
-        let mut worst = Worst::default();
-
         for i in 0..p.len() {
             p.force[i] = p.mass[i] * g;
             p.torque[i] = Vec3::ZERO;
         }
+        let mut worst = self.pair_forces();
+        let walls = self.wall_forces();
+        if walls.overlap > worst.overlap {
+            worst = walls;
+        }
+        self.forces_current = true;
+        self.check_overlap(worst)
+    }
 
-        // Grain pairs, in pair-list order.
+    /// Stage 4: rebuilds the pair list if a grain moved more than skin/2 since the last
+    /// build. Returns whether it rebuilt.
+    pub fn update_neighbours(&mut self) -> bool {
+        let periodic = self.periodic_x;
+        let stale = self.neighbours.stale(&self.particles.pos, periodic);
+        if stale {
+            self.neighbours
+                .build(&self.particles.pos, &self.particles.radius, periodic);
+        }
+        stale
+    }
+
+    /// Rebuilds the pair list now, whether or not it is stale (for benchmarks).
+    pub fn rebuild_neighbours(&mut self) {
+        self.neighbours
+            .build(&self.particles.pos, &self.particles.radius, self.periodic_x);
+    }
+
+    /// Stage 5, grain pairs: adds every pair's contact force and torque, in pair-list
+    /// order, and advances the pair springs.
+    pub fn pair_forces(&mut self) -> Worst {
+        let periodic = self.periodic_x;
+        let dt = self.params.dt;
+        let c = self.contact;
+        let p = &mut self.particles;
+        let mut worst = Worst::default();
         let nb = &mut self.neighbours;
         for (k, &[i, j]) in nb.pairs.iter().enumerate() {
             let (i, j) = (i as usize, j as usize);
@@ -207,8 +232,16 @@ impl Scene {
             p.torque[i] += torque(ri, n, f.tangential);
             p.torque[j] += torque(rj, n, f.tangential);
         }
+        worst
+    }
 
-        // Grain–wall contacts, in (slot, wall) order, merging the stored springs.
+    /// Stage 5, walls: adds every grain–wall contact force and torque, in (slot, wall)
+    /// order, merging the stored springs into the new list.
+    pub fn wall_forces(&mut self) -> Worst {
+        let dt = self.params.dt;
+        let c = self.contact;
+        let p = &mut self.particles;
+        let mut worst = Worst::default();
         let old = &self.wall_springs;
         let next = &mut self.wall_springs_next;
         next.clear();
@@ -247,8 +280,12 @@ impl Scene {
             }
         }
         std::mem::swap(&mut self.wall_springs, &mut self.wall_springs_next);
-        self.forces_current = true;
+        worst
+    }
 
+    /// Stage 6: the overlap guard.
+    fn check_overlap(&self, worst: Worst) -> Result<(), StepError> {
+        let p = &self.particles;
         if worst.overlap > self.params.max_overlap {
             let with = match worst.other {
                 Some((true, w)) => format!("wall {w}"),
@@ -256,7 +293,7 @@ impl Scene {
                 None => String::new(),
             };
             return Err(StepError::Overlap {
-                dt,
+                dt: self.params.dt,
                 bound: self.params.max_overlap,
                 overlap: worst.overlap,
                 grain: p.id[worst.slot],

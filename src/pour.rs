@@ -52,11 +52,18 @@ pub fn pour(
     let mut attempts = 0u64;
     while p.len() < n {
         let x = rng.gen_range(x_lo..x_hi);
-        let y = if half_gap > 0.0 { rng.gen_range(-half_gap..half_gap) } else { 0.0 };
+        let y = if half_gap > 0.0 {
+            rng.gen_range(-half_gap..half_gap)
+        } else {
+            0.0
+        };
         let z = rng.gen_range(0.0..height);
         attempts += 1;
         if attempts > 10_000 * n as u64 {
-            return Err(format!("could not place {n} grains without overlap (placed {})", p.len()));
+            return Err(format!(
+                "could not place {n} grains without overlap (placed {})",
+                p.len()
+            ));
         }
         if z < floor(x) + r * (1.0 + slope * slope).sqrt() {
             continue;

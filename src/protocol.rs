@@ -94,10 +94,21 @@ pub struct Outcome {
 }
 
 /// Runs one realisation in `cell` with `material`: pour, settle, open, discharge.
-pub fn run_realisation(cell: &Cell, material: &Material, pr: &Protocol) -> Result<Outcome, RunError> {
-    let grains = pour(cell, material, pr.grains, pr.diameter, pr.seed, 0.05).map_err(RunError::Pour)?;
+pub fn run_realisation(
+    cell: &Cell,
+    material: &Material,
+    pr: &Protocol,
+) -> Result<Outcome, RunError> {
+    let grains =
+        pour(cell, material, pr.grains, pr.diameter, pr.seed, 0.05).map_err(RunError::Pour)?;
     let params = Params::for_grains(material, pr.diameter, pr.dt_fraction);
-    let mut scene = Scene::new(grains, cell.walls(true), cell.periodic_x(), *material, params);
+    let mut scene = Scene::new(
+        grains,
+        cell.walls(true),
+        cell.periodic_x(),
+        *material,
+        params,
+    );
     let dt = params.dt;
     let steps_per = |t: Real| ((t / dt).round() as u64).max(1);
     let lip = cell.lip_z();

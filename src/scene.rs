@@ -185,7 +185,10 @@ impl Scene {
     /// identically, so the hash depends on the physical state only, not on the skin.
     pub fn state_hash(&self) -> String {
         let p = &self.particles;
-        debug_assert!(p.id.windows(2).all(|w| w[0] < w[1]), "slots must be in id order");
+        debug_assert!(
+            p.id.windows(2).all(|w| w[0] < w[1]),
+            "slots must be in id order"
+        );
         let mut h = Sha256::new();
         h.update(b"silo-state-v1");
         h.update(self.time.to_le_bytes());

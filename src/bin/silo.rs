@@ -8,7 +8,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "silo", version, about = "Bit-reproducible DEM of a bevelled silo outlet")]
+#[command(
+    name = "silo",
+    version,
+    about = "Bit-reproducible DEM of a bevelled silo outlet"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -50,11 +54,44 @@ enum Command {
         #[arg(long, default_value_t = 0.5)]
         settle_max: f64,
     },
+    /// Write the benchmarks' seeded fixture: 5000 grains settled in the paper's silo
+    /// (D = 5.5 d, α = 0).
+    Fixture {
+        /// Output file.
+        #[arg(long, default_value = "benches/fixtures/silo_5k.bin")]
+        out: std::path::PathBuf,
+        /// Seed of the pour.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Command::Fixture { out, seed } => {
+            let start = Instant::now();
+            let scene = match silo::fixture::settle_silo_5k(seed, 1.0) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("silo fixture: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            if let Err(e) = silo::fixture::save(&scene.particles, &out) {
+                eprintln!("silo fixture: {}: {e}", out.display());
+                return ExitCode::FAILURE;
+            }
+            println!(
+                "wrote {} ({} grains settled for {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
+                out.display(),
+                scene.particles.len(),
+                scene.time,
+                scene.particles.max_speed(),
+                start.elapsed().as_secs_f64()
+            );
+            ExitCode::SUCCESS
+        }
         Command::Drain {
             grains,
             seed,

@@ -73,7 +73,7 @@ impl Cell {
         if !(d > 0.0 && d.is_finite()) {
             return bad("grain diameter", d, "> 0 m".into());
         }
-        if !(angle_deg >= 0.0 && angle_deg < 90.0) {
+        if !(0.0..90.0).contains(&angle_deg) {
             return bad("angle", angle_deg, "[0, 90) degrees".into());
         }
         if !(outlet > d && outlet.is_finite()) {
@@ -109,9 +109,21 @@ impl Cell {
     }
 
     /// The paper's silo: width 60 d, l = 1.1 d, τ = 0.5 d, for d = 1 mm.
-    pub fn paper(container: Container, outlet_d: Real, angle_deg: Real) -> Result<Cell, GeometryError> {
+    pub fn paper(
+        container: Container,
+        outlet_d: Real,
+        angle_deg: Real,
+    ) -> Result<Cell, GeometryError> {
         let d = 1e-3;
-        Cell::new(container, 60.0 * d, 1.1 * d, outlet_d * d, angle_deg, 0.5 * d, d)
+        Cell::new(
+            container,
+            60.0 * d,
+            1.1 * d,
+            outlet_d * d,
+            angle_deg,
+            0.5 * d,
+            d,
+        )
     }
 
     /// Depth of the outlet lip below the floor, ζ = τ tan α (silo); 0 for the hopper.

@@ -1,0 +1,41 @@
+# silo: every command a reader needs. `make reproduce` is the main job, `make test`
+# runs every test. Nothing to install by hand: cargo fetches the crates.
+
+CARGO ?= cargo
+SILO  := target/release/silo
+TIER  ?= quick
+
+.PHONY: all build test lint bench fixture reproduce drain clean
+
+all: build
+
+build:
+	$(CARGO) build --release --locked
+
+## Every test: unit, integration, doc tests and snapshots.
+test:
+	$(CARGO) test --release --locked
+
+## Formatting and clippy, as CI runs them.
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --release --locked --all-targets -- -D warnings
+
+## Criterion benchmarks on the seeded 5000-grain fixture.
+bench:
+	$(CARGO) bench --locked --bench silo_5k
+
+## Regenerate the benchmarks' fixture (about 6 minutes).
+fixture: build
+	$(SILO) fixture --out benches/fixtures/silo_5k.bin
+
+## The engine's first whole-scene run: pour, settle, open, drain.
+drain: build
+	$(SILO) drain --grains 300 --outlet 5.5 --angle 0
+	$(SILO) drain --grains 300 --outlet 5.5 --angle 45
+	$(SILO) drain --grains 300 --outlet 5.5 --angle 45 --container hopper
+
+reproduce: drain
+
+clean:
+	$(CARGO) clean

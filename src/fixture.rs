@@ -1,0 +1,105 @@
+//! Saved, seeded grain states for benchmarks: a number measured on a fixture means
+//! the same thing next month.
+//!
+//! Format, little-endian: the 8 bytes `SILOFIX1`, the grain count (u64), then per
+//! grain its id (u32), position, velocity, angular velocity (3 × f64 each), radius and
+//! mass (f64). Forces and springs are not stored; they are recomputed on load.
+
+use crate::geometry::{Cell, Container};
+use crate::material::Material;
+use crate::math::{Real, Vec3};
+use crate::particles::Particles;
+use crate::pipeline::StepError;
+use crate::pour::pour;
+use crate::scene::{Params, Scene};
+use std::io::{self, Read, Write};
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"SILOFIX1";
+
+/// Writes the grains of `p` to `path` (through a temporary file and a rename).
+pub fn save(p: &Particles, path: &Path) -> io::Result<()> {
+    let mut buf = Vec::with_capacity(16 + p.len() * 92);
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(p.len() as u64).to_le_bytes());
+    for i in 0..p.len() {
+        buf.extend_from_slice(&p.id[i].to_le_bytes());
+        for v in [p.pos[i], p.vel[i], p.omega[i]] {
+            for c in v.to_array() {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        buf.extend_from_slice(&p.radius[i].to_le_bytes());
+        buf.extend_from_slice(&p.mass[i].to_le_bytes());
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::File::create(&tmp)?.write_all(&buf)?;
+    std::fs::rename(tmp, path)
+}
+
+/// Reads grains written by [`save`].
+pub fn load(path: &Path) -> io::Result<Particles> {
+    let mut bytes = vec![];
+    std::fs::File::open(path)?.read_to_end(&mut bytes)?;
+    let bad = |what: &str| {
+        io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{}: {what}", path.display()),
+        )
+    };
+    if bytes.len() < 16 || &bytes[..8] != MAGIC {
+        return Err(bad("not a silo fixture (no SILOFIX1 header)"));
+    }
+    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    if bytes.len() != 16 + n * 92 {
+        return Err(bad("truncated"));
+    }
+    let mut p = Particles::new();
+    let f = |k: usize| f64::from_le_bytes(bytes[k..k + 8].try_into().unwrap());
+    for i in 0..n {
+        let b = 16 + i * 92;
+        let id = u32::from_le_bytes(bytes[b..b + 4].try_into().unwrap());
+        let v = |k: usize| Vec3::new(f(b + 4 + 24 * k), f(b + 12 + 24 * k), f(b + 20 + 24 * k));
+        p.push(v(0), f(b + 76), f(b + 84));
+        *p.vel.last_mut().unwrap() = v(1);
+        *p.omega.last_mut().unwrap() = v(2);
+        *p.id.last_mut().unwrap() = id;
+    }
+    Ok(p)
+}
+
+/// The cell of the `silo_5k` fixtures: the paper's silo, D = 5.5 d, α = 0.
+pub fn silo_5k_cell() -> Cell {
+    Cell::paper(Container::Silo, 5.5, 0.0).expect("paper geometry")
+}
+
+/// The scene of a `silo_5k` fixture: its grains in [`silo_5k_cell`], lid closed,
+/// paper material, Δt = 0.1 T_R.
+pub fn silo_5k_scene(grains: Particles) -> Scene {
+    let cell = silo_5k_cell();
+    let m = Material::PAPER;
+    Scene::new(
+        grains,
+        cell.walls(true),
+        cell.periodic_x(),
+        m,
+        Params::for_grains(&m, 1e-3, 0.1),
+    )
+}
+
+/// Makes the settled `silo_5k` bed: 5000 grains poured with `seed` into
+/// [`silo_5k_cell`] and settled until the fastest grain is slower than 1e-3 m/s or
+/// `max_time` seconds have passed.
+pub fn settle_silo_5k(seed: u64, max_time: Real) -> Result<Scene, StepError> {
+    let cell = silo_5k_cell();
+    let grains = pour(&cell, &Material::PAPER, 5000, 1e-3, seed, 0.05).expect("pour");
+    let mut s = silo_5k_scene(grains);
+    let check = (0.01 / s.params.dt).round() as u64;
+    while s.time < max_time {
+        s.run_steps(check)?;
+        if s.particles.max_speed() < 1e-3 {
+            break;
+        }
+    }
+    Ok(s)
+}

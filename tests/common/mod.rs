@@ -1,0 +1,68 @@
+//! Helpers shared by the integration tests: small scenes built by hand.
+#![allow(dead_code)]
+
+use silo::geometry::{Cell, Container, Wall};
+use silo::material::Material;
+use silo::math::{Real, Vec3};
+use silo::particles::Particles;
+use silo::scene::{Params, Scene};
+
+/// Grain diameter and radius (m).
+pub const D: Real = 1e-3;
+/// Grain radius (m).
+pub const R: Real = 0.5e-3;
+
+/// Mass of one paper grain.
+pub fn mass() -> Real {
+    Material::PAPER.sphere_mass(R)
+}
+
+/// The paper's material with another restitution and friction.
+pub fn material(e: Real, mu: Real) -> Material {
+    Material {
+        restitution: e,
+        friction: mu,
+        ..Material::PAPER
+    }
+}
+
+/// Parameters with time step `fraction`·T_R and gravity `g`.
+pub fn params(m: &Material, fraction: Real, g: Vec3) -> Params {
+    Params {
+        gravity: g,
+        ..Params::for_grains(m, D, fraction)
+    }
+}
+
+/// A scene with the given grains (position, velocity) and walls.
+pub fn scene(
+    grains: &[(Vec3, Vec3)],
+    walls: Vec<Wall>,
+    periodic: Option<Real>,
+    m: Material,
+    p: Params,
+) -> Scene {
+    let mut parts = Particles::new();
+    for &(x, v) in grains {
+        parts.push(x, R, m.sphere_mass(R));
+        *parts.vel.last_mut().unwrap() = v;
+    }
+    Scene::new(parts, walls, periodic, m, p)
+}
+
+/// The paper's silo cell with outlet `outlet_d` (in d) and angle `angle`.
+pub fn silo(outlet_d: Real, angle: Real) -> Cell {
+    Cell::paper(Container::Silo, outlet_d, angle).unwrap()
+}
+
+/// The floor wall (index 2) of a cell, with the lid open or closed.
+pub fn floor(cell: &Cell, closed: bool) -> Wall {
+    cell.walls(closed)[2].clone()
+}
+
+/// Static overlap of a grain of mass `m` pressed with force `f` on a wall:
+/// f = (4/3) Y* √R δ^{3/2}.
+pub fn equilibrium_overlap(m: &Material, f: Real) -> Real {
+    let c = silo::material::ContactParams::new(m);
+    silo::math::pow(f / (c.kn * R.sqrt()), 2.0 / 3.0)
+}

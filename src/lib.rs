@@ -8,16 +8,20 @@
 //! come from `libm` ([`math`]), and [`scene::Scene::state_hash`] pins the bits.
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod contact;
 pub mod fixture;
 pub mod geometry;
 pub mod grid;
+pub mod manifest;
 pub mod material;
 pub mod math;
 pub mod particles;
 pub mod pipeline;
 pub mod pour;
 pub mod protocol;
+pub mod record;
+pub mod runner;
 pub mod scene;
 
 /// The engine's version, written into every output.

@@ -112,6 +112,7 @@ impl Scene {
         }
         self.time += dt;
         self.steps += 1;
+        self.grain_steps += p.len() as u64;
 
         // 3. Removal.
         if any_below {

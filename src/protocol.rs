@@ -1,12 +1,26 @@
-//! A realisation as an explicit state machine: pour → settle → open → discharge →
-//! finished or jammed (SPEC §6).
+//! A realisation as an explicit state machine (SPEC §6):
+//!
+//! ```text
+//!   Settling ──Settled──▶ Discharging ──Finished──▶ done
+//!                              │ └─────Jammed────▶ done
+//!                              └───────TimedOut──▶ done
+//! ```
+//!
+//! Settling starts from the seeded pour with the lid closed. `Settled` fires when the
+//! kinetic energy is below its threshold and the fastest grain is slower than
+//! `settle_speed`, or when `settle_time_max` has passed; the lid is then removed and
+//! t = 0. During the discharge the remaining count (centres above the lip) is taken
+//! every `record_interval`, frames go to the recorders every frame interval, and the
+//! jam check runs every `jam_interval`.
 
 use crate::geometry::Cell;
 use crate::material::Material;
 use crate::math::Real;
 use crate::pipeline::StepError;
 use crate::pour::pour;
+use crate::record::{Frame, Recorder};
 use crate::scene::{Params, Scene};
+use serde::{Deserialize, Serialize};
 
 /// Values that drive one realisation.
 #[derive(Clone, Debug, PartialEq)]
@@ -19,11 +33,15 @@ pub struct Protocol {
     pub seed: u64,
     /// Time step as a fraction of the Rayleigh time.
     pub dt_fraction: Real,
-    /// Settled when the kinetic energy is below this (J) …
+    /// Neighbour-list skin (m).
+    pub skin: Real,
+    /// Overlap guard (m).
+    pub max_overlap: Real,
+    /// Kinetic-energy threshold of settling and jamming (J).
     pub settle_energy: Real,
-    /// … and the fastest grain is slower than this (m/s) …
+    /// Settled also needs the fastest grain slower than this (m/s) …
     pub settle_speed: Real,
-    /// … or after this much settling time (s), whichever comes first.
+    /// … unless this much settling time has passed (s).
     pub settle_time_max: Real,
     /// Interval between counts of the remaining grains (s).
     pub record_interval: Real,
@@ -46,6 +64,8 @@ impl Protocol {
             diameter: d,
             seed,
             dt_fraction: 0.1,
+            skin: 0.2 * d,
+            max_overlap: 0.05 * d,
             settle_energy: 1e-3,
             settle_speed: 1e-3,
             settle_time_max: 2.0,
@@ -56,111 +76,102 @@ impl Protocol {
             removal_depth: 5.0 * d,
         }
     }
+
+    /// The engine parameters for this protocol and material.
+    pub fn params(&self, material: &Material) -> Params {
+        Params {
+            skin: self.skin,
+            max_overlap: self.max_overlap,
+            ..Params::for_grains(material, self.diameter, self.dt_fraction)
+        }
+    }
 }
 
-/// The states of a realisation, with the transitions between them.
-#[derive(Clone, Debug, PartialEq)]
+/// The phase a realisation is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
     /// Grains are falling onto the closed outlet.
     Settling,
-    /// The lid has been removed at t = 0; grains are leaving.
+    /// The lid is gone; grains are leaving.
     Discharging,
+    /// Done, with this outcome.
+    Done(Outcome),
+}
+
+/// How a realisation ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
     /// Fewer than `end_count` grains remain.
     Finished,
     /// The count did not change over a jam interval while the kinetic energy was below
-    /// the threshold.
+    /// the threshold. Kept and flagged, excluded from rates.
     Jammed,
-    /// The discharge ran past `discharge_time_max` without finishing or jamming.
+    /// Neither finished nor jammed within `discharge_time_max`.
     TimedOut,
 }
 
-/// What a realisation produced.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
-    /// Final phase: `Finished`, `Jammed` or `TimedOut`.
-    pub phase: Phase,
-    /// Time spent settling (s).
-    pub settle_time: Real,
-    /// Kinetic energy when the outlet opened (J).
-    pub settle_energy: Real,
-    /// Largest grain speed when the outlet opened (m/s).
-    pub settle_speed: Real,
-    /// (t, remaining) every `record_interval` from the opening.
-    pub remaining: Vec<(Real, usize)>,
-    /// Steps taken in all.
-    pub steps: u64,
-    /// State hash at the end.
-    pub final_hash: String,
+/// A transition of the state machine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Transition {
+    /// Settling → Discharging: the lid is removed at this simulated time (s).
+    Settled(Real),
+    /// Discharging → Done(Finished).
+    Finished,
+    /// Discharging → Done(Jammed).
+    Jammed,
+    /// Discharging → Done(TimedOut).
+    TimedOut,
 }
 
-/// Runs one realisation in `cell` with `material`: pour, settle, open, discharge.
-pub fn run_realisation(
-    cell: &Cell,
-    material: &Material,
-    pr: &Protocol,
-) -> Result<Outcome, RunError> {
-    let grains =
-        pour(cell, material, pr.grains, pr.diameter, pr.seed, 0.05).map_err(RunError::Pour)?;
-    let params = Params::for_grains(material, pr.diameter, pr.dt_fraction);
-    let mut scene = Scene::new(
-        grains,
-        cell.walls(true),
-        cell.periodic_x(),
-        *material,
-        params,
-    );
-    let dt = params.dt;
-    let steps_per = |t: Real| ((t / dt).round() as u64).max(1);
-    let lip = cell.lip_z();
-
-    // Settling: check the criteria every record interval.
-    let check = steps_per(pr.record_interval);
-    let (mut ke, mut vmax);
-    loop {
-        scene.run_steps(check)?;
-        ke = scene.particles.kinetic_energy();
-        vmax = scene.particles.max_speed();
-        let settled = ke < pr.settle_energy && vmax < pr.settle_speed;
-        if settled || scene.time >= pr.settle_time_max {
-            break;
+impl Phase {
+    /// The phase after `t`; a transition that does not apply is a bug.
+    pub fn next(self, t: Transition) -> Phase {
+        match (self, t) {
+            (Phase::Settling, Transition::Settled(_)) => Phase::Discharging,
+            (Phase::Discharging, Transition::Finished) => Phase::Done(Outcome::Finished),
+            (Phase::Discharging, Transition::Jammed) => Phase::Done(Outcome::Jammed),
+            (Phase::Discharging, Transition::TimedOut) => Phase::Done(Outcome::TimedOut),
+            (p, t) => unreachable!("no transition {t:?} from {p:?}"),
         }
     }
-    let settle_time = scene.time;
+}
 
-    // Opened: the lid goes, t restarts at 0, grains are removed below the lip.
-    scene.set_walls(cell.walls(false));
-    scene.params.remove_below = Some(lip - pr.removal_depth);
-    let mut phase = Phase::Discharging;
-    let t0 = scene.time;
-    let count = |s: &Scene| s.particles.pos.iter().filter(|p| p.z > lip).count();
-    let mut remaining = vec![(0.0, count(&scene))];
-    let per_jam = (pr.jam_interval / pr.record_interval).round().max(1.0) as usize;
-    while phase == Phase::Discharging {
-        scene.run_steps(check)?;
-        let n = count(&scene);
-        let t = scene.time - t0;
-        remaining.push((t, n));
-        let k = remaining.len() - 1;
-        if n < pr.end_count {
-            phase = Phase::Finished;
-        } else if k % per_jam == 0
-            && remaining[k - per_jam].1 == n
-            && scene.particles.kinetic_energy() < pr.settle_energy
-        {
-            phase = Phase::Jammed;
-        } else if t >= pr.discharge_time_max {
-            phase = Phase::TimedOut;
-        }
-    }
-    Ok(Outcome {
-        phase,
-        settle_time,
-        settle_energy: ke,
-        settle_speed: vmax,
-        remaining,
-        steps: scene.steps,
-        final_hash: scene.state_hash(),
-    })
+/// What settling ended on.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settling {
+    /// Settling time (s), from the pour to the opening.
+    pub time: Real,
+    /// Kinetic energy at the opening (J).
+    pub kinetic_energy: Real,
+    /// Largest grain speed at the opening (m/s).
+    pub max_speed: Real,
+    /// When the kinetic energy first fell below the threshold (s), if it did.
+    pub energy_met_at: Option<Real>,
+    /// When the speed criterion was first met (s), if it was.
+    pub speed_met_at: Option<Real>,
+    /// Whether settling ended on the time limit rather than both criteria.
+    pub hit_time_limit: bool,
+}
+
+/// Everything a realisation produced, but its frames (those went to the recorders).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The settling values.
+    pub settling: Settling,
+    /// (t, remaining) every `record_interval` from the opening, t in seconds.
+    pub remaining: Vec<(Real, u32)>,
+    /// Steps taken in all.
+    pub steps: u64,
+    /// Grain-steps taken in all (the sum over steps of the grain count).
+    pub grain_steps: u64,
+    /// Simulated discharge time (s).
+    pub discharge_time: Real,
+    /// State hash at the end.
+    pub final_hash: String,
 }
 
 /// Why a realisation could not be run.
@@ -172,4 +183,158 @@ pub enum RunError {
     /// A step failed.
     #[error(transparent)]
     Step(#[from] StepError),
+    /// A recorder failed.
+    #[error("recording failed: {0}")]
+    Record(#[from] std::io::Error),
+}
+
+/// When to hand frames to the recorders during the discharge.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameSchedule {
+    /// Interval between frames (s).
+    pub interval: Real,
+    /// Number of frames, the first at t = 0.
+    pub count: u32,
+}
+
+/// Runs one realisation: pour, settle, open, discharge. `progress` is told the phase
+/// and the simulated time now and then (for progress bars); it does not affect the run.
+pub fn run_realisation(
+    cell: &Cell,
+    material: &Material,
+    pr: &Protocol,
+    frames: FrameSchedule,
+    recorders: &mut [&mut dyn Recorder],
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Report, RunError> {
+    let grains =
+        pour(cell, material, pr.grains, pr.diameter, pr.seed, 0.05).map_err(RunError::Pour)?;
+    let params = pr.params(material);
+    let mut scene = Scene::new(
+        grains,
+        cell.walls(true),
+        cell.periodic_x(),
+        *material,
+        params,
+    );
+    let dt = params.dt;
+    let steps_of = |t: Real| ((t / dt).round() as u64).max(1);
+    let lip = cell.lip_z();
+    let record = steps_of(pr.record_interval);
+
+    // Settling: the criteria are checked every record interval.
+    let mut phase = Phase::Settling;
+    let (mut energy_met_at, mut speed_met_at) = (None, None);
+    let settling = loop {
+        scene.run_steps(record)?;
+        let ke = scene.particles.kinetic_energy();
+        let vmax = scene.particles.max_speed();
+        if ke < pr.settle_energy && energy_met_at.is_none() {
+            energy_met_at = Some(scene.time);
+        }
+        if vmax < pr.settle_speed && speed_met_at.is_none() {
+            speed_met_at = Some(scene.time);
+        }
+        progress(phase, scene.time);
+        let both = ke < pr.settle_energy && vmax < pr.settle_speed;
+        if both || scene.time >= pr.settle_time_max {
+            break Settling {
+                time: scene.time,
+                kinetic_energy: ke,
+                max_speed: vmax,
+                energy_met_at,
+                speed_met_at,
+                hit_time_limit: !both,
+            };
+        }
+    };
+    phase = phase.next(Transition::Settled(settling.time));
+
+    // Opened: the lid goes, t restarts at 0, grains are removed below the lip.
+    scene.set_walls(cell.walls(false));
+    scene.params.remove_below = Some(lip - pr.removal_depth);
+    let open_step = scene.steps;
+    let count = |s: &Scene| s.particles.pos.iter().filter(|p| p.z > lip).count() as u32;
+    let mut remaining = vec![(0.0, count(&scene))];
+    for r in recorders.iter_mut() {
+        r.setup(cell, &scene)?;
+    }
+    let frame_steps = steps_of(frames.interval);
+    let mut frames_written = 0;
+    let emit = |scene: &Scene,
+                t: Real,
+                left: u32,
+                recorders: &mut [&mut dyn Recorder]|
+     -> std::io::Result<()> {
+        let f = Frame {
+            time: t,
+            scene,
+            remaining: left,
+            lip_z: lip,
+        };
+        for r in recorders.iter_mut() {
+            r.write(&f)?;
+        }
+        Ok(())
+    };
+    if frames.count > 0 {
+        emit(&scene, 0.0, remaining[0].1, recorders)?;
+        frames_written = 1;
+    }
+    let per_jam = ((pr.jam_interval / pr.record_interval).round() as usize).max(1);
+    let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
+    while phase == Phase::Discharging {
+        // Advance to the next record or frame step, whichever comes first.
+        let elapsed = scene.steps - open_step;
+        let next_record = (elapsed / record + 1) * record;
+        let next_frame = if frames_written < frames.count {
+            (elapsed / frame_steps + 1) * frame_steps
+        } else {
+            u64::MAX
+        };
+        let target = next_record.min(next_frame);
+        scene.run_steps(target - elapsed)?;
+        let t = time_since_open(&scene);
+        let left = count(&scene);
+        if target == next_frame {
+            emit(&scene, t, left, recorders)?;
+            frames_written += 1;
+        }
+        if target != next_record {
+            continue;
+        }
+        remaining.push((t, left));
+        progress(phase, t);
+        let k = remaining.len() - 1;
+        let transition = if (left as usize) < pr.end_count {
+            Some(Transition::Finished)
+        } else if k % per_jam == 0
+            && remaining[k - per_jam].1 == left
+            && scene.particles.kinetic_energy() < pr.settle_energy
+        {
+            Some(Transition::Jammed)
+        } else if t >= pr.discharge_time_max {
+            Some(Transition::TimedOut)
+        } else {
+            None
+        };
+        if let Some(tr) = transition {
+            phase = phase.next(tr);
+        }
+    }
+    for r in recorders.iter_mut() {
+        r.finish()?;
+    }
+    let Phase::Done(outcome) = phase else {
+        unreachable!()
+    };
+    Ok(Report {
+        outcome,
+        settling,
+        discharge_time: time_since_open(&scene),
+        remaining,
+        steps: scene.steps,
+        grain_steps: scene.grain_steps,
+        final_hash: scene.state_hash(),
+    })
 }

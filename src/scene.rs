@@ -68,6 +68,8 @@ pub struct Scene {
     pub steps: u64,
     /// Grains removed so far.
     pub removed: usize,
+    /// Grain-steps taken so far: the sum over steps of the number of grains.
+    pub grain_steps: u64,
     pub(crate) neighbours: Neighbours,
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
@@ -97,6 +99,7 @@ impl Scene {
             time: 0.0,
             steps: 0,
             removed: 0,
+            grain_steps: 0,
             wall_springs: vec![],
             wall_springs_next: vec![],
             new_slot: vec![],

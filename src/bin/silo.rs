@@ -3,7 +3,8 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use silo::geometry::{Cell, Container};
 use silo::material::Material;
-use silo::protocol::{run_realisation, Protocol};
+use silo::protocol::{run_realisation, FrameSchedule, Protocol};
+use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -26,6 +27,28 @@ enum Kind {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the realisations of a manifest's tier (resumable; parallel over --jobs).
+    Run {
+        /// The experiment manifest (experiments/*.ron).
+        manifest: PathBuf,
+        /// Tier: smoke, quick or paper (or any the manifest names).
+        #[arg(long, default_value = "quick")]
+        tier: String,
+        /// Output root; results go to OUT/<experiment>/<tier>/.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Realisations run at once (each one serial and deterministic).
+        #[arg(long, default_value_t = default_jobs())]
+        jobs: usize,
+        /// Only the realisations with index in A..B (for sharding a campaign).
+        #[arg(long, value_parser = parse_range)]
+        only: Option<std::ops::Range<usize>>,
+    },
+    /// Recompute every hash listed in the SHA256SUMS files under DIR.
+    Verify {
+        /// A tier folder, or any folder above tier folders.
+        dir: PathBuf,
+    },
     /// Pour grains into the paper's cell, settle them, open the outlet and let them
     /// drain; print how many left and how long it took.
     Drain {
@@ -59,39 +82,41 @@ enum Command {
     Fixture {
         /// Output file.
         #[arg(long, default_value = "benches/fixtures/silo_5k.bin")]
-        out: std::path::PathBuf,
+        out: PathBuf,
         /// Seed of the pour.
         #[arg(long, default_value_t = 2026)]
         seed: u64,
     },
 }
 
+fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn parse_range(s: &str) -> Result<std::ops::Range<usize>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("`{s}` is not a range A..B"))?;
+    let a: usize = a.parse().map_err(|_| format!("`{a}` is not an index"))?;
+    let b: usize = b.parse().map_err(|_| format!("`{b}` is not an index"))?;
+    if a > b {
+        return Err(format!("empty range {a}..{b}"));
+    }
+    Ok(a..b)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Fixture { out, seed } => {
-            let start = Instant::now();
-            let scene = match silo::fixture::settle_silo_5k(seed, 1.0) {
-                Ok(s) => s,
-                Err(e) => {
-                    eprintln!("silo fixture: {e}");
-                    return ExitCode::FAILURE;
-                }
-            };
-            if let Err(e) = silo::fixture::save(&scene.particles, &out) {
-                eprintln!("silo fixture: {}: {e}", out.display());
-                return ExitCode::FAILURE;
-            }
-            println!(
-                "wrote {} ({} grains settled for {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
-                out.display(),
-                scene.particles.len(),
-                scene.time,
-                scene.particles.max_speed(),
-                start.elapsed().as_secs_f64()
-            );
-            ExitCode::SUCCESS
-        }
+        Command::Run {
+            manifest,
+            tier,
+            out,
+            jobs,
+            only,
+        } => run(&manifest, &tier, out, jobs, only),
+        Command::Verify { dir } => verify(&dir),
+        Command::Fixture { out, seed } => fixture(&out, seed),
         Command::Drain {
             grains,
             seed,
@@ -106,49 +131,222 @@ fn main() -> ExitCode {
                 Kind::Silo => Container::Silo,
                 Kind::Hopper => Container::Hopper,
             };
-            let cell = match Cell::paper(container, outlet, angle) {
-                Ok(c) => c,
-                Err(e) => {
-                    eprintln!("silo drain: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let mut pr = Protocol::paper(grains, seed);
-            pr.end_count = end;
-            pr.dt_fraction = dt_fraction;
-            pr.settle_time_max = settle_max;
-            // A few hundred grains carry far less energy than 6000: scale the paper's
-            // 1 mJ threshold per grain.
-            pr.settle_energy = 1e-3 * grains as f64 / 6000.0;
-            let start = Instant::now();
-            match run_realisation(&cell, &Material::PAPER, &pr) {
-                Ok(out) => {
-                    let wall = start.elapsed().as_secs_f64();
-                    let (t_end, left_in) = *out.remaining.last().unwrap();
-                    println!(
-                        "poured {grains}, settled after {:.3} s (kinetic energy {:.3e} J, \
-                         fastest grain {:.3e} m/s)",
-                        out.settle_time, out.settle_energy, out.settle_speed
-                    );
-                    println!(
-                        "{:?}: {} of {} grains left in {:.3} s of discharge; {} steps in {:.2} s \
-                         wall time ({:.2} M grain-steps/s)",
-                        out.phase,
-                        grains - left_in,
-                        grains,
-                        t_end,
-                        out.steps,
-                        wall,
-                        out.steps as f64 * grains as f64 / wall / 1e6
-                    );
-                    println!("state hash {}", out.final_hash);
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("silo drain: {e}");
-                    ExitCode::FAILURE
+            drain(
+                grains,
+                seed,
+                outlet,
+                angle,
+                container,
+                end,
+                dt_fraction,
+                settle_max,
+            )
+        }
+    }
+}
+
+fn run(
+    manifest: &std::path::Path,
+    tier: &str,
+    out: PathBuf,
+    jobs: usize,
+    only: Option<std::ops::Range<usize>>,
+) -> ExitCode {
+    let loaded = match silo::manifest::load(manifest) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("silo run: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    // Check the tier before anything runs, and print what it reduces.
+    let plan = match loaded.plan(tier) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("silo run: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    eprintln!(
+        "{}: tier {}, {} realisations{}",
+        loaded.manifest.name,
+        tier,
+        plan.realisations.len(),
+        if plan.reductions.is_empty() {
+            String::new()
+        } else {
+            format!("; reduced from the paper: {}", plan.reductions.join("; "))
+        }
+    );
+    let opts = silo::runner::RunOptions {
+        tier: tier.to_string(),
+        out,
+        jobs,
+        only,
+        progress: true,
+    };
+    let start = Instant::now();
+    match silo::runner::run(&loaded, &opts) {
+        Ok(r) => {
+            eprintln!(
+                "{}: ran {}, {} already done, {} missing in the folder; {:.1} s",
+                r.dir.display(),
+                r.ran,
+                r.skipped,
+                r.missing.len(),
+                start.elapsed().as_secs_f64()
+            );
+            if r.finalised {
+                eprintln!("wrote {}", r.dir.join("SHA256SUMS").display());
+            } else {
+                eprintln!(
+                    "SHA256SUMS not written until every realisation is done (missing: {:?})",
+                    r.missing
+                );
+            }
+            if r.failed.is_empty() {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("failed realisations (see their records): {:?}", r.failed);
+                ExitCode::FAILURE
+            }
+        }
+        Err(e) => {
+            eprintln!("silo run: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn verify(dir: &std::path::Path) -> ExitCode {
+    let mut sums = vec![];
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join("SHA256SUMS").is_file() {
+            sums.push(d.clone());
+        }
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            let mut subs: Vec<PathBuf> = entries
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.is_dir())
+                .collect();
+            subs.sort();
+            stack.extend(subs.into_iter().rev());
+        }
+    }
+    if sums.is_empty() {
+        eprintln!("silo verify: no SHA256SUMS under {}", dir.display());
+        return ExitCode::FAILURE;
+    }
+    let mut ok = true;
+    for d in sums {
+        match silo::record::verify_sums(&d) {
+            Ok((bad, n)) if bad.is_empty() => println!("{}: {n} files OK", d.display()),
+            Ok((bad, n)) => {
+                ok = false;
+                println!("{}: {} of {n} files differ", d.display(), bad.len());
+                for b in bad {
+                    println!("  {b}");
                 }
             }
+            Err(e) => {
+                ok = false;
+                println!("{e}");
+            }
+        }
+    }
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+fn fixture(out: &std::path::Path, seed: u64) -> ExitCode {
+    let start = Instant::now();
+    let scene = match silo::fixture::settle_silo_5k(seed, 1.0) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("silo fixture: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if let Err(e) = silo::fixture::save(&scene.particles, out) {
+        eprintln!("silo fixture: {}: {e}", out.display());
+        return ExitCode::FAILURE;
+    }
+    println!(
+        "wrote {} ({} grains settled for {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
+        out.display(),
+        scene.particles.len(),
+        scene.time,
+        scene.particles.max_speed(),
+        start.elapsed().as_secs_f64()
+    );
+    ExitCode::SUCCESS
+}
+
+#[allow(clippy::too_many_arguments)]
+fn drain(
+    grains: usize,
+    seed: u64,
+    outlet: f64,
+    angle: f64,
+    container: Container,
+    end: usize,
+    dt_fraction: f64,
+    settle_max: f64,
+) -> ExitCode {
+    let cell = match Cell::paper(container, outlet, angle) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("silo drain: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mut pr = Protocol::paper(grains, seed);
+    pr.end_count = end;
+    pr.dt_fraction = dt_fraction;
+    pr.settle_time_max = settle_max;
+    // A few hundred grains carry far less energy than 6000: scale the paper's 1 mJ
+    // threshold per grain.
+    pr.settle_energy = 1e-3 * grains as f64 / 6000.0;
+    let start = Instant::now();
+    let frames = FrameSchedule {
+        interval: 0.01,
+        count: 0,
+    };
+    match run_realisation(
+        &cell,
+        &Material::PAPER,
+        &pr,
+        frames,
+        &mut [],
+        &mut |_, _| {},
+    ) {
+        Ok(out) => {
+            let wall = start.elapsed().as_secs_f64();
+            let (t_end, left_in) = *out.remaining.last().expect("one count at least");
+            let s = out.settling;
+            println!(
+                "poured {grains}, settled after {:.3} s (kinetic energy {:.3e} J, fastest grain {:.3e} m/s)",
+                s.time, s.kinetic_energy, s.max_speed
+            );
+            println!(
+                "{:?}: {} of {grains} grains left in {t_end:.3} s of discharge; {} steps in {wall:.2} s wall time \
+                 ({:.2} M grain-steps/s)",
+                out.outcome,
+                grains - left_in as usize,
+                out.steps,
+                out.grain_steps as f64 / wall / 1e6
+            );
+            println!("state hash {}", out.final_hash);
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("silo drain: {e}");
+            ExitCode::FAILURE
         }
     }
 }

@@ -1,0 +1,3 @@
+//! Measurements on recorded runs (SPEC §7).
+
+pub mod rate;

@@ -1,0 +1,97 @@
+//! The discharge rate W of one realisation: the least-squares slope of the discharged
+//! volume V(t) over its steady part.
+
+use crate::math::Real;
+use serde::{Deserialize, Serialize};
+
+/// A fitted rate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RateFit {
+    /// W (m³/s).
+    pub rate: Real,
+    /// First time of the window (s).
+    pub t_start: Real,
+    /// Last time of the window (s).
+    pub t_end: Real,
+    /// Points in the window.
+    pub points: u32,
+}
+
+/// Least-squares slope of V(t) = (n₀ − n(t))·`grain_volume`, using the points whose
+/// discharged volume lies between `lo` and `hi` (fractions, SPEC §7: 0.2 and 0.8) of
+/// the volume that leaves before the end count, (n₀ − `end_count`)·`grain_volume`.
+/// `remaining` is (t, n(t)) with n₀ = n(0). None with fewer than 3 points.
+///
+/// ```
+/// # use silo::analysis::rate::fit_rate;
+/// // 100 grains leave at 50 grains/s; each has volume 1e-9 m³.
+/// let n: Vec<(f64, u32)> = (0..=200).map(|k| (0.01 * k as f64, 100 - (k / 2).min(100) as u32)).collect();
+/// let fit = fit_rate(&n, 1e-9, 0, 0.2, 0.8).unwrap();
+/// assert!((fit.rate - 5e-8).abs() < 1e-10);
+/// ```
+pub fn fit_rate(
+    remaining: &[(Real, u32)],
+    grain_volume: Real,
+    end_count: u32,
+    lo: Real,
+    hi: Real,
+) -> Option<RateFit> {
+    let n0 = remaining.first()?.1;
+    let total = n0.saturating_sub(end_count) as Real * grain_volume;
+    let window: Vec<(Real, Real)> = remaining
+        .iter()
+        .map(|&(t, n)| (t, n0.saturating_sub(n) as Real * grain_volume))
+        .filter(|&(_, v)| v >= lo * total && v <= hi * total)
+        .collect();
+    if window.len() < 3 {
+        return None;
+    }
+    let k = window.len() as Real;
+    let tm = window.iter().map(|p| p.0).sum::<Real>() / k;
+    let vm = window.iter().map(|p| p.1).sum::<Real>() / k;
+    let (mut stt, mut stv) = (0.0, 0.0);
+    for &(t, v) in &window {
+        stt += (t - tm) * (t - tm);
+        stv += (t - tm) * (v - vm);
+    }
+    if stt <= 0.0 {
+        return None;
+    }
+    Some(RateFit {
+        rate: stv / stt,
+        t_start: window[0].0,
+        t_end: window[window.len() - 1].0,
+        points: window.len() as u32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn recovers_a_known_slope_through_noise() {
+        // n(t) = 6000 − 600 t grains, with ±2 grains of seeded noise, sampled every
+        // 0.01 s: the fit over 20–80% recovers 600 grains/s within 1%.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let vg = 5.236e-10;
+        let n: Vec<(Real, u32)> = (0..=1000)
+            .map(|k| {
+                let t = 0.01 * k as Real;
+                let ideal = (6000.0 - 600.0 * t).max(900.0);
+                let noisy = if k == 0 {
+                    6000.0
+                } else {
+                    ideal + rng.gen_range(-2.0..2.0)
+                };
+                (t, noisy.round() as u32)
+            })
+            .collect();
+        let fit = fit_rate(&n, vg, 1000, 0.2, 0.8).unwrap();
+        let expected = 600.0 * vg;
+        assert!((fit.rate - expected).abs() < 0.01 * expected, "{fit:?}");
+        assert!(fit.t_start > 1.6 && fit.t_end < 6.8, "{fit:?}");
+    }
+}

@@ -1,0 +1,736 @@
+//! Experiment manifests: the RON schema, versioned, validated into clear errors, and
+//! expanded into the list of realisations of a tier.
+//!
+//! A manifest describes one experiment of the paper at its full size (the `paper`
+//! values) and names its tiers; a tier may reduce realisations, angles, outlets or the
+//! scene, and [`Plan::reductions`] lists every value a tier changed, for the report.
+//! Lengths are in grain diameters d (fields ending in `_d`), angles in degrees, times
+//! in seconds, energies in joules.
+
+use crate::geometry::{Cell, Container};
+use crate::material::Material;
+use crate::math::Real;
+use crate::protocol::Protocol;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The manifest version this engine reads.
+pub const VERSION: u32 = 1;
+
+/// An experiment manifest (`experiments/*.ron`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Experiment")]
+pub struct Manifest {
+    /// Schema version; must be [`VERSION`].
+    pub version: u32,
+    /// Experiment name: the output folder's name.
+    pub name: String,
+    /// What the experiment is, in words (which figure of the paper).
+    pub description: String,
+    /// Master seed; each realisation's seed is derived from it.
+    pub seed: u64,
+    /// Grain diameter d (m).
+    pub grain_diameter: Real,
+    /// Material of grains and walls.
+    pub material: Material,
+    /// Cell sizes.
+    pub cell: CellSpec,
+    /// Protocol values (SPEC §6).
+    pub protocol: ProtocolSpec,
+    /// The systems: containers, outlet widths, angles, realisations.
+    pub systems: Vec<SystemSpec>,
+    /// Frames recorded during the discharge.
+    pub frames: FrameSpec,
+    /// Named tiers; `paper` must have no overrides.
+    pub tiers: BTreeMap<String, Tier>,
+}
+
+/// Sizes of the cell, in grain diameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellSpec {
+    /// Width in x (d): periodic length of the silo, distance between hopper walls.
+    pub width_d: Real,
+    /// Gap between the plates (d).
+    pub gap_d: Real,
+    /// Horizontal run τ of the bevel (d).
+    pub bevel_run_d: Real,
+}
+
+/// Protocol values of SPEC §6.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolSpec {
+    /// Grains poured N.
+    pub grains: i64,
+    /// Time step as a fraction of the Rayleigh time.
+    pub dt_fraction: Real,
+    /// Neighbour skin (d).
+    pub skin_d: Real,
+    /// Overlap guard (d).
+    pub max_overlap_d: Real,
+    /// Kinetic-energy threshold of settling and jamming (J).
+    pub kinetic_energy: Real,
+    /// Largest grain speed allowed when settled (m/s).
+    pub settle_speed: Real,
+    /// Settling ends after this long at most (s).
+    pub settle_time_max: Real,
+    /// Interval of the remaining count N(t) (s).
+    pub record_interval: Real,
+    /// Interval of the jam check (s).
+    pub jam_interval: Real,
+    /// Finished when fewer grains than this remain.
+    pub end_count: i64,
+    /// The discharge stops (timed out) after this long (s).
+    pub discharge_time_max: Real,
+    /// Grains are removed this far below the lip (d).
+    pub removal_depth_d: Real,
+}
+
+/// One container with its outlets and angles; every (outlet, angle) is a system.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SystemSpec {
+    /// `silo` or `hopper`.
+    pub container: Container,
+    /// Outlet widths D (d).
+    pub outlets_d: Vec<Real>,
+    /// Bevel or hopper angles α (degrees).
+    pub angles_deg: Vec<Real>,
+    /// Realisations per system.
+    pub realisations: i64,
+}
+
+/// What is recorded during the discharge.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FrameSpec {
+    /// Interval between frames (s).
+    pub interval: Real,
+    /// Frames recorded from the opening.
+    pub count: i64,
+    /// Frames discarded at the start of the velocity profiles.
+    pub skip: i64,
+    /// The first this many replicas of each system accumulate velocity profiles.
+    pub profile_realisations: i64,
+    /// The first this many replicas of each system write an MCAP trajectory.
+    pub mcap_realisations: i64,
+}
+
+/// A tier: overrides of the paper values. Every field is optional.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tier {
+    /// What the tier is for.
+    #[serde(default)]
+    pub description: String,
+    /// At most this many realisations per system.
+    #[serde(default)]
+    pub realisations: Option<i64>,
+    /// Only these outlet widths (d), a subset of the systems'.
+    #[serde(default)]
+    pub outlets_d: Option<Vec<Real>>,
+    /// Only these angles (degrees), a subset of the systems'.
+    #[serde(default)]
+    pub angles_deg: Option<Vec<Real>>,
+    /// Grains poured.
+    #[serde(default)]
+    pub grains: Option<i64>,
+    /// End count.
+    #[serde(default)]
+    pub end_count: Option<i64>,
+    /// Cell width (d).
+    #[serde(default)]
+    pub width_d: Option<Real>,
+    /// Kinetic-energy threshold (J).
+    #[serde(default)]
+    pub kinetic_energy: Option<Real>,
+    /// Longest settling (s).
+    #[serde(default)]
+    pub settle_time_max: Option<Real>,
+    /// Longest discharge (s).
+    #[serde(default)]
+    pub discharge_time_max: Option<Real>,
+    /// Frames recorded.
+    #[serde(default)]
+    pub frames: Option<i64>,
+    /// Frames skipped at the start of the profiles.
+    #[serde(default)]
+    pub frames_skip: Option<i64>,
+    /// Replicas per system with profiles.
+    #[serde(default)]
+    pub profile_realisations: Option<i64>,
+    /// Replicas per system with MCAP files.
+    #[serde(default)]
+    pub mcap_realisations: Option<i64>,
+}
+
+/// A manifest that cannot be used; the message names the file, the place and the
+/// allowed range.
+#[derive(Debug, thiserror::Error)]
+pub enum ManifestError {
+    /// The file could not be read.
+    #[error("{file}: cannot read: {source}")]
+    Io {
+        /// The manifest's path.
+        file: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// RON syntax error, unknown or missing field, wrong type.
+    #[error("{file}:{line}:{col}: {message}")]
+    Parse {
+        /// The manifest's path.
+        file: PathBuf,
+        /// Line (1-based).
+        line: usize,
+        /// Column (1-based).
+        col: usize,
+        /// RON's message.
+        message: String,
+    },
+    /// A value outside its allowed range.
+    #[error("{file}: {field} = {value} is out of range: {range}")]
+    Value {
+        /// The manifest's path.
+        file: PathBuf,
+        /// The field, as a path (`systems[0].outlets_d[1]`).
+        field: String,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        range: String,
+    },
+    /// The tier asked for does not exist.
+    #[error("{file}: tier `{tier}` does not exist; the manifest has: {available}")]
+    NoTier {
+        /// The manifest's path.
+        file: PathBuf,
+        /// The tier asked for.
+        tier: String,
+        /// The tiers it has.
+        available: String,
+    },
+}
+
+/// One realisation of a tier, fully specified.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RealisationSpec {
+    /// Index in the tier's list (what `--only` selects).
+    pub index: usize,
+    /// Silo or hopper.
+    pub container: Container,
+    /// Outlet width D (d).
+    pub outlet_d: Real,
+    /// Angle α (degrees).
+    pub angle_deg: Real,
+    /// Replica number within the system.
+    pub replica: u32,
+    /// The cell.
+    pub cell: Cell,
+    /// The protocol, with its derived seed.
+    pub protocol: Protocol,
+    /// Whether to accumulate velocity profiles.
+    pub profiles: bool,
+    /// Whether to write an MCAP trajectory.
+    pub mcap: bool,
+}
+
+impl RealisationSpec {
+    /// A file-name stem naming the realisation, e.g. `silo-D5.5-a45-r003`.
+    pub fn stem(&self) -> String {
+        let c = match self.container {
+            Container::Silo => "silo",
+            Container::Hopper => "hopper",
+        };
+        format!(
+            "{c}-D{}-a{}-r{:03}",
+            self.outlet_d, self.angle_deg, self.replica
+        )
+    }
+}
+
+/// A tier expanded: what to run and how it differs from the paper.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// The tier's name.
+    pub tier: String,
+    /// Every realisation, in index order.
+    pub realisations: Vec<RealisationSpec>,
+    /// "field: paper value → tier value" for every value the tier changed.
+    pub reductions: Vec<String>,
+    /// Frames recorded during the discharge, interval and skip.
+    pub frames: FrameSpec,
+    /// SHA-256 of the manifest file's bytes.
+    pub manifest_sha256: String,
+}
+
+/// A manifest with the path and bytes it was read from.
+#[derive(Clone, Debug)]
+pub struct Loaded {
+    /// The parsed, validated manifest.
+    pub manifest: Manifest,
+    /// Its path.
+    pub path: PathBuf,
+    /// SHA-256 of its bytes.
+    pub sha256: String,
+}
+
+/// Reads, parses and validates a manifest.
+pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
+    let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    let manifest = parse(&text, path)?;
+    Ok(Loaded {
+        manifest,
+        path: path.to_path_buf(),
+        sha256: crate::scene::hex(&Sha256::digest(text.as_bytes())),
+    })
+}
+
+/// Parses and validates manifest text; `path` names it in errors.
+pub fn parse(text: &str, path: &Path) -> Result<Manifest, ManifestError> {
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let m: Manifest = options.from_str(text).map_err(|e| ManifestError::Parse {
+        file: path.to_path_buf(),
+        line: e.position.line,
+        col: e.position.col,
+        message: e.code.to_string(),
+    })?;
+    validate(&m, path)?;
+    Ok(m)
+}
+
+fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
+    let bad = |field: &str, value: &dyn std::fmt::Display, range: &str| {
+        Err(ManifestError::Value {
+            file: path.to_path_buf(),
+            field: field.to_string(),
+            value: value.to_string(),
+            range: range.to_string(),
+        })
+    };
+    let pos = |x: Real| x > 0.0 && x.is_finite();
+    if m.version != VERSION {
+        return bad(
+            "version",
+            &m.version,
+            &format!("this engine reads version {VERSION}"),
+        );
+    }
+    if m.name.is_empty()
+        || !m
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    {
+        return bad(
+            "name",
+            &format!("{:?}", m.name),
+            "letters, digits, '_' and '-', not empty",
+        );
+    }
+    if !pos(m.grain_diameter) {
+        return bad("grain_diameter", &m.grain_diameter, "> 0 m");
+    }
+    if let Err(e) = m.material.validate() {
+        let (field, range) = e.split_once(" must be ").unwrap_or(("material", &e));
+        let value = match field {
+            "density" => m.material.density,
+            "young" => m.material.young,
+            "poisson" => m.material.poisson,
+            "restitution" => m.material.restitution,
+            _ => m.material.friction,
+        };
+        return bad(&format!("material.{field}"), &value, range);
+    }
+    let c = &m.cell;
+    if !(c.gap_d > 1.0 && c.gap_d.is_finite()) {
+        return bad(
+            "cell.gap_d",
+            &c.gap_d,
+            "> 1 (the gap must be wider than a grain)",
+        );
+    }
+    if !(c.bevel_run_d >= 0.0 && c.bevel_run_d.is_finite()) {
+        return bad("cell.bevel_run_d", &c.bevel_run_d, ">= 0");
+    }
+    let p = &m.protocol;
+    let counts = [
+        ("protocol.grains", p.grains, 1),
+        ("protocol.end_count", p.end_count, 0),
+        ("frames.count", m.frames.count, 0),
+        ("frames.skip", m.frames.skip, 0),
+        (
+            "frames.profile_realisations",
+            m.frames.profile_realisations,
+            0,
+        ),
+        ("frames.mcap_realisations", m.frames.mcap_realisations, 0),
+    ];
+    for (field, v, min) in counts {
+        if v < min || v > u32::MAX as i64 {
+            return bad(field, &v, &format!("an integer in [{min}, {}]", u32::MAX));
+        }
+    }
+    if !(pos(p.dt_fraction) && p.dt_fraction <= 1.0) {
+        return bad(
+            "protocol.dt_fraction",
+            &p.dt_fraction,
+            "(0, 1] Rayleigh times",
+        );
+    }
+    for (f, v) in [
+        ("protocol.skin_d", p.skin_d),
+        ("protocol.max_overlap_d", p.max_overlap_d),
+        ("protocol.kinetic_energy", p.kinetic_energy),
+        ("protocol.settle_speed", p.settle_speed),
+        ("protocol.settle_time_max", p.settle_time_max),
+        ("protocol.record_interval", p.record_interval),
+        ("protocol.jam_interval", p.jam_interval),
+        ("protocol.discharge_time_max", p.discharge_time_max),
+        ("protocol.removal_depth_d", p.removal_depth_d),
+        ("frames.interval", m.frames.interval),
+    ] {
+        if !pos(v) {
+            return bad(f, &v, "> 0");
+        }
+    }
+    if p.end_count >= p.grains {
+        return bad(
+            "protocol.end_count",
+            &p.end_count,
+            &format!("< protocol.grains = {}", p.grains),
+        );
+    }
+    if m.systems.is_empty() {
+        return bad("systems", &"[]", "at least one system");
+    }
+    for (k, s) in m.systems.iter().enumerate() {
+        if s.realisations < 1 || s.realisations > u32::MAX as i64 {
+            return bad(
+                &format!("systems[{k}].realisations"),
+                &s.realisations,
+                &format!("an integer in [1, {}]", u32::MAX),
+            );
+        }
+        if s.outlets_d.is_empty() || s.angles_deg.is_empty() {
+            return bad(
+                &format!("systems[{k}]"),
+                &"no outlets or no angles",
+                "at least one of each",
+            );
+        }
+        for (j, &d) in s.outlets_d.iter().enumerate() {
+            if !(d > 1.0 && d.is_finite()) {
+                return bad(&format!("systems[{k}].outlets_d[{j}]"), &d, "> 1 (D > d)");
+            }
+            let min_w = d + 2.0 * c.bevel_run_d + 4.0;
+            for (f, w) in [("cell.width_d", c.width_d)].into_iter().chain(
+                m.tiers
+                    .iter()
+                    .filter_map(|(n, t)| t.width_d.map(|w| (n.as_str(), w))),
+            ) {
+                if !(w >= min_w && w.is_finite()) {
+                    let field = if f == "cell.width_d" {
+                        f.to_string()
+                    } else {
+                        format!("tiers.{f}.width_d")
+                    };
+                    return bad(&field, &w, &format!(">= D + 2τ + 4 = {min_w} for D = {d}"));
+                }
+            }
+        }
+        for (j, &a) in s.angles_deg.iter().enumerate() {
+            if !(0.0..90.0).contains(&a) {
+                return bad(
+                    &format!("systems[{k}].angles_deg[{j}]"),
+                    &a,
+                    "[0, 90) degrees",
+                );
+            }
+        }
+    }
+    if m.frames.skip > m.frames.count {
+        return bad(
+            "frames.skip",
+            &m.frames.skip,
+            &format!("<= frames.count = {}", m.frames.count),
+        );
+    }
+    match m.tiers.get("paper") {
+        None => {
+            return bad(
+                "tiers",
+                &"no `paper` tier",
+                "a `paper` tier (the paper's counts) must exist",
+            )
+        }
+        Some(t)
+            if *t
+                != Tier {
+                    description: t.description.clone(),
+                    ..Tier::default()
+                } =>
+        {
+            return bad(
+                "tiers.paper",
+                &"overrides",
+                "the paper tier overrides nothing",
+            );
+        }
+        _ => {}
+    }
+    for (name, t) in &m.tiers {
+        let f = |x: &str| format!("tiers.{name}.{x}");
+        for (x, v, min) in [
+            ("realisations", t.realisations, 1),
+            ("grains", t.grains, 1),
+            ("end_count", t.end_count, 0),
+            ("frames", t.frames, 0),
+            ("frames_skip", t.frames_skip, 0),
+            ("profile_realisations", t.profile_realisations, 0),
+            ("mcap_realisations", t.mcap_realisations, 0),
+        ] {
+            if let Some(v) = v {
+                if v < min || v > u32::MAX as i64 {
+                    return bad(&f(x), &v, &format!("an integer in [{min}, {}]", u32::MAX));
+                }
+            }
+        }
+        let grains = t.grains.unwrap_or(p.grains);
+        let end = t.end_count.unwrap_or(p.end_count);
+        if end >= grains {
+            return bad(&f("end_count"), &end, &format!("< grains = {grains}"));
+        }
+        for (x, v) in [
+            ("kinetic_energy", t.kinetic_energy),
+            ("settle_time_max", t.settle_time_max),
+            ("discharge_time_max", t.discharge_time_max),
+        ] {
+            if let Some(v) = v {
+                if !pos(v) {
+                    return bad(&f(x), &v, "> 0");
+                }
+            }
+        }
+        let all_outlets: Vec<Real> = m.systems.iter().flat_map(|s| s.outlets_d.clone()).collect();
+        let all_angles: Vec<Real> = m
+            .systems
+            .iter()
+            .flat_map(|s| s.angles_deg.clone())
+            .collect();
+        for (x, sub, all) in [
+            ("outlets_d", &t.outlets_d, &all_outlets),
+            ("angles_deg", &t.angles_deg, &all_angles),
+        ] {
+            if let Some(sub) = sub {
+                for (j, v) in sub.iter().enumerate() {
+                    if !all.contains(v) {
+                        return bad(
+                            &format!("tiers.{name}.{x}[{j}]"),
+                            v,
+                            "one of the systems' values",
+                        );
+                    }
+                }
+            }
+        }
+        let count = t.frames.unwrap_or(m.frames.count);
+        let skip = t.frames_skip.unwrap_or(m.frames.skip);
+        if skip > count {
+            return bad(&f("frames_skip"), &skip, &format!("<= frames = {count}"));
+        }
+    }
+    Ok(())
+}
+
+/// The seed of one realisation: the first 8 bytes (little-endian) of
+/// SHA-256("silo-seed-v1" ‖ seed ‖ container ‖ D ‖ α ‖ replica), all little-endian.
+/// It depends on the system and replica, never on the tier or the index, so a
+/// realisation of a smaller tier is the same realisation as in the paper tier when
+/// its scene is the same.
+pub fn realisation_seed(
+    seed: u64,
+    container: Container,
+    outlet_d: Real,
+    angle_deg: Real,
+    replica: u32,
+) -> u64 {
+    let mut h = Sha256::new();
+    h.update(b"silo-seed-v1");
+    h.update(seed.to_le_bytes());
+    h.update([container as u8]);
+    h.update(outlet_d.to_le_bytes());
+    h.update(angle_deg.to_le_bytes());
+    h.update(replica.to_le_bytes());
+    u64::from_le_bytes(h.finalize()[..8].try_into().unwrap())
+}
+
+impl Loaded {
+    /// Expands tier `tier` into its realisations, in index order: systems in manifest
+    /// order, then outlets, then angles, then replicas.
+    pub fn plan(&self, tier: &str) -> Result<Plan, ManifestError> {
+        let m = &self.manifest;
+        let t = m.tiers.get(tier).ok_or_else(|| ManifestError::NoTier {
+            file: self.path.clone(),
+            tier: tier.to_string(),
+            available: m.tiers.keys().cloned().collect::<Vec<_>>().join(", "),
+        })?;
+        let p = &m.protocol;
+        let d = m.grain_diameter;
+        let mut reductions = vec![];
+        let mut note = |field: &str, paper: String, tier: String| {
+            if paper != tier {
+                reductions.push(format!("{field}: {paper} → {tier}"));
+            }
+        };
+        let grains = t.grains.unwrap_or(p.grains);
+        note("grains poured", p.grains.to_string(), grains.to_string());
+        let end = t.end_count.unwrap_or(p.end_count);
+        note("end count", p.end_count.to_string(), end.to_string());
+        let width = t.width_d.unwrap_or(m.cell.width_d);
+        note(
+            "cell width (d)",
+            m.cell.width_d.to_string(),
+            width.to_string(),
+        );
+        let ke = t.kinetic_energy.unwrap_or(p.kinetic_energy);
+        note(
+            "kinetic-energy threshold (J)",
+            p.kinetic_energy.to_string(),
+            ke.to_string(),
+        );
+        let settle_max = t.settle_time_max.unwrap_or(p.settle_time_max);
+        note(
+            "longest settling (s)",
+            p.settle_time_max.to_string(),
+            settle_max.to_string(),
+        );
+        let dis_max = t.discharge_time_max.unwrap_or(p.discharge_time_max);
+        note(
+            "longest discharge (s)",
+            p.discharge_time_max.to_string(),
+            dis_max.to_string(),
+        );
+        let mut frames = m.frames.clone();
+        frames.count = t.frames.unwrap_or(frames.count);
+        note(
+            "frames",
+            m.frames.count.to_string(),
+            frames.count.to_string(),
+        );
+        frames.skip = t.frames_skip.unwrap_or(frames.skip);
+        note(
+            "frames skipped",
+            m.frames.skip.to_string(),
+            frames.skip.to_string(),
+        );
+        frames.profile_realisations = t
+            .profile_realisations
+            .unwrap_or(frames.profile_realisations);
+        note(
+            "realisations with profiles",
+            m.frames.profile_realisations.to_string(),
+            frames.profile_realisations.to_string(),
+        );
+        frames.mcap_realisations = t.mcap_realisations.unwrap_or(frames.mcap_realisations);
+
+        let mut realisations = vec![];
+        for (k, s) in m.systems.iter().enumerate() {
+            let keep =
+                |v: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|sub| sub.contains(v));
+            let outlets: Vec<Real> = s
+                .outlets_d
+                .iter()
+                .copied()
+                .filter(|v| keep(v, &t.outlets_d))
+                .collect();
+            let angles: Vec<Real> = s
+                .angles_deg
+                .iter()
+                .copied()
+                .filter(|v| keep(v, &t.angles_deg))
+                .collect();
+            let reps = t
+                .realisations
+                .map_or(s.realisations, |r| r.min(s.realisations)) as u32;
+            let fmt = |v: &[Real]| format!("{v:?}");
+            note(
+                &format!("systems[{k}] outlets (d)"),
+                fmt(&s.outlets_d),
+                fmt(&outlets),
+            );
+            note(
+                &format!("systems[{k}] angles (°)"),
+                fmt(&s.angles_deg),
+                fmt(&angles),
+            );
+            note(
+                &format!("systems[{k}] realisations per system"),
+                s.realisations.to_string(),
+                reps.to_string(),
+            );
+            for &outlet in &outlets {
+                for &angle in &angles {
+                    let cell = Cell::new(
+                        s.container,
+                        width * d,
+                        m.cell.gap_d * d,
+                        outlet * d,
+                        angle,
+                        m.cell.bevel_run_d * d,
+                        d,
+                    )
+                    .map_err(|e| ManifestError::Value {
+                        file: self.path.clone(),
+                        field: format!("systems[{k}]"),
+                        value: format!("D = {outlet}, α = {angle}"),
+                        range: e.to_string(),
+                    })?;
+                    for replica in 0..reps {
+                        let protocol = Protocol {
+                            grains: grains as usize,
+                            diameter: d,
+                            seed: realisation_seed(m.seed, s.container, outlet, angle, replica),
+                            dt_fraction: p.dt_fraction,
+                            skin: p.skin_d * d,
+                            max_overlap: p.max_overlap_d * d,
+                            settle_energy: ke,
+                            settle_speed: p.settle_speed,
+                            settle_time_max: settle_max,
+                            record_interval: p.record_interval,
+                            jam_interval: p.jam_interval,
+                            end_count: end as usize,
+                            discharge_time_max: dis_max,
+                            removal_depth: p.removal_depth_d * d,
+                        };
+                        realisations.push(RealisationSpec {
+                            index: realisations.len(),
+                            container: s.container,
+                            outlet_d: outlet,
+                            angle_deg: angle,
+                            replica,
+                            cell: cell.clone(),
+                            protocol,
+                            profiles: (replica as i64) < frames.profile_realisations,
+                            mcap: (replica as i64) < frames.mcap_realisations,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(Plan {
+            tier: tier.to_string(),
+            realisations,
+            reductions,
+            frames,
+            manifest_sha256: self.sha256.clone(),
+        })
+    }
+}

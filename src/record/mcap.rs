@@ -1,0 +1,289 @@
+//! MCAP trajectories that open in Foxglove: grains as `foxglove.SceneUpdate` spheres
+//! coloured by speed, the walls, and the remaining count on its own channel.
+//!
+//! Byte-stable: JSON written by hand with fixed decimals, a fixed `library` string,
+//! single-threaded zstd chunks, and log times derived from the simulated time, so the
+//! same realisation always writes the same file.
+
+use super::{Frame, Recorder};
+use crate::geometry::{Cell, Container};
+use crate::math::{Real, Vec3};
+use crate::scene::Scene;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::{self, BufWriter};
+use std::path::{Path, PathBuf};
+
+/// The `library` string written into every file's header.
+pub const LIBRARY: &str = "silo-mcap-v1";
+
+/// Channels of the file.
+pub const GRAINS_TOPIC: &str = "/grains";
+/// Walls, published once at t = 0.
+pub const WALLS_TOPIC: &str = "/walls";
+/// The remaining count, every frame.
+pub const REMAINING_TOPIC: &str = "/remaining";
+
+/// Speed (m/s) at the top of the colour scale.
+pub const SPEED_SCALE: Real = 0.5;
+
+const SCENE_UPDATE_SCHEMA: &str = r##"{"title":"foxglove.SceneUpdate","type":"object","properties":{"deletions":{"type":"array","items":{"type":"object"}},"entities":{"type":"array","items":{"$ref":"#/$defs/SceneEntity"}}},"$defs":{"Time":{"type":"object","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}},"Vector3":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"}}},"Quaternion":{"type":"object","properties":{"x":{"type":"number"},"y":{"type":"number"},"z":{"type":"number"},"w":{"type":"number"}}},"Pose":{"type":"object","properties":{"position":{"$ref":"#/$defs/Vector3"},"orientation":{"$ref":"#/$defs/Quaternion"}}},"Color":{"type":"object","properties":{"r":{"type":"number"},"g":{"type":"number"},"b":{"type":"number"},"a":{"type":"number"}}},"SpherePrimitive":{"type":"object","properties":{"pose":{"$ref":"#/$defs/Pose"},"size":{"$ref":"#/$defs/Vector3"},"color":{"$ref":"#/$defs/Color"}}},"CubePrimitive":{"type":"object","properties":{"pose":{"$ref":"#/$defs/Pose"},"size":{"$ref":"#/$defs/Vector3"},"color":{"$ref":"#/$defs/Color"}}},"LinePrimitive":{"type":"object","properties":{"type":{"type":"integer"},"pose":{"$ref":"#/$defs/Pose"},"thickness":{"type":"number"},"scale_invariant":{"type":"boolean"},"points":{"type":"array","items":{"$ref":"#/$defs/Vector3"}},"color":{"$ref":"#/$defs/Color"},"colors":{"type":"array"},"indices":{"type":"array"}}},"SceneEntity":{"type":"object","properties":{"timestamp":{"$ref":"#/$defs/Time"},"frame_id":{"type":"string"},"id":{"type":"string"},"lifetime":{"$ref":"#/$defs/Time"},"frame_locked":{"type":"boolean"},"metadata":{"type":"array"},"arrows":{"type":"array"},"cubes":{"type":"array","items":{"$ref":"#/$defs/CubePrimitive"}},"spheres":{"type":"array","items":{"$ref":"#/$defs/SpherePrimitive"}},"cylinders":{"type":"array"},"lines":{"type":"array","items":{"$ref":"#/$defs/LinePrimitive"}},"triangles":{"type":"array"},"texts":{"type":"array"},"models":{"type":"array"}}}}}"##;
+
+const REMAINING_SCHEMA: &str = r#"{"title":"silo.Remaining","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"t":{"type":"number","description":"time since the opening (s)"},"remaining":{"type":"integer","description":"grains above the lip"}}}"#;
+
+/// Writes one realisation's trajectory to an MCAP file.
+pub struct McapRecorder {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<std::fs::File>>>,
+    grains: u16,
+    walls: u16,
+    remaining: u16,
+    seq: u32,
+    buf: String,
+    /// Frames written.
+    pub frames: u32,
+}
+
+fn mcap_err(e: mcap::McapError) -> io::Error {
+    io::Error::other(e)
+}
+
+fn time_ns(t: Real) -> u64 {
+    (t * 1e9).round() as u64
+}
+
+fn stamp(out: &mut String, ns: u64) {
+    let _ = write!(
+        out,
+        r#"{{"sec":{},"nsec":{}}}"#,
+        ns / 1_000_000_000,
+        ns % 1_000_000_000
+    );
+}
+
+fn vec3(out: &mut String, v: Vec3) {
+    let _ = write!(out, r#"{{"x":{:.6},"y":{:.6},"z":{:.6}}}"#, v.x, v.y, v.z);
+}
+
+const IDENTITY: &str = r#"{"x":0,"y":0,"z":0,"w":1}"#;
+
+/// A viridis-like ramp: dark blue at rest, green, yellow at `SPEED_SCALE` and above.
+pub fn speed_colour(speed: Real) -> [Real; 3] {
+    const STOPS: [[Real; 3]; 5] = [
+        [0.267, 0.005, 0.329],
+        [0.230, 0.322, 0.546],
+        [0.128, 0.567, 0.551],
+        [0.369, 0.789, 0.383],
+        [0.993, 0.906, 0.144],
+    ];
+    let u = (speed / SPEED_SCALE).clamp(0.0, 1.0) * 4.0;
+    let k = (u.floor() as usize).min(3);
+    let f = u - k as Real;
+    let (a, b) = (STOPS[k], STOPS[k + 1]);
+    [
+        a[0] + f * (b[0] - a[0]),
+        a[1] + f * (b[1] - a[1]),
+        a[2] + f * (b[2] - a[2]),
+    ]
+}
+
+fn entity_open(out: &mut String, ns: u64, id: &str) {
+    out.push_str(r#"{"deletions":[],"entities":[{"timestamp":"#);
+    stamp(out, ns);
+    let _ = write!(
+        out,
+        r#","frame_id":"silo","id":"{id}","lifetime":{{"sec":0,"nsec":0}},"frame_locked":false,"metadata":[],"arrows":[],"cylinders":[],"triangles":[],"texts":[],"models":[]"#
+    );
+}
+
+impl McapRecorder {
+    /// A recorder that will write `path` (through a temporary file renamed at finish).
+    pub fn new(path: &Path) -> McapRecorder {
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("out.mcap");
+        McapRecorder {
+            path: path.to_path_buf(),
+            tmp: path.with_file_name(format!(".{name}.{}.tmp", std::process::id())),
+            writer: None,
+            grains: 0,
+            walls: 0,
+            remaining: 0,
+            seq: 0,
+            buf: String::new(),
+            frames: 0,
+        }
+    }
+
+    fn send(&mut self, channel: u16, ns: u64) -> io::Result<()> {
+        let w = self.writer.as_mut().expect("setup first");
+        self.seq += 1;
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: self.seq,
+            log_time: ns,
+            publish_time: ns,
+        };
+        w.write_to_known_channel(&header, self.buf.as_bytes())
+            .map_err(mcap_err)
+    }
+
+    fn walls_message(&mut self, cell: &Cell) {
+        let out = &mut self.buf;
+        out.clear();
+        entity_open(out, 0, "walls");
+        let w = cell.width;
+        let (half_d, tau, zeta) = (0.5 * cell.outlet, cell.bevel_run, cell.depth());
+        let height = 0.25 * w.max(0.06);
+        // The plates, as thin translucent boxes just outside the gap.
+        out.push_str(r#","spheres":[],"cubes":["#);
+        for (k, s) in [-1.0, 1.0].iter().enumerate() {
+            if k > 0 {
+                out.push(',');
+            }
+            out.push_str(r#"{"pose":{"position":"#);
+            vec3(
+                out,
+                Vec3::new(0.0, s * (0.5 * cell.gap + 5e-5), 0.5 * height),
+            );
+            let _ = write!(out, r#","orientation":{IDENTITY}}},"size":"#);
+            vec3(out, Vec3::new(w, 1e-4, height));
+            out.push_str(r#","color":{"r":0.6,"g":0.7,"b":0.9,"a":0.15}}"#);
+        }
+        out.push_str(r#"],"lines":["#);
+        // The floor's cross-section, drawn in the mid-plane, left and right of the outlet.
+        let p = |x: Real, z: Real| Vec3::new(x, 0.0, z);
+        let strips: Vec<Vec<Vec3>> = match cell.container {
+            Container::Silo => vec![
+                vec![
+                    p(-0.5 * w, 0.0),
+                    p(-half_d - tau, 0.0),
+                    p(-half_d, -zeta),
+                    p(-0.5 * w, -zeta),
+                ],
+                vec![
+                    p(0.5 * w, 0.0),
+                    p(half_d + tau, 0.0),
+                    p(half_d, -zeta),
+                    p(0.5 * w, -zeta),
+                ],
+            ],
+            Container::Hopper => {
+                let h = (0.5 * w - half_d) * crate::math::tan(crate::math::radians(cell.angle_deg));
+                vec![
+                    vec![p(-0.5 * w, height.max(h)), p(-0.5 * w, h), p(-half_d, 0.0)],
+                    vec![p(0.5 * w, height.max(h)), p(0.5 * w, h), p(half_d, 0.0)],
+                ]
+            }
+        };
+        for (k, strip) in strips.iter().enumerate() {
+            if k > 0 {
+                out.push(',');
+            }
+            let _ = write!(
+                out,
+                r#"{{"type":0,"pose":{{"position":{{"x":0,"y":0,"z":0}},"orientation":{IDENTITY}}},"thickness":2,"scale_invariant":true,"points":["#
+            );
+            for (j, &q) in strip.iter().enumerate() {
+                if j > 0 {
+                    out.push(',');
+                }
+                vec3(out, q);
+            }
+            out.push_str(r#"],"color":{"r":0.8,"g":0.8,"b":0.8,"a":1},"colors":[],"indices":[]}"#);
+        }
+        out.push_str("]}]}");
+    }
+
+    fn grains_message(&mut self, scene: &Scene, ns: u64) {
+        let out = &mut self.buf;
+        out.clear();
+        entity_open(out, ns, "grains");
+        out.push_str(r#","cubes":[],"lines":[],"spheres":["#);
+        let p = &scene.particles;
+        for i in 0..p.len() {
+            if i > 0 {
+                out.push(',');
+            }
+            out.push_str(r#"{"pose":{"position":"#);
+            vec3(out, p.pos[i]);
+            let _ = write!(out, r#","orientation":{IDENTITY}}},"size":"#);
+            let d = 2.0 * p.radius[i];
+            let _ = write!(out, r#"{{"x":{d:.6},"y":{d:.6},"z":{d:.6}}}"#);
+            let [r, g, b] = speed_colour(p.vel[i].length());
+            let _ = write!(
+                out,
+                r#","color":{{"r":{r:.3},"g":{g:.3},"b":{b:.3},"a":1}}}}"#
+            );
+        }
+        out.push_str("]}]}");
+    }
+}
+
+impl Recorder for McapRecorder {
+    fn setup(&mut self, cell: &Cell, _: &Scene) -> io::Result<()> {
+        let file = BufWriter::new(std::fs::File::create(&self.tmp)?);
+        let opts = mcap::WriteOptions::new()
+            .library(LIBRARY)
+            .profile("")
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(3)
+            .compression_threads(0)
+            .chunk_size(Some(4 << 20));
+        let mut w = opts.create(file).map_err(mcap_err)?;
+        let scene_schema = w
+            .add_schema(
+                "foxglove.SceneUpdate",
+                "jsonschema",
+                SCENE_UPDATE_SCHEMA.as_bytes(),
+            )
+            .map_err(mcap_err)?;
+        let rem_schema = w
+            .add_schema("silo.Remaining", "jsonschema", REMAINING_SCHEMA.as_bytes())
+            .map_err(mcap_err)?;
+        let meta = BTreeMap::new();
+        self.grains = w
+            .add_channel(scene_schema, GRAINS_TOPIC, "json", &meta)
+            .map_err(mcap_err)?;
+        self.walls = w
+            .add_channel(scene_schema, WALLS_TOPIC, "json", &meta)
+            .map_err(mcap_err)?;
+        self.remaining = w
+            .add_channel(rem_schema, REMAINING_TOPIC, "json", &meta)
+            .map_err(mcap_err)?;
+        self.writer = Some(w);
+        self.walls_message(cell);
+        self.send(self.walls, 0)
+    }
+
+    fn write(&mut self, f: &Frame) -> io::Result<()> {
+        let ns = time_ns(f.time);
+        self.grains_message(f.scene, ns);
+        self.send(self.grains, ns)?;
+        self.buf.clear();
+        self.buf.push_str(r#"{"timestamp":"#);
+        stamp(&mut self.buf, ns);
+        let _ = write!(
+            self.buf,
+            r#","t":{:.6},"remaining":{}}}"#,
+            f.time, f.remaining
+        );
+        self.send(self.remaining, ns)?;
+        self.frames += 1;
+        Ok(())
+    }
+
+    fn finish(&mut self) -> io::Result<()> {
+        if let Some(mut w) = self.writer.take() {
+            w.finish().map_err(mcap_err)?;
+            let file = w.into_inner();
+            let file = file.into_inner().map_err(|e| e.into_error())?;
+            file.sync_all()?;
+            drop(file);
+            std::fs::rename(&self.tmp, &self.path)?;
+        }
+        Ok(())
+    }
+}

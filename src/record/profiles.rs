@@ -1,0 +1,99 @@
+//! Velocity profiles (SPEC §7): mean |v_z| and |v_x| per x bin in horizontal slices.
+
+use super::{Frame, Recorder};
+use crate::geometry::Cell;
+use crate::math::Real;
+use crate::scene::Scene;
+use serde::{Deserialize, Serialize};
+use std::io;
+
+/// Slice boundaries in grain diameters above z = 0: L1 = [0, 2), L2 = [2, 4), then the
+/// layers above 4 d, where profiles of equal effective opening should agree.
+pub const SLICES_D: [Real; 6] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0];
+
+/// Sums over frames of |v_z| and |v_x| and counts of grain centres, per slice and x bin.
+/// The means are `sum / count`; summing these over realisations and dividing gives the
+/// average over every grain-frame, which is what the paper plots.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profiles {
+    /// Bin width (m).
+    pub bin_width: Real,
+    /// Left edge of the first bin (m).
+    pub x0: Real,
+    /// Slice edges (m), `SLICES_D` times d.
+    pub slices: Vec<Real>,
+    /// Frames skipped at the start.
+    pub skip: u32,
+    /// Frames accumulated.
+    pub frames: u32,
+    /// Σ|v_z| per slice, per bin (m/s).
+    pub sum_vz: Vec<Vec<Real>>,
+    /// Σ|v_x| per slice, per bin (m/s).
+    pub sum_vx: Vec<Vec<Real>>,
+    /// Grain-frames per slice, per bin.
+    pub count: Vec<Vec<u64>>,
+    #[serde(skip)]
+    seen: u32,
+}
+
+impl Profiles {
+    /// Profiles over the cell's width, bins of `bin_width`, for grains of diameter `d`,
+    /// discarding the first `skip` frames.
+    pub fn new(cell: &Cell, d: Real, bin_width: Real, skip: u32) -> Profiles {
+        let bins = (cell.width / bin_width).round() as usize;
+        let ns = SLICES_D.len() - 1;
+        Profiles {
+            bin_width,
+            x0: -0.5 * bins as Real * bin_width,
+            slices: SLICES_D.iter().map(|s| s * d).collect(),
+            skip,
+            frames: 0,
+            sum_vz: vec![vec![0.0; bins]; ns],
+            sum_vx: vec![vec![0.0; bins]; ns],
+            count: vec![vec![0; bins]; ns],
+            seen: 0,
+        }
+    }
+
+    /// Accumulates the grains of one scene (in slot order).
+    pub fn add(&mut self, scene: &Scene) {
+        let p = &scene.particles;
+        let bins = self.count[0].len();
+        for i in 0..p.len() {
+            let x = p.pos[i];
+            let Some(s) = self
+                .slices
+                .windows(2)
+                .position(|w| x.z >= w[0] && x.z < w[1])
+            else {
+                continue;
+            };
+            let b = ((x.x - self.x0) / self.bin_width).floor();
+            if b < 0.0 || b >= bins as Real {
+                continue;
+            }
+            let b = b as usize;
+            self.sum_vz[s][b] += p.vel[i].z.abs();
+            self.sum_vx[s][b] += p.vel[i].x.abs();
+            self.count[s][b] += 1;
+        }
+        self.frames += 1;
+    }
+}
+
+impl Recorder for Profiles {
+    fn setup(&mut self, _: &Cell, _: &Scene) -> io::Result<()> {
+        Ok(())
+    }
+    fn write(&mut self, f: &Frame) -> io::Result<()> {
+        if self.seen >= self.skip {
+            self.add(f.scene);
+        }
+        self.seen += 1;
+        Ok(())
+    }
+    fn finish(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}

@@ -1,0 +1,475 @@
+//! Campaigns: the realisations of a manifest's tier, run in parallel, resumable, into
+//! a folder whose `SHA256SUMS` pins every output.
+//!
+//! Layout of `OUT/<experiment>/<tier>/`:
+//! - `manifest.ron`: the manifest's bytes; `run.json`: engine version, manifest hash,
+//!   tier and every reduction the tier makes;
+//! - `realisations/<stem>.json`: one record per realisation (outcome, settling values,
+//!   N(t), rate, profiles, hashes); its presence means the realisation is done;
+//! - `trajectories/<stem>.mcap`: the MCAP trajectories the manifest selects;
+//! - `summary.csv`: one row per realisation;
+//! - `timings/<stem>.json`: wall time per realisation — the one thing that differs
+//!   between runs, so it is outside `SHA256SUMS`;
+//! - `SHA256SUMS`: every other file, sorted by path.
+//!
+//! Every file is written to a temporary name and renamed. The summary, `run.json` and
+//! `SHA256SUMS` are written once every realisation of the tier has its record, so runs
+//! of disjoint `--only` ranges into one folder end with the same bytes as one run.
+
+use crate::analysis::rate::{fit_rate, RateFit};
+use crate::manifest::{Loaded, Plan, RealisationSpec};
+use crate::material::Material;
+use crate::math::Real;
+use crate::protocol::{run_realisation, FrameSchedule, Outcome, Phase, Settling};
+use crate::record::{write_atomic, write_sums, FrameHasher, McapRecorder, Profiles, Recorder};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// The record of one realisation, `realisations/<stem>.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Record {
+    /// Format tag.
+    pub format: String,
+    /// Engine version that produced it.
+    pub engine_version: String,
+    /// SHA-256 of the manifest.
+    pub manifest_sha256: String,
+    /// Experiment name.
+    pub experiment: String,
+    /// Tier.
+    pub tier: String,
+    /// Index in the tier.
+    pub index: usize,
+    /// `silo` or `hopper`.
+    pub container: crate::geometry::Container,
+    /// Outlet width D (d).
+    pub outlet_d: Real,
+    /// Angle α (degrees).
+    pub angle_deg: Real,
+    /// Replica within the system.
+    pub replica: u32,
+    /// Seed of the pour.
+    pub seed: u64,
+    /// Grains poured.
+    pub grains: u32,
+    /// Grain volume πd³/6 (m³).
+    pub grain_volume: Real,
+    /// End count.
+    pub end_count: u32,
+    /// Time step (s).
+    pub dt: Real,
+    /// `finished`, `jammed`, `timed_out`, or `failed`.
+    pub outcome: String,
+    /// The error, when `failed`.
+    pub error: Option<String>,
+    /// Settling values (SPEC §6.2), absent when failed before opening.
+    pub settling: Option<Settling>,
+    /// Steps taken.
+    pub steps: u64,
+    /// Grain-steps taken.
+    pub grain_steps: u64,
+    /// Simulated discharge time (s).
+    pub discharge_time: Real,
+    /// Remaining count every record interval: [t (s), n].
+    pub remaining: Vec<(Real, u32)>,
+    /// Discharge rate W, for finished realisations with enough points.
+    pub rate: Option<RateFit>,
+    /// Velocity profiles, for the realisations the manifest selects.
+    pub profiles: Option<Profiles>,
+    /// Frames handed to the recorders.
+    pub frames: u32,
+    /// SHA-256 chain over every frame's state (see `FrameHasher`).
+    pub frames_sha256: Option<String>,
+    /// State hash at the end.
+    pub final_state_hash: Option<String>,
+    /// The MCAP file, relative to the tier folder, if one was written.
+    pub trajectory: Option<String>,
+}
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Tier name.
+    pub tier: String,
+    /// Output root; the run goes to `out/<experiment>/<tier>/`.
+    pub out: PathBuf,
+    /// Worker threads (realisations run in parallel, each serial).
+    pub jobs: usize,
+    /// Only these realisation indices.
+    pub only: Option<Range<usize>>,
+    /// Show a progress bar (when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    /// The tier folder.
+    pub dir: PathBuf,
+    /// Realisations in the tier.
+    pub total: usize,
+    /// Run now.
+    pub ran: usize,
+    /// Already done before (skipped).
+    pub skipped: usize,
+    /// Still missing in the folder (other ranges).
+    pub missing: Vec<usize>,
+    /// Whether the summary and SHA256SUMS were written (nothing missing).
+    pub finalised: bool,
+    /// Realisations that failed (their records say why).
+    pub failed: Vec<usize>,
+}
+
+/// Why a run could not go on.
+#[derive(Debug, thiserror::Error)]
+pub enum RunnerError {
+    /// Bad manifest or tier.
+    #[error(transparent)]
+    Manifest(#[from] crate::manifest::ManifestError),
+    /// A file could not be written or read.
+    #[error("{0}: {1}")]
+    Io(PathBuf, std::io::Error),
+    /// `--only` outside the tier.
+    #[error("--only {start}..{end}: the tier has realisations 0..{total}")]
+    Range {
+        /// Start of the range.
+        start: usize,
+        /// End of the range.
+        end: usize,
+        /// Realisations in the tier.
+        total: usize,
+    },
+}
+
+fn io_err(p: &Path) -> impl FnOnce(std::io::Error) -> RunnerError + '_ {
+    move |e| RunnerError::Io(p.to_path_buf(), e)
+}
+
+/// The tier folder of a run.
+pub fn tier_dir(out: &Path, experiment: &str, tier: &str) -> PathBuf {
+    out.join(experiment).join(tier)
+}
+
+/// Reads the record of a realisation, if it exists and belongs to this plan.
+pub fn read_record(dir: &Path, spec: &RealisationSpec, plan: &Plan) -> Option<Record> {
+    let path = dir
+        .join("realisations")
+        .join(format!("{}.json", spec.stem()));
+    let text = std::fs::read_to_string(path).ok()?;
+    let r: Record = serde_json::from_str(&text).ok()?;
+    (r.manifest_sha256 == plan.manifest_sha256
+        && r.index == spec.index
+        && r.seed == spec.protocol.seed)
+        .then_some(r)
+}
+
+/// Runs one realisation and builds its record; writes the MCAP file if selected.
+pub fn run_one(
+    loaded: &Loaded,
+    plan: &Plan,
+    spec: &RealisationSpec,
+    dir: &Path,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> std::io::Result<Record> {
+    let m = &loaded.manifest;
+    let material: Material = m.material;
+    let d = m.grain_diameter;
+    let grain_volume = std::f64::consts::PI * d * d * d / 6.0;
+    let frames = FrameSchedule {
+        interval: plan.frames.interval,
+        count: plan.frames.count as u32,
+    };
+    let mut hasher = FrameHasher::default();
+    let mut profiles = spec
+        .profiles
+        .then(|| Profiles::new(&spec.cell, d, 0.5 * d, plan.frames.skip as u32));
+    let trajectory = spec
+        .mcap
+        .then(|| format!("trajectories/{}.mcap", spec.stem()));
+    let mut mcap = trajectory.as_ref().map(|t| McapRecorder::new(&dir.join(t)));
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher];
+    if let Some(p) = profiles.as_mut() {
+        recorders.push(p);
+    }
+    if let Some(w) = mcap.as_mut() {
+        recorders.push(w);
+    }
+    let pr = &spec.protocol;
+    let result = run_realisation(&spec.cell, &material, pr, frames, &mut recorders, progress);
+    drop(recorders);
+    let mut rec = Record {
+        format: "silo-realisation-v1".into(),
+        engine_version: crate::ENGINE_VERSION.into(),
+        manifest_sha256: plan.manifest_sha256.clone(),
+        experiment: m.name.clone(),
+        tier: plan.tier.clone(),
+        index: spec.index,
+        container: spec.container,
+        outlet_d: spec.outlet_d,
+        angle_deg: spec.angle_deg,
+        replica: spec.replica,
+        seed: pr.seed,
+        grains: pr.grains as u32,
+        grain_volume,
+        end_count: pr.end_count as u32,
+        dt: pr.params(&material).dt,
+        outcome: String::new(),
+        error: None,
+        settling: None,
+        steps: 0,
+        grain_steps: 0,
+        discharge_time: 0.0,
+        remaining: vec![],
+        rate: None,
+        profiles: None,
+        frames: 0,
+        frames_sha256: None,
+        final_state_hash: None,
+        trajectory: None,
+    };
+    match result {
+        Ok(rep) => {
+            rec.outcome = match rep.outcome {
+                Outcome::Finished => "finished",
+                Outcome::Jammed => "jammed",
+                Outcome::TimedOut => "timed_out",
+            }
+            .into();
+            if rep.outcome == Outcome::Finished {
+                rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, 0.2, 0.8);
+            }
+            rec.settling = Some(rep.settling);
+            rec.steps = rep.steps;
+            rec.grain_steps = rep.grain_steps;
+            rec.discharge_time = rep.discharge_time;
+            rec.remaining = rep.remaining;
+            rec.profiles = profiles;
+            rec.frames = hasher.frames;
+            rec.frames_sha256 = hasher.digest().map(str::to_string);
+            rec.final_state_hash = Some(rep.final_hash);
+            rec.trajectory = trajectory;
+        }
+        Err(crate::protocol::RunError::Record(e)) => return Err(e),
+        Err(e) => {
+            rec.outcome = "failed".into();
+            rec.error = Some(e.to_string());
+        }
+    }
+    Ok(rec)
+}
+
+/// Runs (the missing part of) a tier and, once complete, writes its summary and sums.
+pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError> {
+    let plan = loaded.plan(&opts.tier)?;
+    let total = plan.realisations.len();
+    let range = opts.only.clone().unwrap_or(0..total);
+    if range.start > range.end || range.end > total {
+        return Err(RunnerError::Range {
+            start: range.start,
+            end: range.end,
+            total,
+        });
+    }
+    let dir = tier_dir(&opts.out, &loaded.manifest.name, &plan.tier);
+    for sub in ["realisations", "trajectories", "timings"] {
+        let p = dir.join(sub);
+        std::fs::create_dir_all(&p).map_err(io_err(&p))?;
+    }
+    let todo: Vec<&RealisationSpec> = plan.realisations[range.clone()]
+        .iter()
+        .filter(|s| read_record(&dir, s, &plan).is_none())
+        .collect();
+    let skipped = range.len() - todo.len();
+
+    let tty = opts.progress && std::io::stderr().is_terminal();
+    let bar = if tty {
+        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:30} {pos}/{len} realisations, {elapsed} elapsed, ETA {eta} | {msg}",
+            )
+            .expect("template"),
+        );
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let running: Mutex<BTreeMap<usize, (Phase, Real)>> = Mutex::new(BTreeMap::new());
+    let show = |running: &BTreeMap<usize, (Phase, Real)>| {
+        running
+            .iter()
+            .map(|(i, (ph, t))| match ph {
+                Phase::Settling => format!("#{i} settling {t:.2} s"),
+                _ => format!("#{i} discharge {t:.2} s"),
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let next = AtomicUsize::new(0);
+    let failed = Mutex::new(vec![]);
+    let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
+    let jobs = opts.jobs.max(1).min(todo.len().max(1));
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, Ordering::SeqCst);
+                let Some(spec) = todo.get(k) else { break };
+                if first_error.lock().unwrap().is_some() {
+                    break;
+                }
+                let start = Instant::now();
+                let mut progress = |ph: Phase, t: Real| {
+                    let mut r = running.lock().unwrap();
+                    r.insert(spec.index, (ph, t));
+                    bar.set_message(show(&r));
+                };
+                let result = run_one(loaded, &plan, spec, &dir, &mut progress);
+                running.lock().unwrap().remove(&spec.index);
+                let wall = start.elapsed().as_secs_f64();
+                let written = result.and_then(|rec| {
+                    let stem = spec.stem();
+                    let timing = format!(
+                        "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
+                        spec.index, rec.grain_steps
+                    );
+                    write_atomic(
+                        &dir.join("timings").join(format!("{stem}.json")),
+                        timing.as_bytes(),
+                    )?;
+                    let json =
+                        serde_json::to_string_pretty(&rec).map_err(std::io::Error::other)? + "\n";
+                    write_atomic(
+                        &dir.join("realisations").join(format!("{stem}.json")),
+                        json.as_bytes(),
+                    )?;
+                    Ok(rec)
+                });
+                match written {
+                    Ok(rec) => {
+                        if rec.outcome == "failed" {
+                            failed.lock().unwrap().push(spec.index);
+                        }
+                        let line = format!(
+                            "#{} {}: {}{} ({wall:.1} s)",
+                            spec.index,
+                            spec.stem(),
+                            rec.outcome,
+                            rec.rate
+                                .map_or(String::new(), |r| format!(", W = {:.4e} m³/s", r.rate)),
+                        );
+                        if tty {
+                            bar.println(line);
+                        } else if opts.progress {
+                            eprintln!("{line}");
+                        }
+                        bar.inc(1);
+                    }
+                    Err(e) => {
+                        *first_error.lock().unwrap() = Some(RunnerError::Io(dir.clone(), e));
+                    }
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(e) = first_error.into_inner().unwrap() {
+        return Err(e);
+    }
+    let missing: Vec<usize> = plan
+        .realisations
+        .iter()
+        .filter(|s| read_record(&dir, s, &plan).is_none())
+        .map(|s| s.index)
+        .collect();
+    let finalised = missing.is_empty();
+    if finalised {
+        finalise(loaded, &plan, &dir)?;
+    }
+    let mut failed = failed.into_inner().unwrap();
+    failed.sort();
+    Ok(RunResult {
+        dir,
+        total,
+        ran: todo.len(),
+        skipped,
+        missing,
+        finalised,
+        failed,
+    })
+}
+
+/// Writes `manifest.ron`, `run.json`, `summary.csv` and `SHA256SUMS` of a complete tier.
+pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerError> {
+    let mut files: Vec<PathBuf> = vec![];
+    let bytes = std::fs::read(&loaded.path).map_err(io_err(&loaded.path))?;
+    let p = dir.join("manifest.ron");
+    write_atomic(&p, &bytes).map_err(io_err(&p))?;
+    files.push("manifest.ron".into());
+
+    let run = serde_json::json!({
+        "format": "silo-run-v1",
+        "engine_version": crate::ENGINE_VERSION,
+        "experiment": loaded.manifest.name,
+        "tier": plan.tier,
+        "manifest_sha256": plan.manifest_sha256,
+        "realisations": plan.realisations.len(),
+        "reductions": plan.reductions,
+    });
+    let p = dir.join("run.json");
+    let text = serde_json::to_string_pretty(&run).expect("json") + "\n";
+    write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
+    files.push("run.json".into());
+
+    let mut csv = String::from(
+        "index,container,outlet_d,angle_deg,replica,seed,outcome,settle_time_s,settle_kinetic_energy_j,\
+         settle_max_speed_m_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash\n",
+    );
+    for spec in &plan.realisations {
+        let rec = read_record(dir, spec, plan).expect("complete tier");
+        let stem = spec.stem();
+        files.push(format!("realisations/{stem}.json").into());
+        if let Some(t) = &rec.trajectory {
+            files.push(t.into());
+        }
+        let opt = |v: Option<Real>| v.map_or(String::new(), |v| v.to_string());
+        let sci = |v: Option<Real>| v.map_or(String::new(), |v| format!("{v:e}"));
+        let s = rec.settling.as_ref();
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            rec.index,
+            serde_json::to_value(rec.container)
+                .expect("json")
+                .as_str()
+                .unwrap_or(""),
+            rec.outlet_d,
+            rec.angle_deg,
+            rec.replica,
+            rec.seed,
+            rec.outcome,
+            opt(s.map(|s| s.time)),
+            sci(s.map(|s| s.kinetic_energy)),
+            sci(s.map(|s| s.max_speed)),
+            rec.steps,
+            rec.discharge_time,
+            rec.remaining
+                .last()
+                .map_or(String::new(), |r| r.1.to_string()),
+            sci(rec.rate.map(|r| r.rate)),
+            opt(rec.rate.map(|r| r.t_start)),
+            opt(rec.rate.map(|r| r.t_end)),
+            rec.final_state_hash.as_deref().unwrap_or(""),
+        ));
+    }
+    let p = dir.join("summary.csv");
+    write_atomic(&p, csv.as_bytes()).map_err(io_err(&p))?;
+    files.push("summary.csv".into());
+    write_sums(dir, &files).map_err(io_err(dir))?;
+    Ok(())
+}

@@ -1,0 +1,250 @@
+//! The experiments' smoke tiers end to end: byte-identical outputs across runs, job
+//! counts, shards and interruptions; MCAP files read back; key numbers pinned in
+//! `snapshots/`.
+
+use silo::manifest::load;
+use silo::runner::{run, Record, RunOptions};
+use std::path::{Path, PathBuf};
+
+const MANIFESTS: [&str; 3] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"];
+
+fn manifest(name: &str) -> PathBuf {
+    Path::new("experiments").join(format!("{name}.ron"))
+}
+
+fn smoke(
+    name: &str,
+    out: &Path,
+    jobs: usize,
+    only: Option<std::ops::Range<usize>>,
+) -> silo::runner::RunResult {
+    let loaded = load(&manifest(name)).unwrap();
+    let opts = RunOptions {
+        tier: "smoke".into(),
+        out: out.to_path_buf(),
+        jobs,
+        only,
+        progress: false,
+    };
+    run(&loaded, &opts).unwrap()
+}
+
+fn sums(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("SHA256SUMS")).unwrap()
+}
+
+fn records(dir: &Path) -> Vec<Record> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir.join("realisations"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    paths.sort();
+    let mut recs: Vec<Record> = paths
+        .iter()
+        .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
+        .collect();
+    recs.sort_by_key(|r| r.index);
+    recs
+}
+
+#[test]
+fn smoke_tiers_are_byte_identical_across_runs_and_job_counts_and_pinned() {
+    for name in MANIFESTS {
+        let a = tempfile::tempdir().unwrap();
+        let b = tempfile::tempdir().unwrap();
+        let ra = smoke(name, a.path(), 2, None);
+        let rb = smoke(name, b.path(), 1, None);
+        assert!(ra.finalised && rb.finalised && ra.failed.is_empty());
+        let (sa, sb) = (sums(&ra.dir), sums(&rb.dir));
+        assert_eq!(sa, sb, "{name}: --jobs 2 and --jobs 1 differ");
+        // A second run over a finished folder runs nothing and changes nothing.
+        let again = smoke(name, a.path(), 2, None);
+        assert_eq!(again.ran, 0);
+        assert_eq!(sums(&again.dir), sa);
+        // `silo verify`'s check passes.
+        let (bad, n) = silo::record::verify_sums(&ra.dir).unwrap();
+        assert!(bad.is_empty() && n > 3, "{bad:?}");
+
+        let mut key = String::new();
+        for r in records(&ra.dir) {
+            key.push_str(&format!(
+                "#{} {:?} D={} a={} r={} seed={}: {} after {} steps, {} left, settled {:?} s, W = {:?} m^3/s\n",
+                r.index,
+                r.container,
+                r.outlet_d,
+                r.angle_deg,
+                r.replica,
+                r.seed,
+                r.outcome,
+                r.steps,
+                r.remaining.last().unwrap().1,
+                r.settling.map(|s| s.time),
+                r.rate.map(|f| f.rate),
+            ));
+        }
+        insta::with_settings!({snapshot_path => "../snapshots", prepend_module_to_snapshot => false}, {
+            insta::assert_snapshot!(format!("{name}__smoke__SHA256SUMS"), sa);
+            insta::assert_snapshot!(format!("{name}__smoke__key_numbers"), key);
+        });
+    }
+}
+
+#[test]
+fn fig3_smoke_drains_at_a_positive_rate_with_falling_counts() {
+    let out = tempfile::tempdir().unwrap();
+    let r = smoke("fig3_discharge", out.path(), 2, None);
+    for rec in records(&r.dir) {
+        assert_eq!(rec.outcome, "finished", "{}", rec.index);
+        let rate = rec.rate.expect("finished realisations have a rate");
+        assert!(rate.rate > 0.0 && rate.points >= 3, "{rate:?}");
+        assert!(
+            rec.remaining
+                .windows(2)
+                .all(|w| w[1].1 <= w[0].1 && w[1].0 > w[0].0),
+            "N(t) must not rise"
+        );
+        assert!(rec.remaining[0].1 > rec.remaining.last().unwrap().1);
+        let s = rec.settling.unwrap();
+        assert!(s.time > 0.0 && s.kinetic_energy >= 0.0 && s.max_speed >= 0.0);
+    }
+}
+
+#[test]
+fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
+    let name = "fig3_discharge";
+    let full = tempfile::tempdir().unwrap();
+    let whole = smoke(name, full.path(), 2, None);
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let ra = smoke(name, a.path(), 1, Some(0..1));
+    assert!(!ra.finalised && ra.missing == vec![1, 2, 3]);
+    assert!(
+        !ra.dir.join("SHA256SUMS").exists(),
+        "no sums before every realisation is done"
+    );
+    let rb = smoke(name, b.path(), 2, Some(1..4));
+    // Merge b into a, then let the runner finish the folder: it has nothing to run.
+    for sub in ["realisations", "trajectories", "timings"] {
+        for e in std::fs::read_dir(rb.dir.join(sub)).unwrap() {
+            let e = e.unwrap();
+            std::fs::copy(e.path(), ra.dir.join(sub).join(e.file_name())).unwrap();
+        }
+    }
+    let merged = smoke(name, a.path(), 1, None);
+    assert_eq!(merged.ran, 0);
+    assert_eq!(sums(&merged.dir), sums(&whole.dir));
+}
+
+#[test]
+fn a_run_killed_midway_resumes_to_the_same_sums() {
+    let name = "fig3_discharge";
+    let full = tempfile::tempdir().unwrap();
+    let whole = smoke(name, full.path(), 2, None);
+    let out = tempfile::tempdir().unwrap();
+    let dir = out.path().join(name).join("smoke");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
+        .args([
+            "run",
+            "experiments/fig3_discharge.ron",
+            "--tier",
+            "smoke",
+            "--jobs",
+            "1",
+            "--out",
+        ])
+        .arg(out.path())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it with SIGKILL once the first realisation is recorded, mid-way through the
+    // second one.
+    let start = std::time::Instant::now();
+    loop {
+        let done = std::fs::read_dir(dir.join("realisations")).map_or(0, |d| d.count());
+        if done >= 1 {
+            std::thread::sleep(std::time::Duration::from_millis(700));
+            break;
+        }
+        assert!(start.elapsed().as_secs() < 120, "no realisation finished");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done_before = records(&dir).len();
+    assert!(
+        (1..4).contains(&done_before),
+        "killed too late: {done_before} done"
+    );
+    assert!(!dir.join("SHA256SUMS").exists());
+    let resumed = smoke(name, out.path(), 2, None);
+    assert_eq!(
+        resumed.skipped, done_before,
+        "finished work must not be redone"
+    );
+    assert_eq!(resumed.ran, 4 - done_before);
+    assert_eq!(sums(&resumed.dir), sums(&whole.dir));
+}
+
+#[test]
+fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
+    let out = tempfile::tempdir().unwrap();
+    let r = smoke("fig3_discharge", out.path(), 2, None);
+    let rec = records(&r.dir).into_iter().next().unwrap();
+    let path = r.dir.join(
+        rec.trajectory
+            .as_ref()
+            .expect("smoke writes one MCAP per system"),
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    let mut topics = std::collections::BTreeMap::<String, u32>::new();
+    let mut first_grains: Option<serde_json::Value> = None;
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let schema = msg.channel.schema.as_ref().unwrap();
+        assert_eq!(msg.channel.message_encoding, "json");
+        assert_eq!(schema.encoding, "jsonschema");
+        match msg.channel.topic.as_str() {
+            "/grains" | "/walls" => assert_eq!(schema.name, "foxglove.SceneUpdate"),
+            "/remaining" => assert_eq!(schema.name, "silo.Remaining"),
+            t => panic!("unexpected topic {t}"),
+        }
+        if msg.channel.topic == "/grains" && first_grains.is_none() {
+            first_grains = Some(serde_json::from_slice(&msg.data).unwrap());
+        }
+        *topics.entry(msg.channel.topic.clone()).or_default() += 1;
+    }
+    assert_eq!(topics["/walls"], 1);
+    assert_eq!(topics["/grains"], rec.frames);
+    assert_eq!(topics["/remaining"], rec.frames);
+    assert_eq!(rec.frames, 20);
+    let scene = first_grains.unwrap();
+    let spheres = scene["entities"][0]["spheres"].as_array().unwrap();
+    assert_eq!(spheres.len(), 150, "every grain is a sphere at t = 0");
+    assert!(spheres[0]["pose"]["position"]["z"].is_number());
+    assert!(spheres[0]["color"]["r"].is_number());
+    // The header names the library, fixed so that the bytes are stable.
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    assert_eq!(summary.channels.len(), 3);
+    assert!(bytes.windows(12).any(|w| w == b"silo-mcap-v1"));
+}
+
+#[test]
+fn verify_reports_a_changed_file() {
+    let out = tempfile::tempdir().unwrap();
+    let r = smoke("fig6_8_profiles", out.path(), 2, None);
+    let csv = r.dir.join("summary.csv");
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    text.push_str("tampered\n");
+    std::fs::write(&csv, text).unwrap();
+    let (bad, _) = silo::record::verify_sums(&r.dir).unwrap();
+    assert_eq!(bad.len(), 1);
+    assert!(bad[0].starts_with("summary.csv: FAILED"), "{bad:?}");
+    let status = std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
+        .arg("verify")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(!status.status.success());
+    assert!(String::from_utf8_lossy(&status.stdout).contains("summary.csv: FAILED"));
+}

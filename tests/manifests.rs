@@ -1,0 +1,99 @@
+//! Manifests: every bad input stops before any computation with a message naming the
+//! file, the place and the allowed range; each case is a file in `tests/bad_manifests/`
+//! with its message pinned in `snapshots/`.
+
+use silo::manifest::load;
+use std::path::Path;
+
+fn message(name: &str) -> String {
+    let path = Path::new("tests/bad_manifests").join(name);
+    match load(&path) {
+        Ok(_) => panic!("{name} was accepted"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_manifests_are_rejected_with_clear_messages() {
+    let mut names: Vec<String> = std::fs::read_dir("tests/bad_manifests")
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert!(names.len() >= 10);
+    for name in names {
+        let msg = message(&name);
+        assert!(msg.starts_with("tests/bad_manifests/"), "{msg}");
+        insta::with_settings!({snapshot_path => "../snapshots", prepend_module_to_snapshot => false}, {
+            insta::assert_snapshot!(format!("bad_manifest__{}", name.trim_end_matches(".ron")), msg);
+        });
+    }
+}
+
+#[test]
+fn a_tier_that_does_not_exist_is_refused_before_running() {
+    let loaded = load(Path::new("experiments/fig3_discharge.ron")).unwrap();
+    let err = loaded.plan("huge").unwrap_err().to_string();
+    assert_eq!(
+        err,
+        "experiments/fig3_discharge.ron: tier `huge` does not exist; the manifest has: paper, quick, smoke"
+    );
+}
+
+#[test]
+fn every_manifest_loads_and_its_paper_tier_has_the_papers_counts() {
+    // 91 realisations for D = 5, 5.5, 6 d, 21 for 6.5 and 7 d, 15 angles 0°–70°.
+    let rates = load(Path::new("experiments/fig4_5_rates.ron")).unwrap();
+    let plan = rates.plan("paper").unwrap();
+    assert!(plan.reductions.is_empty());
+    let silo = plan
+        .realisations
+        .iter()
+        .filter(|r| r.container == silo::geometry::Container::Silo)
+        .count();
+    let hopper = plan.realisations.len() - silo;
+    assert_eq!(silo, 3 * 15 * 91 + 2 * 15 * 21);
+    assert_eq!(hopper, 3 * 15 * 91);
+    // With Fig. 3's and Figs. 6–8's manifests the experiments cover the paper's systems.
+    for name in ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"] {
+        let l = load(&Path::new("experiments").join(format!("{name}.ron"))).unwrap();
+        assert_eq!(l.manifest.name, name);
+        for tier in ["smoke", "quick", "paper"] {
+            let p = l.plan(tier).unwrap();
+            assert!(!p.realisations.is_empty(), "{name} {tier}");
+            // Indices are dense and seeds are distinct.
+            let mut seeds: Vec<u64> = p.realisations.iter().map(|r| r.protocol.seed).collect();
+            seeds.sort();
+            seeds.dedup();
+            assert_eq!(seeds.len(), p.realisations.len());
+            assert!(p.realisations.iter().enumerate().all(|(k, r)| r.index == k));
+            if tier != "paper" {
+                assert!(
+                    !p.reductions.is_empty(),
+                    "{name} {tier} must list its reductions"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn seeds_do_not_depend_on_the_tier() {
+    // The same system and replica draws the same pour in every tier.
+    let l = load(Path::new("experiments/fig3_discharge.ron")).unwrap();
+    let paper = l.plan("paper").unwrap();
+    let smoke = l.plan("smoke").unwrap();
+    for s in &smoke.realisations {
+        let p = paper
+            .realisations
+            .iter()
+            .find(|p| {
+                p.container == s.container
+                    && p.outlet_d == s.outlet_d
+                    && p.angle_deg == s.angle_deg
+                    && p.replica == s.replica
+            })
+            .unwrap();
+        assert_eq!(p.protocol.seed, s.protocol.seed);
+    }
+}

@@ -5,7 +5,10 @@ CARGO ?= cargo
 SILO  := target/release/silo
 TIER  ?= quick
 
-.PHONY: all build test lint bench fixture reproduce drain clean
+EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
+JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
+
+.PHONY: all build test lint bench fixture reproduce runs analyse verify drain clean
 
 all: build
 
@@ -35,7 +38,20 @@ drain: build
 	$(SILO) drain --grains 300 --outlet 5.5 --angle 45
 	$(SILO) drain --grains 300 --outlet 5.5 --angle 45 --container hopper
 
-reproduce: drain
+## The paper's results at tier $(TIER) (default quick): every manifest, then the
+## analysis, figures and REPORT.md, into results/$(TIER)/. Resumable: rerun to finish.
+reproduce: runs analyse verify
+
+runs: build
+	@for e in $(EXPERIMENTS); do \
+	  $(SILO) run experiments/$$e.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS) || exit 1; \
+	done
+
+analyse: build
+	$(SILO) analyse results/$(TIER)
+
+verify: build
+	$(SILO) verify results/$(TIER)
 
 clean:
 	$(CARGO) clean

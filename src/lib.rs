@@ -18,6 +18,7 @@ pub mod material;
 pub mod math;
 pub mod particles;
 pub mod pipeline;
+pub mod plot;
 pub mod pour;
 pub mod protocol;
 pub mod record;

@@ -248,3 +248,48 @@ fn verify_reports_a_changed_file() {
     assert!(!status.status.success());
     assert!(String::from_utf8_lossy(&status.stdout).contains("summary.csv: FAILED"));
 }
+
+#[test]
+fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
+    let out = tempfile::tempdir().unwrap();
+    let runs = out.path().join("runs");
+    for name in MANIFESTS {
+        smoke(name, &runs, 2, None);
+    }
+    let files = silo::analysis::report::analyse(out.path()).unwrap();
+    let first = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
+    for f in [
+        "figures/fig3_discharge.svg",
+        "figures/fig4_rates.svg",
+        "figures/fig5_beverloo.svg",
+        "figures/fig6_profiles.svg",
+        "figures/fig7_centre_edge.svg",
+        "figures/fig8_equivalent_openings.svg",
+        "tables/rates.csv",
+        "tables/beverloo.csv",
+        "tables/profiles.csv",
+        "REPORT.md",
+    ] {
+        assert!(
+            files.iter().any(|p| p.to_str() == Some(f)),
+            "{f} not written"
+        );
+        assert!(first.contains(f), "{f} not in SHA256SUMS");
+    }
+    assert!(first.contains("runs/fig3_discharge/smoke/SHA256SUMS"));
+    silo::analysis::report::analyse(out.path()).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap(),
+        first
+    );
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    assert!(report.contains("## The paper's findings beside ours"));
+    assert!(
+        report.contains("- grains poured: 6000 → 150"),
+        "reductions are printed"
+    );
+    // The smoke tier has two sizes: the fit refuses, with the reason.
+    assert!(report.contains("the Beverloo fit needs at least 3 outlet sizes, got 2 ([5.0, 6.0] d)"));
+    let svg = std::fs::read_to_string(out.path().join("figures/fig4_rates.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("W (cm³/s)"));
+}

@@ -1,3 +1,219 @@
-//! Measurements on recorded runs (SPEC §7).
+//! Measurements on recorded runs (SPEC §7): rates per system, the Beverloo fit,
+//! velocity profiles; `silo analyse` turns them into tables, figures and REPORT.md.
 
+pub mod beverloo;
+pub mod profiles;
 pub mod rate;
+pub mod report;
+
+use crate::geometry::Container;
+use crate::math::Real;
+use crate::runner::Record;
+use std::path::{Path, PathBuf};
+
+/// The records of one tier folder, with what the tier reduced.
+#[derive(Clone, Debug)]
+pub struct RunSet {
+    /// Experiment name.
+    pub experiment: String,
+    /// Tier.
+    pub tier: String,
+    /// The tier folder.
+    pub dir: PathBuf,
+    /// The tier's reductions, from `run.json`.
+    pub reductions: Vec<String>,
+    /// Every record, in index order.
+    pub records: Vec<Record>,
+}
+
+/// Why the analysis could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// A file could not be read or written.
+    #[error("{0}: {1}")]
+    Io(PathBuf, std::io::Error),
+    /// A file is not what it should be.
+    #[error("{0}: {1}")]
+    Format(PathBuf, String),
+    /// Nothing to analyse.
+    #[error("{0}: no finished run folders (run.json) found")]
+    Empty(PathBuf),
+}
+
+/// Finds every finished tier folder (one with `run.json`) under `root` and reads it.
+pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
+    let mut dirs = vec![];
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if d.join("run.json").is_file() {
+            dirs.push(d.clone());
+            continue;
+        }
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            stack.extend(entries.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
+        }
+    }
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(AnalysisError::Empty(root.to_path_buf()));
+    }
+    let mut sets = vec![];
+    for dir in dirs {
+        let run_path = dir.join("run.json");
+        let text = std::fs::read_to_string(&run_path)
+            .map_err(|e| AnalysisError::Io(run_path.clone(), e))?;
+        let run: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| AnalysisError::Format(run_path.clone(), e.to_string()))?;
+        let field = |k: &str| run[k].as_str().map(str::to_string);
+        let (Some(experiment), Some(tier)) = (field("experiment"), field("tier")) else {
+            return Err(AnalysisError::Format(
+                run_path,
+                "no experiment or tier".into(),
+            ));
+        };
+        let reductions = run["reductions"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let rdir = dir.join("realisations");
+        let mut paths: Vec<PathBuf> = std::fs::read_dir(&rdir)
+            .map_err(|e| AnalysisError::Io(rdir.clone(), e))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json"))
+            .collect();
+        paths.sort();
+        let mut records = vec![];
+        for p in paths {
+            let t = std::fs::read_to_string(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+            let r: Record = serde_json::from_str(&t)
+                .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
+            records.push(r);
+        }
+        records.sort_by_key(|r| r.index);
+        sets.push(RunSet {
+            experiment,
+            tier,
+            dir,
+            reductions,
+            records,
+        });
+    }
+    Ok(sets)
+}
+
+/// A system: container, outlet width D (d), angle α (degrees).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct System {
+    /// Silo or hopper.
+    pub container: Container,
+    /// D (d).
+    pub outlet_d: Real,
+    /// α (degrees).
+    pub angle_deg: Real,
+}
+
+impl System {
+    /// A system from its parts.
+    pub fn of_parts(container: Container, outlet_d: Real, angle_deg: Real) -> System {
+        System {
+            container,
+            outlet_d,
+            angle_deg,
+        }
+    }
+
+    /// The system of a record.
+    pub fn of(r: &Record) -> System {
+        System {
+            container: r.container,
+            outlet_d: r.outlet_d,
+            angle_deg: r.angle_deg,
+        }
+    }
+    fn sort_key(&self) -> (u8, u64, u64) {
+        (
+            self.container as u8,
+            self.outlet_d.to_bits(),
+            self.angle_deg.to_bits(),
+        )
+    }
+}
+
+/// Rates and outcomes of one system.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SystemRates {
+    /// The system.
+    pub system: System,
+    /// Realisations run.
+    pub realisations: usize,
+    /// Of which finished.
+    pub finished: usize,
+    /// Of which jammed.
+    pub jammed: usize,
+    /// Of which timed out or failed.
+    pub other: usize,
+    /// W of every finished realisation with a rate (m³/s).
+    pub rates: Vec<Real>,
+    /// Mean W (m³/s).
+    pub mean: Real,
+    /// Standard error of the mean (m³/s); 0 with one rate.
+    pub se: Real,
+}
+
+impl SystemRates {
+    /// Jam fraction: jammed / realisations.
+    pub fn jam_fraction(&self) -> Real {
+        self.jammed as Real / self.realisations.max(1) as Real
+    }
+}
+
+/// Mean and standard error of a sample.
+pub fn mean_se(v: &[Real]) -> (Real, Real) {
+    if v.is_empty() {
+        return (Real::NAN, Real::NAN);
+    }
+    let n = v.len() as Real;
+    let m = v.iter().sum::<Real>() / n;
+    if v.len() < 2 {
+        return (m, 0.0);
+    }
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<Real>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+/// Rates per system, sorted by (container, D, α). Jammed realisations are counted and
+/// left out of the mean.
+pub fn system_rates(records: &[Record]) -> Vec<SystemRates> {
+    let mut systems: Vec<System> = vec![];
+    for r in records {
+        let s = System::of(r);
+        if !systems.contains(&s) {
+            systems.push(s);
+        }
+    }
+    systems.sort_by_key(|s| s.sort_key());
+    systems
+        .into_iter()
+        .map(|s| {
+            let mine: Vec<&Record> = records.iter().filter(|r| System::of(r) == s).collect();
+            let rates: Vec<Real> = mine.iter().filter_map(|r| r.rate.map(|f| f.rate)).collect();
+            let (mean, se) = mean_se(&rates);
+            let count = |o: &str| mine.iter().filter(|r| r.outcome == o).count();
+            SystemRates {
+                system: s,
+                realisations: mine.len(),
+                finished: count("finished"),
+                jammed: count("jammed"),
+                other: mine.len() - count("finished") - count("jammed"),
+                rates,
+                mean,
+                se,
+            }
+        })
+        .collect()
+}

@@ -44,6 +44,12 @@ enum Command {
         #[arg(long, value_parser = parse_range)]
         only: Option<std::ops::Range<usize>>,
     },
+    /// Analyse the run folders under DIR: rates, Beverloo fit, velocity profiles,
+    /// figures and REPORT.md, written into DIR with a SHA256SUMS.
+    Analyse {
+        /// A results folder holding run folders (e.g. results/quick).
+        dir: PathBuf,
+    },
     /// Recompute every hash listed in the SHA256SUMS files under DIR.
     Verify {
         /// A tier folder, or any folder above tier folders.
@@ -116,6 +122,18 @@ fn main() -> ExitCode {
             only,
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
+        Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
+            Ok(files) => {
+                for f in files {
+                    println!("{}", dir.join(f).display());
+                }
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("silo analyse: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::Fixture { out, seed } => fixture(&out, seed),
         Command::Drain {
             grains,

@@ -1,0 +1,151 @@
+//! The Beverloo fit (paper Eq. 1): W = C̃ g^½ (D − k d)^{3/2}, per angle, over sizes.
+//!
+//! For a fixed k the best C̃ is linear least squares, so the fit is a 1-D search over
+//! k: a grid of 4001 values over [−3, D_min/d), then golden-section refinement around
+//! the best grid point. Deterministic, no starting guess, no divergence.
+
+use crate::math::Real;
+
+/// One fitted (C̃, k).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fit {
+    /// C̃ (m): W = C̃ g^½ (D − k d)^{3/2}.
+    pub c: Real,
+    /// k (grain diameters).
+    pub k: Real,
+    /// Sum of squared residuals (m⁶/s²).
+    pub residual: Real,
+}
+
+/// g^½ (D − k d)^{3/2}, or 0 when D ≤ k d.
+fn shape(outlet: Real, k: Real, d: Real, g: Real) -> Real {
+    let e = outlet - k * d;
+    if e <= 0.0 {
+        0.0
+    } else {
+        g.sqrt() * e * e.sqrt()
+    }
+}
+
+fn best_c(points: &[(Real, Real)], k: Real, d: Real, g: Real) -> (Real, Real) {
+    let (mut fw, mut ff) = (0.0, 0.0);
+    for &(outlet, w) in points {
+        let f = shape(outlet, k, d, g);
+        fw += f * w;
+        ff += f * f;
+    }
+    let c = if ff > 0.0 { fw / ff } else { 0.0 };
+    let res = points
+        .iter()
+        .map(|&(outlet, w)| (w - c * shape(outlet, k, d, g)).powi(2))
+        .sum();
+    (c, res)
+}
+
+fn fixed_c_residual(points: &[(Real, Real)], c: Real, k: Real, d: Real, g: Real) -> Real {
+    points
+        .iter()
+        .map(|&(o, w)| (w - c * shape(o, k, d, g)).powi(2))
+        .sum()
+}
+
+/// Minimises `f` over [lo, hi]: a grid of 4001 points, then golden section.
+fn search(lo: Real, hi: Real, f: impl Fn(Real) -> Real) -> Real {
+    let n = 4000;
+    let step = (hi - lo) / n as Real;
+    let mut best = (lo, f(lo));
+    for i in 1..=n {
+        let k = lo + step * i as Real;
+        let v = f(k);
+        if v < best.1 {
+            best = (k, v);
+        }
+    }
+    let (mut a, mut b) = ((best.0 - step).max(lo), (best.0 + step).min(hi));
+    let r = 0.5 * (5.0_f64.sqrt() - 1.0);
+    for _ in 0..100 {
+        let x1 = b - r * (b - a);
+        let x2 = a + r * (b - a);
+        if f(x1) < f(x2) {
+            b = x2;
+        } else {
+            a = x1;
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// Fits C̃ and k to (D (m), W (m³/s)) points of at least 3 distinct sizes.
+///
+/// ```
+/// # use silo::analysis::beverloo::fit;
+/// let (d, g) = (1e-3, 9.81);
+/// let w = |dd: f64| 0.0132 * g.sqrt() * ((dd - 1.4) * d).powf(1.5);
+/// let pts: Vec<(f64, f64)> = [5.0, 5.5, 6.0, 6.5, 7.0].iter().map(|&x| (x * d, w(x))).collect();
+/// let f = fit(&pts, d, g).unwrap();
+/// assert!((f.k - 1.4).abs() < 1e-6 && (f.c - 0.0132).abs() < 1e-8);
+/// ```
+pub fn fit(points: &[(Real, Real)], d: Real, g: Real) -> Result<Fit, String> {
+    let mut sizes: Vec<Real> = points.iter().map(|p| p.0).collect();
+    sizes.sort_by(|a, b| a.total_cmp(b));
+    sizes.dedup();
+    if sizes.len() < 3 {
+        return Err(format!(
+            "the Beverloo fit needs at least 3 outlet sizes, got {} ({:?} d)",
+            sizes.len(),
+            sizes.iter().map(|s| s / d).collect::<Vec<_>>()
+        ));
+    }
+    let hi = sizes[0] / d - 1e-6;
+    let k = search(-3.0, hi, |k| best_c(points, k, d, g).1);
+    let (c, residual) = best_c(points, k, d, g);
+    Ok(Fit { c, k, residual })
+}
+
+/// Fits k alone with C̃ fixed (the refit of k(α) with the common C̃).
+pub fn fit_k(points: &[(Real, Real)], c: Real, d: Real, g: Real) -> Result<Real, String> {
+    let dmin = points.iter().map(|p| p.0).fold(Real::MAX, Real::min);
+    if points.is_empty() {
+        return Err("no points to fit k".into());
+    }
+    Ok(search(-3.0, dmin / d - 1e-6, |k| {
+        fixed_c_residual(points, c, k, d, g)
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn recovers_known_c_and_k_from_noisy_rates() {
+        let (d, g): (Real, Real) = (1e-3, 9.81);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (c, k) in [(0.0132, 1.2), (0.010, 0.5), (0.02, 2.0)] {
+            let pts: Vec<(Real, Real)> = [5.0, 5.5, 6.0, 6.5, 7.0_f64]
+                .iter()
+                .flat_map(|&x| {
+                    let w = c * g.sqrt() * ((x - k) * d).powf(1.5);
+                    (0..20)
+                        .map(|_| (x * d, w * (1.0 + rng.gen_range(-0.01..0.01))))
+                        .collect::<Vec<_>>()
+                })
+                .collect();
+            let f = fit(&pts, d, g).unwrap();
+            assert!((f.k - k).abs() < 0.05, "k {} vs {k}", f.k);
+            assert!((f.c - c).abs() < 0.02 * c, "c {} vs {c}", f.c);
+            let k2 = fit_k(&pts, c, d, g).unwrap();
+            assert!((k2 - k).abs() < 0.02, "k with fixed c: {k2}");
+        }
+    }
+
+    #[test]
+    fn fewer_than_three_sizes_is_a_clear_error() {
+        let err = fit(&[(5e-3, 1e-7), (6e-3, 2e-7), (6e-3, 2.1e-7)], 1e-3, 9.81).unwrap_err();
+        assert_eq!(
+            err,
+            "the Beverloo fit needs at least 3 outlet sizes, got 2 ([5.0, 6.0] d)"
+        );
+    }
+}

@@ -215,9 +215,13 @@ impl Scene {
                 continue;
             }
             let dist = r2.sqrt();
-            let n = d / dist;
             let overlap = sum - dist;
             worst.see(overlap, i, false, j);
+            if dist == 0.0 {
+                // Two centres at one point: no normal. The guard stops the run.
+                continue;
+            }
+            let n = d / dist;
             let (mi, mj) = (p.mass[i], p.mass[j]);
             let kin = Kinematics {
                 normal: n,

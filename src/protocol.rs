@@ -11,7 +11,8 @@
 //! `settle_speed`, or when `settle_time_max` has passed; the lid is then removed and
 //! t = 0. During the discharge the remaining count (centres above the lip) is taken
 //! every `record_interval`, frames go to the recorders every frame interval, and the
-//! jam check runs every `jam_interval`.
+//! jam check runs every `jam_interval` once the first grains could have reached the
+//! lip (see `jam_from` in [`run_realisation`]).
 
 use crate::geometry::Cell;
 use crate::material::Material;
@@ -282,6 +283,12 @@ pub fn run_realisation(
         frames_written = 1;
     }
     let per_jam = ((pr.jam_interval / pr.record_interval).round() as usize).max(1);
+    // The first jam check waits one jam interval plus the free-fall time from one
+    // diameter above the floor to the lip: before that no grain can have left, and a
+    // deep bevel (α → 90°) would otherwise look jammed at the first check. For the
+    // paper's angles (ζ ≤ 1.4 d) this moves the first check from 0.05 s to 0.1 s.
+    let jam_from =
+        pr.jam_interval + (2.0 * (cell.depth() + pr.diameter) / params.gravity.length()).sqrt();
     let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
     while phase == Phase::Discharging {
         // Advance to the next record or frame step, whichever comes first.
@@ -309,6 +316,7 @@ pub fn run_realisation(
         let transition = if (left as usize) < pr.end_count {
             Some(Transition::Finished)
         } else if k % per_jam == 0
+            && t >= jam_from
             && remaining[k - per_jam].1 == left
             && scene.particles.kinetic_energy() < pr.settle_energy
         {

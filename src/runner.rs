@@ -39,14 +39,9 @@ pub struct Record {
     pub format: String,
     /// Engine version that produced it.
     pub engine_version: String,
-    /// SHA-256 of the manifest.
-    pub manifest_sha256: String,
-    /// Experiment name.
-    pub experiment: String,
-    /// Tier.
-    pub tier: String,
-    /// Index in the tier.
-    pub index: usize,
+    /// SHA-256 of everything that defines the realisation (see [`spec_sha256`]): the
+    /// record is a pure function of it, whatever the manifest, tier or index.
+    pub spec_sha256: String,
     /// `silo` or `hopper`.
     pub container: crate::geometry::Container,
     /// Outlet width D (d).
@@ -157,17 +152,46 @@ pub fn tier_dir(out: &Path, experiment: &str, tier: &str) -> PathBuf {
     out.join(experiment).join(tier)
 }
 
-/// Reads the record of a realisation, if it exists and belongs to this plan.
-pub fn read_record(dir: &Path, spec: &RealisationSpec, plan: &Plan) -> Option<Record> {
+/// SHA-256 of everything that defines a realisation, as canonical JSON: the engine
+/// version, the material, the cell, the protocol (with its seed), the frames and what
+/// is recorded. Editing a manifest elsewhere (another tier, a description) leaves it
+/// unchanged, so finished realisations stay finished.
+pub fn spec_sha256(loaded: &Loaded, plan: &Plan, spec: &RealisationSpec) -> String {
+    use sha2::{Digest, Sha256};
+    let c = &spec.cell;
+    let p = &spec.protocol;
+    let canon = serde_json::json!({
+        "format": "silo-spec-v1",
+        "engine_version": crate::ENGINE_VERSION,
+        "material": loaded.manifest.material,
+        "cell": {
+            "container": c.container, "width": c.width, "gap": c.gap, "outlet": c.outlet,
+            "angle_deg": c.angle_deg, "bevel_run": c.bevel_run, "grain_diameter": c.grain_diameter,
+        },
+        "protocol": {
+            "grains": p.grains, "diameter": p.diameter, "seed": p.seed, "dt_fraction": p.dt_fraction,
+            "skin": p.skin, "max_overlap": p.max_overlap, "settle_energy": p.settle_energy,
+            "settle_speed": p.settle_speed, "settle_time_max": p.settle_time_max,
+            "record_interval": p.record_interval, "jam_interval": p.jam_interval,
+            "end_count": p.end_count, "discharge_time_max": p.discharge_time_max,
+            "removal_depth": p.removal_depth,
+        },
+        "frames": { "interval": plan.frames.interval, "count": plan.frames.count, "skip": plan.frames.skip },
+        "profiles": spec.profiles,
+        "mcap": spec.mcap,
+        "stem": spec.stem(),
+    });
+    crate::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
+}
+
+/// Reads the record of a realisation, if it exists and was made from this very spec.
+pub fn read_record(dir: &Path, spec: &RealisationSpec, spec_hash: &str) -> Option<Record> {
     let path = dir
         .join("realisations")
         .join(format!("{}.json", spec.stem()));
     let text = std::fs::read_to_string(path).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
-    (r.manifest_sha256 == plan.manifest_sha256
-        && r.index == spec.index
-        && r.seed == spec.protocol.seed)
-        .then_some(r)
+    (r.spec_sha256 == spec_hash).then_some(r)
 }
 
 /// Runs one realisation and builds its record; writes the MCAP file if selected.
@@ -207,10 +231,7 @@ pub fn run_one(
     let mut rec = Record {
         format: "silo-realisation-v1".into(),
         engine_version: crate::ENGINE_VERSION.into(),
-        manifest_sha256: plan.manifest_sha256.clone(),
-        experiment: m.name.clone(),
-        tier: plan.tier.clone(),
-        index: spec.index,
+        spec_sha256: spec_sha256(loaded, plan, spec),
         container: spec.container,
         outlet_d: spec.outlet_d,
         angle_deg: spec.angle_deg,
@@ -284,7 +305,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     }
     let todo: Vec<&RealisationSpec> = plan.realisations[range.clone()]
         .iter()
-        .filter(|s| read_record(&dir, s, &plan).is_none())
+        .filter(|s| read_record(&dir, s, &spec_sha256(loaded, &plan, s)).is_none())
         .collect();
     let skipped = range.len() - todo.len();
 
@@ -385,7 +406,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     let missing: Vec<usize> = plan
         .realisations
         .iter()
-        .filter(|s| read_record(&dir, s, &plan).is_none())
+        .filter(|s| read_record(&dir, s, &spec_sha256(loaded, &plan, s)).is_none())
         .map(|s| s.index)
         .collect();
     let finalised = missing.is_empty();
@@ -432,7 +453,7 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
          settle_max_speed_m_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash\n",
     );
     for spec in &plan.realisations {
-        let rec = read_record(dir, spec, plan).expect("complete tier");
+        let rec = read_record(dir, spec, &spec_sha256(loaded, plan, spec)).expect("complete tier");
         let stem = spec.stem();
         files.push(format!("realisations/{stem}.json").into());
         if let Some(t) = &rec.trajectory {
@@ -443,7 +464,7 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
         let s = rec.settling.as_ref();
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            rec.index,
+            spec.index,
             serde_json::to_value(rec.container)
                 .expect("json")
                 .as_str()

@@ -44,7 +44,14 @@ fn records(dir: &Path) -> Vec<Record> {
         .iter()
         .map(|p| serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap())
         .collect();
-    recs.sort_by_key(|r| r.index);
+    recs.sort_by_key(|r| {
+        (
+            r.container as u8,
+            r.outlet_d.to_bits(),
+            r.angle_deg.to_bits(),
+            r.replica,
+        )
+    });
     recs
 }
 
@@ -69,8 +76,7 @@ fn smoke_tiers_are_byte_identical_across_runs_and_job_counts_and_pinned() {
         let mut key = String::new();
         for r in records(&ra.dir) {
             key.push_str(&format!(
-                "#{} {:?} D={} a={} r={} seed={}: {} after {} steps, {} left, settled {:?} s, W = {:?} m^3/s\n",
-                r.index,
+                "{:?} D={} a={} r={} seed={}: {} after {} steps, {} left, settled {:?} s, W = {:?} m^3/s\n",
                 r.container,
                 r.outlet_d,
                 r.angle_deg,
@@ -95,7 +101,7 @@ fn fig3_smoke_drains_at_a_positive_rate_with_falling_counts() {
     let out = tempfile::tempdir().unwrap();
     let r = smoke("fig3_discharge", out.path(), 2, None);
     for rec in records(&r.dir) {
-        assert_eq!(rec.outcome, "finished", "{}", rec.index);
+        assert_eq!(rec.outcome, "finished", "{}", rec.spec_sha256);
         let rate = rec.rate.expect("finished realisations have a rate");
         assert!(rate.rate > 0.0 && rate.points >= 3, "{rate:?}");
         assert!(

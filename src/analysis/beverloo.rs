@@ -79,7 +79,7 @@ fn search(lo: Real, hi: Real, f: impl Fn(Real) -> Real) -> Real {
 ///
 /// ```
 /// # use silo::analysis::beverloo::fit;
-/// let (d, g) = (1e-3, 9.81);
+/// let (d, g): (f64, f64) = (1e-3, 9.81);
 /// let w = |dd: f64| 0.0132 * g.sqrt() * ((dd - 1.4) * d).powf(1.5);
 /// let pts: Vec<(f64, f64)> = [5.0, 5.5, 6.0, 6.5, 7.0].iter().map(|&x| (x * d, w(x))).collect();
 /// let f = fit(&pts, d, g).unwrap();

@@ -5,6 +5,7 @@ pub mod beverloo;
 pub mod profiles;
 pub mod rate;
 pub mod report;
+pub mod stability;
 
 use crate::geometry::Container;
 use crate::math::Real;
@@ -94,7 +95,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
             records.push(r);
         }
-        records.sort_by_key(|r| r.index);
+        records.sort_by_key(|r| (System::of(r).sort_key(), r.replica));
         sets.push(RunSet {
             experiment,
             tier,

@@ -23,7 +23,7 @@ pub struct Profile {
 }
 
 /// Averages the profiles of the first `max_realisations` finished realisations (in
-/// index order) of `system`, folding bins at ±x together. None without any.
+/// replica order) of `system`, folding bins at ±x together. None without any.
 pub fn average(records: &[Record], system: System, max_realisations: usize) -> Option<Profile> {
     let chosen: Vec<&Record> = records
         .iter()
@@ -110,8 +110,7 @@ mod tests {
         prof.add(&scene);
         prof.add(&scene);
         let rec: Record = serde_json::from_value(serde_json::json!({
-            "format": "t", "engine_version": "t", "manifest_sha256": "t", "experiment": "t", "tier": "t",
-            "index": 0, "container": "silo", "outlet_d": 5.5, "angle_deg": 0.0, "replica": 0, "seed": 0,
+            "format": "t", "engine_version": "t", "spec_sha256": "t", "container": "silo", "outlet_d": 5.5, "angle_deg": 0.0, "replica": 0, "seed": 0,
             "grains": 120, "grain_volume": 1.0, "end_count": 0, "dt": 1.0, "outcome": "finished",
             "error": null, "settling": null, "steps": 0, "grain_steps": 0, "discharge_time": 0.0,
             "remaining": [], "rate": null, "profiles": prof, "frames": 2, "frames_sha256": null,

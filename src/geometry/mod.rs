@@ -53,7 +53,7 @@ impl Wall {
         match self {
             Wall::Plane { normal, offset } => {
                 let dist = normal.dot(p) - offset;
-                (dist > 0.0 && dist < r).then_some(WallContact {
+                (dist >= 0.0 && dist < r).then_some(WallContact {
                     normal: *normal,
                     overlap: r - dist,
                 })

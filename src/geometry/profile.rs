@@ -65,8 +65,10 @@ impl Profile {
         let sx = if p.x < 0.0 { -1.0 } else { 1.0 };
         let q = Vec2::new(p.x.abs(), p.z);
         let mut best: Option<(Real, Vec2)> = None;
+        // A centre exactly on the surface (distance 0) is a contact of overlap R: the
+        // overlap guard then stops the run instead of letting the grain pass through.
         let mut consider = |dist: Real, n: Vec2| {
-            if dist > 0.0 && dist < r && best.is_none_or(|(d, _)| dist < d) {
+            if dist >= 0.0 && dist < r && best.is_none_or(|(d, _)| dist < d) {
                 best = Some((dist, n));
             }
         };
@@ -81,9 +83,16 @@ impl Profile {
             let rel = q - c.point;
             if rel.dot(c.away[0]) < 0.0 && rel.dot(c.away[1]) < 0.0 {
                 let d2 = rel.length_squared();
-                if d2 < r * r && d2 > 0.0 {
+                if d2 < r * r {
                     let d = d2.sqrt();
-                    consider(d, rel / d);
+                    // On the edge itself: no direction; take the bisector of the faces'
+                    // outward side (any choice does, the guard stops the run).
+                    let n = if d > 0.0 {
+                        rel / d
+                    } else {
+                        -(c.away[0] + c.away[1]).normalize_or(Vec2::Y)
+                    };
+                    consider(d, n);
                 }
             }
         }

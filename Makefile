@@ -8,7 +8,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test lint bench fixture reproduce runs analyse verify drain clean
+.PHONY: all build test lint bench bench-peer scaling fixture reproduce runs analyse verify drain clean
 
 all: build
 
@@ -28,9 +28,18 @@ lint:
 bench:
 	$(CARGO) bench --locked --bench silo_5k
 
+## LIGGGHTS 3.8 (installed from Debian if missing) against silo on the flowing scene.
+bench-peer: build
+	benches/peer/run.sh
+
+## Time per step against grain count, 1000 to 20000 grains.
+scaling: build
+	$(SILO) scaling
+
 ## Regenerate the benchmarks' fixture (about 6 minutes).
 fixture: build
 	$(SILO) fixture --out benches/fixtures/silo_5k.bin
+	$(SILO) fixture --flowing-from benches/fixtures/silo_5k.bin --out benches/fixtures/silo_5k_flowing.bin
 
 ## The engine's first whole-scene run: pour, settle, open, drain.
 drain: build

@@ -103,3 +103,69 @@ pub fn settle_silo_5k(seed: u64, max_time: Real) -> Result<Scene, StepError> {
     }
     Ok(s)
 }
+
+/// The scene of a flowing `silo_5k` fixture: its grains in [`silo_5k_cell`] with the
+/// outlet open and grains removed 5 d below the lip, paper material, Δt = 0.1 T_R.
+pub fn silo_5k_flowing_scene(grains: Particles) -> Scene {
+    let cell = silo_5k_cell();
+    let mut s = silo_5k_scene(grains);
+    s.set_walls(cell.walls(false));
+    s.params.remove_below = Some(cell.lip_z() - 5e-3);
+    s
+}
+
+/// Makes the flowing `silo_5k` fixture from the settled one: the outlet opened and
+/// `time` seconds of discharge, so that contacts are the real mix of sliding, rolling
+/// and colliding.
+pub fn flow_silo_5k(settled: Particles, time: Real) -> Result<Scene, StepError> {
+    let mut s = silo_5k_flowing_scene(settled);
+    let steps = (time / s.params.dt).round() as u64;
+    s.run_steps(steps)?;
+    Ok(s)
+}
+
+/// Scenes of `n` grains for the scaling table, all from the settled `silo_5k` bed: the
+/// lowest `n` grains of it for `n` ≤ 5000 (cutting in height makes no overlap), and
+/// `n / 5000` copies of it side by side in a periodic cell `n / 5000` times as wide
+/// for multiples of 5000. The lid is closed and the floor flat, so every grain sees
+/// the same kind of neighbourhood whatever `n`.
+pub fn scaling_scene(settled: &Particles, n: usize) -> Option<Scene> {
+    let w0 = silo_5k_cell().width;
+    let m = Material::PAPER;
+    let mut p = Particles::new();
+    let copies = if n <= settled.len() {
+        1
+    } else {
+        n / settled.len()
+    };
+    if copies * settled.len() != n && n > settled.len() {
+        return None;
+    }
+    let w = w0 * copies as Real;
+    if n <= settled.len() {
+        let mut order: Vec<usize> = (0..settled.len()).collect();
+        order.sort_by(|&a, &b| settled.pos[a].z.total_cmp(&settled.pos[b].z));
+        let mut keep: Vec<usize> = order[..n].to_vec();
+        keep.sort();
+        for i in keep {
+            p.push(settled.pos[i], settled.radius[i], settled.mass[i]);
+        }
+    } else {
+        for c in 0..copies {
+            for i in 0..settled.len() {
+                let mut x = settled.pos[i];
+                x.x += w0 * c as Real - 0.5 * (w - w0);
+                p.push(x, settled.radius[i], settled.mass[i]);
+            }
+        }
+    }
+    let cell =
+        crate::geometry::Cell::new(Container::Silo, w, 1.1e-3, 5.5e-3, 0.0, 0.5e-3, 1e-3).ok()?;
+    Some(Scene::new(
+        p,
+        cell.walls(true),
+        cell.periodic_x(),
+        m,
+        Params::for_grains(&m, 1e-3, 0.1),
+    ))
+}

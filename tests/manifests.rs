@@ -34,9 +34,26 @@ fn bad_manifests_are_rejected_with_clear_messages() {
 fn a_tier_that_does_not_exist_is_refused_before_running() {
     let loaded = load(Path::new("experiments/fig3_discharge.ron")).unwrap();
     let err = loaded.plan("huge").unwrap_err().to_string();
-    assert_eq!(
-        err,
-        "experiments/fig3_discharge.ron: tier `huge` does not exist; the manifest has: paper, quick, smoke"
+    insta::with_settings!({snapshot_path => "../snapshots", prepend_module_to_snapshot => false}, {
+        insta::assert_snapshot!("bad_manifest__tier_that_does_not_exist", err);
+    });
+    // The command line refuses it before running anything, with exit code 2.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
+        .args([
+            "run",
+            "experiments/fig3_discharge.ron",
+            "--tier",
+            "huge",
+            "--out",
+        ])
+        .arg(std::env::temp_dir().join("silo-no-such-tier"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("tier `huge` does not exist"));
+    assert!(
+        !std::env::temp_dir().join("silo-no-such-tier").exists(),
+        "nothing written"
     );
 }
 

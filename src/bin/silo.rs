@@ -83,6 +83,32 @@ enum Command {
         #[arg(long, default_value_t = 0.5)]
         settle_max: f64,
     },
+    /// Write a fixture as a LIGGGHTS data file (atom_style granular), for `make bench-peer`.
+    PeerData {
+        /// The fixture (e.g. benches/fixtures/silo_5k_flowing.bin).
+        fixture: PathBuf,
+        /// The data file to write.
+        out: PathBuf,
+    },
+    /// Run the flowing silo_5k fixture for TIME seconds and print grain-steps per second
+    /// and the flow rate, for `make bench-peer`.
+    PeerRun {
+        /// The flowing fixture.
+        fixture: PathBuf,
+        /// Simulated time (s).
+        #[arg(long, default_value_t = 0.05)]
+        time: f64,
+    },
+    /// Time per step against grain count (1000 to 20000 grains) from the settled
+    /// fixture: the scaling table of the README.
+    Scaling {
+        /// The settled fixture.
+        #[arg(long, default_value = "benches/fixtures/silo_5k.bin")]
+        fixture: PathBuf,
+        /// Steps timed per size (after 50 untimed).
+        #[arg(long, default_value_t = 400)]
+        steps: u64,
+    },
     /// Write the benchmarks' seeded fixture: 5000 grains settled in the paper's silo
     /// (D = 5.5 d, α = 0).
     Fixture {
@@ -92,6 +118,9 @@ enum Command {
         /// Seed of the pour.
         #[arg(long, default_value_t = 2026)]
         seed: u64,
+        /// Instead: open the outlet of the settled fixture FILE and let it flow 0.2 s.
+        #[arg(long)]
+        flowing_from: Option<PathBuf>,
     },
 }
 
@@ -122,6 +151,9 @@ fn main() -> ExitCode {
             only,
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
+        Command::PeerData { fixture, out } => peer_data(&fixture, &out),
+        Command::PeerRun { fixture, time } => peer_run(&fixture, time),
+        Command::Scaling { fixture, steps } => scaling(&fixture, steps),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
                 for f in files {
@@ -134,7 +166,11 @@ fn main() -> ExitCode {
                 ExitCode::FAILURE
             }
         },
-        Command::Fixture { out, seed } => fixture(&out, seed),
+        Command::Fixture {
+            out,
+            seed,
+            flowing_from,
+        } => fixture(&out, seed, flowing_from.as_deref()),
         Command::Drain {
             grains,
             seed,
@@ -281,9 +317,19 @@ fn verify(dir: &std::path::Path) -> ExitCode {
     }
 }
 
-fn fixture(out: &std::path::Path, seed: u64) -> ExitCode {
+fn fixture(out: &std::path::Path, seed: u64, flowing_from: Option<&std::path::Path>) -> ExitCode {
     let start = Instant::now();
-    let scene = match silo::fixture::settle_silo_5k(seed, 1.0) {
+    let made = match flowing_from {
+        Some(settled) => match silo::fixture::load(settled) {
+            Ok(p) => silo::fixture::flow_silo_5k(p, 0.2),
+            Err(e) => {
+                eprintln!("silo fixture: {e}");
+                return ExitCode::FAILURE;
+            }
+        },
+        None => silo::fixture::settle_silo_5k(seed, 1.0),
+    };
+    let scene = match made {
         Ok(s) => s,
         Err(e) => {
             eprintln!("silo fixture: {e}");
@@ -295,7 +341,7 @@ fn fixture(out: &std::path::Path, seed: u64) -> ExitCode {
         return ExitCode::FAILURE;
     }
     println!(
-        "wrote {} ({} grains settled for {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
+        "wrote {} ({} grains after {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
         out.display(),
         scene.particles.len(),
         scene.time,
@@ -367,4 +413,136 @@ fn drain(
             ExitCode::FAILURE
         }
     }
+}
+
+fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> ExitCode {
+    let p = match silo::fixture::load(fixture) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("silo peer-data: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let cell = silo::fixture::silo_5k_cell();
+    let ztop = p.pos.iter().map(|x| x.z).fold(0.0, f64::max) + 0.01;
+    let mut s = String::new();
+    s.push_str(&format!(
+        "LIGGGHTS data file from {} (silo peer-data)\n\n",
+        fixture.display()
+    ));
+    s.push_str(&format!("{} atoms\n1 atom types\n\n", p.len()));
+    s.push_str(&format!(
+        "{:e} {:e} xlo xhi\n",
+        -0.5 * cell.width,
+        0.5 * cell.width
+    ));
+    s.push_str(&format!(
+        "{:e} {:e} ylo yhi\n",
+        -0.5 * cell.gap,
+        0.5 * cell.gap
+    ));
+    s.push_str(&format!(
+        "{:e} {:e} zlo zhi\n\nAtoms\n\n",
+        cell.lip_z() - 5e-3,
+        ztop
+    ));
+    let m = Material::PAPER;
+    for i in 0..p.len() {
+        let x = p.pos[i];
+        s.push_str(&format!(
+            "{} 1 {:e} {:e} {:e} {:e} {:e}\n",
+            i + 1,
+            2.0 * p.radius[i],
+            m.density,
+            x.x,
+            x.y,
+            x.z
+        ));
+    }
+    s.push_str("\nVelocities\n\n");
+    for i in 0..p.len() {
+        let (v, w) = (p.vel[i], p.omega[i]);
+        s.push_str(&format!(
+            "{} {:e} {:e} {:e} {:e} {:e} {:e}\n",
+            i + 1,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z
+        ));
+    }
+    match std::fs::write(out, s) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("silo peer-data: {}: {e}", out.display());
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn peer_run(fixture: &std::path::Path, time: f64) -> ExitCode {
+    let p = match silo::fixture::load(fixture) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("silo peer-run: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    let n0 = p.len();
+    let mut s = silo::fixture::silo_5k_flowing_scene(p);
+    let steps = (time / s.params.dt).round() as u64;
+    let start = Instant::now();
+    if let Err(e) = s.run_steps(steps) {
+        eprintln!("silo peer-run: {e}");
+        return ExitCode::FAILURE;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let left = n0 - s.particles.len();
+    println!(
+        "silo: {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted",
+        s.particles.len(),
+        wall,
+        s.grain_steps as f64 / wall / 1e6,
+        left as f64 / (steps as f64 * s.params.dt)
+    );
+    ExitCode::SUCCESS
+}
+
+fn scaling(fixture: &std::path::Path, steps: u64) -> ExitCode {
+    let settled = match silo::fixture::load(fixture) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("silo scaling: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    println!("| grains | ms per step | ns per grain-step | M grain-steps/s |");
+    println!("| --- | --- | --- | --- |");
+    for n in [1000, 2500, 5000, 10000, 15000, 20000] {
+        let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
+            continue;
+        };
+        if let Err(e) = s.run_steps(50) {
+            eprintln!("silo scaling: {n} grains: {e}");
+            return ExitCode::FAILURE;
+        }
+        let g0 = s.grain_steps;
+        let start = Instant::now();
+        if let Err(e) = s.run_steps(steps) {
+            eprintln!("silo scaling: {n} grains: {e}");
+            return ExitCode::FAILURE;
+        }
+        let wall = start.elapsed().as_secs_f64();
+        let gs = (s.grain_steps - g0) as f64;
+        println!(
+            "| {} | {:.3} | {:.1} | {:.2} |",
+            s.particles.len(),
+            1e3 * wall / steps as f64,
+            1e9 * wall / gs,
+            gs / wall / 1e6
+        );
+    }
+    ExitCode::SUCCESS
 }

@@ -33,7 +33,10 @@ pub struct Beverloo {
     pub c_common: (Real, Real),
     /// k(α) refitted with the common C̃, and its error.
     pub k: Vec<(Real, Real)>,
-    /// δk(α) = k(α) − k(0), and its error.
+    /// δk(α) = k(0) − k(α), the widening of the effective opening D − k d in grain
+    /// diameters, and its error. SPEC §7 writes k(α) − k(0); the paper's δk is
+    /// positive and its effective opening is D + δk d (δk(45°) ≈ 0.5 ⇔ "an opening
+    /// 0.5 d wider"), which is this sign.
     pub dk: Vec<(Real, Real)>,
     /// Why there is no fit, if there is none.
     pub error: Option<String>,
@@ -146,7 +149,7 @@ pub fn beverloo(rates: &[SystemRates], container: Container, d: Real) -> Beverlo
         k: (0..n).map(|i| (ks[i], sd(&|s| s.2[i]))).collect(),
         dk: match i0 {
             Some(z) => (0..n)
-                .map(|i| (ks[i] - ks[z], sd(&|s| s.2[i] - s.2[z])))
+                .map(|i| (ks[z] - ks[i], sd(&|s| s.2[z] - s.2[i])))
                 .collect(),
             None => vec![],
         },
@@ -548,7 +551,7 @@ fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<String, Str
         });
     }
     let b = Panel {
-        title: "(b) δk(α) = k(α) − k(0)".into(),
+        title: "(b) δk(α) = k(0) − k(α): the opening's widening".into(),
         x_label: "α (degrees)".into(),
         y_label: "δk (d)".into(),
         series: vec![Series {
@@ -1022,7 +1025,7 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             }
         }
     }
-    let _ = writeln!(r, "\nErrors: standard deviation over {BOOTSTRAP} bootstrap resamples of the realisations (seed {BOOTSTRAP_SEED}); fits are unweighted least squares on the per-system means.\n");
+    let _ = writeln!(r, "\nErrors: standard deviation over {BOOTSTRAP} bootstrap resamples of the realisations (seed {BOOTSTRAP_SEED}); fits are unweighted least squares on the per-system means. δk(α) = k(0) − k(α), the widening of the effective opening D − k d: SPEC §7 writes k(α) − k(0), but the paper's δk is positive with D_eff = D + δk d, which is this sign.\n");
 
     // Claims.
     let _ = writeln!(r, "## The paper's findings beside ours\n");

@@ -167,7 +167,7 @@ impl Cell {
         let lip = Vec2::new(0.5 * self.outlet, self.lip_z());
         let flat = |origin: Vec2| Face::new(origin, Vec2::X, Vec2::Y, Real::INFINITY);
         let under = |origin: Vec2| Face::new(origin, Vec2::X, Vec2::NEG_Y, Real::INFINITY);
-        let profile = |faces, corners| Wall::Profile(Profile { faces, corners });
+        let profile = |faces, corners| Wall::Profile(Profile::new(faces, corners));
         match (self.container, lid_closed) {
             // Closed silo: the lid is flush with the floor, a flat box for every D, α.
             (Container::Silo, true) => walls.push(profile(vec![flat(Vec2::ZERO)], vec![])),

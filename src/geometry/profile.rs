@@ -56,12 +56,41 @@ pub struct Profile {
     pub faces: Vec<Face>,
     /// Convex corners (only these can be touched; a buried or flat junction has none).
     pub corners: Vec<Corner>,
+    /// The highest z of any point of the profile (m), +∞ for a rising ray: a grain
+    /// centred more than one radius above it touches nothing, so it is skipped early.
+    pub z_max: Real,
 }
 
 impl Profile {
+    /// A profile from its faces and convex corners.
+    pub fn new(faces: Vec<Face>, corners: Vec<Corner>) -> Profile {
+        let mut z_max = Real::NEG_INFINITY;
+        for f in &faces {
+            z_max = z_max.max(f.origin.y);
+            z_max = z_max.max(if f.length.is_finite() {
+                f.origin.y + f.length * f.tangent.y
+            } else if f.tangent.y > 0.0 {
+                Real::INFINITY
+            } else {
+                f.origin.y
+            });
+        }
+        for c in &corners {
+            z_max = z_max.max(c.point.y);
+        }
+        Profile {
+            faces,
+            corners,
+            z_max,
+        }
+    }
+
     /// The contact of a grain of radius `r` at `p`, if any: the closest feature.
     #[inline]
     pub fn contact(&self, p: Vec3, r: Real) -> Option<WallContact> {
+        if p.z - r > self.z_max {
+            return None;
+        }
         let sx = if p.x < 0.0 { -1.0 } else { 1.0 };
         let q = Vec2::new(p.x.abs(), p.z);
         let mut best: Option<(Real, Vec2)> = None;

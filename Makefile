@@ -8,7 +8,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test lint bench bench-peer scaling fixture reproduce runs analyse verify drain clean
+.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify drain clean
 
 all: build
 
@@ -18,6 +18,11 @@ build:
 ## Every test: unit, integration, doc tests and snapshots.
 test:
 	$(CARGO) test --release --locked
+
+## A real one-node Slurm (installed from Debian if missing) runs a smoke campaign as a
+## job array; its merged SHA256SUMS must equal a local run's.
+test-slurm: build
+	tests/slurm/run.sh
 
 ## Formatting and clippy, as CI runs them.
 lint:

@@ -50,6 +50,11 @@ enum Command {
         /// A results folder holding run folders (e.g. results/quick).
         dir: PathBuf,
     },
+    /// Campaigns on a cluster (Slurm job arrays).
+    Campaign {
+        #[command(subcommand)]
+        what: CampaignCommand,
+    },
     /// Recompute every hash listed in the SHA256SUMS files under DIR.
     Verify {
         /// A tier folder, or any folder above tier folders.
@@ -124,6 +129,108 @@ enum Command {
     },
 }
 
+#[derive(Subcommand)]
+enum CampaignCommand {
+    /// Write (and with --submit, submit) a Slurm job array running a tier in shards,
+    /// and a final job that completes, verifies and analyses the folder.
+    Slurm {
+        /// The experiment manifest.
+        manifest: PathBuf,
+        /// Tier.
+        #[arg(long)]
+        tier: String,
+        /// Output root, shared by every task.
+        #[arg(long)]
+        out: PathBuf,
+        /// Array tasks.
+        #[arg(long, default_value_t = 64)]
+        tasks: usize,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Time limit per task (HH:MM:SS).
+        #[arg(long, default_value = "24:00:00")]
+        time: String,
+        /// Call sbatch and print the job ids.
+        #[arg(long)]
+        submit: bool,
+    },
+    /// Realisations done, running, missing and jammed for the campaigns under DIR.
+    Status {
+        /// The output root (or a tier folder) of a campaign.
+        dir: PathBuf,
+    },
+}
+
+fn campaign(what: CampaignCommand) -> ExitCode {
+    match what {
+        CampaignCommand::Slurm {
+            manifest,
+            tier,
+            out,
+            tasks,
+            partition,
+            time,
+            submit,
+        } => {
+            let loaded = match silo::manifest::load(&manifest) {
+                Ok(l) => l,
+                Err(e) => {
+                    eprintln!("silo campaign slurm: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let opts = silo::campaign::SlurmOptions {
+                tier,
+                out,
+                tasks,
+                partition,
+                time,
+            };
+            let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("silo"));
+            let scripts = match silo::campaign::write_slurm(&loaded, &opts, &exe) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("silo campaign slurm: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            println!(
+                "# {}\n{}",
+                scripts.dir.join("array.sbatch").display(),
+                scripts.array
+            );
+            println!(
+                "# {}\n{}",
+                scripts.dir.join("finish.sbatch").display(),
+                scripts.finish
+            );
+            if submit {
+                match silo::campaign::submit(&scripts) {
+                    Ok((a, f)) => {
+                        println!("submitted: array job {a}, final job {f} (afterany:{a})")
+                    }
+                    Err(e) => {
+                        eprintln!("silo campaign slurm: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            }
+            ExitCode::SUCCESS
+        }
+        CampaignCommand::Status { dir } => match silo::campaign::status(&dir) {
+            Ok(r) => {
+                print!("{r}");
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("silo campaign status: {e}");
+                ExitCode::FAILURE
+            }
+        },
+    }
+}
+
 fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
@@ -151,6 +258,7 @@ fn main() -> ExitCode {
             only,
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
+        Command::Campaign { what } => campaign(what),
         Command::PeerData { fixture, out } => peer_data(&fixture, &out),
         Command::PeerRun { fixture, time } => peer_run(&fixture, time),
         Command::Scaling { fixture, steps } => scaling(&fixture, steps),

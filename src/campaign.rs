@@ -1,0 +1,337 @@
+//! Campaigns on a cluster: a tier as a Slurm job array of `silo run --only A..B`
+//! shards and a final job that completes the folder, verifies and analyses it.
+//!
+//! Shards write into one shared output folder; a realisation's record is its
+//! completion mark, so a failed or timed-out task is simply resubmitted and finished
+//! realisations are never rerun (see [`crate::runner`]).
+
+use crate::manifest::{Loaded, Plan};
+use crate::math::Real;
+use std::fmt::Write as _;
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+/// Splits the realisations of a plan into at most `tasks` contiguous ranges of similar
+/// estimated cost. A realisation's cost is taken as its settling time limit plus its
+/// discharge time from Beverloo's law with the paper's constants,
+/// (N − end) / (1.3 √g (D − 1.4 d)^{3/2} / v_grain): close enough to balance shards.
+pub fn shards(plan: &Plan, tasks: usize) -> Vec<Range<usize>> {
+    let cost: Vec<Real> = plan
+        .realisations
+        .iter()
+        .map(|r| {
+            let d = r.protocol.diameter;
+            let open = ((r.outlet_d - 1.4) * d).max(0.5 * d);
+            let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
+            let vg = std::f64::consts::PI * d * d * d / 6.0;
+            let leave =
+                (r.protocol.grains - r.protocol.end_count.min(r.protocol.grains)) as Real * vg / w;
+            r.protocol.settle_time_max + leave
+        })
+        .collect();
+    let n = cost.len();
+    let tasks = tasks.clamp(1, n.max(1));
+    let total: Real = cost.iter().sum();
+    let mut out = vec![];
+    let (mut start, mut acc) = (0, 0.0);
+    for (i, c) in cost.iter().enumerate() {
+        acc += c;
+        let left_tasks = tasks - out.len();
+        let left_items = n - i - 1;
+        let target = total * (out.len() + 1) as Real / tasks as Real;
+        if out.len() + 1 < tasks && (acc >= target || left_items < left_tasks) {
+            out.push(start..i + 1);
+            start = i + 1;
+        }
+    }
+    if start < n {
+        out.push(start..n);
+    }
+    out
+}
+
+/// Options of `silo campaign slurm`.
+#[derive(Clone, Debug)]
+pub struct SlurmOptions {
+    /// Tier.
+    pub tier: String,
+    /// Output root (shared by every task).
+    pub out: PathBuf,
+    /// Array tasks.
+    pub tasks: usize,
+    /// Partition, if any.
+    pub partition: Option<String>,
+    /// Time limit per task, HH:MM:SS.
+    pub time: String,
+}
+
+/// The scripts of a campaign and where they were written.
+#[derive(Clone, Debug)]
+pub struct Scripts {
+    /// The folder holding them (`<tier folder>/slurm`).
+    pub dir: PathBuf,
+    /// The array job.
+    pub array: String,
+    /// The final job.
+    pub finish: String,
+    /// The shards, in task order.
+    pub shards: Vec<Range<usize>>,
+}
+
+fn absolute(p: &Path) -> PathBuf {
+    std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())
+}
+
+fn quote(p: &Path) -> String {
+    format!("'{}'", p.display().to_string().replace('\'', r"'\''"))
+}
+
+/// Writes `array.sbatch`, `finish.sbatch` and `campaign.json` into the tier folder's
+/// `slurm/` and returns them.
+pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<Scripts, String> {
+    let plan = loaded.plan(&opts.tier).map_err(|e| e.to_string())?;
+    let out = absolute(&opts.out);
+    let tier_dir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
+    let dir = tier_dir.join("slurm");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let shards = shards(&plan, opts.tasks);
+    let manifest = absolute(&loaded.path);
+    let silo = absolute(silo);
+    let name = format!("silo-{}-{}", loaded.manifest.name, plan.tier);
+    let mut header = format!(
+        "#!/bin/bash\n#SBATCH --time={}\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n",
+        opts.time
+    );
+    if let Some(p) = &opts.partition {
+        let _ = writeln!(header, "#SBATCH --partition={p}");
+    }
+    let mut array = header.clone();
+    let _ = writeln!(array, "#SBATCH --job-name={name}");
+    let _ = writeln!(array, "#SBATCH --array=0-{}", shards.len() - 1);
+    let _ = writeln!(
+        array,
+        "#SBATCH --output={}",
+        quote(&dir.join("task-%a.out")).trim_matches('\'')
+    );
+    let _ = writeln!(
+        array,
+        "# {} realisations of {} in {} shards of similar cost.",
+        plan.realisations.len(),
+        manifest.display(),
+        shards.len()
+    );
+    let _ = writeln!(
+        array,
+        "RANGES=({})",
+        shards
+            .iter()
+            .map(|r| format!("{}..{}", r.start, r.end))
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    let _ = writeln!(
+        array,
+        "exec {} run {} --tier {} --out {} --jobs 1 --only \"${{RANGES[$SLURM_ARRAY_TASK_ID]}}\"",
+        quote(&silo),
+        quote(&manifest),
+        plan.tier,
+        quote(&out)
+    );
+    let mut finish = header;
+    let _ = writeln!(finish, "#SBATCH --job-name={name}-finish");
+    let _ = writeln!(
+        finish,
+        "#SBATCH --output={}",
+        quote(&dir.join("finish.out")).trim_matches('\'')
+    );
+    let _ = writeln!(finish, "# After the array (afterany): complete the tier folder, verify it, analyse the output root.");
+    let _ = writeln!(finish, "set -e");
+    let _ = writeln!(
+        finish,
+        "{} run {} --tier {} --out {} --jobs 1 --only 0..0",
+        quote(&silo),
+        quote(&manifest),
+        plan.tier,
+        quote(&out)
+    );
+    let _ = writeln!(finish, "{} verify {}", quote(&silo), quote(&tier_dir));
+    let _ = writeln!(finish, "{} analyse {}", quote(&silo), quote(&out));
+    let meta = serde_json::json!({
+        "format": "silo-campaign-v1",
+        "manifest": manifest,
+        "tier": plan.tier,
+        "out": out,
+        "realisations": plan.realisations.len(),
+        "shards": shards.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
+    });
+    for (f, text) in [
+        ("array.sbatch", array.clone()),
+        ("finish.sbatch", finish.clone()),
+        (
+            "campaign.json",
+            serde_json::to_string_pretty(&meta).expect("json") + "\n",
+        ),
+    ] {
+        crate::record::write_atomic(&dir.join(f), text.as_bytes())
+            .map_err(|e| format!("{}: {e}", dir.join(f).display()))?;
+    }
+    Ok(Scripts {
+        dir,
+        array,
+        finish,
+        shards,
+    })
+}
+
+/// Submits the array, then the final job with `afterany` on it; returns both job ids.
+pub fn submit(scripts: &Scripts) -> Result<(String, String), String> {
+    let sbatch = |args: &[&str]| -> Result<String, String> {
+        let out = std::process::Command::new("sbatch")
+            .arg("--parsable")
+            .args(args)
+            .output()
+            .map_err(|e| format!("sbatch: {e}"))?;
+        if !out.status.success() {
+            return Err(format!(
+                "sbatch failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            ));
+        }
+        let id = String::from_utf8_lossy(&out.stdout)
+            .trim()
+            .split(';')
+            .next()
+            .unwrap_or("")
+            .to_string();
+        Ok(id)
+    };
+    let array = scripts.dir.join("array.sbatch");
+    let finish = scripts.dir.join("finish.sbatch");
+    let a = sbatch(&[array.to_str().unwrap_or_default()])?;
+    let dep = format!("--dependency=afterany:{a}");
+    let f = sbatch(&[&dep, finish.to_str().unwrap_or_default()])?;
+    let ids = format!("{{\"array\":\"{a}\",\"finish\":\"{f}\"}}\n");
+    crate::record::write_atomic(&scripts.dir.join("jobs.json"), ids.as_bytes())
+        .map_err(|e| e.to_string())?;
+    Ok((a, f))
+}
+
+/// `silo campaign status`: for every campaign under `dir`, realisations done,
+/// running (from `squeue`, where available), missing, jammed, and the missing indices.
+pub fn status(dir: &Path) -> Result<String, String> {
+    let mut metas = vec![];
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let m = d.join("slurm/campaign.json");
+        if m.is_file() {
+            metas.push(m);
+        }
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            stack.extend(
+                entries
+                    .flatten()
+                    .map(|e| e.path())
+                    .filter(|p| p.is_dir() && !p.ends_with("realisations")),
+            );
+        }
+    }
+    metas.sort();
+    if metas.is_empty() {
+        return Err(format!(
+            "{}: no campaign (slurm/campaign.json) found",
+            dir.display()
+        ));
+    }
+    let mut report = String::new();
+    for meta in metas {
+        let text =
+            std::fs::read_to_string(&meta).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let v: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+        let manifest = PathBuf::from(v["manifest"].as_str().unwrap_or_default());
+        let tier = v["tier"].as_str().unwrap_or_default().to_string();
+        let out = PathBuf::from(v["out"].as_str().unwrap_or_default());
+        let loaded = crate::manifest::load(&manifest).map_err(|e| e.to_string())?;
+        let plan = loaded.plan(&tier).map_err(|e| e.to_string())?;
+        let tdir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
+        let (mut done, mut jammed, mut missing) = (0, 0, vec![]);
+        for s in &plan.realisations {
+            match crate::runner::read_record(
+                &tdir,
+                s,
+                &crate::runner::spec_sha256(&loaded, &plan, s),
+            ) {
+                Some(r) => {
+                    done += 1;
+                    if r.outcome == "jammed" {
+                        jammed += 1;
+                    }
+                }
+                None => missing.push(s.index),
+            }
+        }
+        let running = std::fs::read_to_string(meta.with_file_name("jobs.json"))
+            .ok()
+            .and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok())
+            .and_then(|j| j["array"].as_str().map(str::to_string))
+            .and_then(|id| {
+                let o = std::process::Command::new("squeue")
+                    .args(["-h", "-j", &id, "-t", "RUNNING", "-o", "%i"])
+                    .output()
+                    .ok()?;
+                o.status
+                    .success()
+                    .then(|| String::from_utf8_lossy(&o.stdout).lines().count())
+            });
+        let _ = writeln!(
+            report,
+            "{}: {} of {} done ({} jammed), {} missing, {} array tasks running",
+            tdir.display(),
+            done,
+            plan.realisations.len(),
+            jammed,
+            missing.len(),
+            running.map_or("unknown (no squeue)".into(), |n| n.to_string())
+        );
+        if !missing.is_empty() {
+            let _ = writeln!(report, "missing indices: {}", ranges(&missing));
+        }
+    }
+    Ok(report)
+}
+
+/// "0..3, 7..8" for [0, 1, 2, 7].
+fn ranges(v: &[usize]) -> String {
+    let mut out: Vec<String> = vec![];
+    let mut i = 0;
+    while i < v.len() {
+        let mut j = i;
+        while j + 1 < v.len() && v[j + 1] == v[j] + 1 {
+            j += 1;
+        }
+        out.push(format!("{}..{}", v[i], v[j] + 1));
+        i = j + 1;
+    }
+    out.join(", ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_cover_every_realisation_once_in_order() {
+        let loaded = crate::manifest::load(Path::new("experiments/fig4_5_rates.ron")).unwrap();
+        let plan = loaded.plan("paper").unwrap();
+        for tasks in [1, 4, 64, 10_000] {
+            let s = shards(&plan, tasks);
+            assert!(s.len() <= tasks.min(plan.realisations.len()));
+            assert_eq!(s[0].start, 0);
+            assert_eq!(s.last().unwrap().end, plan.realisations.len());
+            assert!(s
+                .windows(2)
+                .all(|w| w[0].end == w[1].start && w[0].start < w[0].end));
+        }
+        assert_eq!(ranges(&[0, 1, 2, 7, 9, 10]), "0..3, 7..8, 9..11");
+    }
+}

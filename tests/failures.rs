@@ -9,19 +9,10 @@ use silo::material::Material;
 use silo::math::{Real, Vec3};
 use silo::pipeline::StepError;
 use silo::pour::pour;
-use silo::scene::{Params, Scene};
+use silo::scene::Scene;
 
 fn pour_scene(fraction: Real) -> Scene {
-    let m = Material::PAPER;
-    let cell = Cell::paper(Container::Silo, 5.5, 30.0).unwrap();
-    let grains = pour(&cell, &m, 300, D, 5, 0.05).unwrap();
-    Scene::new(
-        grains,
-        cell.walls(true),
-        cell.periodic_x(),
-        m,
-        Params::for_grains(&m, D, fraction),
-    )
+    poured(300, 5, Material::PAPER, fraction)
 }
 
 #[test]

@@ -10,19 +10,6 @@ use silo::pipeline::StepError;
 use silo::pour::pour;
 use silo::scene::{Params, Scene};
 
-/// A small poured pile in the paper's silo, lid closed.
-fn poured(n: usize, seed: u64, m: Material, fraction: Real) -> Scene {
-    let cell = Cell::paper(Container::Silo, 5.5, 30.0).unwrap();
-    let grains = pour(&cell, &m, n, D, seed, 0.05).unwrap();
-    Scene::new(
-        grains,
-        cell.walls(true),
-        cell.periodic_x(),
-        m,
-        Params::for_grains(&m, D, fraction),
-    )
-}
-
 #[test]
 fn elastic_frictionless_pile_conserves_energy() {
     // e = 1, μ = 0: no dissipation; velocity Verlet must hold the total energy

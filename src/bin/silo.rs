@@ -231,6 +231,21 @@ fn campaign(what: CampaignCommand) -> ExitCode {
     }
 }
 
+/// Exit status of a command: its error, if any, printed as `silo CMD: error`.
+fn finish(cmd: &str, result: Result<(), String>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("silo {cmd}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn load_fixture(path: &std::path::Path) -> Result<silo::particles::Particles, String> {
+    silo::fixture::load(path).map_err(|e| e.to_string())
+}
+
 fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
@@ -259,9 +274,9 @@ fn main() -> ExitCode {
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
         Command::Campaign { what } => campaign(what),
-        Command::PeerData { fixture, out } => peer_data(&fixture, &out),
-        Command::PeerRun { fixture, time } => peer_run(&fixture, time),
-        Command::Scaling { fixture, steps } => scaling(&fixture, steps),
+        Command::PeerData { fixture, out } => finish("peer-data", peer_data(&fixture, &out)),
+        Command::PeerRun { fixture, time } => finish("peer-run", peer_run(&fixture, time)),
+        Command::Scaling { fixture, steps } => finish("scaling", scaling(&fixture, steps)),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
                 for f in files {
@@ -523,14 +538,8 @@ fn drain(
     }
 }
 
-fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> ExitCode {
-    let p = match silo::fixture::load(fixture) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("silo peer-data: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> Result<(), String> {
+    let p = load_fixture(fixture)?;
     let cell = silo::fixture::silo_5k_cell();
     let ztop = p.pos.iter().map(|x| x.z).fold(0.0, f64::max) + 0.01;
     let mut s = String::new();
@@ -581,31 +590,16 @@ fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> ExitCode {
             w.z
         ));
     }
-    match std::fs::write(out, s) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("silo peer-data: {}: {e}", out.display());
-            ExitCode::FAILURE
-        }
-    }
+    std::fs::write(out, s).map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn peer_run(fixture: &std::path::Path, time: f64) -> ExitCode {
-    let p = match silo::fixture::load(fixture) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("silo peer-run: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+fn peer_run(fixture: &std::path::Path, time: f64) -> Result<(), String> {
+    let p = load_fixture(fixture)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
     let steps = (time / s.params.dt).round() as u64;
     let start = Instant::now();
-    if let Err(e) = s.run_steps(steps) {
-        eprintln!("silo peer-run: {e}");
-        return ExitCode::FAILURE;
-    }
+    s.run_steps(steps).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
     println!(
@@ -615,33 +609,22 @@ fn peer_run(fixture: &std::path::Path, time: f64) -> ExitCode {
         s.grain_steps as f64 / wall / 1e6,
         left as f64 / (steps as f64 * s.params.dt)
     );
-    ExitCode::SUCCESS
+    Ok(())
 }
 
-fn scaling(fixture: &std::path::Path, steps: u64) -> ExitCode {
-    let settled = match silo::fixture::load(fixture) {
-        Ok(p) => p,
-        Err(e) => {
-            eprintln!("silo scaling: {e}");
-            return ExitCode::FAILURE;
-        }
-    };
+fn scaling(fixture: &std::path::Path, steps: u64) -> Result<(), String> {
+    let settled = load_fixture(fixture)?;
     println!("| grains | ms per step | ns per grain-step | M grain-steps/s |");
     println!("| --- | --- | --- | --- |");
     for n in [1000, 2500, 5000, 10000, 15000, 20000] {
         let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
             continue;
         };
-        if let Err(e) = s.run_steps(50) {
-            eprintln!("silo scaling: {n} grains: {e}");
-            return ExitCode::FAILURE;
-        }
+        let fail = |e: silo::pipeline::StepError| format!("{n} grains: {e}");
+        s.run_steps(50).map_err(fail)?;
         let g0 = s.grain_steps;
         let start = Instant::now();
-        if let Err(e) = s.run_steps(steps) {
-            eprintln!("silo scaling: {n} grains: {e}");
-            return ExitCode::FAILURE;
-        }
+        s.run_steps(steps).map_err(fail)?;
         let wall = start.elapsed().as_secs_f64();
         let gs = (s.grain_steps - g0) as f64;
         println!(
@@ -652,5 +635,5 @@ fn scaling(fixture: &std::path::Path, steps: u64) -> ExitCode {
             gs / wall / 1e6
         );
     }
-    ExitCode::SUCCESS
+    Ok(())
 }

@@ -66,3 +66,17 @@ pub fn equilibrium_overlap(m: &Material, f: Real) -> Real {
     let c = silo::material::ContactParams::new(m);
     silo::math::pow(f / (c.kn * R.sqrt()), 2.0 / 3.0)
 }
+
+/// `n` grains poured with `seed` into the paper's silo (D = 5.5 d, α = 30°), lid
+/// closed, Δt = `fraction`·T_R.
+pub fn poured(n: usize, seed: u64, m: Material, fraction: Real) -> Scene {
+    let cell = Cell::paper(Container::Silo, 5.5, 30.0).unwrap();
+    let grains = silo::pour::pour(&cell, &m, n, D, seed, 0.05).unwrap();
+    Scene::new(
+        grains,
+        cell.walls(true),
+        cell.periodic_x(),
+        m,
+        Params::for_grains(&m, D, fraction),
+    )
+}

@@ -4,7 +4,10 @@
 //! k: a grid of 4001 values over [−3, D_min/d), then golden-section refinement around
 //! the best grid point. Deterministic, no starting guess, no divergence.
 
+use super::{mean_se, SystemRates};
+use crate::geometry::Container;
 use crate::math::Real;
+use rand::{Rng, SeedableRng};
 
 /// One fitted (C̃, k).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -111,6 +114,150 @@ pub fn fit_k(points: &[(Real, Real)], c: Real, d: Real, g: Real) -> Result<Real,
     Ok(search(-3.0, dmin / d - 1e-6, |k| {
         fixed_c_residual(points, c, k, d, g)
     }))
+}
+
+/// g (m/s²) used by the fits.
+pub const G: Real = 9.81;
+/// Bootstrap resamples of the Beverloo fit.
+pub const BOOTSTRAP: usize = 200;
+/// Seed of the bootstrap.
+pub const BOOTSTRAP_SEED: u64 = 2024;
+
+/// The Beverloo analysis of one container.
+#[derive(Clone, Debug, Default)]
+pub struct Beverloo {
+    /// Angles with a fit (degrees).
+    pub angles: Vec<Real>,
+    /// C̃ per angle (m) and its bootstrap error.
+    pub c: Vec<(Real, Real)>,
+    /// k per angle (d) from the free fit, and its error.
+    pub k_free: Vec<(Real, Real)>,
+    /// Common C̃ (m), the mean over angles, and its error.
+    pub c_common: (Real, Real),
+    /// k(α) refitted with the common C̃, and its error.
+    pub k: Vec<(Real, Real)>,
+    /// δk(α) = k(0) − k(α), the widening of the effective opening D − k d in grain
+    /// diameters, and its error. SPEC §7 writes k(α) − k(0); the paper's δk is
+    /// positive and its effective opening is D + δk d (δk(45°) ≈ 0.5 ⇔ "an opening
+    /// 0.5 d wider"), which is this sign.
+    pub dk: Vec<(Real, Real)>,
+    /// Why there is no fit, if there is none.
+    pub error: Option<String>,
+}
+
+struct Point {
+    d: Real,
+    rates: Vec<Real>,
+}
+
+/// One Beverloo estimate: free (C̃, k) per angle, the common C̃, k(α) with it.
+type Estimate = (Vec<(Real, Real)>, Real, Vec<Real>);
+
+/// Fits every angle with ≥ 3 sizes; errors by bootstrap over realisations.
+pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -> Beverloo {
+    let mut angles: Vec<Real> = rates
+        .iter()
+        .filter(|s| s.system.container == container && !s.rates.is_empty())
+        .map(|s| s.system.angle_deg)
+        .collect();
+    angles.sort_by(|a, b| a.total_cmp(b));
+    angles.dedup();
+    let data: Vec<Vec<Point>> = angles
+        .iter()
+        .map(|&a| {
+            rates
+                .iter()
+                .filter(|s| {
+                    s.system.container == container
+                        && s.system.angle_deg == a
+                        && !s.rates.is_empty()
+                })
+                .map(|s| Point {
+                    d: s.system.outlet_d * d,
+                    rates: s.rates.clone(),
+                })
+                .collect()
+        })
+        .collect();
+    // One estimate from per-system means (resampled or not).
+    let estimate = |means: &[Vec<(Real, Real)>]| -> Result<Estimate, String> {
+        let mut free = vec![];
+        for (a, pts) in angles.iter().zip(means) {
+            let f = fit(pts, d, G).map_err(|e| format!("{container:?} α = {a}°: {e}"))?;
+            free.push((f.c, f.k));
+        }
+        let c_common = free.iter().map(|f| f.0).sum::<Real>() / free.len() as Real;
+        let ks = means
+            .iter()
+            .map(|pts| fit_k(pts, c_common, d, G))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((free, c_common, ks))
+    };
+    let means: Vec<Vec<(Real, Real)>> = data
+        .iter()
+        .map(|pts| pts.iter().map(|p| (p.d, mean_se(&p.rates).0)).collect())
+        .collect();
+    let (free, c_common, ks) = match angles.is_empty() {
+        true => {
+            return Beverloo {
+                error: Some(format!("{container:?}: no rates")),
+                ..Default::default()
+            }
+        }
+        false => match estimate(&means) {
+            Ok(e) => e,
+            Err(e) => {
+                return Beverloo {
+                    error: Some(e),
+                    ..Default::default()
+                }
+            }
+        },
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+    let mut samples = vec![];
+    for _ in 0..BOOTSTRAP {
+        let resampled: Vec<Vec<(Real, Real)>> = data
+            .iter()
+            .map(|pts| {
+                pts.iter()
+                    .map(|p| {
+                        let n = p.rates.len();
+                        let m =
+                            (0..n).map(|_| p.rates[rng.gen_range(0..n)]).sum::<Real>() / n as Real;
+                        (p.d, m)
+                    })
+                    .collect()
+            })
+            .collect();
+        if let Ok(e) = estimate(&resampled) {
+            samples.push(e);
+        }
+    }
+    let sd = |f: &dyn Fn(&Estimate) -> Real| {
+        let v: Vec<Real> = samples.iter().map(f).collect();
+        let (m, _) = mean_se(&v);
+        if v.len() < 2 {
+            return Real::NAN;
+        }
+        (v.iter().map(|x| (x - m) * (x - m)).sum::<Real>() / (v.len() - 1) as Real).sqrt()
+    };
+    let i0 = angles.iter().position(|&a| a == 0.0);
+    let n = angles.len();
+    Beverloo {
+        angles: angles.clone(),
+        c: (0..n).map(|i| (free[i].0, sd(&|s| s.0[i].0))).collect(),
+        k_free: (0..n).map(|i| (free[i].1, sd(&|s| s.0[i].1))).collect(),
+        c_common: (c_common, sd(&|s| s.1)),
+        k: (0..n).map(|i| (ks[i], sd(&|s| s.2[i]))).collect(),
+        dk: match i0 {
+            Some(z) => (0..n)
+                .map(|i| (ks[z] - ks[i], sd(&|s| s.2[z] - s.2[i])))
+                .collect(),
+            None => vec![],
+        },
+        error: None,
+    }
 }
 
 #[cfg(test)]

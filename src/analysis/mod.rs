@@ -2,6 +2,7 @@
 //! velocity profiles; `silo analyse` turns them into tables, figures and REPORT.md.
 
 pub mod beverloo;
+pub mod figures;
 pub mod profiles;
 pub mod rate;
 pub mod report;
@@ -217,4 +218,30 @@ pub fn system_rates(records: &[Record]) -> Vec<SystemRates> {
             }
         })
         .collect()
+}
+
+/// A float in scientific notation with 4 decimals, "—" when not finite.
+pub(crate) fn fmt_e(x: Real) -> String {
+    if x.is_finite() {
+        format!("{x:.4e}")
+    } else {
+        "—".into()
+    }
+}
+
+/// A float with `p` decimals, "—" when not finite.
+pub(crate) fn fmt_f(x: Real, p: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.p$}")
+    } else {
+        "—".into()
+    }
+}
+
+/// "silo" or "hopper".
+pub(crate) fn container_name(c: Container) -> &'static str {
+    match c {
+        Container::Silo => "silo",
+        Container::Hopper => "hopper",
+    }
 }

@@ -1,0 +1,440 @@
+//! The figures of the paper (Figs. 3–8) as SVG, from rates, fits and profiles.
+
+use super::beverloo::{Beverloo, G};
+use super::profiles::Profile;
+use super::{container_name, fmt_f, mean_se, system_rates, RunSet, System, SystemRates};
+use crate::geometry::Container;
+use crate::math::Real;
+use crate::plot::{render, Panel, Series};
+use std::fmt::Write as _;
+
+pub(crate) fn figure3(set: &RunSet) -> Result<String, String> {
+    let mut panels = vec![];
+    for (c, title) in [
+        (Container::Silo, "(a) bevelled silo"),
+        (Container::Hopper, "(b) hopper"),
+    ] {
+        let mut panel = Panel {
+            title: format!("{title}, D = 5.5 d"),
+            x_label: "t (s)".into(),
+            y_label: "discharged volume V (cm³)".into(),
+            ..Default::default()
+        };
+        for (k, r) in system_rates(&set.records)
+            .iter()
+            .filter(|r| r.system.container == c)
+            .enumerate()
+        {
+            let recs: Vec<_> = set
+                .records
+                .iter()
+                .filter(|x| System::of(x) == r.system && x.outcome == "finished")
+                .collect();
+            if recs.is_empty() {
+                continue;
+            }
+            let len = recs.iter().map(|x| x.remaining.len()).max().unwrap_or(0);
+            let mut pts = vec![];
+            for j in 0..len {
+                let vals: Vec<Real> = recs
+                    .iter()
+                    .filter(|x| j < x.remaining.len())
+                    .map(|x| (x.remaining[0].1 - x.remaining[j].1) as Real * x.grain_volume * 1e6)
+                    .collect();
+                let t = recs
+                    .iter()
+                    .find(|x| j < x.remaining.len())
+                    .map(|x| x.remaining[j].0)
+                    .unwrap_or(0.0);
+                let (m, se) = mean_se(&vals);
+                let bar = if j % 10 == 0 { se } else { 0.0 };
+                pts.push((t, m, bar));
+            }
+            panel.series.push(Series {
+                label: format!("α = {}° ({} runs)", r.system.angle_deg, recs.len()),
+                points: pts,
+                colour: k,
+                line: true,
+                dashed: c == Container::Silo,
+                markers: None,
+            });
+        }
+        panels.push(panel);
+    }
+    render(&panels, 2, 560, 420)
+}
+
+pub(crate) fn figure4(rates: &[SystemRates]) -> Result<String, String> {
+    let mut outlets: Vec<Real> = rates.iter().map(|r| r.system.outlet_d).collect();
+    outlets.sort_by(|a, b| a.total_cmp(b));
+    outlets.dedup();
+    let mut a = Panel {
+        title: "(a) rate against angle".into(),
+        x_label: "α (degrees)".into(),
+        y_label: "W (cm³/s)".into(),
+        ..Default::default()
+    };
+    let mut b = Panel {
+        title: "(b) normalised rate".into(),
+        x_label: "α (degrees)".into(),
+        y_label: "W(α) / W(0)".into(),
+        ..Default::default()
+    };
+    for (k, &dd) in outlets.iter().enumerate() {
+        for c in [Container::Silo, Container::Hopper] {
+            let sys: Vec<&SystemRates> = rates
+                .iter()
+                .filter(|r| {
+                    r.system.container == c && r.system.outlet_d == dd && !r.rates.is_empty()
+                })
+                .collect();
+            if sys.is_empty() {
+                continue;
+            }
+            let label = format!("{} D = {} d", container_name(c), dd);
+            let silo = c == Container::Silo;
+            a.series.push(Series {
+                label: label.clone(),
+                points: sys
+                    .iter()
+                    .map(|r| (r.system.angle_deg, r.mean * 1e6, r.se * 1e6))
+                    .collect(),
+                colour: k,
+                line: true,
+                dashed: silo,
+                markers: Some(!silo),
+            });
+            if let Some(w0) = sys.iter().find(|r| r.system.angle_deg == 0.0) {
+                b.series.push(Series {
+                    label,
+                    points: sys
+                        .iter()
+                        .map(|r| {
+                            let q = r.mean / w0.mean;
+                            let e =
+                                q * ((r.se / r.mean).powi(2) + (w0.se / w0.mean).powi(2)).sqrt();
+                            (
+                                r.system.angle_deg,
+                                q,
+                                if r.system.angle_deg == 0.0 { 0.0 } else { e },
+                            )
+                        })
+                        .collect(),
+                    colour: k,
+                    line: true,
+                    dashed: silo,
+                    markers: Some(!silo),
+                });
+            }
+        }
+    }
+    render(&[a, b], 2, 560, 420)
+}
+
+pub(crate) fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<String, String> {
+    let mut a = Panel {
+        title: "(a) silo: W against D, Beverloo with the common C".into(),
+        x_label: "D (d)".into(),
+        y_label: "W (cm³/s)".into(),
+        ..Default::default()
+    };
+    for (k, &ang) in bev.angles.iter().enumerate() {
+        let sys: Vec<&SystemRates> = rates
+            .iter()
+            .filter(|r| {
+                r.system.container == Container::Silo
+                    && r.system.angle_deg == ang
+                    && !r.rates.is_empty()
+            })
+            .collect();
+        a.series.push(Series {
+            label: format!("α = {ang}°, k = {:.2}", bev.k[k].0),
+            points: sys
+                .iter()
+                .map(|r| (r.system.outlet_d, r.mean * 1e6, r.se * 1e6))
+                .collect(),
+            colour: k,
+            line: false,
+            dashed: false,
+            markers: Some(false),
+        });
+        let (lo, hi) = sys.iter().fold((Real::MAX, Real::MIN), |(l, h), r| {
+            (l.min(r.system.outlet_d), h.max(r.system.outlet_d))
+        });
+        let curve = (0..=40)
+            .map(|i| {
+                let x = lo + (hi - lo) * i as Real / 40.0;
+                let e = ((x - bev.k[k].0) * d).max(0.0);
+                (x, bev.c_common.0 * G.sqrt() * e * e.sqrt() * 1e6, 0.0)
+            })
+            .collect();
+        a.series.push(Series {
+            points: curve,
+            colour: k,
+            line: true,
+            ..Default::default()
+        });
+    }
+    let b = Panel {
+        title: "(b) δk(α) = k(0) − k(α): the opening's widening".into(),
+        x_label: "α (degrees)".into(),
+        y_label: "δk (d)".into(),
+        series: vec![Series {
+            label: "silo, bootstrap errors".into(),
+            points: bev
+                .angles
+                .iter()
+                .zip(&bev.dk)
+                .map(|(&x, &(v, e))| (x, v, e))
+                .collect(),
+            colour: 0,
+            line: true,
+            dashed: false,
+            markers: Some(true),
+        }],
+        guides: vec![],
+    };
+    render(&[a, b], 2, 560, 420)
+}
+
+pub(crate) fn find(profiles: &[Profile], outlet: Real, angle: Real) -> Option<&Profile> {
+    profiles
+        .iter()
+        .find(|p| p.system.outlet_d == outlet && p.system.angle_deg == angle)
+}
+
+fn profile_series(
+    p: &Profile,
+    slice: usize,
+    vz: bool,
+    colour: usize,
+    label: String,
+    dashed: bool,
+    d: Real,
+) -> Series {
+    let v = if vz { &p.vz[slice] } else { &p.vx[slice] };
+    Series {
+        label,
+        points: p
+            .x
+            .iter()
+            .zip(v)
+            .filter(|(x, _)| **x <= 10.0 * d)
+            .map(|(&x, &y)| (x / d, y, 0.0))
+            .collect(),
+        colour,
+        line: true,
+        dashed,
+        markers: Some(!dashed),
+    }
+}
+
+/// The value of a profile at the bin containing |x| = `x`.
+pub(crate) fn at(p: &Profile, slice: usize, vz: bool, x: Real) -> Real {
+    let w = p.x.get(1).map_or(1.0, |x1| x1 - p.x[0]);
+    let b = ((x / w).floor() as usize).min(p.x.len() - 1);
+    if vz {
+        p.vz[slice][b]
+    } else {
+        p.vx[slice][b]
+    }
+}
+
+pub(crate) fn figures678(
+    profiles: &[Profile],
+    d: Real,
+) -> Result<(String, String, String, String), String> {
+    let mut outlets: Vec<Real> = profiles.iter().map(|p| p.system.outlet_d).collect();
+    outlets.sort_by(|a, b| a.total_cmp(b));
+    outlets.dedup();
+    let mut angles: Vec<Real> = profiles.iter().map(|p| p.system.angle_deg).collect();
+    angles.sort_by(|a, b| a.total_cmp(b));
+    angles.dedup();
+    let panel = |title: &str, y: &str| Panel {
+        title: title.into(),
+        x_label: "|x| (d)".into(),
+        y_label: y.into(),
+        ..Default::default()
+    };
+    // Fig. 6: (a, b) α = 0 for every D; (c, d) D = 5.5 d for every α; slice L1.
+    let mut f6 = vec![
+        panel("(a) α = 0, L1: mean |v_z|", "|v_z| (m/s)"),
+        panel("(b) α = 0, L1: mean |v_x|", "|v_x| (m/s)"),
+        panel("(c) D = 5.5 d, L1: mean |v_z|", "|v_z| (m/s)"),
+        panel("(d) D = 5.5 d, L1: mean |v_x|", "|v_x| (m/s)"),
+    ];
+    for (k, &o) in outlets.iter().enumerate() {
+        if let Some(p) = find(profiles, o, 0.0) {
+            f6[0].series.push(profile_series(
+                p,
+                0,
+                true,
+                k,
+                format!("D = {o} d"),
+                false,
+                d,
+            ));
+            f6[1].series.push(profile_series(
+                p,
+                0,
+                false,
+                k,
+                format!("D = {o} d"),
+                false,
+                d,
+            ));
+            f6[0].guides.push((0.5 * o, k));
+            f6[1].guides.push((0.5 * o, k));
+        }
+    }
+    for (k, &a) in angles.iter().enumerate() {
+        if let Some(p) = find(profiles, 5.5, a) {
+            f6[2]
+                .series
+                .push(profile_series(p, 0, true, k, format!("α = {a}°"), false, d));
+            f6[3].series.push(profile_series(
+                p,
+                0,
+                false,
+                k,
+                format!("α = {a}°"),
+                false,
+                d,
+            ));
+        }
+    }
+    for p in &mut f6[2..] {
+        p.guides = vec![(2.75, 0), (3.25, 7)];
+    }
+    // Fig. 7: v_z and v_x at x = 0 and x = D/2 against α, per D.
+    let mut f7 = vec![
+        Panel {
+            title: "(a) |v_z| at x = 0, L1".into(),
+            x_label: "α (degrees)".into(),
+            y_label: "|v_z| (m/s)".into(),
+            ..Default::default()
+        },
+        Panel {
+            title: "(b) |v_z| at x = D/2, L1".into(),
+            x_label: "α (degrees)".into(),
+            y_label: "|v_z| (m/s)".into(),
+            ..Default::default()
+        },
+        Panel {
+            title: "(c) |v_x| at x = 0, L1".into(),
+            x_label: "α (degrees)".into(),
+            y_label: "|v_x| (m/s)".into(),
+            ..Default::default()
+        },
+        Panel {
+            title: "(d) |v_x| at x = D/2, L1".into(),
+            x_label: "α (degrees)".into(),
+            y_label: "|v_x| (m/s)".into(),
+            ..Default::default()
+        },
+    ];
+    for (k, &o) in outlets.iter().enumerate() {
+        let ps: Vec<&Profile> = angles
+            .iter()
+            .filter_map(|&a| find(profiles, o, a))
+            .collect();
+        for (j, (vz, x)) in [
+            (true, 0.0),
+            (true, 0.5 * o * d),
+            (false, 0.0),
+            (false, 0.5 * o * d),
+        ]
+        .iter()
+        .enumerate()
+        {
+            f7[j].series.push(Series {
+                label: format!("D = {o} d"),
+                points: ps
+                    .iter()
+                    .map(|p| (p.system.angle_deg, at(p, 0, *vz, *x), 0.0))
+                    .collect(),
+                colour: k,
+                line: true,
+                dashed: false,
+                markers: Some(true),
+            });
+        }
+    }
+    // Fig. 8: equal effective openings: D = 5.5 d at 45° against D = 6 d at 0°.
+    let mut f8 = vec![
+        panel("(a) L1 (0-2 d): mean |v_z|", "|v_z| (m/s)"),
+        panel("(b) L2 (2-4 d): mean |v_z|", "|v_z| (m/s)"),
+        panel("(c) L1: mean |v_x|", "|v_x| (m/s)"),
+        panel("(d) L2: mean |v_x|", "|v_x| (m/s)"),
+    ];
+    let trio = [
+        (5.5, 0.0, 0, true),
+        (6.0, 0.0, 5, true),
+        (5.5, 45.0, 4, false),
+    ];
+    for &(o, a, c, dashed) in &trio {
+        if let Some(p) = find(profiles, o, a) {
+            for (j, (slice, vz)) in [(0, true), (1, true), (0, false), (1, false)]
+                .iter()
+                .enumerate()
+            {
+                f8[j].series.push(profile_series(
+                    p,
+                    *slice,
+                    *vz,
+                    c,
+                    format!("D = {o} d, α = {a}°"),
+                    dashed,
+                    d,
+                ));
+            }
+        }
+    }
+    for p in &mut f8 {
+        p.guides = vec![(2.75, 0), (3.0, 5), (3.25, 4)];
+    }
+    // How far apart the equivalent openings are, per layer: mean |Δv_z| / mean v_z.
+    let mut notes = String::new();
+    if let (Some(p), Some(q)) = (find(profiles, 5.5, 45.0), find(profiles, 6.0, 0.0)) {
+        let _ = writeln!(notes, "| layer | mean abs. difference of v_z, \\|x\\| < D/2 | same, \\|x\\| ≥ D/2 (to 10 d) |");
+        let _ = writeln!(notes, "| --- | --- | --- |");
+        for s in 0..p.vz.len() {
+            let diff = |inner: bool| {
+                let mut v = vec![];
+                let mut m = vec![];
+                for b in 0..p.x.len() {
+                    let x = p.x[b];
+                    if (x < 2.75 * d) == inner
+                        && x <= 10.0 * d
+                        && p.vz[s][b].is_finite()
+                        && q.vz[s][b].is_finite()
+                    {
+                        v.push((p.vz[s][b] - q.vz[s][b]).abs());
+                        m.push(0.5 * (p.vz[s][b] + q.vz[s][b]));
+                    }
+                }
+                let (dv, _) = mean_se(&v);
+                let (mv, _) = mean_se(&m);
+                format!(
+                    "{} m/s ({}% of the mean)",
+                    fmt_f(dv, 4),
+                    fmt_f(100.0 * dv / mv, 0)
+                )
+            };
+            let _ = writeln!(
+                notes,
+                "| {}–{} d | {} | {} |",
+                p.slices[s] / d,
+                p.slices[s + 1] / d,
+                diff(true),
+                diff(false)
+            );
+        }
+    }
+    Ok((
+        render(&f6, 2, 520, 380)?,
+        render(&f7, 2, 520, 380)?,
+        render(&f8, 2, 520, 380)?,
+        notes,
+    ))
+}

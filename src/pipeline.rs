@@ -203,15 +203,22 @@ impl Scene {
         let p = &mut self.particles;
         let mut worst = Worst::default();
         let nb = &mut self.neighbours;
-        for (k, &[i, j]) in nb.pairs.iter().enumerate() {
+        // Slices of one length n: a single `j < n` per pair (i < j by construction)
+        // lets the compiler drop the sixteen per-array bounds checks of the loop.
+        let n = p.len();
+        let (pos, vel, omega) = (&p.pos[..n], &p.vel[..n], &p.omega[..n]);
+        let (radius, mass) = (&p.radius[..n], &p.mass[..n]);
+        let (force, torq) = (&mut p.force[..n], &mut p.torque[..n]);
+        for (&[i, j], spring) in nb.pairs.iter().zip(nb.springs.iter_mut()) {
             let (i, j) = (i as usize, j as usize);
-            let mut d = p.pos[i] - p.pos[j];
+            assert!(i < j && j < n, "pair list out of date");
+            let mut d = pos[i] - pos[j];
             d.x = wrap_dx(d.x, periodic);
-            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let (ri, rj) = (radius[i], radius[j]);
             let sum = ri + rj;
             let r2 = d.length_squared();
             if r2 >= sum * sum {
-                nb.springs[k] = Vec3::ZERO;
+                *spring = Vec3::ZERO;
                 continue;
             }
             let dist = r2.sqrt();
@@ -221,21 +228,21 @@ impl Scene {
                 // Two centres at one point: no normal. The guard stops the run.
                 continue;
             }
-            let n = d / dist;
-            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let nrm = d / dist;
+            let (mi, mj) = (mass[i], mass[j]);
             let kin = Kinematics {
-                normal: n,
+                normal: nrm,
                 overlap,
-                v_rel: p.vel[i] - p.vel[j] - (ri * p.omega[i] + rj * p.omega[j]).cross(n),
+                v_rel: vel[i] - vel[j] - (ri * omega[i] + rj * omega[j]).cross(nrm),
                 r_eff: ri * rj / sum,
                 m_eff: mi * mj / (mi + mj),
             };
-            let f = hertz_mindlin(&c, &kin, nb.springs[k], dt);
-            nb.springs[k] = f.spring;
-            p.force[i] += f.force;
-            p.force[j] -= f.force;
-            p.torque[i] += torque(ri, n, f.tangential);
-            p.torque[j] += torque(rj, n, f.tangential);
+            let f = hertz_mindlin(&c, &kin, *spring, dt);
+            *spring = f.spring;
+            force[i] += f.force;
+            force[j] -= f.force;
+            torq[i] += torque(ri, nrm, f.tangential);
+            torq[j] += torque(rj, nrm, f.tangential);
         }
         worst
     }

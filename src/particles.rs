@@ -113,6 +113,15 @@ impl Particles {
         e
     }
 
+    /// Whether every position, velocity and angular velocity is finite (no NaN, no ∞).
+    pub fn all_finite(&self) -> bool {
+        self.pos
+            .iter()
+            .chain(&self.vel)
+            .chain(&self.omega)
+            .all(|v| v.is_finite())
+    }
+
     /// Largest grain speed |v| (m/s).
     pub fn max_speed(&self) -> Real {
         self.vel

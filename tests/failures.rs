@@ -37,12 +37,7 @@ fn largest_stable_time_step_by_bisection() {
     let mut s = pour_scene(unstable);
     let e = s.run_steps(1_000_000).unwrap_err();
     assert!(matches!(e, StepError::Overlap { .. }), "{e}");
-    assert!(s
-        .particles
-        .pos
-        .iter()
-        .chain(&s.particles.vel)
-        .all(|v| v.is_finite()));
+    assert!(s.particles.all_finite());
 }
 
 #[test]
@@ -203,12 +198,7 @@ fn two_grains_at_the_same_point_stop_the_run() {
     );
     let e = s.step().unwrap_err().to_string();
     assert!(e.contains("grain 0 overlaps grain 1 by 1.0000e-3 m"), "{e}");
-    assert!(s
-        .particles
-        .pos
-        .iter()
-        .chain(&s.particles.vel)
-        .all(|v| v.is_finite()));
+    assert!(s.particles.all_finite());
     // The pour never makes such a pair: its grains are at least d (1 + gap) apart.
     let cell = silo(5.5, 0.0);
     let p = pour(&cell, &m, 500, D, 1, 0.05).unwrap();

@@ -148,7 +148,7 @@ fn too_large_a_time_step_is_stopped_by_the_guard() {
         );
         assert!(msg.contains("beyond the bound of 5.0000e-5 m"), "{msg}");
         assert!(msg.ends_with("use a smaller time-step fraction"), "{msg}");
-        assert!(s.particles.pos.iter().all(|p| p.is_finite()));
+        assert!(s.particles.all_finite());
     }
 }
 

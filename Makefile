@@ -8,7 +8,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify drain clean
+.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify speed-accuracy drain clean
 
 all: build
 
@@ -60,6 +60,13 @@ runs: build
 	@for e in $(EXPERIMENTS); do \
 	  $(SILO) run experiments/$$e.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS) || exit 1; \
 	done
+
+## Speed against accuracy (issue #6): a 0.05 T_R reference and one run per knob, then the
+## analysis with its chart. Quick tier: about 50 minutes on a 2-core machine (resumable).
+speed-accuracy: build
+	$(SILO) run experiments/speed_accuracy.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS)
+	$(SILO) analyse results/$(TIER)
+	$(SILO) verify results/$(TIER)
 
 analyse: build
 	$(SILO) analyse results/$(TIER)

@@ -256,11 +256,7 @@ pub fn status(dir: &Path) -> Result<String, String> {
         let tdir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
         let (mut done, mut jammed, mut missing) = (0, 0, vec![]);
         for s in &plan.realisations {
-            match crate::runner::read_record(
-                &tdir,
-                s,
-                &crate::runner::spec_sha256(&loaded, &plan, s),
-            ) {
+            match crate::runner::read_record(&tdir, s, &crate::runner::spec_sha256(&plan, s)) {
                 Some(r) => {
                     done += 1;
                     if r.outcome == "jammed" {

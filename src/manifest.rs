@@ -45,6 +45,65 @@ pub struct Manifest {
     pub frames: FrameSpec,
     /// Named tiers; `paper` must have no overrides.
     pub tiers: BTreeMap<String, Tier>,
+    /// Variants of the scene, each turning one knob away from the manifest's values
+    /// (the speed–accuracy study); the manifest's own values are the reference, which
+    /// is always run. Absent in the figure manifests.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variants: Vec<Variant>,
+}
+
+/// One knob turned away from the reference (the manifest's values after the tier's
+/// overrides). Every value field is optional; a variant sets one knob, sometimes two
+/// that belong together (the settling criteria). Factors apply to the tier's values,
+/// so a variant means the same thing in every tier.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Variant {
+    /// Short name, the prefix of its file names: letters, digits, '_', '-' and '.'.
+    pub name: String,
+    /// The knob it turns: the chart's series (`"time step"`).
+    pub knob: String,
+    /// The knob's value in words, for tables (`"0.2 T_R"`).
+    pub value: String,
+    /// Only these systems (indices into `systems`); every system when absent.
+    #[serde(default)]
+    pub systems: Option<Vec<usize>>,
+    /// At most this many realisations per system (and at most the tier's).
+    #[serde(default)]
+    pub realisations: Option<i64>,
+    /// Time step as a fraction of the Rayleigh time.
+    #[serde(default)]
+    pub dt_fraction: Option<Real>,
+    /// Young's modulus times this; the time step follows, as a fixed fraction of the
+    /// (longer) Rayleigh time.
+    #[serde(default)]
+    pub young_factor: Option<Real>,
+    /// Grains poured and end count times this (rounded), at the same width.
+    #[serde(default)]
+    pub grains_factor: Option<Real>,
+    /// Width times this, with grains and end count scaled alike: the same column height.
+    #[serde(default)]
+    pub width_factor: Option<Real>,
+    /// Grains are removed this far below the lip (d).
+    #[serde(default)]
+    pub removal_depth_d: Option<Real>,
+    /// Neighbour skin (d).
+    #[serde(default)]
+    pub skin_d: Option<Real>,
+    /// Kinetic-energy threshold of settling and jamming (J).
+    #[serde(default)]
+    pub kinetic_energy: Option<Real>,
+    /// Longest settling (s).
+    #[serde(default)]
+    pub settle_time_max: Option<Real>,
+    /// Largest grain speed allowed when settled (m/s).
+    #[serde(default)]
+    pub settle_speed: Option<Real>,
+    /// Common random numbers: the pour's seed depends on the container and the replica
+    /// only, not on D or α, so every silo system of one replica starts from the very
+    /// same settled packing (the closed silo is the same flat box for every D and α).
+    #[serde(default)]
+    pub shared_packings: Option<bool>,
 }
 
 /// Sizes of the cell, in grain diameters.
@@ -165,6 +224,9 @@ pub struct Tier {
     /// Replicas per system with MCAP files.
     #[serde(default)]
     pub mcap_realisations: Option<i64>,
+    /// Only these variants (by name); every variant when absent.
+    #[serde(default)]
+    pub variants: Option<Vec<String>>,
 }
 
 /// A manifest that cannot be used; the message names the file, the place and the
@@ -236,18 +298,38 @@ pub struct RealisationSpec {
     pub profiles: bool,
     /// Whether to write an MCAP trajectory.
     pub mcap: bool,
+    /// The material (a variant may soften it).
+    pub material: Material,
+    /// The variant's name; None for the reference.
+    pub variant: Option<String>,
+}
+
+/// The file-name stem of a realisation (see [`RealisationSpec::stem`]).
+pub fn stem(
+    variant: Option<&str>,
+    container: Container,
+    outlet_d: Real,
+    angle_deg: Real,
+    replica: u32,
+) -> String {
+    let c = match container {
+        Container::Silo => "silo",
+        Container::Hopper => "hopper",
+    };
+    let v = variant.map_or(String::new(), |v| format!("{v}-"));
+    format!("{v}{c}-D{outlet_d}-a{angle_deg}-r{replica:03}")
 }
 
 impl RealisationSpec {
-    /// A file-name stem naming the realisation, e.g. `silo-D5.5-a45-r003`.
+    /// A file-name stem naming the realisation, e.g. `silo-D5.5-a45-r003`, prefixed
+    /// by its variant's name (`dt0.2-silo-D5.5-a45-r003`).
     pub fn stem(&self) -> String {
-        let c = match self.container {
-            Container::Silo => "silo",
-            Container::Hopper => "hopper",
-        };
-        format!(
-            "{c}-D{}-a{}-r{:03}",
-            self.outlet_d, self.angle_deg, self.replica
+        stem(
+            self.variant.as_deref(),
+            self.container,
+            self.outlet_d,
+            self.angle_deg,
+            self.replica,
         )
     }
 }
@@ -547,6 +629,114 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             return bad(&f("frames_skip"), &skip, &format!("<= frames = {count}"));
         }
     }
+    let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
+    for (name, t) in &m.tiers {
+        for (j, v) in t.variants.iter().flatten().enumerate() {
+            if !names.contains(&v.as_str()) {
+                return bad(
+                    &format!("tiers.{name}.variants[{j}]"),
+                    &format!("{v:?}"),
+                    "one of the variants' names",
+                );
+            }
+        }
+    }
+    for (i, v) in m.variants.iter().enumerate() {
+        let f = |x: &str| format!("variants[{i}].{x}");
+        let ok_name = |c: char| c.is_ascii_alphanumeric() || "_-.".contains(c);
+        if v.name.is_empty() || !v.name.chars().all(ok_name) {
+            return bad(
+                &f("name"),
+                &format!("{:?}", v.name),
+                "letters, digits, '_', '-' and '.', not empty",
+            );
+        }
+        if names[..i].contains(&v.name.as_str()) {
+            return bad(
+                &f("name"),
+                &format!("{:?}", v.name),
+                "a name no other variant has",
+            );
+        }
+        if v.knob.is_empty() {
+            return bad(&f("knob"), &"\"\"", "the knob's name, not empty");
+        }
+        for (j, &k) in v.systems.iter().flatten().enumerate() {
+            if k >= m.systems.len() {
+                return bad(
+                    &format!("variants[{i}].systems[{j}]"),
+                    &k,
+                    &format!("a system index in [0, {}]", m.systems.len() - 1),
+                );
+            }
+        }
+        if let Some(r) = v.realisations {
+            if r < 1 || r > u32::MAX as i64 {
+                return bad(
+                    &f("realisations"),
+                    &r,
+                    &format!("an integer in [1, {}]", u32::MAX),
+                );
+            }
+        }
+        if let Some(x) = v.dt_fraction {
+            if !(pos(x) && x <= 1.0) {
+                return bad(&f("dt_fraction"), &x, "(0, 1] Rayleigh times");
+            }
+        }
+        for (x, val) in [
+            ("young_factor", v.young_factor),
+            ("grains_factor", v.grains_factor),
+            ("width_factor", v.width_factor),
+            ("removal_depth_d", v.removal_depth_d),
+            ("skin_d", v.skin_d),
+            ("kinetic_energy", v.kinetic_energy),
+            ("settle_time_max", v.settle_time_max),
+            ("settle_speed", v.settle_speed),
+        ] {
+            if let Some(val) = val {
+                if !pos(val) {
+                    return bad(&f(x), &val, "> 0");
+                }
+            }
+        }
+        if let Some(wf) = v.width_factor {
+            let widest = m
+                .systems
+                .iter()
+                .flat_map(|s| s.outlets_d.iter().copied())
+                .fold(0.0, Real::max);
+            let min_w = widest + 2.0 * c.bevel_run_d + 4.0;
+            for (name, t) in &m.tiers {
+                let w = t.width_d.unwrap_or(c.width_d) * wf;
+                if w < min_w {
+                    return bad(
+                        &f("width_factor"),
+                        &wf,
+                        &format!(
+                            "a factor that leaves the width >= D + 2τ + 4 = {min_w} d in tier \
+                             `{name}` (here {w} d)"
+                        ),
+                    );
+                }
+            }
+        }
+        for (name, t) in &m.tiers {
+            let scale = v.grains_factor.unwrap_or(1.0) * v.width_factor.unwrap_or(1.0);
+            let grains = (t.grains.unwrap_or(p.grains) as Real * scale).round();
+            let end = (t.end_count.unwrap_or(p.end_count) as Real * scale).round();
+            if grains < 1.0 || end >= grains {
+                return bad(
+                    &f("grains_factor"),
+                    &scale,
+                    &format!(
+                        "a factor that leaves at least one grain and the end count below the \
+                         grains in tier `{name}` (here {grains} grains, end count {end})"
+                    ),
+                );
+            }
+        }
+    }
     Ok(())
 }
 
@@ -568,6 +758,18 @@ pub fn realisation_seed(
     h.update([container as u8]);
     h.update(outlet_d.to_le_bytes());
     h.update(angle_deg.to_le_bytes());
+    h.update(replica.to_le_bytes());
+    u64::from_le_bytes(h.finalize()[..8].try_into().unwrap())
+}
+
+/// The seed of a replica under common random numbers (a variant with
+/// `shared_packings`): SHA-256("silo-seed-shared-v1" ‖ seed ‖ container ‖ replica), the
+/// same for every D and α of the container.
+pub fn shared_seed(seed: u64, container: Container, replica: u32) -> u64 {
+    let mut h = Sha256::new();
+    h.update(b"silo-seed-shared-v1");
+    h.update(seed.to_le_bytes());
+    h.update([container as u8]);
     h.update(replica.to_le_bytes());
     u64::from_le_bytes(h.finalize()[..8].try_into().unwrap())
 }
@@ -642,85 +844,123 @@ impl Loaded {
         frames.mcap_realisations = t.mcap_realisations.unwrap_or(frames.mcap_realisations);
 
         let mut realisations = vec![];
-        for (k, s) in m.systems.iter().enumerate() {
-            let keep =
-                |v: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|sub| sub.contains(v));
-            let outlets: Vec<Real> = s
-                .outlets_d
-                .iter()
-                .copied()
-                .filter(|v| keep(v, &t.outlets_d))
-                .collect();
-            let angles: Vec<Real> = s
-                .angles_deg
-                .iter()
-                .copied()
-                .filter(|v| keep(v, &t.angles_deg))
-                .collect();
-            let reps = t
-                .realisations
-                .map_or(s.realisations, |r| r.min(s.realisations)) as u32;
-            let fmt = |v: &[Real]| format!("{v:?}");
-            note(
-                &format!("systems[{k}] outlets (d)"),
-                fmt(&s.outlets_d),
-                fmt(&outlets),
-            );
-            note(
-                &format!("systems[{k}] angles (°)"),
-                fmt(&s.angles_deg),
-                fmt(&angles),
-            );
-            note(
-                &format!("systems[{k}] realisations per system"),
-                s.realisations.to_string(),
-                reps.to_string(),
-            );
-            for &outlet in &outlets {
-                for &angle in &angles {
-                    let cell = Cell::new(
-                        s.container,
-                        width * d,
-                        m.cell.gap_d * d,
-                        outlet * d,
-                        angle,
-                        m.cell.bevel_run_d * d,
-                        d,
-                    )
-                    .map_err(|e| ManifestError::Value {
-                        file: self.path.clone(),
-                        field: format!("systems[{k}]"),
-                        value: format!("D = {outlet}, α = {angle}"),
-                        range: e.to_string(),
-                    })?;
-                    for replica in 0..reps {
-                        let protocol = Protocol {
-                            grains: grains as usize,
-                            diameter: d,
-                            seed: realisation_seed(m.seed, s.container, outlet, angle, replica),
-                            dt_fraction: p.dt_fraction,
-                            skin: p.skin_d * d,
-                            max_overlap: p.max_overlap_d * d,
-                            settle_energy: ke,
-                            settle_speed: p.settle_speed,
-                            settle_time_max: settle_max,
-                            record_interval: p.record_interval,
-                            jam_interval: p.jam_interval,
-                            end_count: end as usize,
-                            discharge_time_max: dis_max,
-                            removal_depth: p.removal_depth_d * d,
-                        };
-                        realisations.push(RealisationSpec {
-                            index: realisations.len(),
-                            container: s.container,
-                            outlet_d: outlet,
-                            angle_deg: angle,
-                            replica,
-                            cell: cell.clone(),
-                            protocol,
-                            profiles: (replica as i64) < frames.profile_realisations,
-                            mcap: (replica as i64) < frames.mcap_realisations,
-                        });
+        let variants: Vec<Option<&Variant>> = std::iter::once(None)
+            .chain(
+                m.variants
+                    .iter()
+                    .filter(|v| t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name)))
+                    .map(Some),
+            )
+            .collect();
+        for variant in variants {
+            let v = variant.cloned().unwrap_or_default();
+            let scale = v.grains_factor.unwrap_or(1.0) * v.width_factor.unwrap_or(1.0);
+            let grains = (grains as Real * scale).round() as usize;
+            let end = (end as Real * scale).round() as usize;
+            let width = width * v.width_factor.unwrap_or(1.0);
+            let mut material = m.material;
+            material.young *= v.young_factor.unwrap_or(1.0);
+            let shared = v.shared_packings.unwrap_or(false);
+            for (k, s) in m.systems.iter().enumerate() {
+                if variant.is_some() && v.systems.as_ref().is_some_and(|only| !only.contains(&k)) {
+                    continue;
+                }
+                let keep = |v: &Real, sub: &Option<Vec<Real>>| {
+                    sub.as_ref().is_none_or(|sub| sub.contains(v))
+                };
+                let outlets: Vec<Real> = s
+                    .outlets_d
+                    .iter()
+                    .copied()
+                    .filter(|v| keep(v, &t.outlets_d))
+                    .collect();
+                let angles: Vec<Real> = s
+                    .angles_deg
+                    .iter()
+                    .copied()
+                    .filter(|v| keep(v, &t.angles_deg))
+                    .collect();
+                let mut reps = t
+                    .realisations
+                    .map_or(s.realisations, |r| r.min(s.realisations))
+                    as u32;
+                if let Some(r) = v.realisations {
+                    reps = reps.min(r as u32);
+                }
+                if variant.is_none() {
+                    let fmt = |v: &[Real]| format!("{v:?}");
+                    note(
+                        &format!("systems[{k}] outlets (d)"),
+                        fmt(&s.outlets_d),
+                        fmt(&outlets),
+                    );
+                    note(
+                        &format!("systems[{k}] angles (°)"),
+                        fmt(&s.angles_deg),
+                        fmt(&angles),
+                    );
+                    note(
+                        &format!("systems[{k}] realisations per system"),
+                        s.realisations.to_string(),
+                        reps.to_string(),
+                    );
+                }
+                for &outlet in &outlets {
+                    for &angle in &angles {
+                        let cell = Cell::new(
+                            s.container,
+                            width * d,
+                            m.cell.gap_d * d,
+                            outlet * d,
+                            angle,
+                            m.cell.bevel_run_d * d,
+                            d,
+                        )
+                        .map_err(|e| ManifestError::Value {
+                            file: self.path.clone(),
+                            field: match variant {
+                                Some(v) => format!("variants `{}` on systems[{k}]", v.name),
+                                None => format!("systems[{k}]"),
+                            },
+                            value: format!("D = {outlet}, α = {angle}"),
+                            range: e.to_string(),
+                        })?;
+                        for replica in 0..reps {
+                            let seed = if shared {
+                                shared_seed(m.seed, s.container, replica)
+                            } else {
+                                realisation_seed(m.seed, s.container, outlet, angle, replica)
+                            };
+                            let protocol = Protocol {
+                                grains,
+                                diameter: d,
+                                seed,
+                                dt_fraction: v.dt_fraction.unwrap_or(p.dt_fraction),
+                                skin: v.skin_d.unwrap_or(p.skin_d) * d,
+                                max_overlap: p.max_overlap_d * d,
+                                settle_energy: v.kinetic_energy.unwrap_or(ke),
+                                settle_speed: v.settle_speed.unwrap_or(p.settle_speed),
+                                settle_time_max: v.settle_time_max.unwrap_or(settle_max),
+                                record_interval: p.record_interval,
+                                jam_interval: p.jam_interval,
+                                end_count: end,
+                                discharge_time_max: dis_max,
+                                removal_depth: v.removal_depth_d.unwrap_or(p.removal_depth_d) * d,
+                            };
+                            realisations.push(RealisationSpec {
+                                index: realisations.len(),
+                                container: s.container,
+                                outlet_d: outlet,
+                                angle_deg: angle,
+                                replica,
+                                cell: cell.clone(),
+                                protocol,
+                                profiles: (replica as i64) < frames.profile_realisations,
+                                mcap: (replica as i64) < frames.mcap_realisations,
+                                material,
+                                variant: variant.map(|v| v.name.clone()),
+                            });
+                        }
                     }
                 }
             }

@@ -86,6 +86,9 @@ pub struct Record {
     pub final_state_hash: Option<String>,
     /// The MCAP file, relative to the tier folder, if one was written.
     pub trajectory: Option<String>,
+    /// The variant (speed–accuracy study); absent for a manifest's own values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub variant: Option<String>,
 }
 
 /// How to run.
@@ -156,14 +159,14 @@ pub fn tier_dir(out: &Path, experiment: &str, tier: &str) -> PathBuf {
 /// version, the material, the cell, the protocol (with its seed), the frames and what
 /// is recorded. Editing a manifest elsewhere (another tier, a description) leaves it
 /// unchanged, so finished realisations stay finished.
-pub fn spec_sha256(loaded: &Loaded, plan: &Plan, spec: &RealisationSpec) -> String {
+pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
     use sha2::{Digest, Sha256};
     let c = &spec.cell;
     let p = &spec.protocol;
     let canon = serde_json::json!({
         "format": "silo-spec-v1",
         "engine_version": crate::ENGINE_VERSION,
-        "material": loaded.manifest.material,
+        "material": spec.material,
         "cell": {
             "container": c.container, "width": c.width, "gap": c.gap, "outlet": c.outlet,
             "angle_deg": c.angle_deg, "bevel_run": c.bevel_run, "grain_diameter": c.grain_diameter,
@@ -203,7 +206,7 @@ pub fn run_one(
     progress: &mut dyn FnMut(Phase, Real),
 ) -> std::io::Result<Record> {
     let m = &loaded.manifest;
-    let material: Material = m.material;
+    let material: Material = spec.material;
     let d = m.grain_diameter;
     let grain_volume = std::f64::consts::PI * d * d * d / 6.0;
     let frames = FrameSchedule {
@@ -231,7 +234,7 @@ pub fn run_one(
     let mut rec = Record {
         format: "silo-realisation-v1".into(),
         engine_version: crate::ENGINE_VERSION.into(),
-        spec_sha256: spec_sha256(loaded, plan, spec),
+        spec_sha256: spec_sha256(plan, spec),
         container: spec.container,
         outlet_d: spec.outlet_d,
         angle_deg: spec.angle_deg,
@@ -254,6 +257,7 @@ pub fn run_one(
         frames_sha256: None,
         final_state_hash: None,
         trajectory: None,
+        variant: spec.variant.clone(),
     };
     match result {
         Ok(rep) => {
@@ -305,7 +309,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     }
     let todo: Vec<&RealisationSpec> = plan.realisations[range.clone()]
         .iter()
-        .filter(|s| read_record(&dir, s, &spec_sha256(loaded, &plan, s)).is_none())
+        .filter(|s| read_record(&dir, s, &spec_sha256(&plan, s)).is_none())
         .collect();
     let skipped = range.len() - todo.len();
 
@@ -406,7 +410,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     let missing: Vec<usize> = plan
         .realisations
         .iter()
-        .filter(|s| read_record(&dir, s, &spec_sha256(loaded, &plan, s)).is_none())
+        .filter(|s| read_record(&dir, s, &spec_sha256(&plan, s)).is_none())
         .map(|s| s.index)
         .collect();
     let finalised = missing.is_empty();
@@ -450,10 +454,12 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
 
     let mut csv = String::from(
         "index,container,outlet_d,angle_deg,replica,seed,outcome,settle_time_s,settle_kinetic_energy_j,\
-         settle_max_speed_m_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash\n",
+         settle_max_speed_m_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash",
     );
+    let with_variants = plan.realisations.iter().any(|s| s.variant.is_some());
+    csv.push_str(if with_variants { ",variant\n" } else { "\n" });
     for spec in &plan.realisations {
-        let rec = read_record(dir, spec, &spec_sha256(loaded, plan, spec)).expect("complete tier");
+        let rec = read_record(dir, spec, &spec_sha256(plan, spec)).expect("complete tier");
         let stem = spec.stem();
         files.push(format!("realisations/{stem}.json").into());
         if let Some(t) = &rec.trajectory {
@@ -487,6 +493,10 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
             opt(rec.rate.map(|r| r.t_end)),
             rec.final_state_hash.as_deref().unwrap_or(""),
         ));
+        if with_variants {
+            csv.pop();
+            csv.push_str(&format!(",{}\n", rec.variant.as_deref().unwrap_or("")));
+        }
     }
     let p = dir.join("summary.csv");
     write_atomic(&p, csv.as_bytes()).map_err(io_err(&p))?;

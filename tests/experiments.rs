@@ -299,3 +299,60 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     let svg = std::fs::read_to_string(out.path().join("figures/fig4_rates.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("W (cm³/s)"));
 }
+
+#[test]
+fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stable() {
+    let out = tempfile::tempdir().unwrap();
+    let runs = out.path().join("runs");
+    let r = smoke("speed_accuracy", &runs, 2, None);
+    assert!(r.finalised && r.failed.is_empty());
+    let recs = records(&r.dir);
+    let find = |v: Option<&str>, angle: f64| {
+        recs.iter()
+            .find(|r| {
+                r.variant.as_deref() == v
+                    && r.angle_deg == angle
+                    && r.container == silo::geometry::Container::Silo
+            })
+            .unwrap()
+    };
+    let reference = find(None, 0.0);
+    // The skin decides only which pairs are looked at, never the forces: same bits.
+    let skin = find(Some("skin0.4"), 0.0);
+    assert_eq!(skin.final_state_hash, reference.final_state_hash);
+    assert_eq!(skin.remaining, reference.remaining);
+    // Common random numbers: one seed and one settled packing for both silo angles;
+    // the reference's systems have their own seeds.
+    let (c0, c45) = (find(Some("crn"), 0.0), find(Some("crn"), 45.0));
+    assert_eq!(c0.seed, c45.seed);
+    assert_eq!(c0.settling, c45.settling);
+    assert_ne!(reference.seed, find(None, 45.0).seed);
+    // The time-step variant runs at 0.2 T_R against the reference's 0.05 T_R.
+    let dt = find(Some("dt0.2"), 0.0);
+    assert!((dt.dt / reference.dt - 4.0).abs() < 1e-12);
+
+    let files = silo::analysis::report::analyse(out.path()).unwrap();
+    let sums = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
+    for f in ["tables/speed_accuracy.csv", "figures/speed_accuracy.svg"] {
+        assert!(files.iter().any(|p| p.to_str() == Some(f)), "{f}");
+        assert!(sums.contains(f), "{f} not in SHA256SUMS");
+    }
+    // Wall times are measured, so they are written but not hashed.
+    assert!(out.path().join("tables/speed_accuracy_wall.csv").is_file());
+    assert!(!sums.contains("speed_accuracy_wall.csv"));
+    silo::analysis::report::analyse(out.path()).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap(),
+        sums
+    );
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    assert!(report.contains("## Speed against accuracy (run `speed_accuracy`, tier `smoke`)"));
+    assert!(
+        report.contains("- Not approximations (records bit for bit the reference's): `skin0.4`")
+    );
+    let table = std::fs::read_to_string(out.path().join("tables/speed_accuracy.csv")).unwrap();
+    insta::with_settings!({snapshot_path => "../snapshots", prepend_module_to_snapshot => false}, {
+        insta::assert_snapshot!("speed_accuracy__smoke__SHA256SUMS", std::fs::read_to_string(r.dir.join("SHA256SUMS")).unwrap());
+        insta::assert_snapshot!("speed_accuracy__smoke__table", table);
+    });
+}

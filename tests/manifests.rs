@@ -114,3 +114,69 @@ fn seeds_do_not_depend_on_the_tier() {
         assert_eq!(p.protocol.seed, s.protocol.seed);
     }
 }
+
+#[test]
+fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_time() {
+    let l = load(Path::new("experiments/speed_accuracy.ron")).unwrap();
+    let p = l.plan("paper").unwrap();
+    assert!(p.reductions.is_empty());
+    let refs: Vec<_> = p
+        .realisations
+        .iter()
+        .filter(|r| r.variant.is_none())
+        .collect();
+    assert_eq!(refs.len(), 3 * 20);
+    for r in &refs {
+        assert_eq!(r.protocol.grains, 6000);
+        assert_eq!(r.protocol.end_count, 1000);
+        assert_eq!(r.protocol.dt_fraction, 0.05);
+        assert!((r.cell.width - 0.06).abs() < 1e-15);
+        assert_eq!(r.outlet_d, 5.5);
+        assert_eq!(r.material, silo::material::Material::PAPER);
+    }
+    let of = |v: &str| {
+        p.realisations
+            .iter()
+            .find(|r| r.variant.as_deref() == Some(v))
+            .unwrap_or_else(|| panic!("{v}"))
+    };
+    // A softer material, with the time step a fixed fraction of its Rayleigh time.
+    assert_eq!(of("young0.1").material.young, 1e7);
+    assert_eq!(of("young0.1").protocol.dt_fraction, 0.05);
+    // A narrower cell keeps the column's height: grains and end count scale with it.
+    let w = of("width0.75");
+    assert!((w.cell.width - 0.045).abs() < 1e-15);
+    assert_eq!((w.protocol.grains, w.protocol.end_count), (4500, 750));
+    let g = of("grains0.67");
+    assert_eq!((g.protocol.grains, g.protocol.end_count), (4000, 667));
+    assert!((of("removal2").protocol.removal_depth - 2e-3).abs() < 1e-15);
+    // Every variant but common random numbers runs on the silo at α = 0 only, and its
+    // replicas keep the reference's seeds.
+    for r in p.realisations.iter().filter(|r| r.variant.is_some()) {
+        if r.variant.as_deref() == Some("crn") {
+            assert_eq!(r.container, silo::geometry::Container::Silo);
+            continue;
+        }
+        assert_eq!(
+            (r.container, r.angle_deg),
+            (silo::geometry::Container::Silo, 0.0)
+        );
+        let twin = refs
+            .iter()
+            .find(|q| q.angle_deg == 0.0 && q.container == r.container && q.replica == r.replica)
+            .unwrap();
+        assert_eq!(twin.protocol.seed, r.protocol.seed);
+    }
+    // The quick tier runs every variant.
+    let quick = l.plan("quick").unwrap();
+    for v in &l.manifest.variants {
+        assert!(
+            quick
+                .realisations
+                .iter()
+                .any(|r| r.variant.as_ref() == Some(&v.name)),
+            "{}",
+            v.name
+        );
+    }
+}

@@ -6,6 +6,7 @@ pub mod figures;
 pub mod profiles;
 pub mod rate;
 pub mod report;
+pub mod speed;
 pub mod stability;
 
 use crate::geometry::Container;
@@ -96,7 +97,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
             records.push(r);
         }
-        records.sort_by_key(|r| (System::of(r).sort_key(), r.replica));
+        records.sort_by_key(|r| (System::of(r).sort_key(), r.variant.clone(), r.replica));
         sets.push(RunSet {
             experiment,
             tier,
@@ -188,11 +189,21 @@ pub fn mean_se(v: &[Real]) -> (Real, Real) {
     (m, (var / n).sqrt())
 }
 
-/// Rates per system, sorted by (container, D, α). Jammed realisations are counted and
-/// left out of the mean.
+/// Rates per system, sorted by (container, D, α), of the manifest's own values (records
+/// of a variant are left out: see [`speed`]). Jammed realisations are counted and left
+/// out of the mean.
 pub fn system_rates(records: &[Record]) -> Vec<SystemRates> {
+    system_rates_of(records, None)
+}
+
+/// Rates per system of one variant (None: the manifest's own values).
+pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemRates> {
+    let records: Vec<&Record> = records
+        .iter()
+        .filter(|r| r.variant.as_deref() == variant)
+        .collect();
     let mut systems: Vec<System> = vec![];
-    for r in records {
+    for r in &records {
         let s = System::of(r);
         if !systems.contains(&s) {
             systems.push(s);
@@ -202,7 +213,11 @@ pub fn system_rates(records: &[Record]) -> Vec<SystemRates> {
     systems
         .into_iter()
         .map(|s| {
-            let mine: Vec<&Record> = records.iter().filter(|r| System::of(r) == s).collect();
+            let mine: Vec<&Record> = records
+                .iter()
+                .copied()
+                .filter(|r| System::of(r) == s)
+                .collect();
             let rates: Vec<Real> = mine.iter().filter_map(|r| r.rate.map(|f| f.rate)).collect();
             let (mean, se) = mean_se(&rates);
             let count = |o: &str| mine.iter().filter(|r| r.outcome == o).count();

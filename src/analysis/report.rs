@@ -193,6 +193,38 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         profile_notes = notes;
     }
 
+    let mut speed_section = String::new();
+    if let Some(set) = sets
+        .iter()
+        .find(|s| s.experiment == super::speed::EXPERIMENT)
+    {
+        let path = set.dir.join("manifest.ron");
+        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+        let manifest = crate::manifest::parse(&text, &path)
+            .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
+        let study = super::speed::study(set, &manifest);
+        put(
+            root,
+            &mut written,
+            "tables/speed_accuracy.csv",
+            super::speed::table(&study).as_bytes(),
+        )?;
+        let svg = super::speed::chart(&study)
+            .map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
+        put(
+            root,
+            &mut written,
+            "figures/speed_accuracy.svg",
+            svg.as_bytes(),
+        )?;
+        if let Some(wall) = super::speed::wall_table(&study) {
+            // Measured, so not hashed and not in `written`.
+            let p = root.join("tables/speed_accuracy_wall.csv");
+            write_atomic(&p, wall.as_bytes()).map_err(io(&p))?;
+        }
+        speed_section = super::speed::report_section(&study, set);
+    }
+
     let findings = Findings {
         root,
         sets: &sets,
@@ -202,7 +234,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         minimum,
         equivalence,
     };
-    let report = report(&findings, &profile_notes, &written);
+    let mut report = report(&findings, &profile_notes, &written);
+    if !speed_section.is_empty() {
+        report.push('\n');
+        report.push_str(&speed_section);
+    }
     put(root, &mut written, "REPORT.md", report.as_bytes())?;
 
     // SHA256SUMS over the analysis outputs and every run folder's SHA256SUMS.

@@ -1,0 +1,604 @@
+//! The speed–accuracy study: every variant's rate W against the reference's, with the
+//! cost of a discharge, the Pareto front and what common random numbers buy.
+//!
+//! The cost is counted, not timed: grain-steps per discharge (pour, settling and
+//! discharge), a pure function of the records, so the table and chart are the same
+//! bytes on every run. Wall time is proportional to it at a fixed skin (the benchmark's
+//! rate converts one into the other); measured wall times go to a separate table that
+//! is not hashed (`speed_accuracy_wall.csv`), because they differ from run to run.
+
+use super::{mean_se, system_rates_of, RunSet, System, SystemRates};
+use crate::geometry::Container;
+use crate::manifest::{Manifest, Variant};
+use crate::math::Real;
+use crate::runner::Record;
+
+/// The experiment whose run folders this module reads.
+pub const EXPERIMENT: &str = "speed_accuracy";
+
+/// A variant's deviation counts as within the statistical error when
+/// |ΔW|/W ≤ `Z` standard errors of the difference.
+pub const Z: Real = 2.0;
+
+/// One variant (or the reference) on one system.
+#[derive(Clone, Debug)]
+pub struct Point {
+    /// Variant name; `reference` for the manifest's own values.
+    pub variant: String,
+    /// The knob it turns (`reference` for the reference).
+    pub knob: String,
+    /// The knob's value, in words.
+    pub value: String,
+    /// Rates and outcomes.
+    pub rates: SystemRates,
+    /// (W − W_ref)/W_ref and its standard error (both means independent).
+    pub deviation: (Real, Real),
+    /// Median grain-steps per discharge, pour to end.
+    pub cost: Real,
+    /// Median grain-steps of the pour and settling alone.
+    pub settle_cost: Real,
+    /// Median grain-steps per realisation as run (before sharing packings).
+    pub run_cost: Real,
+    /// Median wall time per realisation (s), when timings are present.
+    pub wall: Option<Real>,
+    /// Whether the records equal the reference's bit for bit (same final state hashes,
+    /// replica by replica).
+    pub identical: bool,
+    /// On the Pareto front of (cost, |ΔW|/W) among the points of its system.
+    pub pareto: bool,
+}
+
+impl Point {
+    /// Whether |ΔW|/W is within [`Z`] standard errors.
+    pub fn within_error(&self) -> bool {
+        self.deviation.0.abs() <= Z * self.deviation.1
+    }
+}
+
+/// What common random numbers do to the ratio W(α)/W(0) of the silo.
+#[derive(Clone, Debug)]
+pub struct SharedPackings {
+    /// The angle α of the ratio.
+    pub angle_deg: Real,
+    /// Ratio of means and its standard error, independent packings (the reference).
+    pub independent: (Real, Real),
+    /// Mean of the per-replica ratios and its standard error, shared packings.
+    pub shared: (Real, Real),
+    /// Pairs used.
+    pub pairs: usize,
+    /// Pairs whose settled packings were identical (same settling time, energy and
+    /// fastest speed, bit for bit).
+    pub identical_packings: usize,
+    /// Share of a reference discharge's grain-steps spent in pour and settling.
+    pub settle_share: Real,
+}
+
+/// The whole study of one run folder.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// Every point, reference first, then variants in manifest order, per system.
+    pub points: Vec<Point>,
+    /// Common random numbers, if the run has the `shared_packings` variant on both
+    /// silo systems.
+    pub shared: Option<SharedPackings>,
+}
+
+fn median(mut v: Vec<Real>) -> Real {
+    if v.is_empty() {
+        return Real::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn settle_steps(r: &Record) -> Real {
+    r.settling
+        .as_ref()
+        .map_or(0.0, |s| (s.time / r.dt).round() * r.grains as Real)
+}
+
+fn stem(r: &Record) -> String {
+    crate::manifest::stem(
+        r.variant.as_deref(),
+        r.container,
+        r.outlet_d,
+        r.angle_deg,
+        r.replica,
+    )
+}
+
+/// Reads the wall time of a record from `timings/<stem>.json`, if present.
+fn wall_time(set: &RunSet, r: &Record) -> Option<Real> {
+    let p = set.dir.join("timings").join(format!("{}.json", stem(r)));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
+    v["wall_time_s"].as_f64()
+}
+
+/// The study of a `speed_accuracy` run folder; `manifest` is its `manifest.ron`.
+pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
+    let reference = system_rates_of(&set.records, None);
+    let mut points = vec![];
+    let of = |v: Option<&str>, s: System| -> Vec<&Record> {
+        set.records
+            .iter()
+            .filter(|r| r.variant.as_deref() == v && System::of(r) == s)
+            .collect()
+    };
+    let reference_variant = Variant {
+        name: "reference".into(),
+        knob: "reference".into(),
+        value: "the manifest's values".into(),
+        ..Variant::default()
+    };
+    for base in &reference {
+        let ref_records = of(None, base.system);
+        for v in std::iter::once(&reference_variant).chain(&manifest.variants) {
+            let name = (v.name != "reference").then_some(v.name.as_str());
+            let mine = of(name, base.system);
+            if mine.is_empty() {
+                continue;
+            }
+            let Some(rates) = system_rates_of(&set.records, name)
+                .into_iter()
+                .find(|r| r.system == base.system)
+            else {
+                continue;
+            };
+            let (w, se) = (rates.mean, rates.se);
+            let (w0, se0) = (base.mean, base.se);
+            let deviation = if name.is_none() {
+                (0.0, se0 / w0)
+            } else {
+                (
+                    w / w0 - 1.0,
+                    ((se / w0).powi(2) + (w * se0 / (w0 * w0)).powi(2)).sqrt(),
+                )
+            };
+            let run_cost = median(mine.iter().map(|r| r.grain_steps as Real).collect());
+            let mut cost = run_cost;
+            let settle_cost = median(mine.iter().map(|r| settle_steps(r)).collect());
+            if v.shared_packings == Some(true) {
+                // One packing serves every silo system of the run's replica: the pour
+                // and settling are paid once per replica, not once per system.
+                let systems = reference
+                    .iter()
+                    .filter(|s| s.system.container == base.system.container)
+                    .count()
+                    .max(1) as Real;
+                cost -= settle_cost * (1.0 - 1.0 / systems);
+            }
+            let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(set, r)).collect();
+            let identical = name.is_some()
+                && mine.iter().all(|r| {
+                    ref_records.iter().any(|q| {
+                        q.replica == r.replica
+                            && q.final_state_hash.is_some()
+                            && q.final_state_hash == r.final_state_hash
+                    })
+                });
+            points.push(Point {
+                variant: v.name.clone(),
+                knob: v.knob.clone(),
+                value: v.value.clone(),
+                rates,
+                deviation,
+                cost,
+                settle_cost,
+                run_cost,
+                wall: (walls.len() == mine.len()).then(|| median(walls)),
+                identical,
+                pareto: false,
+            });
+        }
+    }
+    // Pareto front per system: no other point is at most as costly and at most as far
+    // off, and better in one of the two.
+    let snapshot = points.clone();
+    for p in points.iter_mut() {
+        let e = p.deviation.0.abs();
+        p.pareto = e.is_finite()
+            && p.cost.is_finite()
+            && !snapshot.iter().any(|q| {
+                let f = q.deviation.0.abs();
+                q.rates.system == p.rates.system
+                    && q.variant != p.variant
+                    && q.cost <= p.cost
+                    && f <= e
+                    && (q.cost < p.cost || f < e)
+            });
+    }
+    Study {
+        shared: shared_packings(set, manifest, &points),
+        points,
+    }
+}
+
+fn shared_packings(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Option<SharedPackings> {
+    let v = manifest
+        .variants
+        .iter()
+        .find(|v| v.shared_packings == Some(true))?;
+    let silo: Vec<&SystemRates> = points
+        .iter()
+        .filter(|p| p.variant == "reference" && p.rates.system.container == Container::Silo)
+        .map(|p| &p.rates)
+        .collect();
+    let zero = silo.iter().find(|s| s.system.angle_deg == 0.0)?;
+    let other = silo.iter().find(|s| s.system.angle_deg > 0.0)?;
+    let (m0, s0, m1, s1) = (zero.mean, zero.se, other.mean, other.se);
+    let ratio = m1 / m0;
+    let independent = (
+        ratio,
+        ratio * ((s0 / m0).powi(2) + (s1 / m1).powi(2)).sqrt(),
+    );
+    let pick = |s: System| -> Vec<&Record> {
+        set.records
+            .iter()
+            .filter(|r| r.variant.as_deref() == Some(v.name.as_str()) && System::of(r) == s)
+            .collect()
+    };
+    let (a, b) = (pick(zero.system), pick(other.system));
+    let mut ratios = vec![];
+    let mut identical = 0;
+    for r0 in &a {
+        let Some(r1) = b.iter().find(|r| r.replica == r0.replica) else {
+            continue;
+        };
+        if r0.settling.is_some() && r0.settling == r1.settling {
+            identical += 1;
+        }
+        if let (Some(w0), Some(w1)) = (r0.rate, r1.rate) {
+            ratios.push(w1.rate / w0.rate);
+        }
+    }
+    let reference = points
+        .iter()
+        .find(|p| p.variant == "reference" && p.rates.system == zero.system)?;
+    Some(SharedPackings {
+        angle_deg: other.system.angle_deg,
+        independent,
+        shared: mean_se(&ratios),
+        pairs: ratios.len(),
+        identical_packings: identical,
+        settle_share: reference.settle_cost / reference.cost,
+    })
+}
+
+/// The chart: |ΔW|/W against the cost per discharge on the silo at α = 0 (where every
+/// knob is turned), one series per knob, the reference marked, the Pareto front joined.
+pub fn chart(study: &Study) -> Result<String, String> {
+    use crate::plot::{render, Panel, Series};
+    let Some(base) = study.points.iter().find(|p| {
+        p.variant == "reference"
+            && p.rates.system.container == Container::Silo
+            && p.rates.system.angle_deg == 0.0
+    }) else {
+        return Err("no reference on the silo at α = 0".into());
+    };
+    let system = base.rates.system;
+    let mine: Vec<&Point> = study
+        .points
+        .iter()
+        .filter(|p| p.rates.system == system)
+        .collect();
+    let xy = |p: &Point| {
+        (
+            p.cost * 1e-9,
+            100.0 * p.deviation.0.abs(),
+            100.0 * p.deviation.1,
+        )
+    };
+    let mut panel = Panel {
+        title: format!(
+            "silo, D = {} d, α = 0: error in W against cost per discharge",
+            system.outlet_d
+        ),
+        x_label: "cost per discharge (10⁹ grain-steps; ÷ the benchmark's rate = s)".into(),
+        y_label: "|ΔW| / W (%), ± 1 SE".into(),
+        ..Default::default()
+    };
+    let mut knobs: Vec<&str> = vec![];
+    for p in &mine {
+        if p.variant != "reference" && !knobs.contains(&p.knob.as_str()) {
+            knobs.push(&p.knob);
+        }
+    }
+    let mut front: Vec<(Real, Real, Real)> = mine
+        .iter()
+        .filter(|p| p.pareto)
+        .map(|p| {
+            let (x, y, _) = xy(p);
+            (x, y, 0.0)
+        })
+        .collect();
+    front.sort_by(|a, b| a.0.total_cmp(&b.0));
+    panel.series.push(Series {
+        label: "Pareto front".into(),
+        points: front,
+        colour: 7,
+        line: true,
+        dashed: true,
+        markers: None,
+    });
+    panel.series.push(Series {
+        label: "reference (0.05 T_R)".into(),
+        points: vec![xy(base)],
+        colour: 0,
+        line: false,
+        dashed: false,
+        markers: Some(true),
+    });
+    for (k, knob) in knobs.iter().enumerate() {
+        let mut pts: Vec<(Real, Real, Real)> = mine
+            .iter()
+            .filter(|p| p.variant != "reference" && p.knob == *knob)
+            .map(|p| xy(p))
+            .collect();
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        panel.series.push(Series {
+            label: knob.to_string(),
+            points: pts,
+            colour: 1 + k % 6,
+            line: false,
+            dashed: false,
+            markers: Some(k < 6),
+        });
+    }
+    render(&[panel], 1, 900, 560)
+}
+
+/// The table behind the chart, one row per point.
+pub fn table(study: &Study) -> String {
+    use super::{container_name, fmt_e};
+    use std::fmt::Write as _;
+    let mut csv = String::from(
+        "variant,knob,value,container,outlet_d,angle_deg,realisations,finished,jammed,other,\
+         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,within_2se,cost_grain_steps,\
+         settle_grain_steps,identical_to_reference,pareto\n",
+    );
+    for p in &study.points {
+        let s = &p.rates;
+        let _ = writeln!(
+            csv,
+            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            p.variant,
+            p.knob,
+            p.value,
+            container_name(s.system.container),
+            s.system.outlet_d,
+            s.system.angle_deg,
+            s.realisations,
+            s.finished,
+            s.jammed,
+            s.other,
+            fmt_e(s.mean),
+            fmt_e(s.se),
+            fmt_e(p.deviation.0),
+            fmt_e(p.deviation.1),
+            p.within_error(),
+            p.cost,
+            p.settle_cost,
+            p.identical,
+            p.pareto
+        );
+    }
+    csv
+}
+
+/// Measured wall times (median per point), when the run's timings are present. Not
+/// hashed: they differ from run to run and machine to machine.
+pub fn wall_table(study: &Study) -> Option<String> {
+    use super::container_name;
+    use std::fmt::Write as _;
+    if study.points.iter().all(|p| p.wall.is_none()) {
+        return None;
+    }
+    let mut csv = String::from(
+        "variant,container,outlet_d,angle_deg,realisations,median_wall_s,median_grain_steps,grain_steps_per_s\n",
+    );
+    for p in &study.points {
+        let s = &p.rates.system;
+        let w = p.wall.unwrap_or(Real::NAN);
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{:.1},{},{:.3e}",
+            p.variant,
+            container_name(s.container),
+            s.outlet_d,
+            s.angle_deg,
+            p.rates.realisations,
+            w,
+            p.run_cost,
+            p.run_cost / w
+        );
+    }
+    Some(csv)
+}
+
+/// What the `quick` tier of the figure manifests reduces, and the variant that measures
+/// each reduction on its own: (variant, what the quick tier does).
+pub const QUICK_USES: [(&str, &str); 3] = [
+    ("dt0.1", "a time step of 0.1 T_R"),
+    (
+        "grains0.67",
+        "600 grains in a 20 d wide cell (end count 100), against 900 here",
+    ),
+    ("settle0.4", "settling for at most 0.4 s"),
+];
+
+/// The REPORT.md section: the chart, the table in words and the conclusion.
+pub fn report_section(study: &Study, set: &RunSet) -> String {
+    use super::{container_name, fmt_e, fmt_f};
+    use std::fmt::Write as _;
+    let mut r = String::new();
+    let _ = writeln!(
+        r,
+        "## Speed against accuracy (run `{}`, tier `{}`)\n",
+        set.experiment, set.tier
+    );
+    let _ = writeln!(
+        r,
+        "![error in W against cost per discharge](figures/speed_accuracy.svg)\n\n\
+         The reference is the manifest's scene at 0.05 T_R (reduced by the tier as listed \
+         under its run above); each variant turns one knob and runs on the silo at α = 0 \
+         (common random numbers: on both silo angles). ΔW/W is against the reference on the \
+         same system, ± the standard error of the difference of two independent means; \
+         *within* means |ΔW|/W ≤ {Z} SE. Cost is the median number of grain-steps per \
+         discharge (pour, settling and discharge), counted, so these bytes are the same on \
+         every run: divide by the benchmark's rate (README) for seconds; measured wall \
+         times are in `tables/speed_accuracy_wall.csv` (not hashed). Table: \
+         `tables/speed_accuracy.csv`.\n"
+    );
+    let _ = writeln!(
+        r,
+        "| system | variant | value | runs (jammed) | W (m³/s) | ΔW/W | ± SE | within | cost (10⁹) | × reference | Pareto |"
+    );
+    let _ = writeln!(
+        r,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    let base_cost = |s: System| {
+        study
+            .points
+            .iter()
+            .find(|p| p.variant == "reference" && p.rates.system == s)
+            .map_or(Real::NAN, |p| p.cost)
+    };
+    for p in &study.points {
+        let s = p.rates.system;
+        let _ = writeln!(
+            r,
+            "| {} D = {} α = {}° | {} | {} | {} ({}) | {} | {}% | {}% | {} | {} | {} | {} |",
+            container_name(s.container),
+            s.outlet_d,
+            s.angle_deg,
+            p.variant,
+            p.value,
+            p.rates.realisations,
+            p.rates.jammed,
+            fmt_e(p.rates.mean),
+            fmt_f(100.0 * p.deviation.0, 1),
+            fmt_f(100.0 * p.deviation.1, 1),
+            if p.variant == "reference" {
+                "—"
+            } else if p.identical {
+                "identical"
+            } else if p.within_error() {
+                "yes"
+            } else {
+                "no"
+            },
+            fmt_f(p.cost * 1e-9, 3),
+            fmt_f(p.cost / base_cost(s), 2),
+            if p.pareto { "yes" } else { "" }
+        );
+    }
+    let _ = writeln!(r, "\n### Conclusion\n");
+    let variants: Vec<&Point> = study
+        .points
+        .iter()
+        .filter(|p| p.variant != "reference" && p.rates.system.angle_deg == 0.0)
+        .collect();
+    let list = |f: &dyn Fn(&Point) -> bool| {
+        let v: Vec<String> = variants
+            .iter()
+            .filter(|p| f(p))
+            .map(|p| {
+                format!(
+                    "`{}` ({}: {} ± {}%, cost × {})",
+                    p.variant,
+                    p.value,
+                    fmt_f(100.0 * p.deviation.0, 1),
+                    fmt_f(100.0 * p.deviation.1, 1),
+                    fmt_f(p.cost / base_cost(p.rates.system), 2)
+                )
+            })
+            .collect();
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join("; ")
+        }
+    };
+    let _ = writeln!(
+        r,
+        "- Not approximations (records bit for bit the reference's): {}.",
+        list(&|p| p.identical)
+    );
+    let _ = writeln!(
+        r,
+        "- Keep W within its statistical error ({Z} SE) and cost less: {}.",
+        list(&|p| !p.identical && p.within_error() && p.rates.jammed == 0)
+    );
+    let _ = writeln!(
+        r,
+        "- Change W beyond its statistical error, or jam: {}.",
+        list(&|p| !p.identical && (!p.within_error() || p.rates.jammed > 0))
+    );
+    let _ = writeln!(
+        r,
+        "- The statistical error itself is the limit of this tier: with {} reference \
+         realisations a deviation below about {}% cannot be seen; a larger tier narrows it.",
+        study
+            .points
+            .iter()
+            .find(|p| p.variant == "reference" && p.rates.system.angle_deg == 0.0)
+            .map_or(0, |p| p.rates.rates.len()),
+        fmt_f(
+            100.0
+                * Z
+                * variants
+                    .iter()
+                    .map(|p| p.deviation.1)
+                    .fold(Real::INFINITY, Real::min),
+            0
+        )
+    );
+    if let Some(c) = &study.shared {
+        let var = (c.shared.1 / c.independent.1).powi(2);
+        let _ = writeln!(
+            r,
+            "- Common random numbers: W({a}°)/W(0) = {} ± {} with independent packings \
+             (the reference), {} ± {} with one packing per replica ({} pairs; {} of them \
+             identical packings bit for bit): the variance of the ratio is × {}. Pour and \
+             settling are {}% of a reference discharge's grain-steps; shared, they are paid \
+             once per replica instead of once per system: {}% saved here (two silo systems), \
+             {}% for the 75 silo systems (15 angles × 5 sizes) of Figs. 4–5.",
+            fmt_f(c.independent.0, 3),
+            fmt_f(c.independent.1, 3),
+            fmt_f(c.shared.0, 3),
+            fmt_f(c.shared.1, 3),
+            c.pairs,
+            c.identical_packings,
+            fmt_f(var, 2),
+            fmt_f(100.0 * c.settle_share, 0),
+            fmt_f(100.0 * c.settle_share * 0.5, 0),
+            fmt_f(100.0 * c.settle_share * (1.0 - 1.0 / 75.0), 0),
+            a = c.angle_deg,
+        );
+    }
+    let _ = writeln!(r, "- The `quick` tier of the figure manifests uses:");
+    for (name, what) in QUICK_USES {
+        let verdict = match variants.iter().find(|p| p.variant == name) {
+            None => "not measured in this tier".to_string(),
+            Some(p) => format!(
+                "`{name}`: ΔW/W = {} ± {}% ({}), cost × {}",
+                fmt_f(100.0 * p.deviation.0, 1),
+                fmt_f(100.0 * p.deviation.1, 1),
+                if p.within_error() && p.rates.jammed == 0 {
+                    "justified: within the error"
+                } else {
+                    "not justified by this chart"
+                },
+                fmt_f(p.cost / base_cost(p.rates.system), 2)
+            ),
+        };
+        let _ = writeln!(r, "  - {what}: {verdict}.");
+    }
+    r
+}

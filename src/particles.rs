@@ -26,6 +26,14 @@ pub struct Particles {
     pub mass: Vec<Real>,
     /// Stable grain ids, strictly increasing with slot.
     pub id: Vec<u32>,
+    /// 1/m, computed once at insertion (the kicks' factor, the same bits as 1.0 / m).
+    pub(crate) inv_mass: Vec<Real>,
+    /// 1/I, computed once at insertion.
+    pub(crate) inv_inertia: Vec<Real>,
+    /// The one (radius, mass) of every grain, while all grains have the same.
+    uniform: Option<(Real, Real)>,
+    /// Whether a grain with another radius or mass was ever added.
+    mixed: bool,
 }
 
 impl Particles {
@@ -55,7 +63,33 @@ impl Particles {
         self.radius.push(radius);
         self.mass.push(mass);
         self.id.push(id);
+        self.inv_mass.push(1.0 / mass);
+        self.inv_inertia.push(1.0 / self.inertia(self.len() - 1));
+        match self.uniform {
+            None if !self.mixed => self.uniform = Some((radius, mass)),
+            Some(u) if u != (radius, mass) => {
+                self.uniform = None;
+                self.mixed = true;
+            }
+            _ => {}
+        }
         id
+    }
+
+    /// 1/m of every grain, by slot.
+    pub fn inv_mass(&self) -> &[Real] {
+        &self.inv_mass
+    }
+
+    /// 1/I of every grain, by slot.
+    pub fn inv_inertia(&self) -> &[Real] {
+        &self.inv_inertia
+    }
+
+    /// The radius and mass every grain shares, if they all share one (the paper's
+    /// monodisperse grains); then each pair's R* and m* is one constant.
+    pub fn uniform(&self) -> Option<(Real, Real)> {
+        self.uniform
     }
 
     /// Moment of inertia of grain `i`, a solid sphere: I = (2/5) m R².
@@ -89,6 +123,8 @@ impl Particles {
                 self.radius[w] = self.radius[r];
                 self.mass[w] = self.mass[r];
                 self.id[w] = self.id[r];
+                self.inv_mass[w] = self.inv_mass[r];
+                self.inv_inertia[w] = self.inv_inertia[r];
             }
             w += 1;
         }
@@ -100,6 +136,8 @@ impl Particles {
         self.radius.truncate(w);
         self.mass.truncate(w);
         self.id.truncate(w);
+        self.inv_mass.truncate(w);
+        self.inv_inertia.truncate(w);
         n - w
     }
 

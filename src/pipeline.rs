@@ -91,8 +91,8 @@ impl Scene {
         let mut any_below = false;
         let below = self.params.remove_below.unwrap_or(Real::NEG_INFINITY);
         for i in 0..p.len() {
-            let inv_m = 1.0 / p.mass[i];
-            let inv_i = 1.0 / p.inertia(i);
+            let inv_m = p.inv_mass()[i];
+            let inv_i = p.inv_inertia()[i];
             p.vel[i] += half * inv_m * p.force[i];
             p.omega[i] += half * inv_i * p.torque[i];
             let mut x = p.pos[i] + dt * p.vel[i];
@@ -124,11 +124,13 @@ impl Scene {
 
         // 7. v(t+Δt) = v(t+Δt/2) + Δt/2·F(t+Δt)/m;  ω likewise with T/I
         let p = &mut self.particles;
-        for i in 0..p.len() {
-            let inv_m = 1.0 / p.mass[i];
-            let inv_i = 1.0 / p.inertia(i);
-            p.vel[i] += half * inv_m * p.force[i];
-            p.omega[i] += half * inv_i * p.torque[i];
+        let n = p.len();
+        let (inv_m, inv_i) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
+        let (vel, omega) = (&mut p.vel[..n], &mut p.omega[..n]);
+        let (force, torq) = (&p.force[..n], &p.torque[..n]);
+        for i in 0..n {
+            vel[i] += half * inv_m[i] * force[i];
+            omega[i] += half * inv_i[i] * torq[i];
         }
         Ok(())
     }
@@ -206,6 +208,9 @@ impl Scene {
         // Slices of one length n: a single `j < n` per pair (i < j by construction)
         // lets the compiler drop the sixteen per-array bounds checks of the loop.
         let n = p.len();
+        // Equal grains: R* = RR/(R+R) and m* = mm/(m+m) once, the same expressions (and
+        // so the same bits) as per pair.
+        let uniform = p.uniform().map(|(r, m)| (r * r / (r + r), m * m / (m + m)));
         let (pos, vel, omega) = (&p.pos[..n], &p.vel[..n], &p.omega[..n]);
         let (radius, mass) = (&p.radius[..n], &p.mass[..n]);
         let (force, torq) = (&mut p.force[..n], &mut p.torque[..n]);
@@ -229,20 +234,32 @@ impl Scene {
                 continue;
             }
             let nrm = d / dist;
-            let (mi, mj) = (mass[i], mass[j]);
+            let (r_eff, m_eff) = match uniform {
+                Some(e) => e,
+                None => {
+                    let (mi, mj) = (mass[i], mass[j]);
+                    (ri * rj / sum, mi * mj / (mi + mj))
+                }
+            };
             let kin = Kinematics {
                 normal: nrm,
                 overlap,
                 v_rel: vel[i] - vel[j] - (ri * omega[i] + rj * omega[j]).cross(nrm),
-                r_eff: ri * rj / sum,
-                m_eff: mi * mj / (mi + mj),
+                r_eff,
+                m_eff,
             };
             let f = hertz_mindlin(&c, &kin, *spring, dt);
             *spring = f.spring;
             force[i] += f.force;
             force[j] -= f.force;
-            torq[i] += torque(ri, nrm, f.tangential);
-            torq[j] += torque(rj, nrm, f.tangential);
+            let ti = torque(ri, nrm, f.tangential);
+            torq[i] += ti;
+            // Equal radii: the same torque, the same bits; no second cross product.
+            torq[j] += if rj == ri {
+                ti
+            } else {
+                torque(rj, nrm, f.tangential)
+            };
         }
         worst
     }

@@ -80,6 +80,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         }
     }
     put(root, &mut written, "tables/rates.csv", csv.as_bytes())?;
+    let mut csv = String::from("outlet_d,realisations,jammed,grains_discharged\n");
+    for (d, n, j, out) in jams_by_outlet(&sets) {
+        let _ = writeln!(csv, "{d},{n},{j},{out}");
+    }
+    put(root, &mut written, "tables/jams.csv", csv.as_bytes())?;
 
     let rates_of = |exp: &str| -> Vec<SystemRates> {
         rates
@@ -673,6 +678,102 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     );
     if !profile_notes.is_empty() {
         let _ = writeln!(r, "\nEqual effective openings, D = 5.5 d at 45° against D = 6 d at 0° (mean over bins of |Δv_z|):\n\n{profile_notes}");
+    }
+    r.push_str(&jams_section(f.sets));
+    r
+}
+
+/// The paper's jams as a rate per grain discharged: about 25% of discharges of
+/// 6000 − 1000 grains jammed for D ≤ 6 d, so λ = −ln(0.75)/5000 per grain.
+pub const PAPER_JAMS_PER_GRAIN: Real = 5.753641449035618e-5;
+
+/// Jams per outlet size (the manifests' own values, every run), and as a rate per grain
+/// discharged, the one number that compares a small tier with the paper's: a jam is an
+/// arch forming while grains pass, so the chance grows with the grains discharged.
+pub(crate) fn jams_by_outlet(sets: &[RunSet]) -> Vec<(Real, usize, usize, u64)> {
+    let mut by_d: Vec<(Real, usize, usize, u64)> = vec![];
+    for rec in sets.iter().flat_map(|s| &s.records) {
+        if rec.variant.is_some() || !matches!(rec.outcome.as_str(), "finished" | "jammed") {
+            continue;
+        }
+        let out = match (rec.remaining.first(), rec.remaining.last()) {
+            (Some(a), Some(b)) => a.1.saturating_sub(b.1) as u64,
+            _ => 0,
+        };
+        let jam = (rec.outcome == "jammed") as usize;
+        match by_d.iter_mut().find(|x| x.0 == rec.outlet_d) {
+            Some(x) => {
+                x.1 += 1;
+                x.2 += jam;
+                x.3 += out;
+            }
+            None => by_d.push((rec.outlet_d, 1, jam, out)),
+        }
+    }
+    by_d.sort_by(|a, b| a.0.total_cmp(&b.0));
+    by_d
+}
+
+fn jams_section(sets: &[RunSet]) -> String {
+    let mut r = String::new();
+    let by_d = jams_by_outlet(sets);
+    if by_d.is_empty() {
+        return r;
+    }
+    let _ = writeln!(r, "\n## Jams against outlet size\n");
+    let _ = writeln!(
+        r,
+        "Every finished or jammed realisation of every run (variants left out). The paper saw \
+         about 25% of its discharges of 5000 grains jam for D ≤ 6 d, that is \
+         λ = −ln(0.75)/5000 = {} jams per 10⁴ grains discharged; a tier that discharges fewer \
+         grains per realisation should see proportionally fewer. With no jam, the bound is \
+         the 95% upper limit 3/N.\n",
+        fmt_f(PAPER_JAMS_PER_GRAIN * 1e4, 2)
+    );
+    let _ = writeln!(
+        r,
+        "| D (d) | realisations | jammed | fraction | grains discharged | jams per 10⁴ grains |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
+    for &(d, n, j, out) in &by_d {
+        let rate = if j == 0 {
+            format!("< {} (95%)", fmt_f(3e4 / out.max(1) as Real, 2))
+        } else {
+            fmt_f(j as Real * 1e4 / out.max(1) as Real, 2)
+        };
+        let _ = writeln!(
+            r,
+            "| {d} | {n} | {j} | {}% | {out} | {rate} |",
+            fmt_f(100.0 * j as Real / n as Real, 0)
+        );
+    }
+    let (n, j, out) = by_d
+        .iter()
+        .filter(|x| x.0 <= 6.0)
+        .fold((0, 0, 0), |a, x| (a.0 + x.1, a.1 + x.2, a.2 + x.3));
+    if n > 0 {
+        let expected = PAPER_JAMS_PER_GRAIN * out as Real;
+        // Poisson probability of seeing at most j jams when `expected` are due.
+        let mut term = (-expected).exp();
+        let mut cdf = term;
+        for k in 1..=j {
+            term *= expected / k as Real;
+            cdf += term;
+        }
+        let _ = writeln!(
+            r,
+            "\nFor D ≤ 6 d: {j} jams in {n} realisations that discharged {out} grains; at the \
+             paper's rate {} were due, and at most {j} has probability {}: {}.",
+            fmt_f(expected, 1),
+            fmt_f(cdf, 3),
+            if cdf < 0.05 {
+                "fewer jams than the paper's rate (p < 0.05)"
+            } else if 1.0 - cdf + term < 0.05 {
+                "more jams than the paper's rate (p < 0.05)"
+            } else {
+                "consistent with the paper's rate; this tier is too small to tell more"
+            }
+        );
     }
     r
 }

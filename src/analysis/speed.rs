@@ -41,8 +41,8 @@ pub struct Point {
     pub run_cost: Real,
     /// Median wall time per realisation (s), when timings are present.
     pub wall: Option<Real>,
-    /// Whether the records equal the reference's bit for bit (same final state hashes,
-    /// replica by replica).
+    /// Whether what is measured equals the reference's bit for bit, replica by replica:
+    /// the same remaining count n(t) at every record time and the same W.
     pub identical: bool,
     /// On the Pareto front of (cost, |ΔW|/W) among the points of its system.
     pub pareto: bool,
@@ -177,8 +177,9 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 && mine.iter().all(|r| {
                     ref_records.iter().any(|q| {
                         q.replica == r.replica
-                            && q.final_state_hash.is_some()
-                            && q.final_state_hash == r.final_state_hash
+                            && q.rate.is_some()
+                            && q.rate == r.rate
+                            && q.remaining == r.remaining
                     })
                 });
             points.push(Point {
@@ -527,7 +528,7 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
     };
     let _ = writeln!(
         r,
-        "- Not approximations (records bit for bit the reference's): {}.",
+        "- Not approximations (n(t) and W bit for bit the reference's, replica by replica): {}.",
         list(&|p| p.identical)
     );
     let _ = writeln!(

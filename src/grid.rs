@@ -56,6 +56,12 @@ impl Neighbours {
         }
     }
 
+    /// Changes the skin; the list is rebuilt (springs kept) at the next check.
+    pub fn set_skin(&mut self, skin: Real) {
+        self.skin = skin;
+        self.reference.clear();
+    }
+
     /// Whether some grain has moved more than skin/2 since the last build.
     pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
         if self.reference.len() != pos.len() {

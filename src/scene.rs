@@ -113,6 +113,13 @@ impl Scene {
         s
     }
 
+    /// Changes the neighbour skin (m). The pair list is rebuilt at the next step; the
+    /// forces do not change, only which pairs are looked at.
+    pub fn set_skin(&mut self, skin: Real) {
+        self.params.skin = skin;
+        self.neighbours.set_skin(skin);
+    }
+
     /// Replaces the walls (e.g. removes the lid). Springs of walls whose index no
     /// longer exists are dropped; the others carry over.
     pub fn set_walls(&mut self, walls: Vec<Wall>) {

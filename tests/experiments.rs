@@ -348,7 +348,7 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
     let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
     assert!(report.contains("## Speed against accuracy (run `speed_accuracy`, tier `smoke`)"));
     assert!(
-        report.contains("- Not approximations (records bit for bit the reference's): `skin0.4`")
+        report.contains("- Not approximations (n(t) and W bit for bit the reference's, replica by replica; only the wall time changes): `skin0.4`")
     );
     let table = std::fs::read_to_string(out.path().join("tables/speed_accuracy.csv")).unwrap();
     insta::with_settings!({snapshot_path => "../snapshots", prepend_module_to_snapshot => false}, {

@@ -38,7 +38,8 @@ silo_run() { # $1 = copies at once; prints "grain-steps/s (all copies) deleted/s
   : > "$out"
   for _ in $(seq "$n"); do "$SILO" peer-run "$FIXTURE" --time "$SIM" >> "$out" & done
   wait
-  awk '{ gs += $(NF-5); del = $(NF-2) } END { printf "%.4f %.1f\n", gs, del }' "$out"
+  awk '{ for (i = 1; i < NF; i++) { if ($(i+1) == "M") gs += $i; if ($(i+1) == "grains/s") del = $i } }
+       END { printf "%.4f %.1f\n", gs, del }' "$out"
 }
 
 declare -a l1 l2 s1 s2

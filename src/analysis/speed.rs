@@ -39,6 +39,11 @@ pub struct Point {
     pub settle_cost: Real,
     /// Median grain-steps per realisation as run (before sharing packings).
     pub run_cost: Real,
+    /// Median over replicas of this point's grain-steps over the reference's for the
+    /// same replica (same seed): the cost relative to the reference.
+    pub cost_ratio: Real,
+    /// Two-sided Fisher exact p-value of "jams as often as the reference".
+    pub jam_p: Real,
     /// Median wall time per realisation (s), when timings are present.
     pub wall: Option<Real>,
     /// Whether what is measured equals the reference's bit for bit, replica by replica:
@@ -49,10 +54,40 @@ pub struct Point {
 }
 
 impl Point {
-    /// Whether |ΔW|/W is within [`Z`] standard errors.
+    /// Whether |ΔW|/W is within [`Z`] standard errors (false without a rate).
     pub fn within_error(&self) -> bool {
         self.deviation.0.abs() <= Z * self.deviation.1
     }
+
+    /// Whether the variant may replace the reference on this evidence: W within the
+    /// error and jams not significantly more (or less) frequent (p ≥ 0.05).
+    pub fn usable(&self) -> bool {
+        self.identical || (self.within_error() && self.jam_p >= 0.05)
+    }
+}
+
+/// Two-sided Fisher exact test of a 2×2 table: `a` of `n` against `c` of `m`. The
+/// p-value sums the probabilities of every table with the same margins that is at
+/// most as likely as the one seen.
+pub fn fisher_exact(a: usize, n: usize, c: usize, m: usize) -> Real {
+    let k = a + c;
+    let total = n + m;
+    let ln_choose = |n: usize, r: usize| -> Real {
+        (0..r)
+            .map(|i| ((n - i) as Real).ln() - ((i + 1) as Real).ln())
+            .sum()
+    };
+    let prob = |x: usize| -> Real {
+        (ln_choose(k, x) + ln_choose(total - k, n - x) - ln_choose(total, n)).exp()
+    };
+    let seen = prob(a);
+    let lo = k.saturating_sub(m);
+    let hi = k.min(n);
+    (lo..=hi)
+        .map(prob)
+        .filter(|&q| q <= seen * (1.0 + 1e-9))
+        .sum::<Real>()
+        .min(1.0)
 }
 
 /// What common random numbers do to the ratio W(α)/W(0) of the silo.
@@ -151,28 +186,6 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             };
             let (w, se) = (rates.mean, rates.se);
             let (w0, se0) = (base.mean, base.se);
-            let deviation = if name.is_none() {
-                (0.0, se0 / w0)
-            } else {
-                (
-                    w / w0 - 1.0,
-                    ((se / w0).powi(2) + (w * se0 / (w0 * w0)).powi(2)).sqrt(),
-                )
-            };
-            let run_cost = median(mine.iter().map(|r| r.grain_steps as Real).collect());
-            let mut cost = run_cost;
-            let settle_cost = median(mine.iter().map(|r| settle_steps(r)).collect());
-            if v.shared_packings == Some(true) {
-                // One packing serves every silo system of the run's replica: the pour
-                // and settling are paid once per replica, not once per system.
-                let systems = reference
-                    .iter()
-                    .filter(|s| s.system.container == base.system.container)
-                    .count()
-                    .max(1) as Real;
-                cost -= settle_cost * (1.0 - 1.0 / systems);
-            }
-            let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(set, r)).collect();
             let identical = name.is_some()
                 && mine.iter().all(|r| {
                     ref_records.iter().any(|q| {
@@ -182,6 +195,52 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                             && q.remaining == r.remaining
                     })
                 });
+            let deviation = if name.is_none() {
+                (0.0, se0 / w0)
+            } else if identical {
+                // The same n(t) replica by replica: no deviation at all.
+                (0.0, 0.0)
+            } else {
+                (
+                    w / w0 - 1.0,
+                    ((se / w0).powi(2) + (w * se0 / (w0 * w0)).powi(2)).sqrt(),
+                )
+            };
+            let jam_p = fisher_exact(
+                rates.jammed,
+                rates.realisations,
+                base.jammed,
+                base.realisations,
+            );
+            // One packing serves every silo system of a replica under shared packings:
+            // the pour and settling are paid once per replica, not once per system.
+            let shared = if v.shared_packings == Some(true) {
+                let systems = reference
+                    .iter()
+                    .filter(|s| s.system.container == base.system.container)
+                    .count()
+                    .max(1) as Real;
+                1.0 - 1.0 / systems
+            } else {
+                0.0
+            };
+            let amortised = |r: &Record| r.grain_steps as Real - shared * settle_steps(r);
+            let run_cost = median(mine.iter().map(|r| r.grain_steps as Real).collect());
+            let cost = median(mine.iter().map(|r| amortised(r)).collect());
+            let settle_cost = median(mine.iter().map(|r| settle_steps(r)).collect());
+            let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(set, r)).collect();
+            let cost_ratio = if name.is_none() {
+                1.0
+            } else {
+                median(
+                    mine.iter()
+                        .filter_map(|r| {
+                            let q = ref_records.iter().find(|q| q.replica == r.replica)?;
+                            Some(amortised(r) / q.grain_steps as Real)
+                        })
+                        .collect(),
+                )
+            };
             points.push(Point {
                 variant: v.name.clone(),
                 knob: v.knob.clone(),
@@ -191,26 +250,29 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 cost,
                 settle_cost,
                 run_cost,
+                cost_ratio,
+                jam_p,
                 wall: (walls.len() == mine.len()).then(|| median(walls)),
                 identical,
                 pareto: false,
             });
         }
     }
-    // Pareto front per system: no other point is at most as costly and at most as far
-    // off, and better in one of the two.
+    // Pareto front per system, in (cost relative to the reference, |ΔW|/W): no other
+    // point is at most as costly and at most as far off, and better in one of the two.
     let snapshot = points.clone();
+    let on_chart = |p: &Point| p.deviation.0.is_finite() && p.cost_ratio.is_finite();
     for p in points.iter_mut() {
         let e = p.deviation.0.abs();
-        p.pareto = e.is_finite()
-            && p.cost.is_finite()
+        p.pareto = on_chart(p)
             && !snapshot.iter().any(|q| {
                 let f = q.deviation.0.abs();
-                q.rates.system == p.rates.system
+                on_chart(q)
+                    && q.rates.system == p.rates.system
                     && q.variant != p.variant
-                    && q.cost <= p.cost
+                    && q.cost_ratio <= p.cost_ratio
                     && f <= e
-                    && (q.cost < p.cost || f < e)
+                    && (q.cost_ratio < p.cost_ratio || f < e)
             });
     }
     Study {
@@ -273,6 +335,7 @@ fn shared_packings(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Optio
 /// The chart: |ΔW|/W against the cost per discharge on the silo at α = 0 (where every
 /// knob is turned), one series per knob, the reference marked, the Pareto front joined.
 pub fn chart(study: &Study) -> Result<String, String> {
+    use super::fmt_f;
     use crate::plot::{render, Panel, Series};
     let Some(base) = study.points.iter().find(|p| {
         p.variant == "reference"
@@ -289,7 +352,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
         .collect();
     let xy = |p: &Point| {
         (
-            p.cost * 1e-9,
+            p.cost_ratio,
             100.0 * p.deviation.0.abs(),
             100.0 * p.deviation.1,
         )
@@ -299,7 +362,10 @@ pub fn chart(study: &Study) -> Result<String, String> {
             "silo, D = {} d, α = 0: error in W against cost per discharge",
             system.outlet_d
         ),
-        x_label: "cost per discharge (10⁹ grain-steps; ÷ the benchmark's rate = s)".into(),
+        x_label: format!(
+            "cost per discharge / the reference's ({} × 10⁹ grain-steps)",
+            fmt_f(base.cost * 1e-9, 2)
+        ),
         y_label: "|ΔW| / W (%), ± 1 SE".into(),
         ..Default::default()
     };
@@ -321,7 +387,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
     panel.series.push(Series {
         label: "Pareto front".into(),
         points: front,
-        colour: 7,
+        colour: 0,
         line: true,
         dashed: true,
         markers: None,
@@ -344,10 +410,10 @@ pub fn chart(study: &Study) -> Result<String, String> {
         panel.series.push(Series {
             label: knob.to_string(),
             points: pts,
-            colour: 1 + k % 6,
+            colour: 1 + k % 7,
             line: false,
             dashed: false,
-            markers: Some(k < 6),
+            markers: Some(k < 7),
         });
     }
     render(&[panel], 1, 900, 560)
@@ -359,14 +425,14 @@ pub fn table(study: &Study) -> String {
     use std::fmt::Write as _;
     let mut csv = String::from(
         "variant,knob,value,container,outlet_d,angle_deg,realisations,finished,jammed,other,\
-         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,within_2se,cost_grain_steps,\
-         settle_grain_steps,identical_to_reference,pareto\n",
+         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,within_2se,jam_p,cost_grain_steps,\
+         settle_grain_steps,cost_ratio,identical_to_reference,verdict,pareto\n",
     );
     for p in &study.points {
         let s = &p.rates;
         let _ = writeln!(
             csv,
-            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.variant,
             p.knob,
             p.value,
@@ -382,9 +448,12 @@ pub fn table(study: &Study) -> String {
             fmt_e(p.deviation.0),
             fmt_e(p.deviation.1),
             p.within_error(),
+            super::fmt_f(p.jam_p, 4),
             p.cost,
             p.settle_cost,
+            super::fmt_f(p.cost_ratio, 4),
             p.identical,
+            verdict(p),
             p.pareto
         );
     }
@@ -432,6 +501,22 @@ pub const QUICK_USES: [(&str, &str); 3] = [
     ("settle0.4", "settling for at most 0.4 s"),
 ];
 
+fn verdict(p: &Point) -> &'static str {
+    if p.variant == "reference" {
+        "reference"
+    } else if p.identical {
+        "identical"
+    } else if p.rates.rates.is_empty() {
+        "failed"
+    } else if p.usable() {
+        "within"
+    } else if !p.within_error() {
+        "W differs"
+    } else {
+        "jams differ"
+    }
+}
+
 /// The REPORT.md section: the chart, the table in words and the conclusion.
 pub fn report_section(study: &Study, set: &RunSet) -> String {
     use super::{container_name, fmt_e, fmt_f};
@@ -457,45 +542,41 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
     );
     let _ = writeln!(
         r,
-        "| system | variant | value | runs (jammed) | W (m³/s) | ΔW/W | ± SE | within | cost (10⁹) | × reference | Pareto |"
+        "| system | variant | value | runs: finished, jammed, failed | W (m³/s) | ΔW/W | ± SE | jams: p | verdict | cost (10⁹ grain-steps) | × reference | Pareto |"
     );
     let _ = writeln!(
         r,
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
-    let base_cost = |s: System| {
-        study
-            .points
-            .iter()
-            .find(|p| p.variant == "reference" && p.rates.system == s)
-            .map_or(Real::NAN, |p| p.cost)
-    };
     for p in &study.points {
         let s = p.rates.system;
         let _ = writeln!(
             r,
-            "| {} D = {} α = {}° | {} | {} | {} ({}) | {} | {}% | {}% | {} | {} | {} | {} |",
+            "| {} D = {} α = {}° | {} | {} | {}: {}, {}, {} | {} | {}% | {}% | {} | {} | {} | {} | {} |",
             container_name(s.container),
             s.outlet_d,
             s.angle_deg,
             p.variant,
             p.value,
             p.rates.realisations,
+            p.rates.finished,
             p.rates.jammed,
+            p.rates.other,
             fmt_e(p.rates.mean),
             fmt_f(100.0 * p.deviation.0, 1),
             fmt_f(100.0 * p.deviation.1, 1),
             if p.variant == "reference" {
-                "—"
-            } else if p.identical {
-                "identical"
-            } else if p.within_error() {
-                "yes"
+                "—".to_string()
             } else {
-                "no"
+                fmt_f(p.jam_p, 2)
             },
+            verdict(p),
             fmt_f(p.cost * 1e-9, 3),
-            fmt_f(p.cost / base_cost(s), 2),
+            if p.rates.rates.is_empty() {
+                "—".to_string()
+            } else {
+                fmt_f(p.cost_ratio, 2)
+            },
             if p.pareto { "yes" } else { "" }
         );
     }
@@ -510,13 +591,24 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
             .iter()
             .filter(|p| f(p))
             .map(|p| {
+                if p.rates.rates.is_empty() {
+                    return format!(
+                        "`{}` ({}: {} of {} failed)",
+                        p.variant, p.value, p.rates.other, p.rates.realisations
+                    );
+                }
+                let dev = {
+                    format!(
+                        "{} ± {}%",
+                        fmt_f(100.0 * p.deviation.0, 1),
+                        fmt_f(100.0 * p.deviation.1, 1)
+                    )
+                };
                 format!(
-                    "`{}` ({}: {} ± {}%, cost × {})",
+                    "`{}` ({}: {dev}, cost × {})",
                     p.variant,
                     p.value,
-                    fmt_f(100.0 * p.deviation.0, 1),
-                    fmt_f(100.0 * p.deviation.1, 1),
-                    fmt_f(p.cost / base_cost(p.rates.system), 2)
+                    fmt_f(p.cost_ratio, 2)
                 )
             })
             .collect();
@@ -528,18 +620,30 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
     };
     let _ = writeln!(
         r,
-        "- Not approximations (n(t) and W bit for bit the reference's, replica by replica): {}.",
+        "- Not approximations (n(t) and W bit for bit the reference's, replica by replica; \
+         only the wall time changes): {}.",
         list(&|p| p.identical)
     );
     let _ = writeln!(
         r,
-        "- Keep W within its statistical error ({Z} SE) and cost less: {}.",
-        list(&|p| !p.identical && p.within_error() && p.rates.jammed == 0)
+        "- Keep W within its statistical error ({Z} SE), jams as frequent (p ≥ 0.05), and \
+         cost less: {}.",
+        list(&|p| !p.identical && p.usable() && p.cost_ratio < 1.0)
     );
     let _ = writeln!(
         r,
-        "- Change W beyond its statistical error, or jam: {}.",
-        list(&|p| !p.identical && (!p.within_error() || p.rates.jammed > 0))
+        "- Change W beyond its statistical error: {}.",
+        list(&|p| !p.identical && !p.rates.rates.is_empty() && !p.within_error())
+    );
+    let _ = writeln!(
+        r,
+        "- Change the jam frequency (p < 0.05): {}.",
+        list(&|p| !p.identical && p.jam_p < 0.05)
+    );
+    let _ = writeln!(
+        r,
+        "- Fail (every realisation stopped with an error, see their records): {}.",
+        list(&|p| p.rates.rates.is_empty() && p.rates.other > 0)
     );
     let _ = writeln!(
         r,
@@ -556,6 +660,7 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
                 * variants
                     .iter()
                     .map(|p| p.deviation.1)
+                    .filter(|&e| e > 0.0)
                     .fold(Real::INFINITY, Real::min),
             0
         )
@@ -588,15 +693,16 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
         let verdict = match variants.iter().find(|p| p.variant == name) {
             None => "not measured in this tier".to_string(),
             Some(p) => format!(
-                "`{name}`: ΔW/W = {} ± {}% ({}), cost × {}",
+                "`{name}`: ΔW/W = {} ± {}%, jams p = {}: {}; cost × {}",
                 fmt_f(100.0 * p.deviation.0, 1),
                 fmt_f(100.0 * p.deviation.1, 1),
-                if p.within_error() && p.rates.jammed == 0 {
-                    "justified: within the error"
+                fmt_f(p.jam_p, 2),
+                if p.usable() {
+                    "justified by this chart"
                 } else {
                     "not justified by this chart"
                 },
-                fmt_f(p.cost / base_cost(p.rates.system), 2)
+                fmt_f(p.cost_ratio, 2)
             ),
         };
         let _ = writeln!(r, "  - {what}: {verdict}.");

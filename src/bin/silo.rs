@@ -103,6 +103,10 @@ enum Command {
         /// Simulated time (s).
         #[arg(long, default_value_t = 0.05)]
         time: f64,
+        /// Neighbour skin in grain diameters (the forces, and so the bits, do not
+        /// depend on it; only the time does).
+        #[arg(long, default_value_t = 0.2)]
+        skin: f64,
     },
     /// Time per step against grain count (1000 to 20000 grains) from the settled
     /// fixture: the scaling table of the README.
@@ -275,7 +279,11 @@ fn main() -> ExitCode {
         Command::Verify { dir } => verify(&dir),
         Command::Campaign { what } => campaign(what),
         Command::PeerData { fixture, out } => finish("peer-data", peer_data(&fixture, &out)),
-        Command::PeerRun { fixture, time } => finish("peer-run", peer_run(&fixture, time)),
+        Command::PeerRun {
+            fixture,
+            time,
+            skin,
+        } => finish("peer-run", peer_run(&fixture, time, skin)),
         Command::Scaling { fixture, steps } => finish("scaling", scaling(&fixture, steps)),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
@@ -593,21 +601,23 @@ fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> Result<(), Str
     std::fs::write(out, s).map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn peer_run(fixture: &std::path::Path, time: f64) -> Result<(), String> {
+fn peer_run(fixture: &std::path::Path, time: f64, skin: f64) -> Result<(), String> {
     let p = load_fixture(fixture)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
+    s.set_skin(skin * 1e-3);
     let steps = (time / s.params.dt).round() as u64;
     let start = Instant::now();
     s.run_steps(steps).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
     println!(
-        "silo: {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted",
+        "silo: {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
         s.particles.len(),
         wall,
         s.grain_steps as f64 / wall / 1e6,
-        left as f64 / (steps as f64 * s.params.dt)
+        left as f64 / (steps as f64 * s.params.dt),
+        &s.state_hash()[..16]
     );
     Ok(())
 }

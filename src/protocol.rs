@@ -198,6 +198,15 @@ pub struct FrameSchedule {
     pub count: u32,
 }
 
+/// A poured and settled scene, just before the opening.
+#[derive(Clone, Debug)]
+pub struct Settled {
+    /// The scene, lid closed.
+    pub scene: Scene,
+    /// The settling values.
+    pub settling: Settling,
+}
+
 /// Runs one realisation: pour, settle, open, discharge. `progress` is told the phase
 /// and the simulated time now and then (for progress bars); it does not affect the run.
 pub fn run_realisation(
@@ -208,6 +217,20 @@ pub fn run_realisation(
     recorders: &mut [&mut dyn Recorder],
     progress: &mut dyn FnMut(Phase, Real),
 ) -> Result<Report, RunError> {
+    let settled = settle(cell, material, pr, progress)?;
+    discharge(settled, cell, pr, frames, recorders, progress)
+}
+
+/// Pour and settle (SPEC §6.1–6.2). The closed silo is the same flat box for every D
+/// and α, so with the same seed and protocol the result is the same for all of them:
+/// one settled packing can be cloned into every silo system (see
+/// [`crate::runner::packing_key`]).
+pub fn settle(
+    cell: &Cell,
+    material: &Material,
+    pr: &Protocol,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Settled, RunError> {
     let grains =
         pour(cell, material, pr.grains, pr.diameter, pr.seed, 0.05).map_err(RunError::Pour)?;
     let params = pr.params(material);
@@ -219,12 +242,10 @@ pub fn run_realisation(
         params,
     );
     let dt = params.dt;
-    let steps_of = |t: Real| ((t / dt).round() as u64).max(1);
-    let lip = cell.lip_z();
-    let record = steps_of(pr.record_interval);
+    let record = ((pr.record_interval / dt).round() as u64).max(1);
 
     // Settling: the criteria are checked every record interval.
-    let mut phase = Phase::Settling;
+    let phase = Phase::Settling;
     let (mut energy_met_at, mut speed_met_at) = (None, None);
     let settling = loop {
         scene.run_steps(record)?;
@@ -249,6 +270,28 @@ pub fn run_realisation(
             };
         }
     };
+    Ok(Settled { scene, settling })
+}
+
+/// Open and discharge a settled scene (SPEC §6.3–6.6).
+pub fn discharge(
+    settled: Settled,
+    cell: &Cell,
+    pr: &Protocol,
+    frames: FrameSchedule,
+    recorders: &mut [&mut dyn Recorder],
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Report, RunError> {
+    let Settled {
+        mut scene,
+        settling,
+    } = settled;
+    let params = scene.params;
+    let dt = params.dt;
+    let steps_of = |t: Real| ((t / dt).round() as u64).max(1);
+    let lip = cell.lip_z();
+    let record = steps_of(pr.record_interval);
+    let mut phase = Phase::Settling;
     phase = phase.next(Transition::Settled(settling.time));
 
     // Opened: the lid goes, t restarts at 0, grains are removed below the lip.

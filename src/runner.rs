@@ -20,7 +20,7 @@ use crate::analysis::rate::{fit_rate, RateFit};
 use crate::manifest::{Loaded, Plan, RealisationSpec};
 use crate::material::Material;
 use crate::math::Real;
-use crate::protocol::{run_realisation, FrameSchedule, Outcome, Phase, Settling};
+use crate::protocol::{discharge, settle, FrameSchedule, Outcome, Phase, Settled, Settling};
 use crate::record::{write_atomic, write_sums, FrameHasher, McapRecorder, Profiles, Recorder};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -197,12 +197,54 @@ pub fn read_record(dir: &Path, spec: &RealisationSpec, spec_hash: &str) -> Optio
     (r.spec_sha256 == spec_hash).then_some(r)
 }
 
+/// The key of a realisation's settled packing: SHA-256 of everything the pour and the
+/// settling depend on. The closed silo is the same flat box for every outlet and angle,
+/// so silo realisations with equal keys (same seed, grains, width, material and
+/// settling criteria: common random numbers) settle to the same bits, and one settled
+/// scene, cloned, serves them all. None for the hopper, whose closed box depends on D
+/// and α.
+pub fn packing_key(spec: &RealisationSpec) -> Option<String> {
+    use sha2::{Digest, Sha256};
+    if spec.container != crate::geometry::Container::Silo {
+        return None;
+    }
+    let (c, p) = (&spec.cell, &spec.protocol);
+    let canon = serde_json::json!({
+        "format": "silo-packing-v1",
+        "engine_version": crate::ENGINE_VERSION,
+        "material": spec.material,
+        "cell": { "width": c.width, "gap": c.gap, "grain_diameter": c.grain_diameter },
+        "protocol": {
+            "grains": p.grains, "diameter": p.diameter, "seed": p.seed, "dt_fraction": p.dt_fraction,
+            "skin": p.skin, "max_overlap": p.max_overlap, "settle_energy": p.settle_energy,
+            "settle_speed": p.settle_speed, "settle_time_max": p.settle_time_max,
+            "record_interval": p.record_interval,
+        },
+    });
+    Some(crate::scene::hex(&Sha256::digest(
+        canon.to_string().as_bytes(),
+    )))
+}
+
 /// Runs one realisation and builds its record; writes the MCAP file if selected.
 pub fn run_one(
     loaded: &Loaded,
     plan: &Plan,
     spec: &RealisationSpec,
     dir: &Path,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> std::io::Result<Record> {
+    run_one_from(loaded, plan, spec, dir, None, progress)
+}
+
+/// [`run_one`], from a settled scene of the same packing key when given (its
+/// settling error, if settling failed): the record is the same bits either way.
+fn run_one_from(
+    loaded: &Loaded,
+    plan: &Plan,
+    spec: &RealisationSpec,
+    dir: &Path,
+    settled: Option<&Result<Settled, String>>,
     progress: &mut dyn FnMut(Phase, Real),
 ) -> std::io::Result<Record> {
     let m = &loaded.manifest;
@@ -229,7 +271,15 @@ pub fn run_one(
         recorders.push(w);
     }
     let pr = &spec.protocol;
-    let result = run_realisation(&spec.cell, &material, pr, frames, &mut recorders, progress);
+    let result = match settled {
+        None => settle(&spec.cell, &material, pr, progress).map(Ok),
+        Some(Ok(s)) => Ok(Ok(s.clone())),
+        Some(Err(e)) => Ok(Err(e.clone())),
+    }
+    .and_then(|s| match s {
+        Ok(s) => discharge(s, &spec.cell, pr, frames, &mut recorders, progress).map(Ok),
+        Err(e) => Ok(Err(e)),
+    });
     drop(recorders);
     let mut rec = Record {
         format: "silo-realisation-v1".into(),
@@ -260,7 +310,11 @@ pub fn run_one(
         variant: spec.variant.clone(),
     };
     match result {
-        Ok(rep) => {
+        Ok(Err(settle_error)) => {
+            rec.outcome = "failed".into();
+            rec.error = Some(settle_error);
+        }
+        Ok(Ok(rep)) => {
             rec.outcome = match rep.outcome {
                 Outcome::Finished => "finished",
                 Outcome::Jammed => "jammed",
@@ -337,67 +391,99 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
             .collect::<Vec<_>>()
             .join(", ")
     };
+    // Realisations that settle to the same packing (common random numbers) run as a
+    // group: settled once, cloned into each. Groups keep index order.
+    let mut groups: Vec<Vec<&RealisationSpec>> = vec![];
+    let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
+    for &spec in &todo {
+        match packing_key(spec) {
+            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(spec),
+            Some(k) => {
+                by_key.insert(k, groups.len());
+                groups.push(vec![spec]);
+            }
+            None => groups.push(vec![spec]),
+        }
+    }
     let next = AtomicUsize::new(0);
     let failed = Mutex::new(vec![]);
     let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
-    let jobs = opts.jobs.max(1).min(todo.len().max(1));
+    let jobs = opts.jobs.max(1).min(groups.len().max(1));
     std::thread::scope(|scope| {
         for _ in 0..jobs {
             scope.spawn(|| loop {
                 let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(spec) = todo.get(k) else { break };
-                if first_error.lock().unwrap().is_some() {
-                    break;
-                }
-                let start = Instant::now();
-                let mut progress = |ph: Phase, t: Real| {
-                    let mut r = running.lock().unwrap();
-                    r.insert(spec.index, (ph, t));
-                    bar.set_message(show(&r));
-                };
-                let result = run_one(loaded, &plan, spec, &dir, &mut progress);
-                running.lock().unwrap().remove(&spec.index);
-                let wall = start.elapsed().as_secs_f64();
-                let written = result.and_then(|rec| {
-                    let stem = spec.stem();
-                    let timing = format!(
-                        "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
-                        spec.index, rec.grain_steps
-                    );
-                    write_atomic(
-                        &dir.join("timings").join(format!("{stem}.json")),
-                        timing.as_bytes(),
-                    )?;
-                    let json =
-                        serde_json::to_string_pretty(&rec).map_err(std::io::Error::other)? + "\n";
-                    write_atomic(
-                        &dir.join("realisations").join(format!("{stem}.json")),
-                        json.as_bytes(),
-                    )?;
-                    Ok(rec)
+                let Some(group) = groups.get(k) else { break };
+                let mut start = Instant::now();
+                let shared = (group.len() > 1).then(|| {
+                    let first = group[0];
+                    let mut progress = |ph: Phase, t: Real| {
+                        let mut r = running.lock().unwrap();
+                        r.insert(first.index, (ph, t));
+                        bar.set_message(show(&r));
+                    };
+                    settle(&first.cell, &first.material, &first.protocol, &mut progress)
+                        .map_err(|e| e.to_string())
                 });
-                match written {
-                    Ok(rec) => {
-                        if rec.outcome == "failed" {
-                            failed.lock().unwrap().push(spec.index);
-                        }
-                        let line = format!(
-                            "#{} {}: {}{} ({wall:.1} s)",
-                            spec.index,
-                            spec.stem(),
-                            rec.outcome,
-                            rec.rate
-                                .map_or(String::new(), |r| format!(", W = {:.4e} m³/s", r.rate)),
-                        );
-                        if tty {
-                            bar.println(line);
-                        } else if opts.progress {
-                            eprintln!("{line}");
-                        }
-                        bar.inc(1);
+                for spec in group {
+                    if first_error.lock().unwrap().is_some() {
+                        return;
                     }
-                    Err(e) => {
-                        *first_error.lock().unwrap() = Some(RunnerError::Io(dir.clone(), e));
+                    let mut progress = |ph: Phase, t: Real| {
+                        let mut r = running.lock().unwrap();
+                        r.insert(spec.index, (ph, t));
+                        bar.set_message(show(&r));
+                    };
+                    let result =
+                        run_one_from(loaded, &plan, spec, &dir, shared.as_ref(), &mut progress);
+                    running.lock().unwrap().remove(&spec.index);
+                    // A group's settling is timed with its first realisation.
+                    let wall = start.elapsed().as_secs_f64();
+                    start = Instant::now();
+                    let written = result.and_then(|rec| {
+                        let stem = spec.stem();
+                        let timing = format!(
+                            "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
+                            spec.index, rec.grain_steps
+                        );
+                        write_atomic(
+                            &dir.join("timings").join(format!("{stem}.json")),
+                            timing.as_bytes(),
+                        )?;
+                        let json = serde_json::to_string_pretty(&rec)
+                            .map_err(std::io::Error::other)?
+                            + "\n";
+                        write_atomic(
+                            &dir.join("realisations").join(format!("{stem}.json")),
+                            json.as_bytes(),
+                        )?;
+                        Ok(rec)
+                    });
+                    match written {
+                        Ok(rec) => {
+                            if rec.outcome == "failed" {
+                                failed.lock().unwrap().push(spec.index);
+                            }
+                            let line = format!(
+                                "#{} {}: {}{} ({wall:.1} s)",
+                                spec.index,
+                                spec.stem(),
+                                rec.outcome,
+                                rec.rate.map_or(String::new(), |r| format!(
+                                    ", W = {:.4e} m³/s",
+                                    r.rate
+                                )),
+                            );
+                            if tty {
+                                bar.println(line);
+                            } else if opts.progress {
+                                eprintln!("{line}");
+                            }
+                            bar.inc(1);
+                        }
+                        Err(e) => {
+                            *first_error.lock().unwrap() = Some(RunnerError::Io(dir.clone(), e));
+                        }
                     }
                 }
             });

@@ -327,6 +327,25 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
     assert_eq!(c0.seed, c45.seed);
     assert_eq!(c0.settling, c45.settling);
     assert_ne!(reference.seed, find(None, 45.0).seed);
+    // The runner settles that packing once and clones it into both (the SHA256SUMS
+    // pinned below were made before it did, one settling per realisation).
+    let plan = load(&manifest("speed_accuracy"))
+        .unwrap()
+        .plan("smoke")
+        .unwrap();
+    let key = |v: Option<&str>, angle: f64, c: silo::geometry::Container| {
+        let spec = plan
+            .realisations
+            .iter()
+            .find(|r| r.variant.as_deref() == v && r.angle_deg == angle && r.container == c)
+            .unwrap();
+        silo::runner::packing_key(spec)
+    };
+    use silo::geometry::Container::{Hopper, Silo};
+    assert!(key(Some("crn"), 0.0, Silo).is_some());
+    assert_eq!(key(Some("crn"), 0.0, Silo), key(Some("crn"), 45.0, Silo));
+    assert_ne!(key(None, 0.0, Silo), key(None, 45.0, Silo));
+    assert_eq!(key(None, 45.0, Hopper), None);
     // The time-step variant runs at 0.2 T_R against the reference's 0.05 T_R.
     let dt = find(Some("dt0.2"), 0.0);
     assert!((dt.dt / reference.dt - 4.0).abs() < 1e-12);

@@ -673,8 +673,9 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
              (the reference), {} ± {} with one packing per replica ({} pairs; {} of them \
              identical packings bit for bit): the variance of the ratio is × {}. Pour and \
              settling are {}% of a reference discharge's grain-steps; shared, they are paid \
-             once per replica instead of once per system: {}% saved here (two silo systems), \
-             {}% for the 75 silo systems (15 angles × 5 sizes) of Figs. 4–5.",
+             once per replica instead of once per system (the runner settles one packing and \
+             clones it into every realisation that shares it): {}% saved here (two silo \
+             systems), {}% for the 75 silo systems (15 angles × 5 sizes) of Figs. 4–5.",
             fmt_f(c.independent.0, 3),
             fmt_f(c.independent.1, 3),
             fmt_f(c.shared.0, 3),

@@ -708,5 +708,20 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
         };
         let _ = writeln!(r, "  - {what}: {verdict}.");
     }
+    let all = QUICK_USES.iter().all(|(name, _)| {
+        variants
+            .iter()
+            .find(|p| p.variant == *name)
+            .is_some_and(|p| p.usable())
+    });
+    let _ = writeln!(
+        r,
+        "\n{}",
+        if all {
+            "So the `quick` tier stays as it is: this chart justifies each of its reductions."
+        } else {
+            "This chart does not justify every reduction of the `quick` tier (see above)."
+        }
+    );
     r
 }

@@ -76,16 +76,6 @@ impl Particles {
         id
     }
 
-    /// 1/m of every grain, by slot.
-    pub fn inv_mass(&self) -> &[Real] {
-        &self.inv_mass
-    }
-
-    /// 1/I of every grain, by slot.
-    pub fn inv_inertia(&self) -> &[Real] {
-        &self.inv_inertia
-    }
-
     /// The radius and mass every grain shares, if they all share one (the paper's
     /// monodisperse grains); then each pair's R* and m* is one constant.
     pub fn uniform(&self) -> Option<(Real, Real)> {

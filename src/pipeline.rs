@@ -91,8 +91,8 @@ impl Scene {
         let mut any_below = false;
         let below = self.params.remove_below.unwrap_or(Real::NEG_INFINITY);
         for i in 0..p.len() {
-            let inv_m = p.inv_mass()[i];
-            let inv_i = p.inv_inertia()[i];
+            let inv_m = p.inv_mass[i];
+            let inv_i = p.inv_inertia[i];
             p.vel[i] += half * inv_m * p.force[i];
             p.omega[i] += half * inv_i * p.torque[i];
             let mut x = p.pos[i] + dt * p.vel[i];

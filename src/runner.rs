@@ -271,15 +271,12 @@ fn run_one_from(
         recorders.push(w);
     }
     let pr = &spec.protocol;
-    let result = match settled {
-        None => settle(&spec.cell, &material, pr, progress).map(Ok),
-        Some(Ok(s)) => Ok(Ok(s.clone())),
-        Some(Err(e)) => Ok(Err(e.clone())),
-    }
-    .and_then(|s| match s {
-        Ok(s) => discharge(s, &spec.cell, pr, frames, &mut recorders, progress).map(Ok),
-        Err(e) => Ok(Err(e)),
-    });
+    // A settling error is the realisation's error, whether it settled alone or not.
+    let settled = match settled {
+        Some(s) => s.clone(),
+        None => settle(&spec.cell, &material, pr, progress).map_err(|e| e.to_string()),
+    };
+    let result = settled.map(|s| discharge(s, &spec.cell, pr, frames, &mut recorders, progress));
     drop(recorders);
     let mut rec = Record {
         format: "silo-realisation-v1".into(),
@@ -310,7 +307,7 @@ fn run_one_from(
         variant: spec.variant.clone(),
     };
     match result {
-        Ok(Err(settle_error)) => {
+        Err(settle_error) => {
             rec.outcome = "failed".into();
             rec.error = Some(settle_error);
         }
@@ -335,8 +332,8 @@ fn run_one_from(
             rec.final_state_hash = Some(rep.final_hash);
             rec.trajectory = trajectory;
         }
-        Err(crate::protocol::RunError::Record(e)) => return Err(e),
-        Err(e) => {
+        Ok(Err(crate::protocol::RunError::Record(e))) => return Err(e),
+        Ok(Err(e)) => {
             rec.outcome = "failed".into();
             rec.error = Some(e.to_string());
         }
@@ -405,6 +402,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
             None => groups.push(vec![spec]),
         }
     }
+    // What a running realisation reports to the progress bar.
+    let progress_of = |index: usize| {
+        let (running, bar, show) = (&running, &bar, &show);
+        move |ph: Phase, t: Real| {
+            let mut r = running.lock().unwrap();
+            r.insert(index, (ph, t));
+            bar.set_message(show(&r));
+        }
+    };
     let next = AtomicUsize::new(0);
     let failed = Mutex::new(vec![]);
     let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
@@ -417,23 +423,19 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                 let mut start = Instant::now();
                 let shared = (group.len() > 1).then(|| {
                     let first = group[0];
-                    let mut progress = |ph: Phase, t: Real| {
-                        let mut r = running.lock().unwrap();
-                        r.insert(first.index, (ph, t));
-                        bar.set_message(show(&r));
-                    };
-                    settle(&first.cell, &first.material, &first.protocol, &mut progress)
-                        .map_err(|e| e.to_string())
+                    settle(
+                        &first.cell,
+                        &first.material,
+                        &first.protocol,
+                        &mut progress_of(first.index),
+                    )
+                    .map_err(|e| e.to_string())
                 });
                 for spec in group {
                     if first_error.lock().unwrap().is_some() {
                         return;
                     }
-                    let mut progress = |ph: Phase, t: Real| {
-                        let mut r = running.lock().unwrap();
-                        r.insert(spec.index, (ph, t));
-                        bar.set_message(show(&r));
-                    };
+                    let mut progress = progress_of(spec.index);
                     let result =
                         run_one_from(loaded, &plan, spec, &dir, shared.as_ref(), &mut progress);
                     running.lock().unwrap().remove(&spec.index);

@@ -63,6 +63,7 @@ impl Neighbours {
     }
 
     /// Whether some grain has moved more than skin/2 since the last build.
+    #[inline(always)]
     pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
         if self.reference.len() != pos.len() {
             return true;

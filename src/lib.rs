@@ -14,6 +14,7 @@ pub mod contact;
 pub mod fixture;
 pub mod geometry;
 pub mod grid;
+pub mod kernel;
 pub mod manifest;
 pub mod material;
 pub mod math;

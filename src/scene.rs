@@ -2,6 +2,7 @@
 
 use crate::geometry::Wall;
 use crate::grid::{wrap_dx, Neighbours};
+use crate::kernel::Batch;
 use crate::material::{ContactParams, Material};
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
@@ -74,9 +75,15 @@ pub struct Scene {
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
     pub(crate) wall_springs_next: Vec<WallSpring>,
+    /// Scratch: the wall springs by (slot, wall), all zero between steps.
+    pub(crate) wall_table: Vec<Vec3>,
     pub(crate) new_slot: Vec<Option<u32>>,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
+    /// Scratch for the batched contact law.
+    pub(crate) batch: Box<Batch>,
+    /// Use the one-contact law for every contact (see [`Scene::set_one_by_one`]).
+    pub(crate) one_by_one: bool,
 }
 
 impl Scene {
@@ -102,8 +109,11 @@ impl Scene {
             grain_steps: 0,
             wall_springs: vec![],
             wall_springs_next: vec![],
+            wall_table: vec![],
             new_slot: vec![],
             forces_current: false,
+            batch: Batch::new(),
+            one_by_one: false,
         };
         if let Some(w) = periodic_x {
             for p in &mut s.particles.pos {

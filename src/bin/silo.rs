@@ -619,6 +619,15 @@ fn peer_run(fixture: &std::path::Path, time: f64, skin: f64) -> Result<(), Strin
         left as f64 / (steps as f64 * s.params.dt),
         &s.state_hash()[..16]
     );
+    let (listed, builds) = s.neighbour_stats();
+    let (touching, walls) = s.contact_count();
+    let per = |k: usize| k as f64 / s.particles.len() as f64;
+    println!(
+        "contacts at the end, per grain: {:.2} pairs listed, {:.2} touching, {:.2} wall contacts; {builds} list builds",
+        per(listed),
+        per(touching),
+        per(walls)
+    );
     Ok(())
 }
 

@@ -61,4 +61,30 @@ impl Wall {
             Wall::Profile(profile) => profile.contact(p, r),
         }
     }
+
+    /// [`Wall::contact`] without a branch on whether the grain touches a plane: the
+    /// contact, and whether it is one (if not, the contact is meaningless).
+    #[inline(always)]
+    pub fn touch(&self, p: Vec3, r: Real) -> (bool, WallContact) {
+        match self {
+            Wall::Plane { normal, offset } => {
+                let dist = normal.dot(p) - offset;
+                let contact = WallContact {
+                    normal: *normal,
+                    overlap: r - dist,
+                };
+                ((dist >= 0.0) & (dist < r), contact)
+            }
+            Wall::Profile(profile) => match profile.contact(p, r) {
+                Some(c) => (true, c),
+                None => (
+                    false,
+                    WallContact {
+                        normal: Vec3::Z,
+                        overlap: 0.0,
+                    },
+                ),
+            },
+        }
+    }
 }

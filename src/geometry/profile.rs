@@ -86,7 +86,7 @@ impl Profile {
     }
 
     /// The contact of a grain of radius `r` at `p`, if any: the closest feature.
-    #[inline]
+    #[inline(always)]
     pub fn contact(&self, p: Vec3, r: Real) -> Option<WallContact> {
         if p.z - r > self.z_max {
             return None;

@@ -1,0 +1,466 @@
+//! The contact law over a batch of contacts, in a loop the compiler vectorises.
+//!
+//! [`crate::contact::hertz_mindlin`] is the law, written for one contact. For grains of
+//! one size (the study's), the step gathers the touching contacts into a [`Batch`] of
+//! up to [`CHUNK`] contacts, struct-of-arrays, evaluates the law for all of them at once
+//! with [`law`], and only then adds the forces to the grains, in the same order as the
+//! one-contact loop would. The batch loop has no branches: each `if` of the law
+//! becomes a select between two values that are both computed, so the loop runs in
+//! vector registers, 2, 4 or 8 contacts per instruction.
+//!
+//! # Same bits
+//! Each lane performs exactly the IEEE 754 operations of [`crate::contact::hertz_mindlin`]
+//! on its contact, in the same order: additions, multiplications, divisions and square
+//! roots are correctly rounded in vector registers as in scalar ones, a select returns
+//! one of its inputs untouched, and Rust never fuses a multiply and an add on its own.
+//! So the forces, torques and springs are the same bits as the one-contact law's, for
+//! every instruction set [`law`] picks at run time (the tests compare them all).
+//!
+//! A contact enters the batch as the pieces the law is built from:
+//! - the normal as `d / dist` (a pair: the centre separation and its length; a wall:
+//!   the unit normal and 1, and x/1 = x exactly);
+//! - the relative surface velocity as `dv − s (w × n)` (a pair: dv = vᵢ − vⱼ,
+//!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
+//!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
+
+use crate::material::ContactParams;
+use crate::math::{Real, Vec3};
+
+/// Contacts per batch: 20 arrays of 128 values, 20 KiB, stay in the L1 cache.
+pub const CHUNK: usize = 128;
+
+/// The constants shared by every contact of a batch (grains of one size).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shape {
+    /// Effective radius R* (m).
+    pub r_eff: Real,
+    /// Effective mass m* (kg).
+    pub m_eff: Real,
+    /// The factor s of `dv − s (w × n)`: 1 for pairs, the radius for walls.
+    pub w_scale: Real,
+    /// The radius of body i, for its torque (−R n) × F_t (m).
+    pub r_torque: Real,
+    /// Pairs: the contact distance Rᵢ + Rⱼ (m), and the batch holds |d|² in `dist`,
+    /// its square root and the overlap Rᵢ + Rⱼ − |d| being computed here, out of the
+    /// gathering loop. Walls: `None`, and `dist` and `overlap` are given.
+    pub reach: Option<Real>,
+}
+
+/// Up to [`CHUNK`] contacts, struct-of-arrays: inputs, the springs (updated in place)
+/// and outputs.
+#[derive(Clone, Debug)]
+pub struct Batch {
+    /// Contacts filled so far.
+    pub len: usize,
+    /// Normal numerator d (m or 1).
+    pub d: [[Real; CHUNK]; 3],
+    /// Normal divisor |d| (m, or 1 for a wall); for pairs, |d|² in, |d| out.
+    pub dist: [Real; CHUNK],
+    /// Overlap δ (m); for pairs, computed by [`law`].
+    pub overlap: [Real; CHUNK],
+    /// Velocity part dv (m/s).
+    pub dv: [[Real; CHUNK]; 3],
+    /// Spin part w (m/s or rad/s).
+    pub w: [[Real; CHUNK]; 3],
+    /// Tangential spring ξ: in, the stored one; out, the one after the step (m).
+    pub spring: [[Real; CHUNK]; 3],
+    /// Out: total force on body i (N).
+    pub force: [[Real; CHUNK]; 3],
+    /// Out: torque on body i (N·m).
+    pub torque: [[Real; CHUNK]; 3],
+    /// Which contact each entry is (a pair index or a wall-spring index), for the caller.
+    pub key: [u32; CHUNK],
+    /// A grain slot of each entry, for the caller.
+    pub slot: [u32; CHUNK],
+}
+
+impl Batch {
+    /// An empty batch, on the heap (it is 21 KiB).
+    pub fn new() -> Box<Batch> {
+        Box::new(Batch {
+            len: 0,
+            d: [[0.0; CHUNK]; 3],
+            dist: [1.0; CHUNK],
+            overlap: [0.0; CHUNK],
+            dv: [[0.0; CHUNK]; 3],
+            w: [[0.0; CHUNK]; 3],
+            spring: [[0.0; CHUNK]; 3],
+            force: [[0.0; CHUNK]; 3],
+            torque: [[0.0; CHUNK]; 3],
+            key: [0; CHUNK],
+            slot: [0; CHUNK],
+        })
+    }
+
+    /// Whether the batch holds [`CHUNK`] contacts.
+    #[inline]
+    pub fn is_full(&self) -> bool {
+        self.len == CHUNK
+    }
+
+    /// Appends one contact.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        key: u32,
+        d: Vec3,
+        dist: Real,
+        overlap: Real,
+        dv: Vec3,
+        w: Vec3,
+        spring: Vec3,
+    ) {
+        let k = self.len;
+        self.stage_if(true, key, 0, d, dist, overlap);
+        self.kinematics(k, dv, w, spring);
+    }
+
+    /// Writes the geometry of one contact after the last and keeps it if `keep`: no
+    /// branch, so a loop whose candidates touch or not at random does not stall on
+    /// guessing which. `slot` is the grain whose velocities [`Batch::kinematics`]
+    /// will fill in; `key` is the caller's.
+    #[inline]
+    pub fn stage_if(
+        &mut self,
+        keep: bool,
+        key: u32,
+        slot: u32,
+        d: Vec3,
+        dist: Real,
+        overlap: Real,
+    ) {
+        let k = self.len;
+        debug_assert!(k < CHUNK);
+        let k = k.min(CHUNK - 1);
+        self.key[k] = key;
+        self.slot[k] = slot;
+        put(&mut self.d, k, d);
+        self.dist[k] = dist;
+        self.overlap[k] = overlap;
+        self.len = k + keep as usize;
+    }
+
+    /// Sets entry `k`'s velocity part, spin part and stored spring.
+    #[inline]
+    pub fn kinematics(&mut self, k: usize, dv: Vec3, w: Vec3, spring: Vec3) {
+        put(&mut self.dv, k, dv);
+        put(&mut self.w, k, w);
+        put(&mut self.spring, k, spring);
+    }
+
+    /// Entry `k`'s force, torque and new spring.
+    #[inline]
+    pub fn out(&self, k: usize) -> (Vec3, Vec3, Vec3) {
+        (
+            get(&self.force, k),
+            get(&self.torque, k),
+            get(&self.spring, k),
+        )
+    }
+}
+
+#[inline]
+fn put(a: &mut [[Real; CHUNK]; 3], k: usize, v: Vec3) {
+    a[0][k] = v.x;
+    a[1][k] = v.y;
+    a[2][k] = v.z;
+}
+
+#[inline]
+fn get(a: &[[Real; CHUNK]; 3], k: usize) -> Vec3 {
+    Vec3::new(a[0][k], a[1][k], a[2][k])
+}
+
+/// The instruction sets [`law`] can run on, widest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Isa {
+    /// 8 lanes of f64 (x86-64 AVX-512F).
+    Avx512,
+    /// 4 lanes of f64 (x86-64 AVX2).
+    Avx2,
+    /// What the build targets (2 lanes with x86-64's SSE2).
+    Baseline,
+}
+
+impl Isa {
+    /// The widest instruction set this processor has.
+    pub fn detect() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// Every instruction set this processor can run, widest first.
+    pub fn available() -> Vec<Isa> {
+        let all = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
+        let top = all.iter().position(|&i| i == Isa::detect()).unwrap_or(2);
+        all[top..].to_vec()
+    }
+}
+
+/// Evaluates the Hertz–Mindlin law for the first `b.len` contacts of `b` (the rest of
+/// the arrays is computed too and ignored), writing `force`, `torque` and `spring`,
+/// on the widest instruction set this processor has. Same bits on every one.
+#[inline]
+pub fn law(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    law_on(Isa::detect(), c, shape, dt, b)
+}
+
+/// [`law`] on a chosen instruction set; one this processor lacks falls back to a
+/// narrower one.
+pub fn law_on(isa: Isa, c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        match isa {
+            // SAFETY: the processor has the feature, checked at run time.
+            Isa::Avx512 if std::is_x86_feature_detected!("avx512f") => unsafe {
+                return law_avx512(c, shape, dt, b);
+            },
+            // SAFETY: as above.
+            Isa::Avx512 | Isa::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+                return law_avx2(c, shape, dt, b);
+            },
+            _ => {}
+        }
+    }
+    let _ = isa;
+    law_body(c, shape, dt, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn law_avx512(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    law_body(c, shape, dt, b)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn law_avx2(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    law_body(c, shape, dt, b)
+}
+
+#[inline(always)]
+fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    match shape.reach {
+        Some(reach) => lanes::<true>(c, shape, reach, dt, b),
+        None => lanes::<false>(c, shape, 0.0, dt, b),
+    }
+}
+
+/// The law of [`crate::contact::hertz_mindlin`], lane by lane, with selects for its
+/// branches. Read the two side by side: the same operations in the same order.
+#[inline(always)]
+fn lanes<const PAIRS: bool>(
+    c: &ContactParams,
+    shape: &Shape,
+    reach: Real,
+    dt: Real,
+    b: &mut Batch,
+) {
+    let Shape {
+        r_eff,
+        m_eff,
+        w_scale,
+        r_torque,
+        ..
+    } = *shape;
+    let neg_r = -r_torque;
+    let clamp = c.clamp_normal;
+    for k in 0..CHUNK {
+        // n = d / |d|; pairs: |d| = sqrt(|d|²), δ = Rᵢ + Rⱼ − |d|
+        let dist = if PAIRS { b.dist[k].sqrt() } else { b.dist[k] };
+        if PAIRS {
+            b.dist[k] = dist;
+            b.overlap[k] = reach - dist;
+        }
+        let (nx, ny, nz) = (b.d[0][k] / dist, b.d[1][k] / dist, b.d[2][k] / dist);
+        // v_rel = dv − s (w × n)
+        let (wx, wy, wz) = (b.w[0][k], b.w[1][k], b.w[2][k]);
+        let cx = wy * nz - ny * wz;
+        let cy = wz * nx - nz * wx;
+        let cz = wx * ny - nx * wy;
+        let vx = b.dv[0][k] - w_scale * cx;
+        let vy = b.dv[1][k] - w_scale * cy;
+        let vz = b.dv[2][k] - w_scale * cz;
+
+        let vn = vx * nx + vy * ny + vz * nz;
+        let (vtx, vty, vtz) = (vx - vn * nx, vy - vn * ny, vz - vn * nz);
+
+        let overlap = b.overlap[k];
+        let s = (r_eff * overlap).sqrt();
+        let q = (m_eff * s).sqrt();
+        let fn_raw = c.kn * s * overlap - c.gn * q * vn;
+        let fn_ = if clamp & (fn_raw < 0.0) { 0.0 } else { fn_raw };
+
+        // Rotate the stored spring into the tangent plane, keeping its length.
+        let (sx, sy, sz) = (b.spring[0][k], b.spring[1][k], b.spring[2][k]);
+        let len2 = sx * sx + sy * sy + sz * sz;
+        let along = sx * nx + sy * ny + sz * nz;
+        let (rx, ry, rz) = (sx - along * nx, sy - along * ny, sz - along * nz);
+        let rot2 = rx * rx + ry * ry + rz * rz;
+        let stretch = (len2 / rot2).sqrt();
+        let rotated = rot2 > 0.0;
+        let (ax, ay, az) = (
+            if rotated { rx * stretch } else { 0.0 },
+            if rotated { ry * stretch } else { 0.0 },
+            if rotated { rz * stretch } else { 0.0 },
+        );
+        let kept = len2 > 0.0;
+        let xx = if kept { ax } else { sx } + vtx * dt;
+        let xy = if kept { ay } else { sy } + vty * dt;
+        let xz = if kept { az } else { sz } + vtz * dt;
+
+        let kt = c.kt * s;
+        let cap = c.mu * fn_.abs();
+        let neg_kt = -kt;
+        let (ex, ey, ez) = (neg_kt * xx, neg_kt * xy, neg_kt * xz);
+        let el2 = ex * ex + ey * ey + ez * ez;
+        let cap2 = cap * cap;
+        let sliding = el2 > cap2;
+        let ratio = cap / el2.sqrt();
+        let gq = c.gt * q;
+        let (dx, dy, dz) = (ex - gq * vtx, ey - gq * vty, ez - gq * vtz);
+        let f2 = dx * dx + dy * dy + dz * dz;
+        let capped = f2 > cap2;
+        let scale = cap / f2.sqrt();
+        let pick = |e: Real, d: Real| {
+            if sliding {
+                e * ratio
+            } else if capped {
+                d * scale
+            } else {
+                d
+            }
+        };
+        let (tx, ty, tz) = (pick(ex, dx), pick(ey, dy), pick(ez, dz));
+        b.spring[0][k] = if sliding { xx * ratio } else { xx };
+        b.spring[1][k] = if sliding { xy * ratio } else { xy };
+        b.spring[2][k] = if sliding { xz * ratio } else { xz };
+
+        b.force[0][k] = fn_ * nx + tx;
+        b.force[1][k] = fn_ * ny + ty;
+        b.force[2][k] = fn_ * nz + tz;
+        // (−R n) × F_t
+        let (px, py, pz) = (neg_r * nx, neg_r * ny, neg_r * nz);
+        b.torque[0][k] = py * tz - ty * pz;
+        b.torque[1][k] = pz * tx - tz * px;
+        b.torque[2][k] = px * ty - tx * py;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{hertz_mindlin, torque, Kinematics};
+    use crate::material::Material;
+    use rand::{Rng, SeedableRng};
+
+    /// Random contacts, half of them with a zero spring, some sliding, some stuck,
+    /// some with a spring along the normal, some with a zero spin part.
+    fn fill(rng: &mut rand_chacha::ChaCha8Rng, b: &mut Batch, wall: bool) {
+        let mut v3 = |s: Real| {
+            Vec3::new(
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+                rng.gen_range(-s..s),
+            )
+        };
+        b.len = 0;
+        for k in 0..CHUNK {
+            let d = if wall { v3(1.0).normalize() } else { v3(1e-3) };
+            // Pairs: |d|² in, and the overlap follows from it.
+            let dist = if wall { 1.0 } else { d.length_squared() };
+            let overlap = v3(5e-5).x.abs() + 1e-9;
+            let spring = match k % 4 {
+                0 => Vec3::ZERO,
+                1 => d * 1e-3,
+                _ => v3(2e-5),
+            };
+            let w = if k % 7 == 0 { Vec3::ZERO } else { v3(1.0) };
+            let dv = v3(0.5);
+            b.push(k as u32, d, dist, overlap, dv, w, spring);
+        }
+    }
+
+    #[test]
+    fn every_instruction_set_gives_the_one_contact_laws_bits() {
+        let m = Material::PAPER.sphere_mass(0.5e-3);
+        for clamp in [false, true] {
+            let c = ContactParams::new(&Material {
+                clamp_normal: clamp,
+                ..Material::PAPER
+            });
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            for round in 0..200 {
+                let wall = round % 2 == 1;
+                let shape = if wall {
+                    Shape {
+                        r_eff: 0.5e-3,
+                        m_eff: m,
+                        w_scale: 0.5e-3,
+                        r_torque: 0.5e-3,
+                        reach: None,
+                    }
+                } else {
+                    Shape {
+                        r_eff: 0.25e-3,
+                        m_eff: 0.5 * m,
+                        w_scale: 1.0,
+                        r_torque: 0.5e-3,
+                        reach: Some(1e-3),
+                    }
+                };
+                let mut input = Batch::new();
+                fill(&mut rng, &mut input, wall);
+                for isa in Isa::available() {
+                    let mut b = input.clone();
+                    law_on(isa, &c, &shape, 1.4e-6, &mut b);
+                    for k in 0..CHUNK {
+                        let d = get(&input.d, k);
+                        let (dist, overlap) = match shape.reach {
+                            Some(reach) => {
+                                let dist = input.dist[k].sqrt();
+                                (dist, reach - dist)
+                            }
+                            None => (input.dist[k], input.overlap[k]),
+                        };
+                        assert_eq!(b.overlap[k].to_bits(), overlap.to_bits());
+                        let normal = d / dist;
+                        let w = get(&input.w, k);
+                        let v_rel = if wall {
+                            get(&input.dv, k) - shape.w_scale * w.cross(normal)
+                        } else {
+                            get(&input.dv, k) - w.cross(normal)
+                        };
+                        let kin = Kinematics {
+                            normal,
+                            overlap,
+                            v_rel,
+                            r_eff: shape.r_eff,
+                            m_eff: shape.m_eff,
+                        };
+                        let f = hertz_mindlin(&c, &kin, get(&input.spring, k), 1.4e-6);
+                        let t = torque(shape.r_torque, normal, f.tangential);
+                        let (force, tq, spring) = b.out(k);
+                        // Same bits, but any NaN equals any NaN: which NaN an invalid
+                        // operation gives depends on operand order (Rust does not fix NaN
+                        // bits), and a NaN stops the run whatever its bits.
+                        let bits =
+                            |v: Vec3| v.to_array().map(|x| (!x.is_nan()).then(|| x.to_bits()));
+                        assert_eq!(bits(force), bits(f.force), "{isa:?} force {k}");
+                        assert_eq!(bits(tq), bits(t), "{isa:?} torque {k}");
+                        assert_eq!(bits(spring), bits(f.spring), "{isa:?} spring {k}");
+                    }
+                }
+            }
+        }
+    }
+}

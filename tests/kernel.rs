@@ -1,0 +1,54 @@
+//! The batched contact law (`silo::kernel`) against the one-contact law it replaces for
+//! grains of one size: a flowing silo and a draining hopper, stepped both ways, must
+//! stay the same bits, step after step.
+
+mod common;
+use common::*;
+use silo::fixture::{load, silo_5k_flowing_scene};
+use silo::geometry::{Cell, Container};
+use silo::pour::pour;
+use silo::scene::{Params, Scene};
+use std::path::Path;
+
+fn same_bits_both_ways(base: Scene, steps: usize, every: usize) {
+    let mut batched = base.clone();
+    let mut one = base;
+    one.set_one_by_one(true);
+    for k in 0..steps {
+        batched.step().expect("batched step");
+        one.step().expect("one-by-one step");
+        if k % every == every - 1 {
+            assert_eq!(batched.state_hash(), one.state_hash(), "step {k}");
+        }
+    }
+    assert_eq!(batched.state_hash(), one.state_hash());
+    assert!(
+        batched.removed > 0,
+        "no grain left: the removal path was not run"
+    );
+}
+
+#[test]
+fn flowing_silo_is_the_same_bits_batched_and_one_by_one() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
+    let scene = silo_5k_flowing_scene(load(&path).expect("fixture"));
+    // 0.004 s: several list rebuilds, grains leaving through the outlet.
+    same_bits_both_ways(scene, 3000, 500);
+}
+
+#[test]
+fn draining_hopper_is_the_same_bits_batched_and_one_by_one() {
+    // Inclined walls, side walls, the outlet's corner: every wall kind.
+    let m = material(0.5, 0.5);
+    let cell = Cell::new(Container::Hopper, 12.0 * D, 1.1 * D, 3.0 * D, 45.0, 0.0, D).unwrap();
+    let grains = pour(&cell, &m, 120, D, 5, 0.05).unwrap();
+    let mut s = Scene::new(
+        grains,
+        cell.walls(false),
+        None,
+        m,
+        Params::for_grains(&m, D, 0.1),
+    );
+    s.params.remove_below = Some(cell.lip_z() - 2.0 * D);
+    same_bits_both_ways(s, 20000, 2000);
+}

@@ -29,13 +29,7 @@ fn group(c: &mut Criterion, name: &str, base: Scene) {
     let mut g = c.benchmark_group(name);
     g.throughput(Throughput::Elements(base.particles.len() as u64));
     let mut s = base.clone();
-    g.bench_function("contacts", |b| {
-        b.iter(|| {
-            let w = s.pair_forces();
-            let v = s.wall_forces();
-            w.overlap.max(v.overlap)
-        })
-    });
+    g.bench_function("contacts", |b| b.iter(|| s.contact_forces().overlap));
     let mut s = base.clone();
     g.bench_function("grid", |b| b.iter(|| s.rebuild_neighbours()));
     // Steps change the scene; a fresh copy every 2000 steps keeps it near the fixture.

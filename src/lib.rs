@@ -19,6 +19,7 @@ pub mod manifest;
 pub mod material;
 pub mod math;
 pub mod particles;
+pub mod parts;
 pub mod pipeline;
 pub mod plot;
 pub mod pour;
@@ -26,6 +27,7 @@ pub mod protocol;
 pub mod record;
 pub mod runner;
 pub mod scene;
+pub mod team;
 
 /// The engine's version, written into every output.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -2,10 +2,10 @@
 
 use crate::contact::{hertz_mindlin, torque, Kinematics};
 use crate::grid::wrap_dx;
-use crate::kernel::{law, Batch, Isa, Shape};
-use crate::material::ContactParams;
+use crate::kernel::Isa;
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
+use crate::parts::Forces;
 use crate::scene::{wrap_x, Scene, WallSpring};
 
 /// Why a step could not be taken. The scene is left as it was at the failing step.
@@ -57,8 +57,17 @@ pub struct Worst {
 }
 
 impl Worst {
+    /// Keeps `other` if its overlap is strictly larger: merging the worsts of
+    /// consecutive ranges front to back gives the first largest of the whole.
     #[inline]
-    fn see(&mut self, overlap: Real, slot: usize, wall: bool, other: usize) {
+    pub(crate) fn merge(&mut self, other: Worst) {
+        if other.overlap > self.overlap {
+            *self = other;
+        }
+    }
+
+    #[inline]
+    pub(crate) fn see(&mut self, overlap: Real, slot: usize, wall: bool, other: usize) {
         if overlap > self.overlap {
             *self = Worst {
                 overlap,
@@ -106,17 +115,31 @@ impl Scene {
     #[inline(always)]
     fn step_impl(&mut self) -> Result<(), StepError> {
         if !self.forces_current {
-            self.compute_forces()?;
+            self.compute_forces(None)?;
         }
         let dt = self.params.dt;
         let half = 0.5 * dt;
+        let periodic = self.periodic_x;
+        let batched = self.batched();
         let p = &mut self.particles;
 
         // 1–2. v(t+Δt/2) = v(t) + Δt/2·F(t)/m;  x(t+Δt) = x(t) + Δt·v(t+Δt/2)
         let below = self.params.remove_below.unwrap_or(Real::NEG_INFINITY);
-        let any_below = match p.uniform() {
-            Some(_) => kick_drift_uniform(p, half, dt, self.periodic_x, below),
-            None => kick_drift(p, half, dt, self.periodic_x, below),
+        // One mass and inertia: one (Δt/2·(1/m), Δt/2·(1/I)), the per-grain loop's bits.
+        let kick = batched.then(|| (half * p.inv_mass[0], half * p.inv_inertia[0]));
+        let any_below = match kick {
+            Some(kick) => self.parts.drift(
+                &mut p.pos,
+                &mut p.vel,
+                &mut p.omega,
+                &mut p.force,
+                &mut p.torque,
+                kick,
+                dt,
+                periodic,
+                below,
+            ),
+            None => kick_drift(p, half, dt, periodic, below),
         };
         let any_below = any_below.map_err(|i| StepError::NonFinite {
             grain: p.id[i],
@@ -133,25 +156,27 @@ impl Scene {
             self.remove_below(below);
         }
 
-        // 4–6. Neighbours, forces, guard.
-        self.compute_forces()?;
+        // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces).
+        if self.compute_forces(kick)? {
+            return Ok(());
+        }
 
         // 7. v(t+Δt) = v(t+Δt/2) + Δt/2·F(t+Δt)/m;  ω likewise with T/I
         let p = &mut self.particles;
-        match p.uniform() {
-            Some(_) => kick_uniform(p, half),
-            None => {
-                let n = p.len();
-                let (inv_m, inv_i) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
-                let (vel, omega) = (&mut p.vel[..n], &mut p.omega[..n]);
-                let (force, torq) = (&p.force[..n], &p.torque[..n]);
-                for i in 0..n {
-                    vel[i] += half * inv_m[i] * force[i];
-                    omega[i] += half * inv_i[i] * torq[i];
-                }
-            }
+        let n = p.len();
+        let (inv_m, inv_i) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
+        let (vel, omega) = (&mut p.vel[..n], &mut p.omega[..n]);
+        let (force, torq) = (&p.force[..n], &p.torque[..n]);
+        for i in 0..n {
+            vel[i] += half * inv_m[i] * force[i];
+            omega[i] += half * inv_i[i] * torq[i];
         }
         Ok(())
+    }
+
+    /// Whether the step takes the batched path ([`crate::parts`]): grains of one size.
+    fn batched(&self) -> bool {
+        self.particles.uniform().is_some() && !self.one_by_one && !self.particles.is_empty()
     }
 
     /// Takes `n` steps, stopping at the first error.
@@ -179,23 +204,61 @@ impl Scene {
     }
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
-    /// velocities, updating the springs.
+    /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I), it
+    /// also takes stage 7 when the guard passes, and returns whether it did.
     #[inline(always)]
-    pub(crate) fn compute_forces(&mut self) -> Result<(), StepError> {
+    pub(crate) fn compute_forces(&mut self, kick: Option<(Real, Real)>) -> Result<bool, StepError> {
         self.update_neighbours();
-        let g = self.params.gravity;
-        let p = &mut self.particles;
-        for i in 0..p.len() {
-            p.force[i] = p.mass[i] * g;
-            p.torque[i] = Vec3::ZERO;
-        }
-        let mut worst = self.pair_forces();
-        let walls = self.wall_forces();
-        if walls.overlap > worst.overlap {
-            worst = walls;
-        }
+        let (worst, kicked) = self.contacts(kick);
         self.forces_current = true;
-        self.check_overlap(worst)
+        self.check_overlap(worst)?;
+        Ok(kicked)
+    }
+
+    /// Stage 5 alone, on the current pair list: gravity, then every pair's and every
+    /// grain–wall contact's force and torque, in the fixed order, springs advanced.
+    /// Returns the largest overlap (for benchmarks of the contact kernel).
+    pub fn contact_forces(&mut self) -> Worst {
+        self.contacts(None).0
+    }
+
+    /// Stage 5, and with `kick` (batched only) stage 7 if the guard will pass.
+    #[inline(always)]
+    fn contacts(&mut self, kick: Option<(Real, Real)>) -> (Worst, bool) {
+        let Some((r, m)) = self.particles.uniform().filter(|_| self.batched()) else {
+            let g = self.params.gravity;
+            let p = &mut self.particles;
+            for i in 0..p.len() {
+                p.force[i] = p.mass[i] * g;
+                p.torque[i] = Vec3::ZERO;
+            }
+            let mut worst = self.pair_forces_one_by_one();
+            let walls = self.wall_forces_one_by_one();
+            if walls.overlap > worst.overlap {
+                worst = walls;
+            }
+            return (worst, false);
+        };
+        let p = &mut self.particles;
+        let forces = Forces {
+            c: self.contact,
+            dt: self.params.dt,
+            periodic: self.periodic_x,
+            gravity: self.params.gravity,
+            r,
+            m,
+            pos: &p.pos,
+            vel: &mut p.vel,
+            omega: &mut p.omega,
+            force: &mut p.force,
+            torque: &mut p.torque,
+            pairs: &self.neighbours.pairs,
+            springs: &mut self.neighbours.springs,
+            walls: &self.walls,
+            wall_springs: &mut self.wall_springs,
+            table: &mut self.wall_table,
+        };
+        self.parts.forces(forces, kick, self.params.max_overlap)
     }
 
     /// Stage 4: rebuilds the pair list if a grain moved more than skin/2 since the last
@@ -217,72 +280,9 @@ impl Scene {
             .build(&self.particles.pos, &self.particles.radius, self.periodic_x);
     }
 
-    /// Stage 5, grain pairs: adds every pair's contact force and torque, in pair-list
-    /// order, and advances the pair springs.
-    ///
-    /// Grains of one size take the batched law ([`crate::kernel`]), others the
-    /// one-contact law; both give the same bits (a test runs a flowing silo both ways).
-    #[inline(always)]
-    pub fn pair_forces(&mut self) -> Worst {
-        match self.particles.uniform() {
-            Some((r, m)) if !self.one_by_one => self.pair_forces_batched(r, m),
-            _ => self.pair_forces_one_by_one(),
-        }
-    }
-
-    /// [`Scene::pair_forces`] for grains of radius `r` and mass `m`: the touching pairs
-    /// are gathered in pair-list order into batches, and each batch's forces are added
-    /// in that order once the batch's law is evaluated.
-    #[inline(always)]
-    fn pair_forces_batched(&mut self, r: Real, m: Real) -> Worst {
-        let periodic = self.periodic_x;
-        let dt = self.params.dt;
-        let c = self.contact;
-        // R* = RR/(R+R), m* = mm/(m+m): the one-contact loop's expressions, its bits.
-        let shape = Shape {
-            r_eff: r * r / (r + r),
-            m_eff: m * m / (m + m),
-            w_scale: 1.0,
-            r_torque: r,
-            reach: Some(r + r),
-        };
-        let p = &mut self.particles;
-        let mut worst = Worst::default();
-        let b = &mut self.batch;
-        b.len = 0;
-        let (pairs, springs) = (&self.neighbours.pairs, &mut self.neighbours.springs);
-        let n = p.len();
-        let (pos, vel, omega) = (&p.pos[..n], &p.vel[..n], &p.omega[..n]);
-        let (force, torq) = (&mut p.force[..n], &mut p.torque[..n]);
-        let sum = r + r;
-        let reach2 = sum * sum;
-        // About half the listed pairs touch, in no pattern: every pair's separation is
-        // written to the batch and kept only if it touches, without a branch to
-        // mispredict; velocities are fetched for the kept ones only, and the square
-        // root and the overlap are the batch's (the worst overlap is seen there).
-        for (k, &[i, j]) in pairs.iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            assert!(i < j && j < n, "pair list out of date");
-            let mut d = pos[i] - pos[j];
-            d.x = wrap_dx(d.x, periodic);
-            let r2 = d.length_squared();
-            let touching = r2 < reach2;
-            let spring = springs[k];
-            springs[k] = if touching { spring } else { Vec3::ZERO };
-            b.stage_if(touching, k as u32, 0, d, r2, 0.0);
-            if b.is_full() {
-                flush_pairs(
-                    &c, &shape, dt, b, pairs, springs, vel, omega, force, torq, &mut worst,
-                );
-            }
-        }
-        flush_pairs(
-            &c, &shape, dt, b, pairs, springs, vel, omega, force, torq, &mut worst,
-        );
-        worst
-    }
-
-    /// The one-contact form of [`Scene::pair_forces`], for grains of several sizes.
+    /// Stage 5, grain pairs, one contact at a time (grains of several sizes): adds
+    /// every pair's contact force and torque, in pair-list order, and advances the
+    /// pair springs.
     fn pair_forces_one_by_one(&mut self) -> Worst {
         let periodic = self.periodic_x;
         let dt = self.params.dt;
@@ -349,76 +349,8 @@ impl Scene {
         worst
     }
 
-    /// Stage 5, walls: adds every grain–wall contact force and torque, in (slot, wall)
-    /// order, merging the stored springs into the new list.
-    ///
-    /// Like [`Scene::pair_forces`], batched for grains of one size, the same bits.
-    #[inline(always)]
-    pub fn wall_forces(&mut self) -> Worst {
-        match self.particles.uniform() {
-            Some((r, m)) if !self.one_by_one => self.wall_forces_batched(r, m),
-            _ => self.wall_forces_one_by_one(),
-        }
-    }
-
-    /// [`Scene::wall_forces`] for grains of radius `r` and mass `m`, in batches.
-    ///
-    /// The stored springs are first spread into a dense (slot, wall) table, so that
-    /// each grain–wall candidate reads its spring without searching, and every
-    /// candidate goes into the batch, kept only if it touches: no branch on contact.
-    #[inline(always)]
-    fn wall_forces_batched(&mut self, r: Real, m: Real) -> Worst {
-        let dt = self.params.dt;
-        let c = self.contact;
-        let shape = Shape {
-            r_eff: r,
-            m_eff: m,
-            w_scale: r,
-            r_torque: r,
-            reach: None,
-        };
-        let p = &mut self.particles;
-        let mut worst = Worst::default();
-        let b = &mut self.batch;
-        b.len = 0;
-        let n = p.len();
-        let nw = self.walls.len();
-        let old = &self.wall_springs;
-        let table = &mut self.wall_table;
-        if table.len() < n * nw {
-            table.resize(n * nw, Vec3::ZERO);
-        }
-        for o in old {
-            table[o.slot as usize * nw + o.wall as usize] = o.spring;
-        }
-        let next = &mut self.wall_springs_next;
-        next.clear();
-        let (pos, vel, omega) = (&p.pos[..n], &p.vel[..n], &p.omega[..n]);
-        let (force, torq) = (&mut p.force[..n], &mut p.torque[..n]);
-        for (i, &x) in pos.iter().enumerate() {
-            for (w, wall) in self.walls.iter().enumerate() {
-                let (touching, wc) = wall.touch(x, r);
-                // A miss offers overlap 0, which never beats the worst.
-                let overlap = if touching { wc.overlap } else { 0.0 };
-                worst.see(overlap, i, true, w);
-                // n/1 = n: the one-contact wall's normal.
-                let key = (i * nw + w) as u32;
-                b.stage_if(touching, key, i as u32, wc.normal, 1.0, wc.overlap);
-                if b.is_full() {
-                    flush_walls(&c, &shape, dt, b, nw, table, vel, omega, next, force, torq);
-                }
-            }
-        }
-        flush_walls(&c, &shape, dt, b, nw, table, vel, omega, next, force, torq);
-        // Back to all zeros for the next step.
-        for o in old {
-            table[o.slot as usize * nw + o.wall as usize] = Vec3::ZERO;
-        }
-        std::mem::swap(&mut self.wall_springs, &mut self.wall_springs_next);
-        worst
-    }
-
-    /// The one-contact form of [`Scene::wall_forces`], for grains of several sizes.
+    /// Stage 5, walls, one contact at a time: adds every grain–wall contact force and
+    /// torque, in (slot, wall) order, merging the stored springs into the new list.
     fn wall_forces_one_by_one(&mut self) -> Worst {
         let dt = self.params.dt;
         let c = self.contact;
@@ -495,90 +427,6 @@ impl Scene {
     }
 }
 
-/// Evaluates a batch of pair contacts and adds them in batch (pair-list) order.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn flush_pairs(
-    c: &ContactParams,
-    shape: &Shape,
-    dt: Real,
-    b: &mut Batch,
-    pairs: &[[u32; 2]],
-    springs: &mut [Vec3],
-    vel: &[Vec3],
-    omega: &[Vec3],
-    force: &mut [Vec3],
-    torq: &mut [Vec3],
-    worst: &mut Worst,
-) {
-    // The one-contact loop's dv = vᵢ − vⱼ and w = Rᵢωᵢ + Rⱼωⱼ (Rᵢ = Rⱼ = R).
-    let r = shape.r_torque;
-    for e in 0..b.len {
-        let k = b.key[e] as usize;
-        let [i, j] = pairs[k];
-        let (i, j) = (i as usize, j as usize);
-        b.kinematics(e, vel[i] - vel[j], r * omega[i] + r * omega[j], springs[k]);
-    }
-    law(c, shape, dt, b);
-    for e in 0..b.len {
-        let k = b.key[e] as usize;
-        let [i, j] = pairs[k];
-        let (i, j) = (i as usize, j as usize);
-        worst.see(b.overlap[e], i, false, j);
-        if b.dist[e] == 0.0 {
-            // Two centres at one point have no normal: no force, the spring kept; the
-            // guard stops the run.
-            continue;
-        }
-        let (f, t, s) = b.out(e);
-        springs[k] = s;
-        force[i] += f;
-        force[j] -= f;
-        // Equal radii: the same torque on both grains.
-        torq[i] += t;
-        torq[j] += t;
-    }
-    b.len = 0;
-}
-
-/// Evaluates a batch of wall contacts (key: slot × walls + wall) and appends them, in
-/// batch ((slot, wall)) order, to the new spring list, adding their forces.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn flush_walls(
-    c: &ContactParams,
-    shape: &Shape,
-    dt: Real,
-    b: &mut Batch,
-    walls: usize,
-    table: &[Vec3],
-    vel: &[Vec3],
-    omega: &[Vec3],
-    next: &mut Vec<WallSpring>,
-    force: &mut [Vec3],
-    torq: &mut [Vec3],
-) {
-    // dv = vᵢ, w = ωᵢ, and the law's s = R: the one-contact wall's v − R(ω × n).
-    for e in 0..b.len {
-        let i = b.slot[e] as usize;
-        b.kinematics(e, vel[i], omega[i], table[b.key[e] as usize]);
-    }
-    law(c, shape, dt, b);
-    for e in 0..b.len {
-        let key = b.key[e] as usize;
-        let (slot, wall) = (b.slot[e] as usize, key % walls);
-        let (f, t, s) = b.out(e);
-        next.push(WallSpring {
-            slot: slot as u32,
-            wall: wall as u32,
-            spring: s,
-        });
-        force[slot] += f;
-        torq[slot] += t;
-    }
-    b.len = 0;
-}
-
 /// Stages 1–2 for grains of any sizes: half kick, drift, wrap. Returns whether a grain
 /// is below `below`, or the slot of the first grain whose state is not finite.
 fn kick_drift(
@@ -605,65 +453,4 @@ fn kick_drift(
         }
     }
     Ok(any_below)
-}
-
-/// [`kick_drift`] for grains of one mass and inertia: Δt/2·(1/m) is one number, so
-/// each kick is one multiply-add over the flat components, which the compiler runs in
-/// vector registers; the same operations as per grain, the same bits. A grain that is
-/// not finite is found by a scan afterwards (each grain's update is its own, so the
-/// first bad one is the one the per-grain loop would stop at).
-#[inline(always)]
-fn kick_drift_uniform(
-    p: &mut Particles,
-    half: Real,
-    dt: Real,
-    periodic: Option<Real>,
-    below: Real,
-) -> Result<bool, usize> {
-    kick_uniform(p, half);
-    let n = p.len();
-    {
-        let pos: &mut [Real] = bytemuck::cast_slice_mut(&mut p.pos[..n]);
-        let vel: &[Real] = bytemuck::cast_slice(&p.vel[..n]);
-        for (x, v) in pos.iter_mut().zip(vel) {
-            *x += dt * *v;
-        }
-    }
-    let mut any_below = false;
-    for x in &mut p.pos[..n] {
-        if let Some(w) = periodic {
-            x.x = wrap_x(x.x, w);
-        }
-        any_below |= x.z < below;
-    }
-    let finite = |v: &[Vec3]| {
-        let flat: &[Real] = bytemuck::cast_slice(v);
-        flat.iter().fold(true, |ok, x| ok & x.is_finite())
-    };
-    if !(finite(&p.pos) & finite(&p.vel) & finite(&p.omega)) {
-        let bad = (0..n)
-            .find(|&i| !(p.pos[i].is_finite() && p.vel[i].is_finite() && p.omega[i].is_finite()));
-        return Err(bad.unwrap_or(0));
-    }
-    Ok(any_below)
-}
-
-/// Half kick of v and ω for grains of one mass and inertia, over flat components.
-#[inline(always)]
-fn kick_uniform(p: &mut Particles, half: Real) {
-    let n = p.len();
-    if n == 0 {
-        return;
-    }
-    // The per-grain loop's (Δt/2·(1/m))·F, with one 1/m for all.
-    let (km, ki) = (half * p.inv_mass[0], half * p.inv_inertia[0]);
-    let axpy = |y: &mut [Vec3], a: Real, x: &[Vec3]| {
-        let y: &mut [Real] = bytemuck::cast_slice_mut(y);
-        let x: &[Real] = bytemuck::cast_slice(x);
-        for (y, x) in y.iter_mut().zip(x) {
-            *y += a * *x;
-        }
-    };
-    axpy(&mut p.vel[..n], km, &p.force[..n]);
-    axpy(&mut p.omega[..n], ki, &p.torque[..n]);
 }

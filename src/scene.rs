@@ -2,10 +2,10 @@
 
 use crate::geometry::Wall;
 use crate::grid::{wrap_dx, Neighbours};
-use crate::kernel::Batch;
 use crate::material::{ContactParams, Material};
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
+use crate::parts::Parts;
 use sha2::{Digest, Sha256};
 
 /// Numerical parameters of a run.
@@ -80,8 +80,8 @@ pub struct Scene {
     pub(crate) new_slot: Vec<Option<u32>>,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
-    /// Scratch for the batched contact law.
-    pub(crate) batch: Box<Batch>,
+    /// The batched step's parts and threads.
+    pub(crate) parts: Parts,
     /// Use the one-contact law for every contact (see [`Scene::set_one_by_one`]).
     pub(crate) one_by_one: bool,
 }
@@ -112,7 +112,7 @@ impl Scene {
             wall_table: vec![],
             new_slot: vec![],
             forces_current: false,
-            batch: Batch::new(),
+            parts: Parts::default(),
             one_by_one: false,
         };
         if let Some(w) = periodic_x {
@@ -121,6 +121,19 @@ impl Scene {
             }
         }
         s
+    }
+
+    /// Runs the step of grains of one size on `threads` threads (1: the calling one).
+    /// The bits do not depend on it (see [`crate::parts`]). Fails if the threads
+    /// cannot be started.
+    pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
+        self.parts = Parts::new(threads)?;
+        Ok(())
+    }
+
+    /// Threads the step runs on.
+    pub fn threads(&self) -> usize {
+        self.parts.threads()
     }
 
     /// Changes the neighbour skin (m). The pair list is rebuilt at the next step; the

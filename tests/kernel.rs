@@ -1,6 +1,7 @@
 //! The batched contact law (`silo::kernel`) against the one-contact law it replaces for
 //! grains of one size: a flowing silo and a draining hopper, stepped both ways, must
-//! stay the same bits, step after step.
+//! stay the same bits, step after step; and the same bits on 1, 2 and 3 threads
+//! (`silo::parts`).
 
 mod common;
 use common::*;
@@ -51,4 +52,25 @@ fn draining_hopper_is_the_same_bits_batched_and_one_by_one() {
     );
     s.params.remove_below = Some(cell.lip_z() - 2.0 * D);
     same_bits_both_ways(s, 20000, 2000);
+}
+
+#[test]
+fn flowing_silo_is_the_same_bits_on_one_two_and_three_threads() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
+    let base = silo_5k_flowing_scene(load(&path).expect("fixture"));
+    let mut hashes = vec![];
+    for threads in [1, 2, 3] {
+        let mut s = base.clone();
+        s.set_threads(threads).expect("threads");
+        assert_eq!(s.threads(), threads);
+        let mut trail = vec![];
+        for _ in 0..4 {
+            s.run_steps(400).expect("steps");
+            trail.push(s.state_hash());
+        }
+        assert!(s.removed > 0, "no grain left: the removal path was not run");
+        hashes.push(trail);
+    }
+    assert_eq!(hashes[0], hashes[1], "2 threads");
+    assert_eq!(hashes[0], hashes[2], "3 threads");
 }

@@ -107,6 +107,9 @@ enum Command {
         /// depend on it; only the time does).
         #[arg(long, default_value_t = 0.2)]
         skin: f64,
+        /// Threads of the step (the bits do not depend on it).
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
+        threads: u32,
     },
     /// Time per step against grain count (1000 to 20000 grains) from the settled
     /// fixture: the scaling table of the README.
@@ -283,7 +286,8 @@ fn main() -> ExitCode {
             fixture,
             time,
             skin,
-        } => finish("peer-run", peer_run(&fixture, time, skin)),
+            threads,
+        } => finish("peer-run", peer_run(&fixture, time, skin, threads as usize)),
         Command::Scaling { fixture, steps } => finish("scaling", scaling(&fixture, steps)),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
@@ -601,18 +605,20 @@ fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> Result<(), Str
     std::fs::write(out, s).map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn peer_run(fixture: &std::path::Path, time: f64, skin: f64) -> Result<(), String> {
+fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> Result<(), String> {
     let p = load_fixture(fixture)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
     s.set_skin(skin * 1e-3);
+    s.set_threads(threads)?;
     let steps = (time / s.params.dt).round() as u64;
     let start = Instant::now();
     s.run_steps(steps).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
     println!(
-        "silo: {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
+        "silo: {} thread(s), {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
+        s.threads(),
         s.particles.len(),
         wall,
         s.grain_steps as f64 / wall / 1e6,

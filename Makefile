@@ -39,7 +39,7 @@ bench-peer: build
 
 ## Time per step against grain count, 1000 to 20000 grains.
 scaling: build
-	$(SILO) scaling
+	$(SILO) scaling --steps 2000
 
 ## Regenerate the benchmarks' fixture (about 6 minutes).
 fixture: build

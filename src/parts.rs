@@ -25,6 +25,7 @@ use crate::grid::wrap_dx;
 use crate::kernel::{law, Batch, Isa, Shape};
 use crate::material::ContactParams;
 use crate::math::{Real, Vec3};
+use crate::particles::Particles;
 use crate::pipeline::Worst;
 use crate::scene::{wrap_x, WallSpring};
 use crate::team::Team;
@@ -106,6 +107,8 @@ impl Part {
 #[derive(Debug)]
 pub struct Parts {
     parts: Vec<Part>,
+    /// The parts' pair results while the sums read them all (kept: no allocation).
+    outs: Vec<Vec<Out>>,
     team: Option<Team>,
 }
 
@@ -113,6 +116,7 @@ impl Default for Parts {
     fn default() -> Self {
         Parts {
             parts: vec![Part::new()],
+            outs: vec![],
             team: None,
         }
     }
@@ -136,6 +140,7 @@ impl Parts {
         };
         Ok(Parts {
             parts: (0..threads).map(|_| Part::new()).collect(),
+            outs: vec![],
             team,
         })
     }
@@ -316,11 +321,11 @@ impl Parts {
         let kick = kick.filter(|_| worst.overlap <= max_overlap);
         // Each part adds, to its own grains only, every part's pair contacts in order
         // (so each grain sees its pairs in pair-list order), then its walls, then kicks.
-        let outs: Vec<Vec<Out>> = self
-            .parts
-            .iter_mut()
-            .map(|p| std::mem::take(&mut p.pair_out))
-            .collect();
+        let mut outs = std::mem::take(&mut self.outs);
+        outs.resize_with(self.parts.len(), Vec::new);
+        for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
+            std::mem::swap(&mut part.pair_out, out);
+        }
         let pairs = s.pairs;
         self.run(
             [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
@@ -332,31 +337,33 @@ impl Parts {
                 add_walls(part, f, t, v, w, kick)
             },
         );
-        for (part, out) in self.parts.iter_mut().zip(outs) {
-            part.pair_out = out;
+        for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
+            std::mem::swap(&mut part.pair_out, out);
         }
+        self.outs = outs;
         (worst, kick.is_some())
     }
 
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T,
     /// x += Δt v, x wrapped. Returns whether a grain is below `below`, or the slot of
     /// the first grain whose state is not finite.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,
-        pos: &mut [Vec3],
-        vel: &mut [Vec3],
-        omega: &mut [Vec3],
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
+        p: &mut Particles,
         kick: (Real, Real),
         dt: Real,
         periodic: Option<Real>,
         below: Real,
     ) -> Result<bool, usize> {
-        self.cut(pos.len(), 0);
+        self.cut(p.len(), 0);
         self.run(
-            [pos, vel, omega, force, torque],
+            [
+                &mut p.pos[..],
+                &mut p.vel[..],
+                &mut p.omega[..],
+                &mut p.force[..],
+                &mut p.torque[..],
+            ],
             &mut [],
             &|part, [x, v, w, f, t], _| {
                 let (below, bad) = drift_part(x, v, w, f, t, kick, dt, periodic, below);

@@ -128,17 +128,7 @@ impl Scene {
         // One mass and inertia: one (Δt/2·(1/m), Δt/2·(1/I)), the per-grain loop's bits.
         let kick = batched.then(|| (half * p.inv_mass[0], half * p.inv_inertia[0]));
         let any_below = match kick {
-            Some(kick) => self.parts.drift(
-                &mut p.pos,
-                &mut p.vel,
-                &mut p.omega,
-                &mut p.force,
-                &mut p.torque,
-                kick,
-                dt,
-                periodic,
-                below,
-            ),
+            Some(kick) => self.parts.drift(p, kick, dt, periodic, below),
             None => kick_drift(p, half, dt, periodic, below),
         };
         let any_below = any_below.map_err(|i| StepError::NonFinite {

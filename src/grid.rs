@@ -24,6 +24,17 @@ pub fn wrap_dx(dx: Real, periodic: Option<Real>) -> Real {
     }
 }
 
+/// Whether some `pos[k]` is farther than √`lim` from `reference[k]` (minimum image in
+/// x): the staleness test of [`Neighbours::stale`], on any range of grains.
+#[inline(always)]
+pub(crate) fn moved(pos: &[Vec3], reference: &[Vec3], lim: Real, periodic: Option<Real>) -> bool {
+    pos.iter().zip(reference).any(|(p, r)| {
+        let mut d = *p - *r;
+        d.x = wrap_dx(d.x, periodic);
+        d.length_squared() > lim
+    })
+}
+
 /// The Verlet pair list, its tangential springs, and the cell list that builds it.
 #[derive(Clone, Debug, Default)]
 pub struct Neighbours {
@@ -65,15 +76,16 @@ impl Neighbours {
     /// Whether some grain has moved more than skin/2 since the last build.
     #[inline(always)]
     pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
-        if self.reference.len() != pos.len() {
-            return true;
+        match self.reference(pos.len()) {
+            Some((reference, lim)) => moved(pos, reference, lim, periodic),
+            None => true,
         }
-        let lim = 0.25 * self.skin * self.skin;
-        pos.iter().zip(&self.reference).any(|(p, r)| {
-            let mut d = *p - *r;
-            d.x = wrap_dx(d.x, periodic);
-            d.length_squared() > lim
-        })
+    }
+
+    /// The positions at the last build, if there are `n` of them, and the squared
+    /// displacement beyond which the list is stale, (skin/2)².
+    pub(crate) fn reference(&self, n: usize) -> Option<(&[Vec3], Real)> {
+        (self.reference.len() == n).then(|| (&self.reference[..], 0.25 * self.skin * self.skin))
     }
 
     /// Rebuilds the pair list for positions `pos` (x wrapped into [−w/2, w/2) when

@@ -325,25 +325,26 @@ fn lanes<const PAIRS: bool>(
         let el2 = ex * ex + ey * ey + ez * ez;
         let cap2 = cap * cap;
         let sliding = el2 > cap2;
-        let ratio = cap / el2.sqrt();
         let gq = c.gt * q;
         let (dx, dy, dz) = (ex - gq * vtx, ey - gq * vty, ez - gq * vtz);
         let f2 = dx * dx + dy * dy + dz * dz;
         let capped = f2 > cap2;
-        let scale = cap / f2.sqrt();
+        // The one-contact law's cap / |elastic| when sliding, cap / |damped| when
+        // capped: one square root and one division of the selected |F|², not two.
+        let factor = cap / (if sliding { el2 } else { f2 }).sqrt();
         let pick = |e: Real, d: Real| {
             if sliding {
-                e * ratio
+                e * factor
             } else if capped {
-                d * scale
+                d * factor
             } else {
                 d
             }
         };
         let (tx, ty, tz) = (pick(ex, dx), pick(ey, dy), pick(ez, dz));
-        b.spring[0][k] = if sliding { xx * ratio } else { xx };
-        b.spring[1][k] = if sliding { xy * ratio } else { xy };
-        b.spring[2][k] = if sliding { xz * ratio } else { xz };
+        b.spring[0][k] = if sliding { xx * factor } else { xx };
+        b.spring[1][k] = if sliding { xy * factor } else { xy };
+        b.spring[2][k] = if sliding { xz * factor } else { xz };
 
         b.force[0][k] = fn_ * nx + tx;
         b.force[1][k] = fn_ * ny + ty;

@@ -21,7 +21,7 @@
 //! of one runs every stage on the calling thread.
 
 use crate::geometry::Wall;
-use crate::grid::wrap_dx;
+use crate::grid::{moved, wrap_dx};
 use crate::kernel::{law, Batch, Isa, Shape};
 use crate::material::ContactParams;
 use crate::math::{Real, Vec3};
@@ -84,6 +84,8 @@ struct Part {
     /// not finite.
     below: bool,
     bad: Option<usize>,
+    /// Drift: whether a grain moved farther than the pair list allows.
+    moved: bool,
 }
 
 impl Part {
@@ -99,6 +101,7 @@ impl Part {
             worst_walls: Worst::default(),
             below: false,
             bad: None,
+            moved: false,
         }
     }
 }
@@ -345,8 +348,10 @@ impl Parts {
     }
 
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T,
-    /// x += Δt v, x wrapped. Returns whether a grain is below `below`, or the slot of
-    /// the first grain whose state is not finite.
+    /// x += Δt v, x wrapped. Returns whether a grain is below `below` and whether a
+    /// grain moved farther than the pair list allows (`reference`: the positions at the
+    /// list's build and the squared limit, see [`crate::grid::Neighbours::stale`];
+    /// `None`: stale), or the slot of the first grain whose state is not finite.
     pub(crate) fn drift(
         &mut self,
         p: &mut Particles,
@@ -354,7 +359,8 @@ impl Parts {
         dt: Real,
         periodic: Option<Real>,
         below: Real,
-    ) -> Result<bool, usize> {
+        reference: Option<(&[Vec3], Real)>,
+    ) -> Result<(bool, bool), usize> {
         self.cut(p.len(), 0);
         self.run(
             [
@@ -369,16 +375,21 @@ impl Parts {
                 let (below, bad) = drift_part(x, v, w, f, t, kick, dt, periodic, below);
                 part.below = below;
                 part.bad = bad.map(|k| part.grains.0 + k);
+                part.moved = match reference {
+                    Some((r, lim)) => moved(x, &r[part.grains.0..part.grains.1], lim, periodic),
+                    None => true,
+                };
             },
         );
-        let mut any = false;
+        let (mut below, mut stale) = (false, false);
         for part in &self.parts {
             if let Some(bad) = part.bad {
                 return Err(bad);
             }
-            any |= part.below;
+            below |= part.below;
+            stale |= part.moved;
         }
-        Ok(any)
+        Ok((below, stale))
     }
 }
 

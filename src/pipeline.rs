@@ -115,7 +115,7 @@ impl Scene {
     #[inline(always)]
     fn step_impl(&mut self) -> Result<(), StepError> {
         if !self.forces_current {
-            self.compute_forces(None)?;
+            self.compute_forces(None, None)?;
         }
         let dt = self.params.dt;
         let half = 0.5 * dt;
@@ -127,11 +127,12 @@ impl Scene {
         let below = self.params.remove_below.unwrap_or(Real::NEG_INFINITY);
         // One mass and inertia: one (Δt/2·(1/m), Δt/2·(1/I)), the per-grain loop's bits.
         let kick = batched.then(|| (half * p.inv_mass[0], half * p.inv_inertia[0]));
-        let any_below = match kick {
-            Some(kick) => self.parts.drift(p, kick, dt, periodic, below),
-            None => kick_drift(p, half, dt, periodic, below),
+        let reference = self.neighbours.reference(p.len());
+        let drifted = match kick {
+            Some(kick) => self.parts.drift(p, kick, dt, periodic, below, reference),
+            None => kick_drift(p, half, dt, periodic, below).map(|b| (b, true)),
         };
-        let any_below = any_below.map_err(|i| StepError::NonFinite {
+        let (any_below, stale) = drifted.map_err(|i| StepError::NonFinite {
             grain: p.id[i],
             time: self.time,
             step: self.steps,
@@ -146,8 +147,11 @@ impl Scene {
             self.remove_below(below);
         }
 
-        // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces).
-        if self.compute_forces(kick)? {
+        // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces). Without a
+        // removal, the drift's staleness test is the one stage 4 would make (same
+        // positions, same reference); after one, stage 4 tests the survivors.
+        let stale = (kick.is_some() && !any_below).then_some(stale);
+        if self.compute_forces(kick, stale)? {
             return Ok(());
         }
 
@@ -195,10 +199,21 @@ impl Scene {
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
     /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I), it
-    /// also takes stage 7 when the guard passes, and returns whether it did.
+    /// also takes stage 7 when the guard passes, and returns whether it did. `stale`:
+    /// whether the pair list is stale, if already known.
     #[inline(always)]
-    pub(crate) fn compute_forces(&mut self, kick: Option<(Real, Real)>) -> Result<bool, StepError> {
-        self.update_neighbours();
+    pub(crate) fn compute_forces(
+        &mut self,
+        kick: Option<(Real, Real)>,
+        stale: Option<bool>,
+    ) -> Result<bool, StepError> {
+        match stale {
+            Some(true) => self.rebuild_neighbours(),
+            Some(false) => {}
+            None => {
+                self.update_neighbours();
+            }
+        }
         let (worst, kicked) = self.contacts(kick);
         self.forces_current = true;
         self.check_overlap(worst)?;

@@ -74,7 +74,6 @@ impl Neighbours {
     }
 
     /// Whether some grain has moved more than skin/2 since the last build.
-    #[inline(always)]
     pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
         match self.reference(pos.len()) {
             Some((reference, lim)) => moved(pos, reference, lim, periodic),

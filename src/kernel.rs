@@ -98,24 +98,6 @@ impl Batch {
         self.len == CHUNK
     }
 
-    /// Appends one contact.
-    #[inline]
-    #[allow(clippy::too_many_arguments)]
-    pub fn push(
-        &mut self,
-        key: u32,
-        d: Vec3,
-        dist: Real,
-        overlap: Real,
-        dv: Vec3,
-        w: Vec3,
-        spring: Vec3,
-    ) {
-        let k = self.len;
-        self.stage_if(true, key, 0, d, dist, overlap);
-        self.kinematics(k, dv, w, spring);
-    }
-
     /// Writes the geometry of one contact after the last and keeps it if `keep`: no
     /// branch, so a loop whose candidates touch or not at random does not stall on
     /// guessing which. `slot` is the grain whose velocities [`Batch::kinematics`]
@@ -387,7 +369,8 @@ mod tests {
             };
             let w = if k % 7 == 0 { Vec3::ZERO } else { v3(1.0) };
             let dv = v3(0.5);
-            b.push(k as u32, d, dist, overlap, dv, w, spring);
+            b.stage_if(true, k as u32, 0, d, dist, overlap);
+            b.kinematics(k, dv, w, spring);
         }
     }
 

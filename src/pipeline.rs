@@ -2,7 +2,6 @@
 
 use crate::contact::{hertz_mindlin, torque, Kinematics};
 use crate::grid::wrap_dx;
-use crate::kernel::Isa;
 use crate::math::{Real, Vec3};
 use crate::particles::Particles;
 use crate::parts::Forces;
@@ -92,28 +91,10 @@ impl Scene {
     /// 6. guard: an overlap above `max_overlap` stops the run with [`StepError::Overlap`];
     /// 7. half kick: v(t+Δt) = v(t+Δt/2) + (Δt/2)·F(t+Δt)/m, and the same for ω.
     ///
-    /// On a processor with AVX-512 the whole step is compiled a second time for it and
-    /// picked at run time (see [`crate::kernel`] for why the bits do not change).
+    /// The stages of grains of one size run in [`crate::parts`], compiled also for
+    /// AVX-512 and picked at run time (see [`crate::kernel`] for why the bits do not
+    /// change).
     pub fn step(&mut self) -> Result<(), StepError> {
-        #[cfg(target_arch = "x86_64")]
-        if Isa::detect() == Isa::Avx512 {
-            // SAFETY: the processor has AVX-512F, checked at run time.
-            return unsafe { self.step_avx512() };
-        }
-        self.step_impl()
-    }
-
-    /// [`Scene::step`] compiled for AVX-512 (and the AVX2 generation below it).
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(
-        enable = "avx512f,avx512vl,avx512dq,avx512bw,avx512cd,avx2,fma,bmi1,bmi2,lzcnt,popcnt"
-    )]
-    unsafe fn step_avx512(&mut self) -> Result<(), StepError> {
-        self.step_impl()
-    }
-
-    #[inline(always)]
-    fn step_impl(&mut self) -> Result<(), StepError> {
         if !self.forces_current {
             self.compute_forces(None, None)?;
         }
@@ -201,7 +182,6 @@ impl Scene {
     /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I), it
     /// also takes stage 7 when the guard passes, and returns whether it did. `stale`:
     /// whether the pair list is stale, if already known.
-    #[inline(always)]
     pub(crate) fn compute_forces(
         &mut self,
         kick: Option<(Real, Real)>,
@@ -228,7 +208,6 @@ impl Scene {
     }
 
     /// Stage 5, and with `kick` (batched only) stage 7 if the guard will pass.
-    #[inline(always)]
     fn contacts(&mut self, kick: Option<(Real, Real)>) -> (Worst, bool) {
         let Some((r, m)) = self.particles.uniform().filter(|_| self.batched()) else {
             let g = self.params.gravity;
@@ -268,7 +247,6 @@ impl Scene {
 
     /// Stage 4: rebuilds the pair list if a grain moved more than skin/2 since the last
     /// build. Returns whether it rebuilt.
-    #[inline(always)]
     pub fn update_neighbours(&mut self) -> bool {
         let periodic = self.periodic_x;
         let stale = self.neighbours.stale(&self.particles.pos, periodic);
@@ -409,7 +387,6 @@ impl Scene {
     }
 
     /// Stage 6: the overlap guard.
-    #[inline(always)]
     fn check_overlap(&self, worst: Worst) -> Result<(), StepError> {
         let p = &self.particles;
         if worst.overlap > self.params.max_overlap {

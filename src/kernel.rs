@@ -18,7 +18,8 @@
 //!
 //! A contact enters the batch as the pieces the law is built from:
 //! - the normal as `d / dist` (a pair: the centre separation and its length; a wall:
-//!   the unit normal and 1, and x/1 = x exactly);
+//!   the unit normal itself, which is the one-contact wall's n/1, since x/1 = x
+//!   exactly);
 //! - the relative surface velocity as `dv − s (w × n)` (a pair: dv = vᵢ − vⱼ,
 //!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
@@ -42,7 +43,8 @@ pub struct Shape {
     pub r_torque: Real,
     /// Pairs: the contact distance Rᵢ + Rⱼ (m), and the batch holds |d|² in `dist`,
     /// its square root and the overlap Rᵢ + Rⱼ − |d| being computed here, out of the
-    /// gathering loop. Walls: `None`, and `dist` and `overlap` are given.
+    /// gathering loop. Walls: `None`, `d` is the unit normal, `dist` is not read and
+    /// `overlap` is given.
     pub reach: Option<Real>,
 }
 
@@ -54,7 +56,7 @@ pub struct Batch {
     pub len: usize,
     /// Normal numerator d (m or 1).
     pub d: [[Real; CHUNK]; 3],
-    /// Normal divisor |d| (m, or 1 for a wall); for pairs, |d|² in, |d| out.
+    /// Pairs: normal divisor, |d|² in, |d| out (m², m); walls: not read.
     pub dist: [Real; CHUNK],
     /// Overlap δ (m); for pairs, computed by [`law`].
     pub overlap: [Real; CHUNK],
@@ -70,8 +72,10 @@ pub struct Batch {
     pub torque: [[Real; CHUNK]; 3],
     /// Which contact each entry is (a pair index or a wall-spring index), for the caller.
     pub key: [u32; CHUNK],
-    /// A grain slot of each entry, for the caller.
+    /// A grain slot of each entry, for the caller (a pair: grain i).
     pub slot: [u32; CHUNK],
+    /// A pair's other grain j, for the caller (walls: unused).
+    pub other: [u32; CHUNK],
 }
 
 impl Batch {
@@ -89,6 +93,7 @@ impl Batch {
             torque: [[0.0; CHUNK]; 3],
             key: [0; CHUNK],
             slot: [0; CHUNK],
+            other: [0; CHUNK],
         })
     }
 
@@ -96,6 +101,12 @@ impl Batch {
     #[inline]
     pub fn is_full(&self) -> bool {
         self.len == CHUNK
+    }
+
+    /// How many more contacts the batch can take.
+    #[inline]
+    pub fn room(&self) -> usize {
+        CHUNK - self.len
     }
 
     /// Writes the geometry of one contact after the last and keeps it if `keep`: no
@@ -129,6 +140,13 @@ impl Batch {
         put(&mut self.dv, k, dv);
         put(&mut self.w, k, w);
         put(&mut self.spring, k, spring);
+    }
+
+    /// Sets entry `k`'s velocity part and spin part (its spring staged already).
+    #[inline]
+    pub fn dv_w(&mut self, k: usize, dv: Vec3, w: Vec3) {
+        put(&mut self.dv, k, dv);
+        put(&mut self.w, k, w);
     }
 
     /// Entry `k`'s force, torque and new spring.
@@ -188,8 +206,8 @@ impl Isa {
     }
 }
 
-/// Evaluates the Hertz–Mindlin law for the first `b.len` contacts of `b` (the rest of
-/// the arrays is computed too and ignored), writing `force`, `torque` and `spring`,
+/// Evaluates the Hertz–Mindlin law for the first `b.len` contacts of `b` (up to 7
+/// entries after them are computed too and ignored), writing `force`, `torque` and `spring`,
 /// on the widest instruction set this processor has. Same bits on every one.
 #[inline]
 pub fn law(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
@@ -256,14 +274,22 @@ fn lanes<const PAIRS: bool>(
     } = *shape;
     let neg_r = -r_torque;
     let clamp = c.clamp_normal;
-    for k in 0..CHUNK {
+    // The filled entries, and up to 7 more so that whole vectors run (lanes are
+    // independent: what the extra ones hold is computed and ignored).
+    let end = b.len.next_multiple_of(8).min(CHUNK);
+    for k in 0..end {
         // n = d / |d|; pairs: |d| = sqrt(|d|²), δ = Rᵢ + Rⱼ − |d|
         let dist = if PAIRS { b.dist[k].sqrt() } else { b.dist[k] };
         if PAIRS {
             b.dist[k] = dist;
             b.overlap[k] = reach - dist;
         }
-        let (nx, ny, nz) = (b.d[0][k] / dist, b.d[1][k] / dist, b.d[2][k] / dist);
+        // Walls: the unit normal over 1, which is exact, so not divided at all.
+        let (nx, ny, nz) = if PAIRS {
+            (b.d[0][k] / dist, b.d[1][k] / dist, b.d[2][k] / dist)
+        } else {
+            (b.d[0][k], b.d[1][k], b.d[2][k])
+        };
         // v_rel = dv − s (w × n)
         let (wx, wy, wz) = (b.w[0][k], b.w[1][k], b.w[2][k]);
         let cx = wy * nz - ny * wz;

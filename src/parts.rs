@@ -1,30 +1,40 @@
 //! The step for grains of one size, split into parts that threads can take, with the
 //! same bits for any number of parts.
 //!
-//! A step is three parallel stages:
+//! Each part owns a range of grain slots and the pairs whose grain i is in it (the pair
+//! list is sorted by i, so these are a range of it too); the cuts share out pairs and
+//! grains together. A step is three parallel stages:
 //! - **drift** (each part its range of grains): half kick, drift, wrap, checks;
-//! - **contacts** (each part its range of the pair list and its range of grains):
-//!   gravity into its grains' force, then its pairs' and its grains' wall contacts
-//!   through the batched law ([`crate::kernel`]), each contact's force and torque
-//!   kept in the part's list in pair-list or (slot, wall) order, springs advanced in
-//!   place (each pair's spring and each grain's wall springs belong to one part);
-//! - **sums** (each part its grains): every part's pair contacts, part after part,
-//!   added to those of their two grains that are the part's (so each grain receives
-//!   its pairs in pair-list order, as in the one-thread loop), then its grains' wall
-//!   contacts in (slot, wall) order, then the closing half kick. Only a grain's part
-//!   writes its force, so no cache line goes back and forth between threads.
+//! - **contacts** (each part its pairs and its grains): gravity into its grains'
+//!   force, then its pairs' and its grains' wall contacts through the batched law
+//!   ([`crate::kernel`]), each contact's force and torque kept in the part's list in
+//!   pair-list or (slot, wall) order, and a copy of each pair contact whose grain j is
+//!   a later part's in a list for that part; springs advanced in place (each pair's
+//!   spring and each grain's wall springs belong to one part);
+//! - **sums** (each part its grains): the pair contacts of its grains that earlier
+//!   parts computed, part after part, then its own pairs' contacts, then its grains'
+//!   wall contacts in (slot, wall) order, then the closing half kick. Only a grain's
+//!   part writes its force, so no cache line goes back and forth between threads.
 //!
-//! So each grain's force is summed in the order of the one-contact loop (gravity,
-//! its pairs in pair-list order, its walls in wall order) whatever the number of parts,
-//! and the largest overlap is the first largest in that order (each part keeps its
-//! first, the parts are merged front to back with a strict comparison). A part count
-//! of one runs every stage on the calling thread.
+//! A grain g's pairs in pair-list order are (i, g) for i < g, by i, then (g, j), by
+//! j: those of earlier parts, part after part, then its own part's. So each grain's
+//! force is summed in the order of the one-contact loop (gravity, its pairs in
+//! pair-list order, its walls in wall order) whatever the number of parts, and the
+//! largest overlap is the first largest in that order (each part keeps its first, the
+//! parts are merged front to back with a strict comparison). A part count of one runs
+//! every stage on the calling thread and adds each batch's forces at once.
+//!
+//! Touching pairs are staged into the batch without branches; where the processor has
+//! AVX-512, eight at a time (masks, compression to the front of a register), with
+//! the same operations, so the same bits (a unit test compares the two).
 
 use crate::geometry::Wall;
-use crate::grid::{moved, wrap_dx};
-use crate::kernel::{law, Batch, Isa, Shape};
+use crate::grid::moved;
+use crate::kernel::{law, Batch, Isa, Shape, CHUNK};
 use crate::material::ContactParams;
 use crate::math::{Real, Vec3};
+use glam::BVec3;
+
 use crate::particles::Particles;
 use crate::pipeline::Worst;
 use crate::scene::{wrap_x, WallSpring};
@@ -61,8 +71,11 @@ macro_rules! multiversion {
 /// One contact's result, waiting to be added: force and torque on body i.
 #[derive(Clone, Copy, Debug, Default)]
 struct Out {
-    /// The pair's index in the pair list, or the grain's slot (walls).
-    key: u32,
+    /// The pair's grain i, or the grain's slot (walls), or, in a list for another
+    /// part, the pair's grain j.
+    i: u32,
+    /// The pair's grain j (walls: unused).
+    j: u32,
     force: Vec3,
     torque: Vec3,
 }
@@ -70,12 +83,17 @@ struct Out {
 /// What one part owns: its ranges, its batch and its results.
 #[derive(Clone, Debug)]
 struct Part {
+    /// Its place among the parts.
+    index: usize,
     /// Its grains, slots `grains.0..grains.1`.
     grains: (usize, usize),
-    /// Its pairs, `pairs.0..pairs.1` of the pair list.
+    /// Its pairs, `pairs.0..pairs.1` of the pair list: those whose grain i is its.
     pairs: (usize, usize),
     batch: Box<Batch>,
+    /// Its pairs' contacts, in pair-list order.
     pair_out: Vec<Out>,
+    /// Those of them whose grain j is part m's, by m, in pair-list order.
+    cross: Vec<Vec<Out>>,
     wall_out: Vec<Out>,
     wall_next: Vec<WallSpring>,
     worst_pairs: Worst,
@@ -89,12 +107,14 @@ struct Part {
 }
 
 impl Part {
-    fn new() -> Part {
+    fn new(index: usize) -> Part {
         Part {
+            index,
             grains: (0, 0),
             pairs: (0, 0),
             batch: Batch::new(),
             pair_out: vec![],
+            cross: vec![],
             wall_out: vec![],
             wall_next: vec![],
             worst_pairs: Worst::default(),
@@ -110,15 +130,15 @@ impl Part {
 #[derive(Debug)]
 pub struct Parts {
     parts: Vec<Part>,
-    /// The parts' pair results while the sums read them all (kept: no allocation).
-    outs: Vec<Vec<Out>>,
+    /// The parts' pair results while the sums read them (kept: no allocation).
+    outs: Vec<(Vec<Out>, Vec<Vec<Out>>)>,
     team: Option<Team>,
 }
 
 impl Default for Parts {
     fn default() -> Self {
         Parts {
-            parts: vec![Part::new()],
+            parts: vec![Part::new(0)],
             outs: vec![],
             team: None,
         }
@@ -142,7 +162,7 @@ impl Parts {
             None
         };
         Ok(Parts {
-            parts: (0..threads).map(|_| Part::new()).collect(),
+            parts: (0..threads).map(Part::new).collect(),
             outs: vec![],
             team,
         })
@@ -153,12 +173,33 @@ impl Parts {
         self.parts.len()
     }
 
-    /// Cuts `n` grains and `pairs` pairs into equal ranges, one per part.
-    fn cut(&mut self, n: usize, pairs: usize) {
+    /// Cuts `n` grains into ranges, one per part, and the pair list (sorted by grain i)
+    /// at their starts, so that each part's pairs have their grain i in it. Low slots
+    /// are grain i of more pairs than high ones (i < j), so the cuts share out pairs
+    /// and grains together (a grain's walls and sums cost about one pair), not grains.
+    fn cut(&mut self, n: usize, pairs: &[[u32; 2]]) {
         let t = self.parts.len();
+        let before = |g: usize| pairs.partition_point(|p| (p[0] as usize) < g);
+        let total = pairs.len() + n;
+        let mut starts = vec![(0, 0); t + 1];
+        for (k, start) in starts.iter_mut().enumerate().skip(1) {
+            let target = total * k / t;
+            // The first grain whose pairs and grains before it reach the target.
+            let (mut lo, mut hi) = (0, n);
+            while lo < hi {
+                let mid = (lo + hi) / 2;
+                if before(mid) + mid < target {
+                    lo = mid + 1;
+                } else {
+                    hi = mid;
+                }
+            }
+            *start = (lo, before(lo));
+        }
+        starts[t] = (n, pairs.len());
         for (k, part) in self.parts.iter_mut().enumerate() {
-            part.grains = (n * k / t, n * (k + 1) / t);
-            part.pairs = (pairs * k / t, pairs * (k + 1) / t);
+            part.grains = (starts[k].0, starts[k + 1].0);
+            part.pairs = (starts[k].1, starts[k + 1].1);
         }
     }
 
@@ -218,6 +259,10 @@ struct Ctx<'a> {
     vel: &'a [Vec3],
     omega: &'a [Vec3],
     pairs: &'a [[u32; 2]],
+    /// Each part's first grain.
+    starts: &'a [usize],
+    /// Whether the processor has what [`x86::stage_pairs`] needs.
+    avx512: bool,
     walls: &'a [Wall],
     /// Wall springs by slot × walls + wall.
     table: &'a [Vec3],
@@ -257,7 +302,7 @@ impl Parts {
     ) -> (Worst, bool) {
         let n = s.pos.len();
         let nw = s.walls.len();
-        self.cut(n, s.pairs.len());
+        self.cut(n, s.pairs);
         let table = s.table;
         if table.len() < n * nw {
             table.resize(n * nw, Vec3::ZERO);
@@ -290,12 +335,19 @@ impl Parts {
             vel: &*s.vel,
             omega: &*s.omega,
             pairs: s.pairs,
+            starts: &[],
+            avx512: simd_stage(),
             walls: s.walls,
             table: &table[..],
         };
         // One part adds each batch's forces at once (nothing to wait for); several keep
         // them for the ordered additions below.
         let direct = self.parts.len() == 1;
+        let starts: Vec<usize> = self.parts.iter().map(|p| p.grains.0).collect();
+        let ctx = Ctx {
+            starts: &starts,
+            ..ctx
+        };
         self.run(
             [&mut *s.force, &mut *s.torque],
             s.springs,
@@ -325,23 +377,24 @@ impl Parts {
         // Each part adds, to its own grains only, every part's pair contacts in order
         // (so each grain sees its pairs in pair-list order), then its walls, then kicks.
         let mut outs = std::mem::take(&mut self.outs);
-        outs.resize_with(self.parts.len(), Vec::new);
+        outs.resize_with(self.parts.len(), Default::default);
         for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
-            std::mem::swap(&mut part.pair_out, out);
+            std::mem::swap(&mut part.pair_out, &mut out.0);
+            std::mem::swap(&mut part.cross, &mut out.1);
         }
-        let pairs = s.pairs;
         self.run(
             [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
             &mut [],
             &|part, [f, t, v, w], _| {
                 if !direct {
-                    add_pairs(part.grains, &outs, pairs, f, t);
+                    add_pairs(part.index, part.grains, &outs, f, t);
                 }
                 add_walls(part, f, t, v, w, kick)
             },
         );
         for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
-            std::mem::swap(&mut part.pair_out, out);
+            std::mem::swap(&mut part.pair_out, &mut out.0);
+            std::mem::swap(&mut part.cross, &mut out.1);
         }
         self.outs = outs;
         (worst, kick.is_some())
@@ -361,7 +414,7 @@ impl Parts {
         below: Real,
         reference: Option<(&[Vec3], Real)>,
     ) -> Result<(bool, bool), usize> {
-        self.cut(p.len(), 0);
+        self.cut(p.len(), &[]);
         self.run(
             [
                 &mut p.pos[..],
@@ -408,30 +461,31 @@ multiversion! {
             *f = ctx.weight;
             *t = Vec3::ZERO;
         }
-        let n = ctx.pos.len();
         let reach2 = {
             let sum = ctx.r + ctx.r;
             sum * sum
         };
         part.pair_out.clear();
+        part.cross.resize_with(ctx.starts.len(), Vec::new);
+        for c in &mut part.cross {
+            c.clear();
+        }
         part.worst_pairs = Worst::default();
         part.batch.len = 0;
-        let p0 = part.pairs.0;
-        // About half the listed pairs touch, in no pattern: every pair's separation is
-        // written to the batch and kept only if it touches, without a branch to
-        // mispredict; velocities are fetched for the kept ones only, and the square
-        // root and the overlap are the batch's (the worst overlap is seen there).
-        for (k, &[i, j]) in ctx.pairs[p0..part.pairs.1].iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            assert!(i < j && j < n, "pair list out of date");
-            let mut d = ctx.pos[i] - ctx.pos[j];
-            d.x = wrap_dx(d.x, ctx.periodic);
-            let r2 = d.length_squared();
-            let touching = r2 < reach2;
-            let spring = springs[k];
-            springs[k] = if touching { spring } else { Vec3::ZERO };
-            part.batch.stage_if(touching, (p0 + k) as u32, 0, d, r2, 0.0);
-            if part.batch.is_full() {
+        let (p0, p1) = part.pairs;
+        // Blocks of pairs that cannot overfill the batch; it is evaluated once nearly
+        // full, so that its vectors run on real contacts.
+        let mut k0 = 0;
+        while k0 < p1 - p0 {
+            let k1 = (k0 + part.batch.room()).min(p1 - p0);
+            let block = &ctx.pairs[p0 + k0..p0 + k1];
+            let sp = &mut springs[k0..k1];
+            match ctx.periodic {
+                Some(w) => stage_pairs::<true>(&mut part.batch, ctx, block, sp, p0 + k0, w, reach2),
+                None => stage_pairs::<false>(&mut part.batch, ctx, block, sp, p0 + k0, 0.0, reach2),
+            }
+            k0 = k1;
+            if part.batch.room() < 16 {
                 flush_pairs(part, ctx, springs, direct, force, torque);
             }
         }
@@ -440,24 +494,112 @@ multiversion! {
         part.wall_out.clear();
         part.wall_next.clear();
         part.worst_walls = Worst::default();
-        let nw = ctx.walls.len();
-        for i in part.grains.0..part.grains.1 {
-            let x = ctx.pos[i];
-            for (w, wall) in ctx.walls.iter().enumerate() {
-                let (touching, wc) = wall.touch(x, ctx.r);
-                // A miss offers overlap 0, which never beats the worst.
-                let overlap = if touching { wc.overlap } else { 0.0 };
-                part.worst_walls.see(overlap, i, true, w);
-                // n/1 = n: the one-contact wall's normal.
-                let key = (i * nw + w) as u32;
-                part.batch.stage_if(touching, key, i as u32, wc.normal, 1.0, wc.overlap);
-                if part.batch.is_full() {
-                    flush_walls(part, ctx, direct, force, torque);
-                }
+        // Blocks of grains whose wall candidates cannot overfill the batch.
+        let nw = ctx.walls.len().max(1);
+        let (g0, g1) = part.grains;
+        let mut i0 = g0;
+        while i0 < g1 {
+            let i1 = (i0 + part.batch.room() / nw).min(g1);
+            stage_walls(part, ctx, i0..i1);
+            i0 = i1;
+            if part.batch.room() < nw.max(16) {
+                flush_walls(part, ctx, direct, force, torque);
             }
         }
         flush_walls(part, ctx, direct, force, torque);
     }
+}
+
+/// Stages the wall contacts of grains `grains` (at most the batch's room / walls):
+/// every (grain, wall) candidate is written after the batch's last entry and kept if
+/// it touches, as for pairs.
+#[inline(always)]
+fn stage_walls(part: &mut Part, ctx: &Ctx<'_>, grains: std::ops::Range<usize>) {
+    let nw = ctx.walls.len();
+    let b = &mut part.batch;
+    let worst = &mut part.worst_walls;
+    let mut len = b.len;
+    debug_assert!(grains.len() * nw <= CHUNK - len);
+    for i in grains {
+        let x = ctx.pos[i];
+        for (w, wall) in ctx.walls.iter().enumerate() {
+            let (touching, wc) = wall.touch(x, ctx.r);
+            // A miss offers overlap 0, which never beats the worst.
+            let overlap = if touching { wc.overlap } else { 0.0 };
+            worst.see(overlap, i, true, w);
+            let e = len.min(CHUNK - 1);
+            b.key[e] = (i * nw + w) as u32;
+            b.slot[e] = i as u32;
+            b.d[0][e] = wc.normal.x;
+            b.d[1][e] = wc.normal.y;
+            b.d[2][e] = wc.normal.z;
+            b.overlap[e] = wc.overlap;
+            len = e + touching as usize;
+        }
+    }
+    b.len = len;
+}
+
+/// Stages the touching pairs of `block` (pairs `base..`, at most the batch's room) into
+/// the batch with their springs, and zeroes the springs of the others. About half the
+/// listed pairs touch, in no pattern: every pair is written after the batch's last
+/// entry and kept only if it touches, without a branch to mispredict; the square root
+/// and the overlap are the batch's (the worst overlap is seen there).
+#[inline(always)]
+fn stage_pairs<const PERIODIC: bool>(
+    b: &mut Batch,
+    ctx: &Ctx<'_>,
+    block: &[[u32; 2]],
+    springs: &mut [Vec3],
+    base: usize,
+    width: Real,
+    reach2: Real,
+) {
+    debug_assert!(block.len() <= CHUNK - b.len);
+    // Eight pairs at a time in AVX-512 registers where the processor has them, the
+    // rest (or all) one at a time: the same operations, so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    let done = if ctx.avx512 {
+        // SAFETY: the processor has AVX-512 (checked when `ctx` was made).
+        unsafe { x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, springs, base, width, reach2) }
+    } else {
+        0
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let done = 0;
+    let (block, springs, base) = (&block[done..], &mut springs[done..], base + done);
+    let n = ctx.pos.len();
+    let half = 0.5 * width;
+    let mut len = b.len;
+    for (k, (&[i, j], spring)) in block.iter().zip(springs.iter_mut()).enumerate() {
+        let (i, j) = (i as usize, j as usize);
+        assert!(i < j && j < n, "pair list out of date");
+        let mut d = ctx.pos[i] - ctx.pos[j];
+        if PERIODIC {
+            // wrap_dx without branches: the same operation on the same value.
+            let dx = d.x;
+            let up = if dx < -half { dx + width } else { dx };
+            d.x = if dx > half { dx - width } else { up };
+        }
+        let r2 = d.length_squared();
+        let touching = r2 < reach2;
+        let s = *spring;
+        *spring = Vec3::select(BVec3::splat(touching), s, Vec3::ZERO);
+        // `len` < CHUNK here (the block fits); the min only spares a bounds check.
+        let e = len.min(CHUNK - 1);
+        b.key[e] = (base + k) as u32;
+        b.slot[e] = i as u32;
+        b.other[e] = j as u32;
+        b.d[0][e] = d.x;
+        b.d[1][e] = d.y;
+        b.d[2][e] = d.z;
+        b.dist[e] = r2;
+        b.spring[0][e] = s.x;
+        b.spring[1][e] = s.y;
+        b.spring[2][e] = s.z;
+        len = e + touching as usize;
+    }
+    b.len = len;
 }
 
 /// Evaluates a batch of pair contacts and keeps their results in batch order, or,
@@ -473,19 +615,18 @@ fn flush_pairs(
 ) {
     let b = &mut part.batch;
     let p0 = part.pairs.0;
-    // The one-contact loop's dv = vᵢ − vⱼ and w = Rᵢωᵢ + Rⱼωⱼ (Rᵢ = Rⱼ = R).
+    // The one-contact loop's dv = vᵢ − vⱼ and w = Rᵢωᵢ + Rⱼωⱼ (Rᵢ = Rⱼ = R); the
+    // springs are staged.
     let r = ctx.r;
     for e in 0..b.len {
-        let k = b.key[e] as usize;
-        let [i, j] = ctx.pairs[k];
-        let (i, j) = (i as usize, j as usize);
+        let (i, j) = (b.slot[e] as usize, b.other[e] as usize);
         let w = r * ctx.omega[i] + r * ctx.omega[j];
-        b.kinematics(e, ctx.vel[i] - ctx.vel[j], w, springs[k - p0]);
+        b.dv_w(e, ctx.vel[i] - ctx.vel[j], w);
     }
     law(&ctx.c, &ctx.pair_shape, ctx.dt, b);
     for e in 0..b.len {
         let k = b.key[e] as usize;
-        let [i, j] = ctx.pairs[k];
+        let (i, j) = (b.slot[e], b.other[e]);
         part.worst_pairs
             .see(b.overlap[e], i as usize, false, j as usize);
         if b.dist[e] == 0.0 {
@@ -504,10 +645,21 @@ fn flush_pairs(
             torq[j] += t;
         } else {
             part.pair_out.push(Out {
-                key: k as u32,
+                i,
+                j,
                 force: f,
                 torque: t,
             });
+            // Grain j in a later part: that part adds it, after its earlier parts'.
+            if j as usize >= part.grains.1 {
+                let m = ctx.starts.partition_point(|&s| s <= j as usize) - 1;
+                part.cross[m].push(Out {
+                    i: j,
+                    j,
+                    force: f,
+                    torque: t,
+                });
+            }
         }
     }
     b.len = 0;
@@ -545,7 +697,8 @@ fn flush_walls(
             torq[slot as usize] += t;
         } else {
             part.wall_out.push(Out {
-                key: slot,
+                i: slot,
+                j: slot,
                 force: f,
                 torque: t,
             });
@@ -555,29 +708,32 @@ fn flush_walls(
 }
 
 multiversion! {
-    /// Adds every part's pair contacts, part after part (pair-list order), to those of
-    /// their two grains that are in `grains` (the slices start at `grains.0`).
+    /// Adds to part `m`'s grains (`grains`; the slices start at `grains.0`) their pair
+    /// contacts in pair-list order: those whose grain j is theirs from each earlier
+    /// part in turn, then those of the part's own pairs (whose grain i is theirs).
     fn add_pairs(
+        m: usize,
         grains: (usize, usize),
-        outs: &[Vec<Out>],
-        pairs: &[[u32; 2]],
+        outs: &[(Vec<Out>, Vec<Vec<Out>>)],
         force: &mut [Vec3],
         torque: &mut [Vec3],
     ) {
         let (g0, g1) = grains;
-        for out in outs {
-            for o in out {
-                let [i, j] = pairs[o.key as usize];
-                let (i, j) = (i as usize, j as usize);
-                if (g0..g1).contains(&i) {
-                    force[i - g0] += o.force;
-                    torque[i - g0] += o.torque;
-                }
+        for (_, cross) in &outs[..m] {
+            for o in &cross[m] {
+                let j = o.i as usize - g0;
+                force[j] -= o.force;
                 // Equal radii: the same torque on both grains.
-                if (g0..g1).contains(&j) {
-                    force[j - g0] -= o.force;
-                    torque[j - g0] += o.torque;
-                }
+                torque[j] += o.torque;
+            }
+        }
+        for o in &outs[m].0 {
+            let (i, j) = (o.i as usize - g0, o.j as usize);
+            force[i] += o.force;
+            torque[i] += o.torque;
+            if j < g1 {
+                force[j - g0] -= o.force;
+                torque[j - g0] += o.torque;
             }
         }
     }
@@ -595,7 +751,7 @@ multiversion! {
     ) {
         let g0 = part.grains.0;
         for o in &part.wall_out {
-            let i = o.key as usize - g0;
+            let i = o.i as usize - g0;
             force[i] += o.force;
             torque[i] += o.torque;
         }
@@ -651,5 +807,294 @@ multiversion! {
         }
         let ok = |i: usize| pos[i].is_finite() && vel[i].is_finite() && omega[i].is_finite();
         (any_below, (0..pos.len()).find(|&i| !ok(i)))
+    }
+}
+
+/// Whether the pair stage can run in AVX-512 registers here.
+fn simd_stage() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return x86::available();
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The pair stage in AVX-512 registers.
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use super::{Batch, Real, Vec3, CHUNK};
+    use std::arch::x86_64::*;
+
+    /// Whether the processor has what [`stage_pairs`] needs.
+    pub(super) fn available() -> bool {
+        std::is_x86_feature_detected!("avx512f")
+            && std::is_x86_feature_detected!("avx512vl")
+            && std::is_x86_feature_detected!("avx512dq")
+            && std::is_x86_feature_detected!("avx512bw")
+            && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("popcnt")
+    }
+
+    /// Lane `t` of x, y or z (`c`) of eight springs stored x y z x y z … in three
+    /// registers: indices into the first two registers, then into (that, third).
+    const fn deinterleave(c: usize) -> ([i64; 8], [i64; 8]) {
+        let (mut first, mut second) = ([0; 8], [0; 8]);
+        let mut t = 0;
+        while t < 8 {
+            let at = 3 * t + c;
+            if at < 16 {
+                first[t] = at as i64;
+                second[t] = t as i64;
+            } else {
+                second[t] = (8 + at - 16) as i64;
+            }
+            t += 1;
+        }
+        (first, second)
+    }
+
+    /// Stages the first multiple of eight pairs of `block` as [`super::stage_pairs`]
+    /// does, eight at a time, with the same operations lane by lane (a select is a
+    /// blend, a kept entry is compressed to the front of a register and stored at the
+    /// batch's end); returns how many pairs it staged.
+    ///
+    /// # Safety
+    /// The processor must have AVX-512F, VL, BW and DQ, and BMI2.
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,popcnt,bmi2")]
+    pub(super) unsafe fn stage_pairs<const PERIODIC: bool>(
+        b: &mut Batch,
+        pos: &[Vec3],
+        block: &[[u32; 2]],
+        springs: &mut [Vec3],
+        base: usize,
+        width: Real,
+        reach2: Real,
+    ) -> usize {
+        let groups = block.len() / 8;
+        let mut len = b.len;
+        // The block fits in the batch, so eight entries from `len` always do while
+        // eight pairs remain.
+        assert!(len + 8 * groups <= CHUNK && springs.len() >= 8 * groups);
+        assert!(pos.len() < i32::MAX as usize);
+        let n = _mm256_set1_epi32(pos.len() as i32);
+        let half = _mm512_set1_pd(0.5 * width);
+        let neg_half = _mm512_set1_pd(-(0.5 * width));
+        let w = _mm512_set1_pd(width);
+        let reach2 = _mm512_set1_pd(reach2);
+        let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        // No closures here: one that takes a vector or a mask and is not inlined would
+        // lack AVX-512 (LLVM then fails to build it, as in the doc tests' builds).
+        const IDX: [([i64; 8], [i64; 8]); 3] = [deinterleave(0), deinterleave(1), deinterleave(2)];
+        let mut idx = [(_mm512_setzero_si512(), _mm512_setzero_si512()); 3];
+        for (to, (f, s)) in idx.iter_mut().zip(IDX.iter()) {
+            *to = (
+                _mm512_loadu_si512(f.as_ptr().cast()),
+                _mm512_loadu_si512(s.as_ptr().cast()),
+            );
+        }
+        // The separations first, one pair at a time (eight-lane gathers measured no
+        // faster than this): loads in order, no dependence on `len`.
+        let mut sep = [[0.0; CHUNK]; 3];
+        for (k, &[i, j]) in block[..8 * groups].iter().enumerate() {
+            let d = pos[i as usize] - pos[j as usize];
+            sep[0][k] = d.x;
+            sep[1][k] = d.y;
+            sep[2][k] = d.z;
+        }
+        for g in 0..groups {
+            let k = 8 * g;
+            // [i0 j0 i1 j1 …]: the low and high halves of eight 64-bit lanes.
+            let ij = _mm512_loadu_si512(block.as_ptr().add(k).cast());
+            let i = _mm512_cvtepi64_epi32(ij);
+            let j = _mm512_cvtepi64_epi32(_mm512_srli_epi64::<32>(ij));
+            let ok = _mm256_cmplt_epu32_mask(i, j) & _mm256_cmplt_epu32_mask(j, n);
+            assert!(ok == 0xff, "pair list out of date");
+            let mut dx = _mm512_loadu_pd(sep[0].as_ptr().add(k));
+            let dy = _mm512_loadu_pd(sep[1].as_ptr().add(k));
+            let dz = _mm512_loadu_pd(sep[2].as_ptr().add(k));
+            if PERIODIC {
+                let up = _mm512_mask_blend_pd(
+                    _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dx, neg_half),
+                    dx,
+                    _mm512_add_pd(dx, w),
+                );
+                dx = _mm512_mask_blend_pd(
+                    _mm512_cmp_pd_mask::<_CMP_GT_OQ>(dx, half),
+                    up,
+                    _mm512_sub_pd(dx, w),
+                );
+            }
+            let r2 = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                _mm512_mul_pd(dz, dz),
+            );
+            let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, reach2);
+            // The springs, kept where touching, zero elsewhere; x y z x y z … in place.
+            let sp: *mut f64 = springs.as_mut_ptr().add(k).cast();
+            let s = [
+                _mm512_loadu_pd(sp),
+                _mm512_loadu_pd(sp.add(8)),
+                _mm512_loadu_pd(sp.add(16)),
+            ];
+            // Bit t of m to bits 3t, 3t + 1 and 3t + 2.
+            let once = _pdep_u32(m as u32, 0x0024_9249);
+            let spread = once | once << 1 | once << 2;
+            for (q, s) in s.iter().enumerate() {
+                let keep = (spread >> (8 * q)) as u8;
+                _mm512_storeu_pd(sp.add(8 * q), _mm512_maskz_mov_pd(keep, *s));
+            }
+            let e = len;
+            let mut put = [dx, dy, dz, r2, dx, dx, dx];
+            for (c, (a, z)) in idx.iter().enumerate() {
+                put[4 + c] =
+                    _mm512_permutex2var_pd(_mm512_permutex2var_pd(s[0], *a, s[1]), *z, s[2]);
+            }
+            let to = [
+                b.d[0].as_mut_ptr(),
+                b.d[1].as_mut_ptr(),
+                b.d[2].as_mut_ptr(),
+                b.dist.as_mut_ptr(),
+                b.spring[0].as_mut_ptr(),
+                b.spring[1].as_mut_ptr(),
+                b.spring[2].as_mut_ptr(),
+            ];
+            for (to, v) in to.into_iter().zip(put) {
+                _mm512_storeu_pd(to.add(e), _mm512_maskz_compress_pd(m, v));
+            }
+            let key = _mm256_add_epi32(_mm256_set1_epi32((base + k) as i32), lanes);
+            let to = [
+                b.key.as_mut_ptr(),
+                b.slot.as_mut_ptr(),
+                b.other.as_mut_ptr(),
+            ];
+            for (to, v) in to.into_iter().zip([key, i, j]) {
+                _mm256_storeu_si256(to.add(e).cast(), _mm256_maskz_compress_epi32(m, v));
+            }
+            len += m.count_ones() as usize;
+        }
+        b.len = len;
+        8 * groups
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::Material;
+    use rand::{Rng, SeedableRng};
+
+    /// The pair stage in AVX-512 registers stages the same entries, the same bits, and
+    /// leaves the same springs as the one-pair-at-a-time loop, periodic or not.
+    #[test]
+    fn pair_stage_is_the_same_in_vector_registers() {
+        if !simd_stage() {
+            eprintln!("no AVX-512 here: nothing to compare");
+            return;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (n, r, width) = (400, 0.5e-3, 12e-3);
+        let pos: Vec<Vec3> = (0..n)
+            .map(|_| {
+                let mut v = || rng.gen_range(-0.5 * width..0.5 * width);
+                Vec3::new(v(), 0.2 * v(), 0.2 * v())
+            })
+            .collect();
+        // Some pairs touch, some do not, some across the periodic edge.
+        let mut pairs = vec![];
+        for i in 0..n as u32 {
+            for j in i + 1..n as u32 {
+                let mut d = pos[i as usize] - pos[j as usize];
+                d.x = crate::grid::wrap_dx(d.x, Some(width));
+                if d.length() < 2.6 * r {
+                    pairs.push([i, j]);
+                }
+            }
+        }
+        assert!(pairs.len() > 300, "{} pairs", pairs.len());
+        let springs: Vec<Vec3> = (0..pairs.len())
+            .map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen()) * 1e-6)
+            .collect();
+        let c = ContactParams::new(&Material::PAPER);
+        let shape = Shape {
+            r_eff: 0.5 * r,
+            m_eff: 1.0,
+            w_scale: 1.0,
+            r_torque: r,
+            reach: Some(2.0 * r),
+        };
+        for periodic in [None, Some(width)] {
+            let ctx = |avx512| Ctx {
+                c,
+                dt: 1e-6,
+                periodic,
+                r,
+                weight: Vec3::ZERO,
+                pair_shape: shape,
+                wall_shape: shape,
+                pos: &pos,
+                vel: &pos,
+                omega: &pos,
+                pairs: &pairs,
+                starts: &[0],
+                avx512,
+                walls: &[],
+                table: &[],
+            };
+            let reach2 = (2.0 * r) * (2.0 * r);
+            let mut touched = 0;
+            // Blocks of every length up to the batch, from every kind of start.
+            let mut at = 0;
+            let mut len = 0;
+            while at < pairs.len() {
+                let take = (len % 37 + 1).min(pairs.len() - at);
+                let block = &pairs[at..at + take];
+                let mut out = vec![];
+                for avx512 in [false, true] {
+                    let mut b = Batch::new();
+                    b.len = len % 11;
+                    let mut sp = springs[at..at + take].to_vec();
+                    let (w, p) = match periodic {
+                        Some(w) => (w, true),
+                        None => (0.0, false),
+                    };
+                    if p {
+                        stage_pairs::<true>(&mut b, &ctx(avx512), block, &mut sp, at, w, reach2);
+                    } else {
+                        stage_pairs::<false>(&mut b, &ctx(avx512), block, &mut sp, at, w, reach2);
+                    }
+                    let e = b.len;
+                    let bits = |a: &[Real]| a[..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    let sp: Vec<_> = sp.iter().map(|v| v.to_array().map(Real::to_bits)).collect();
+                    out.push((
+                        e,
+                        [
+                            &b.d[0][..],
+                            &b.d[1],
+                            &b.d[2],
+                            &b.dist,
+                            &b.spring[0],
+                            &b.spring[1],
+                            &b.spring[2],
+                        ]
+                        .map(bits),
+                        (
+                            b.key[..e].to_vec(),
+                            b.slot[..e].to_vec(),
+                            b.other[..e].to_vec(),
+                        ),
+                        sp,
+                    ));
+                }
+                assert_eq!(
+                    out[0],
+                    out[1],
+                    "block {at}..{}, periodic {periodic:?}",
+                    at + take
+                );
+                touched += out[0].0 - len % 11;
+                at += take;
+                len += 1;
+            }
+            assert!(touched > 100 && touched < pairs.len(), "{touched} touching");
+        }
     }
 }

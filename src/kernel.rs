@@ -97,41 +97,10 @@ impl Batch {
         })
     }
 
-    /// Whether the batch holds [`CHUNK`] contacts.
-    #[inline]
-    pub fn is_full(&self) -> bool {
-        self.len == CHUNK
-    }
-
     /// How many more contacts the batch can take.
     #[inline]
     pub fn room(&self) -> usize {
         CHUNK - self.len
-    }
-
-    /// Writes the geometry of one contact after the last and keeps it if `keep`: no
-    /// branch, so a loop whose candidates touch or not at random does not stall on
-    /// guessing which. `slot` is the grain whose velocities [`Batch::kinematics`]
-    /// will fill in; `key` is the caller's.
-    #[inline]
-    pub fn stage_if(
-        &mut self,
-        keep: bool,
-        key: u32,
-        slot: u32,
-        d: Vec3,
-        dist: Real,
-        overlap: Real,
-    ) {
-        let k = self.len;
-        debug_assert!(k < CHUNK);
-        let k = k.min(CHUNK - 1);
-        self.key[k] = key;
-        self.slot[k] = slot;
-        put(&mut self.d, k, d);
-        self.dist[k] = dist;
-        self.overlap[k] = overlap;
-        self.len = k + keep as usize;
     }
 
     /// Sets entry `k`'s velocity part, spin part and stored spring.
@@ -395,9 +364,13 @@ mod tests {
             };
             let w = if k % 7 == 0 { Vec3::ZERO } else { v3(1.0) };
             let dv = v3(0.5);
-            b.stage_if(true, k as u32, 0, d, dist, overlap);
+            b.key[k] = k as u32;
+            put(&mut b.d, k, d);
+            b.dist[k] = dist;
+            b.overlap[k] = overlap;
             b.kinematics(k, dv, w, spring);
         }
+        b.len = CHUNK;
     }
 
     #[test]

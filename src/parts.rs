@@ -132,6 +132,8 @@ pub struct Parts {
     parts: Vec<Part>,
     /// The parts' pair results while the sums read them (kept: no allocation).
     outs: Vec<(Vec<Out>, Vec<Vec<Out>>)>,
+    /// Each part's first grain (kept: no allocation).
+    starts: Vec<usize>,
     team: Option<Team>,
 }
 
@@ -140,6 +142,7 @@ impl Default for Parts {
         Parts {
             parts: vec![Part::new(0)],
             outs: vec![],
+            starts: vec![],
             team: None,
         }
     }
@@ -164,6 +167,7 @@ impl Parts {
         Ok(Parts {
             parts: (0..threads).map(Part::new).collect(),
             outs: vec![],
+            starts: vec![],
             team,
         })
     }
@@ -303,6 +307,10 @@ impl Parts {
         let n = s.pos.len();
         let nw = s.walls.len();
         self.cut(n, s.pairs);
+        // Each part's first grain, for the contacts stage (kept: no allocation).
+        let mut starts = std::mem::take(&mut self.starts);
+        starts.clear();
+        starts.extend(self.parts.iter().map(|p| p.grains.0));
         let table = s.table;
         if table.len() < n * nw {
             table.resize(n * nw, Vec3::ZERO);
@@ -335,7 +343,7 @@ impl Parts {
             vel: &*s.vel,
             omega: &*s.omega,
             pairs: s.pairs,
-            starts: &[],
+            starts: &starts,
             avx512: simd_stage(),
             walls: s.walls,
             table: &table[..],
@@ -343,11 +351,6 @@ impl Parts {
         // One part adds each batch's forces at once (nothing to wait for); several keep
         // them for the ordered additions below.
         let direct = self.parts.len() == 1;
-        let starts: Vec<usize> = self.parts.iter().map(|p| p.grains.0).collect();
-        let ctx = Ctx {
-            starts: &starts,
-            ..ctx
-        };
         self.run(
             [&mut *s.force, &mut *s.torque],
             s.springs,
@@ -397,6 +400,7 @@ impl Parts {
             std::mem::swap(&mut part.cross, &mut out.1);
         }
         self.outs = outs;
+        self.starts = starts;
         (worst, kick.is_some())
     }
 

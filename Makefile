@@ -63,8 +63,10 @@ runs: build
 
 ## Speed against accuracy (issue #6): a 0.05 T_R reference and one run per knob, then the
 ## analysis with its chart. Quick tier: about 50 minutes on a 2-core machine (resumable).
+## One variant (Y = 1e6 Pa) fails by design: the overlap guard stops every pour, `silo
+## run` then exits non-zero, and the analysis reports it; hence the leading '-'.
 speed-accuracy: build
-	$(SILO) run experiments/speed_accuracy.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS)
+	-$(SILO) run experiments/speed_accuracy.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS)
 	$(SILO) analyse results/$(TIER)
 	$(SILO) verify results/$(TIER)
 

@@ -9,9 +9,14 @@
 //! - `v_rel` is the velocity of i's surface relative to j's at the contact point,
 //!   v_rel = vᵢ − vⱼ − (Rᵢωᵢ + Rⱼωⱼ) × n;
 //! - the returned force acts on i; j receives its negative.
+//!
+//! The law needs three square roots and two reciprocal ones per contact: √(R*δ),
+//! √(m*√(R*δ)) and the roots of the spring's rescaling and the Coulomb cap. The last
+//! two, and the caller's 1/|d| for the normal, are [`crate::math::rsqrt`] (four basic
+//! operations only, so the same bits everywhere, and cheaper than √ and a division).
 
 use crate::material::ContactParams;
-use crate::math::{Real, Vec3};
+use crate::math::{rsqrt, Real, Vec3};
 
 /// Kinematics of one contact at the current time level.
 #[derive(Clone, Copy, Debug)]
@@ -86,7 +91,8 @@ pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) 
         let rot = xi - xi.dot(n) * n;
         let rot2 = rot.length_squared();
         xi = if rot2 > 0.0 {
-            rot * (len2 / rot2).sqrt()
+            // √(len²/rot²) = len² / √(len² rot²), with one reciprocal root
+            rot * (len2 * rsqrt(len2 * rot2))
         } else {
             Vec3::ZERO
         };
@@ -100,14 +106,14 @@ pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) 
     let el2 = elastic.length_squared();
     let ft = if el2 > cap * cap {
         // Sliding: the spring holds exactly the Coulomb force.
-        let ratio = cap / el2.sqrt();
+        let ratio = cap * rsqrt(el2);
         xi *= ratio;
         elastic * ratio
     } else {
         let ft = elastic - c.gt * q * vt;
         let f2 = ft.length_squared();
         if f2 > cap * cap {
-            ft * (cap / f2.sqrt())
+            ft * (cap * rsqrt(f2))
         } else {
             ft
         }

@@ -64,6 +64,7 @@ pub fn load(path: &Path) -> io::Result<Particles> {
         *p.vel.last_mut().unwrap() = v(1);
         *p.omega.last_mut().unwrap() = v(2);
         *p.id.last_mut().unwrap() = id;
+        p.next_id = p.next_id.max(id + 1);
     }
     Ok(p)
 }

@@ -3,9 +3,10 @@
 //! # Order of pairs (part of the determinism contract)
 //! The pair list holds every pair (i, j), i < j, of grain slots whose centres are
 //! closer than Rᵢ + Rⱼ + skin when the list is built, sorted lexicographically by
-//! (i, j). Slots are in grain-id order, so this is also (idᵢ, idⱼ) order. Forces are
-//! summed by walking this list once, front to back; the result does not depend on the
-//! cell size, the number of cells or how grains fall into them.
+//! (i, j). Forces are summed by walking this list once, front to back; the result does
+//! not depend on the cell size, the number of cells or how grains fall into them. (The
+//! scene renumbers its grains into a spatial order every so many steps, see
+//! [`crate::scene::Scene::step`]; the list follows with [`Neighbours::renumber`].)
 //!
 //! Each pair carries its tangential spring ξ (zero while the grains do not touch). A
 //! rebuild merges the old list into the new one (both sorted), so springs survive
@@ -56,6 +57,7 @@ pub struct Neighbours {
     row: Vec<u32>,
     new_pairs: Vec<[u32; 2]>,
     new_springs: Vec<Vec3>,
+    renumbered: Vec<([u32; 2], Vec3)>,
 }
 
 impl Neighbours {
@@ -209,6 +211,46 @@ impl Neighbours {
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.springs, &mut self.new_springs);
+    }
+
+    /// Follows a renumbering of the grains (`order[new] = old`, a permutation): each
+    /// pair's slots renumbered, turned round where that puts them out of order (its
+    /// spring then negated: the law is antisymmetric, ξⱼᵢ = −ξᵢⱼ), and the list sorted
+    /// again; the reference positions follow the grains. The list holds the same pairs,
+    /// so it is exactly as fresh as before.
+    pub(crate) fn renumber(&mut self, order: &[u32]) {
+        let inverse = &mut self.cell_fill;
+        inverse.clear();
+        inverse.resize(order.len(), 0);
+        for (new, &old) in order.iter().enumerate() {
+            inverse[old as usize] = new as u32;
+        }
+        let both = &mut self.renumbered;
+        both.clear();
+        both.extend(self.pairs.iter().zip(&self.springs).map(|(&[i, j], &s)| {
+            let (a, b) = (inverse[i as usize], inverse[j as usize]);
+            if a < b {
+                ([a, b], s)
+            } else {
+                ([b, a], -s)
+            }
+        }));
+        // Pairs are distinct, so the order is total and an unstable sort deterministic.
+        both.sort_unstable_by_key(|&(p, _)| p);
+        self.pairs.clear();
+        self.springs.clear();
+        for &(p, s) in both.iter() {
+            self.pairs.push(p);
+            self.springs.push(s);
+        }
+        if self.reference.len() == order.len() {
+            self.new_springs.clear();
+            self.new_springs
+                .extend(order.iter().map(|&k| self.reference[k as usize]));
+            std::mem::swap(&mut self.reference, &mut self.new_springs);
+        } else {
+            self.reference.clear();
+        }
     }
 
     /// Follows a compaction of the grains (`new_slot[old]`, see

@@ -25,7 +25,7 @@
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
 
 use crate::material::ContactParams;
-use crate::math::{Real, Vec3};
+use crate::math::{rsqrt, Real, Vec3};
 
 /// Contacts per batch: 20 arrays of 128 values, 20 KiB, stay in the L1 cache.
 pub const CHUNK: usize = 128;
@@ -247,15 +247,15 @@ fn lanes<const PAIRS: bool>(
     // independent: what the extra ones hold is computed and ignored).
     let end = b.len.next_multiple_of(8).min(CHUNK);
     for k in 0..end {
-        // n = d / |d|; pairs: |d| = sqrt(|d|²), δ = Rᵢ + Rⱼ − |d|
-        let dist = if PAIRS { b.dist[k].sqrt() } else { b.dist[k] };
-        if PAIRS {
+        // Pairs: n = d · (1/|d|), |d| = |d|² · (1/|d|), δ = Rᵢ + Rⱼ − |d|. Walls:
+        // the unit normal as given.
+        let (nx, ny, nz) = if PAIRS {
+            let d2 = b.dist[k];
+            let inv = rsqrt(d2);
+            let dist = d2 * inv;
             b.dist[k] = dist;
             b.overlap[k] = reach - dist;
-        }
-        // Walls: the unit normal over 1, which is exact, so not divided at all.
-        let (nx, ny, nz) = if PAIRS {
-            (b.d[0][k] / dist, b.d[1][k] / dist, b.d[2][k] / dist)
+            (b.d[0][k] * inv, b.d[1][k] * inv, b.d[2][k] * inv)
         } else {
             (b.d[0][k], b.d[1][k], b.d[2][k])
         };
@@ -283,7 +283,8 @@ fn lanes<const PAIRS: bool>(
         let along = sx * nx + sy * ny + sz * nz;
         let (rx, ry, rz) = (sx - along * nx, sy - along * ny, sz - along * nz);
         let rot2 = rx * rx + ry * ry + rz * rz;
-        let stretch = (len2 / rot2).sqrt();
+        // √(len²/rot²) = len² / √(len² rot²)
+        let stretch = len2 * rsqrt(len2 * rot2);
         let rotated = rot2 > 0.0;
         let (ax, ay, az) = (
             if rotated { rx * stretch } else { 0.0 },
@@ -308,7 +309,7 @@ fn lanes<const PAIRS: bool>(
         let capped = f2 > cap2;
         // The one-contact law's cap / |elastic| when sliding, cap / |damped| when
         // capped: one square root and one division of the selected |F|², not two.
-        let factor = cap / (if sliding { el2 } else { f2 }).sqrt();
+        let factor = cap * rsqrt(if sliding { el2 } else { f2 });
         let pick = |e: Real, d: Real| {
             if sliding {
                 e * factor
@@ -408,15 +409,15 @@ mod tests {
                     law_on(isa, &c, &shape, 1.4e-6, &mut b);
                     for k in 0..CHUNK {
                         let d = get(&input.d, k);
-                        let (dist, overlap) = match shape.reach {
+                        // Pairs: the one-contact loop's n = d · (1/|d|); walls: n as given.
+                        let (normal, overlap) = match shape.reach {
                             Some(reach) => {
-                                let dist = input.dist[k].sqrt();
-                                (dist, reach - dist)
+                                let inv = rsqrt(input.dist[k]);
+                                (d * inv, reach - input.dist[k] * inv)
                             }
-                            None => (input.dist[k], input.overlap[k]),
+                            None => (d, input.overlap[k]),
                         };
                         assert_eq!(b.overlap[k].to_bits(), overlap.to_bits());
-                        let normal = d / dist;
                         let w = get(&input.w, k);
                         let v_rel = if wall {
                             get(&input.dv, k) - shape.w_scale * w.cross(normal)

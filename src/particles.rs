@@ -1,9 +1,13 @@
 //! Grain state as struct-of-arrays with stable grain ids.
 //!
 //! Each field is one contiguous array indexed by the grain's *slot*. Slots are dense
-//! (0..len) and change when grains are removed; the *id* of a grain never changes.
-//! Removal compacts the arrays in place and keeps the relative order of the survivors,
-//! so slot order stays id order and every loop over slots is deterministic.
+//! (0..len); the *id* of a grain never changes. Slots change when grains are removed
+//! (the arrays are compacted in place, keeping the survivors' relative order) and
+//! when the scene renumbers its grains into the order of the pair list's cells at each
+//! list build ([`Particles::permute`]), so that grains near each other in space are
+//! near each other in memory. Both are functions of the state alone, so every loop
+//! over slots is deterministic; [`Particles::by_id`] gives the id order, which is what
+//! outputs and the state hash use.
 
 use crate::math::{Real, Vec3};
 
@@ -24,7 +28,7 @@ pub struct Particles {
     pub radius: Vec<Real>,
     /// Masses m (kg).
     pub mass: Vec<Real>,
-    /// Stable grain ids, strictly increasing with slot.
+    /// Stable grain ids (distinct; in no particular order of slots).
     pub id: Vec<u32>,
     /// 1/m, computed once at insertion (the kicks' factor, the same bits as 1.0 / m).
     pub(crate) inv_mass: Vec<Real>,
@@ -34,6 +38,16 @@ pub struct Particles {
     uniform: Option<(Real, Real)>,
     /// Whether a grain with another radius or mass was ever added.
     mixed: bool,
+    /// The id the next grain gets: one more than the largest so far.
+    pub(crate) next_id: u32,
+}
+
+/// Buffers that [`Particles::permute`] reuses.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scratch {
+    v3: Vec<Vec3>,
+    real: Vec<Real>,
+    id: Vec<u32>,
 }
 
 impl Particles {
@@ -54,7 +68,8 @@ impl Particles {
 
     /// Adds a grain at rest and returns its id (one more than the last id).
     pub fn push(&mut self, pos: Vec3, radius: Real, mass: Real) -> u32 {
-        let id = self.id.last().map_or(0, |&last| last + 1);
+        let id = self.next_id;
+        self.next_id += 1;
         self.pos.push(pos);
         self.vel.push(Vec3::ZERO);
         self.omega.push(Vec3::ZERO);
@@ -129,6 +144,36 @@ impl Particles {
         self.inv_mass.truncate(w);
         self.inv_inertia.truncate(w);
         n - w
+    }
+
+    /// Renumbers the grains: slot k gets the grain that was in slot `order[k]` (a
+    /// permutation of the slots). `scratch` is kept by the caller, so that nothing is
+    /// allocated once it has grown.
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Scratch) {
+        debug_assert_eq!(order.len(), self.len());
+        fn gather<T: Copy>(v: &mut Vec<T>, order: &[u32], s: &mut Vec<T>) {
+            s.clear();
+            s.extend(order.iter().map(|&k| v[k as usize]));
+            std::mem::swap(v, s);
+        }
+        let Scratch { v3, real, id } = scratch;
+        gather(&mut self.pos, order, v3);
+        gather(&mut self.vel, order, v3);
+        gather(&mut self.omega, order, v3);
+        gather(&mut self.force, order, v3);
+        gather(&mut self.torque, order, v3);
+        gather(&mut self.radius, order, real);
+        gather(&mut self.mass, order, real);
+        gather(&mut self.inv_mass, order, real);
+        gather(&mut self.inv_inertia, order, real);
+        gather(&mut self.id, order, id);
+    }
+
+    /// The slots in increasing id order.
+    pub fn by_id(&self) -> Vec<u32> {
+        let mut slots: Vec<u32> = (0..self.len() as u32).collect();
+        slots.sort_unstable_by_key(|&s| self.id[s as usize]);
+        slots
     }
 
     /// Total kinetic energy, translational plus rotational (J), summed in slot order.

@@ -2,7 +2,7 @@
 
 use crate::contact::{hertz_mindlin, torque, Kinematics};
 use crate::grid::wrap_dx;
-use crate::math::{Real, Vec3};
+use crate::math::{rsqrt, Real, Vec3};
 use crate::particles::Particles;
 use crate::parts::Forces;
 use crate::scene::{wrap_x, Scene, WallSpring};
@@ -77,13 +77,20 @@ impl Worst {
     }
 }
 
+/// Steps between renumberings of the grains into spatial order (see [`Scene::step`]).
+/// **(choice)**: grains move well under a diameter in this many steps at this study's
+/// speeds and time steps, and the renumbering costs about 1% of a step at this interval.
+pub const RENUMBER_EVERY: u64 = 200;
+
 impl Scene {
     /// Advances the scene by one time step Δt with velocity Verlet.
     ///
     /// The stages, in this order:
     /// 1. half kick: v(t+Δt/2) = v(t) + (Δt/2)·F(t)/m, ω(t+Δt/2) = ω(t) + (Δt/2)·T(t)/I;
     /// 2. drift: x(t+Δt) = x(t) + Δt·v(t+Δt/2), wrapped into the periodic range;
-    /// 3. removal: grains below `remove_below` are deleted (stable compaction);
+    /// 3. removal: grains below `remove_below` are deleted (stable compaction); at
+    ///    steps 1, 1 + [`RENUMBER_EVERY`], …, the grains are then renumbered into
+    ///    spatial order (same state, stored so that neighbours sit in nearby slots);
     /// 4. neighbours: the pair list is rebuilt if a grain moved more than skin/2;
     /// 5. forces F(t+Δt), T(t+Δt) at x(t+Δt) with the half-step velocities: gravity,
     ///    then grain pairs in pair-list order, then grain–wall contacts in
@@ -127,6 +134,10 @@ impl Scene {
         if any_below {
             self.remove_below(below);
         }
+        // Every RENUMBER_EVERY steps, from the first: grains into spatial order.
+        if (self.steps - 1).is_multiple_of(RENUMBER_EVERY) {
+            self.renumber_grains();
+        }
 
         // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces). Without a
         // removal, the drift's staleness test is the one stage 4 would make (same
@@ -160,6 +171,57 @@ impl Scene {
             self.step()?;
         }
         Ok(())
+    }
+
+    /// Renumbers the grains into spatial order: rows of height 2R_max in z from the
+    /// bottom, cells of width 2R_max in x from left to right (both from the origin),
+    /// slots kept in their order within a cell. The pair list, its springs and the
+    /// wall springs follow the grains. A function of the positions and the previous
+    /// slot order alone (not of the skin, the list's cells or the thread count), so the
+    /// sums that follow are too; the state itself is unchanged, only stored in another
+    /// order.
+    fn renumber_grains(&mut self) {
+        let p = &mut self.particles;
+        let h = 2.0 * p.radius.iter().copied().fold(0.0, Real::max);
+        if p.len() < 2 || h.is_nan() || h <= 0.0 {
+            return;
+        }
+        let keys = &mut self.keys;
+        keys.clear();
+        keys.extend(
+            p.pos
+                .iter()
+                .enumerate()
+                .map(|(k, x)| ((x.z / h).floor() as i64, (x.x / h).floor() as i64, k as u32)),
+        );
+        // Distinct keys (the slot breaks ties): an unstable sort is deterministic.
+        keys.sort_unstable();
+        if keys.iter().enumerate().all(|(k, key)| key.2 as usize == k) {
+            return;
+        }
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.extend(keys.iter().map(|key| key.2));
+        self.apply_order(&order);
+        self.order = order;
+    }
+
+    /// Stores grain `order[k]` in slot k (a permutation of the slots), with the pair
+    /// list, its springs and the wall springs following the grains.
+    pub(crate) fn apply_order(&mut self, order: &[u32]) {
+        self.particles.permute(order, &mut self.scratch);
+        self.neighbours.renumber(order);
+        // Wall springs: in (slot, wall) order again, in the new slots.
+        let new_slot = &mut self.new_slot;
+        new_slot.clear();
+        new_slot.resize(order.len(), None);
+        for (new, &old) in order.iter().enumerate() {
+            new_slot[old as usize] = Some(new as u32);
+        }
+        for w in &mut self.wall_springs {
+            w.slot = new_slot[w.slot as usize].expect("order is a permutation");
+        }
+        self.wall_springs.sort_unstable_by_key(|w| (w.slot, w.wall));
     }
 
     fn remove_below(&mut self, below: Real) {
@@ -294,14 +356,17 @@ impl Scene {
                 *spring = Vec3::ZERO;
                 continue;
             }
-            let dist = r2.sqrt();
+            // 1/|d| once: n = d · (1/|d|), |d| = |d|² · (1/|d|) (the batched law's
+            // operations, see crate::kernel).
+            let inv = rsqrt(r2);
+            let dist = r2 * inv;
             let overlap = sum - dist;
             worst.see(overlap, i, false, j);
             if dist == 0.0 {
                 // Two centres at one point: no normal. The guard stops the run.
                 continue;
             }
-            let nrm = d / dist;
+            let nrm = d * inv;
             let (r_eff, m_eff) = match uniform {
                 Some(e) => e,
                 None => {
@@ -435,4 +500,62 @@ fn kick_drift(
         }
     }
     Ok(any_below)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{Cell, Container};
+    use crate::material::Material;
+    use crate::pour::pour;
+    use crate::scene::Params;
+
+    const D: Real = 1e-3;
+
+    /// 300 grains poured into the paper's silo and run until they press on each other
+    /// and on the walls, with springs loaded.
+    fn settling() -> Scene {
+        let m = Material::PAPER;
+        let cell = Cell::paper(Container::Silo, 5.5, 0.0).unwrap();
+        let grains = pour(&cell, &m, 300, D, 7, 0.05).unwrap();
+        let mut s = Scene::new(
+            grains,
+            cell.walls(false),
+            cell.periodic_x(),
+            m,
+            Params::for_grains(&m, D, 0.1),
+        );
+        s.run_steps(80_000).unwrap();
+        s
+    }
+
+    #[test]
+    fn renumbering_moves_the_storage_not_the_state() {
+        let s = settling();
+        let (pairs, walls) = s.contact_count();
+        assert!(
+            pairs > 100 && walls > 10,
+            "{pairs} pair, {walls} wall contacts"
+        );
+        let mut t = s.clone();
+        // Reversed: every pair is turned round, every spring seen from its other grain.
+        let reversed: Vec<u32> = (0..t.particles.len() as u32).rev().collect();
+        t.apply_order(&reversed);
+        assert_eq!(t.state_hash(), s.state_hash());
+        assert_eq!(t.particles.id[0], s.particles.id[s.particles.len() - 1]);
+        // The same dynamics from there: only the order of the force sums differs, so
+        // the two agree to rounding (a spring turned round with the wrong sign would
+        // push the grains apart by far more).
+        let (mut s, mut t) = (s, t);
+        s.run_steps(400).unwrap();
+        t.run_steps(400).unwrap();
+        let (bs, bt) = (s.particles.by_id(), t.particles.by_id());
+        let mut worst: Real = 0.0;
+        for (&a, &b) in bs.iter().zip(&bt) {
+            let (a, b) = (a as usize, b as usize);
+            assert_eq!(s.particles.id[a], t.particles.id[b]);
+            worst = worst.max((s.particles.pos[a] - t.particles.pos[b]).length());
+        }
+        assert!(worst < 1e-9 * D, "positions differ by {worst:e} m");
+    }
 }

@@ -78,6 +78,11 @@ pub struct Scene {
     /// Scratch: the wall springs by (slot, wall), all zero between steps.
     pub(crate) wall_table: Vec<Vec3>,
     pub(crate) new_slot: Vec<Option<u32>>,
+    /// Scratch for the renumbering into spatial order: (row, cell, slot) keys, new slot
+    /// → old slot, the arrays' buffers.
+    pub(crate) keys: Vec<(i64, i64, u32)>,
+    pub(crate) order: Vec<u32>,
+    pub(crate) scratch: crate::particles::Scratch,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
     /// The batched step's parts and threads.
@@ -111,6 +116,9 @@ impl Scene {
             wall_springs_next: vec![],
             wall_table: vec![],
             new_slot: vec![],
+            keys: vec![],
+            order: vec![],
+            scratch: Default::default(),
             forces_current: false,
             parts: Parts::default(),
             one_by_one: false,
@@ -213,15 +221,13 @@ impl Scene {
     /// Hashed, all little-endian: a format tag; the time and step count; for every
     /// grain in id order its id (u32), position, velocity, angular velocity, force,
     /// torque (f64 ×3 each), radius and mass; then every grain–grain spring that is
-    /// not zero, in (idᵢ, idⱼ) order, as idᵢ, idⱼ, ξ; then every grain–wall spring in
-    /// (id, wall) order as id, wall (u32), ξ. A zero spring and an absent one behave
-    /// identically, so the hash depends on the physical state only, not on the skin.
+    /// not zero, in (idᵢ, idⱼ) order with idᵢ < idⱼ, as idᵢ, idⱼ, ξ seen from grain i;
+    /// then every grain–wall spring in (id, wall) order as id, wall (u32), ξ. A zero
+    /// spring and an absent one behave identically, and the slots grains sit in do not
+    /// enter, so the hash depends on the physical state only, not on the skin or the
+    /// storage order.
     pub fn state_hash(&self) -> String {
         let p = &self.particles;
-        debug_assert!(
-            p.id.windows(2).all(|w| w[0] < w[1]),
-            "slots must be in id order"
-        );
         let mut h = Sha256::new();
         h.update(b"silo-state-v1");
         h.update(self.time.to_le_bytes());
@@ -232,7 +238,8 @@ impl Scene {
             h.update(v.y.to_le_bytes());
             h.update(v.z.to_le_bytes());
         };
-        for i in 0..p.len() {
+        for i in p.by_id() {
+            let i = i as usize;
             h.update(p.id[i].to_le_bytes());
             v3(&mut h, p.pos[i]);
             v3(&mut h, p.vel[i]);
@@ -242,17 +249,38 @@ impl Scene {
             h.update(p.radius[i].to_le_bytes());
             h.update(p.mass[i].to_le_bytes());
         }
-        for (&[i, j], &xi) in self.neighbours.pairs.iter().zip(&self.neighbours.springs) {
-            if xi != Vec3::ZERO {
-                h.update(p.id[i as usize].to_le_bytes());
-                h.update(p.id[j as usize].to_le_bytes());
-                v3(&mut h, xi);
-            }
+        // Each spring as seen from the grain with the lower id (ξⱼᵢ = −ξᵢⱼ).
+        let mut springs: Vec<(u32, u32, Vec3)> = self
+            .neighbours
+            .pairs
+            .iter()
+            .zip(&self.neighbours.springs)
+            .filter(|(_, &xi)| xi != Vec3::ZERO)
+            .map(|(&[i, j], &xi)| {
+                let (a, b) = (p.id[i as usize], p.id[j as usize]);
+                if a < b {
+                    (a, b, xi)
+                } else {
+                    (b, a, -xi)
+                }
+            })
+            .collect();
+        springs.sort_unstable_by_key(|&(a, b, _)| (a, b));
+        for (a, b, xi) in springs {
+            h.update(a.to_le_bytes());
+            h.update(b.to_le_bytes());
+            v3(&mut h, xi);
         }
-        for w in &self.wall_springs {
-            h.update(p.id[w.slot as usize].to_le_bytes());
-            h.update(w.wall.to_le_bytes());
-            v3(&mut h, w.spring);
+        let mut walls: Vec<(u32, u32, Vec3)> = self
+            .wall_springs
+            .iter()
+            .map(|w| (p.id[w.slot as usize], w.wall, w.spring))
+            .collect();
+        walls.sort_unstable_by_key(|&(id, wall, _)| (id, wall));
+        for (id, wall, xi) in walls {
+            h.update(id.to_le_bytes());
+            h.update(wall.to_le_bytes());
+            v3(&mut h, xi);
         }
         hex(&h.finalize())
     }

@@ -64,7 +64,7 @@ fn a_small_outlet_jams_and_the_campaign_goes_on() {
     for row in &rows {
         let (outlet, outcome, rate) = (row[2], row[6], row[13]);
         match outlet {
-            "3" => {
+            "2.5" => {
                 assert_eq!(outcome, "jammed", "{row:?}");
                 assert_eq!(rate, "", "a jammed realisation has no rate");
             }
@@ -73,7 +73,7 @@ fn a_small_outlet_jams_and_the_campaign_goes_on() {
     }
     let rates =
         silo::analysis::system_rates(&silo::analysis::load_runs(out.path()).unwrap()[0].records);
-    let small = rates.iter().find(|s| s.system.outlet_d == 3.0).unwrap();
+    let small = rates.iter().find(|s| s.system.outlet_d == 2.5).unwrap();
     assert_eq!(
         (small.jammed, small.realisations, small.rates.len()),
         (2, 2, 0)

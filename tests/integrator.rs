@@ -13,7 +13,10 @@ use silo::scene::{Params, Scene};
 #[test]
 fn elastic_frictionless_pile_conserves_energy() {
     // e = 1, μ = 0: no dissipation; velocity Verlet must hold the total energy
-    // (kinetic + gravitational + Hertz elastic) to 1e-4 over 1e5 steps.
+    // (kinetic + gravitational + Hertz elastic) to 1e-4 over 1e5 steps of 0.05 T_R.
+    // The error goes as Δt²: over pour seeds 1–12 the worst drift is 1.5e-5 … 4.5e-5
+    // at 0.05 T_R, but 6.5e-5 … 2.0e-4 (median 1.2e-4) at 0.1 T_R, where a 1e-4 bound
+    // holds for a lucky seed only.
     let m = material(1.0, 0.0);
     let cell = Cell::new(Container::Hopper, 8.0 * D, 1.1 * D, 2.0 * D, 0.0, 0.0, D).unwrap();
     let grains = pour(&cell, &m, 40, D, 11, 0.05).unwrap();
@@ -22,7 +25,7 @@ fn elastic_frictionless_pile_conserves_energy() {
         cell.walls(true),
         None,
         m,
-        Params::for_grains(&m, D, 0.1),
+        Params::for_grains(&m, D, 0.05),
     );
     let e0 = s.total_energy();
     let mut worst: Real = 0.0;
@@ -65,26 +68,29 @@ fn periodic_boundary_is_seamless() {
     let middle = run(-0.55 * D, 0.55 * D);
     let pe = &edge.particles;
     let pm = &middle.particles;
+    // Grain k of each scene, by id (the scenes store their grains in spatial order).
+    let (se, sm) = (pe.by_id(), pm.by_id());
     assert!(
-        pm.vel[0].x < 0.0,
+        pm.vel[sm[0] as usize].x < 0.0,
         "the grains must have collided: {:?}",
-        pm.vel[0]
+        pm.vel[sm[0] as usize]
     );
-    for i in 0..2 {
+    for k in 0..2 {
+        let (i, j) = (se[k] as usize, sm[k] as usize);
         let close = |a: Vec3, b: Vec3| (a - b).length() <= 1e-9 * b.length().max(1e-30);
         assert!(
-            close(pe.vel[i], pm.vel[i]),
-            "v {i}: {:?} {:?}",
+            close(pe.vel[i], pm.vel[j]),
+            "v {k}: {:?} {:?}",
             pe.vel[i],
-            pm.vel[i]
+            pm.vel[j]
         );
         assert!(
-            close(pe.omega[i], pm.omega[i]),
-            "ω {i}: {:?} {:?}",
+            close(pe.omega[i], pm.omega[j]),
+            "ω {k}: {:?} {:?}",
             pe.omega[i],
-            pm.omega[i]
+            pm.omega[j]
         );
-        let mut dx = pe.pos[i].x - pm.pos[i].x;
+        let mut dx = pe.pos[i].x - pm.pos[j].x;
         dx -= w * (dx / w).round();
         assert!((dx - 0.5 * w).abs() < 1e-12 || (dx + 0.5 * w).abs() < 1e-12);
     }
@@ -169,6 +175,9 @@ fn removal_keeps_ids_and_springs() {
     s.run_steps(60_000).unwrap();
     assert!(s.removed > 0, "nothing drained");
     assert_eq!(s.removed + s.particles.len(), 400);
-    assert!(s.particles.id.windows(2).all(|w| w[0] < w[1]));
+    // Every survivor keeps an id of its own from the 400 poured.
+    let mut ids = s.particles.id.clone();
+    ids.sort_unstable();
+    assert!(ids.windows(2).all(|w| w[0] < w[1]) && ids.iter().all(|&id| id < 400));
     assert!(s.particles.pos.iter().all(|p| p.z >= -5.0 * D));
 }

@@ -203,8 +203,10 @@ impl McapRecorder {
         entity_open(out, ns, "grains");
         out.push_str(r#","cubes":[],"lines":[],"spheres":["#);
         let p = &scene.particles;
-        for i in 0..p.len() {
-            if i > 0 {
+        // In id order, whatever slots the grains sit in.
+        for (k, i) in p.by_id().into_iter().enumerate() {
+            let i = i as usize;
+            if k > 0 {
                 out.push(',');
             }
             out.push_str(r#"{"pose":{"position":"#);

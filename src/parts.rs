@@ -96,6 +96,8 @@ struct Part {
     cross: Vec<Vec<Out>>,
     wall_out: Vec<Out>,
     wall_next: Vec<WallSpring>,
+    /// Where its walk through the last step's wall springs is.
+    wall_at: usize,
     worst_pairs: Worst,
     worst_walls: Worst,
     /// Drift: whether a grain fell below the removal height; the first grain that is
@@ -117,6 +119,7 @@ impl Part {
             cross: vec![],
             wall_out: vec![],
             wall_next: vec![],
+            wall_at: 0,
             worst_pairs: Worst::default(),
             worst_walls: Worst::default(),
             below: false,
@@ -268,8 +271,8 @@ struct Ctx<'a> {
     /// Whether the processor has what [`x86::stage_pairs`] needs.
     avx512: bool,
     walls: &'a [Wall],
-    /// Wall springs by slot × walls + wall.
-    table: &'a [Vec3],
+    /// The wall springs of the last step, sorted by (slot, wall).
+    wall_springs: &'a [WallSpring],
 }
 
 /// The scene's pieces a force evaluation needs, borrowed apart.
@@ -290,7 +293,6 @@ pub(crate) struct Forces<'a> {
     pub springs: &'a mut [Vec3],
     pub walls: &'a [Wall],
     pub wall_springs: &'a mut Vec<WallSpring>,
-    pub table: &'a mut Vec<Vec3>,
 }
 
 impl Parts {
@@ -305,19 +307,11 @@ impl Parts {
         max_overlap: Real,
     ) -> (Worst, bool) {
         let n = s.pos.len();
-        let nw = s.walls.len();
         self.cut(n, s.pairs);
         // Each part's first grain, for the contacts stage (kept: no allocation).
         let mut starts = std::mem::take(&mut self.starts);
         starts.clear();
         starts.extend(self.parts.iter().map(|p| p.grains.0));
-        let table = s.table;
-        if table.len() < n * nw {
-            table.resize(n * nw, Vec3::ZERO);
-        }
-        for o in s.wall_springs.iter() {
-            table[o.slot as usize * nw + o.wall as usize] = o.spring;
-        }
         let ctx = Ctx {
             c: s.c,
             dt: s.dt,
@@ -346,7 +340,7 @@ impl Parts {
             starts: &starts,
             avx512: simd_stage(),
             walls: s.walls,
-            table: &table[..],
+            wall_springs: &s.wall_springs[..],
         };
         // One part adds each batch's forces at once (nothing to wait for); several keep
         // them for the ordered additions below.
@@ -356,10 +350,7 @@ impl Parts {
             s.springs,
             &|part, [f, t], sp| contacts(part, &ctx, f, t, sp, direct),
         );
-        // Back to all zeros for the next step; the new springs, in (slot, wall) order.
-        for o in s.wall_springs.iter() {
-            table[o.slot as usize * nw + o.wall as usize] = Vec3::ZERO;
-        }
+        // The new springs, in (slot, wall) order.
         s.wall_springs.clear();
         for part in &self.parts {
             s.wall_springs.extend_from_slice(&part.wall_next);
@@ -497,6 +488,8 @@ multiversion! {
 
         part.wall_out.clear();
         part.wall_next.clear();
+        // The first of the last step's wall springs that can be one of this part's.
+        part.wall_at = ctx.wall_springs.partition_point(|o| (o.slot as usize) < part.grains.0);
         part.worst_walls = Worst::default();
         // Blocks of grains whose wall candidates cannot overfill the batch.
         let nw = ctx.walls.len().max(1);
@@ -682,11 +675,25 @@ fn flush_walls(
 ) {
     let b = &mut part.batch;
     let nw = ctx.walls.len();
-    // dv = vᵢ, w = ωᵢ, and the law's s = R: the one-contact wall's v − R(ω × n).
+    // dv = vᵢ, w = ωᵢ, and the law's s = R: the one-contact wall's v − R(ω × n). The
+    // spring: the last step's, found by walking its list (sorted by key, like the
+    // batch) alongside; zero for a new contact.
+    let old = ctx.wall_springs;
+    let mut at = part.wall_at;
+    let key_of = |o: &WallSpring| o.slot * nw as u32 + o.wall;
     for e in 0..b.len {
         let i = b.slot[e] as usize;
-        b.kinematics(e, ctx.vel[i], ctx.omega[i], ctx.table[b.key[e] as usize]);
+        let key = b.key[e];
+        while at < old.len() && key_of(&old[at]) < key {
+            at += 1;
+        }
+        let spring = match old.get(at) {
+            Some(o) if key_of(o) == key => o.spring,
+            _ => Vec3::ZERO,
+        };
+        b.kinematics(e, ctx.vel[i], ctx.omega[i], spring);
     }
+    part.wall_at = at;
     law(&ctx.c, &ctx.wall_shape, ctx.dt, b);
     for e in 0..b.len {
         let slot = b.slot[e];
@@ -1041,7 +1048,7 @@ mod tests {
                 starts: &[0],
                 avx512,
                 walls: &[],
-                table: &[],
+                wall_springs: &[],
             };
             let reach2 = (2.0 * r) * (2.0 * r);
             let mut touched = 0;

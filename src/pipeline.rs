@@ -302,7 +302,6 @@ impl Scene {
             springs: &mut self.neighbours.springs,
             walls: &self.walls,
             wall_springs: &mut self.wall_springs,
-            table: &mut self.wall_table,
         };
         self.parts.forces(forces, kick, self.params.max_overlap)
     }

@@ -75,8 +75,6 @@ pub struct Scene {
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
     pub(crate) wall_springs_next: Vec<WallSpring>,
-    /// Scratch: the wall springs by (slot, wall), all zero between steps.
-    pub(crate) wall_table: Vec<Vec3>,
     pub(crate) new_slot: Vec<Option<u32>>,
     /// Scratch for the renumbering into spatial order: (row, cell, slot) keys, new slot
     /// → old slot, the arrays' buffers.
@@ -114,7 +112,6 @@ impl Scene {
             grain_steps: 0,
             wall_springs: vec![],
             wall_springs_next: vec![],
-            wall_table: vec![],
             new_slot: vec![],
             keys: vec![],
             order: vec![],

@@ -244,6 +244,7 @@ impl Neighbours {
             self.springs.push(s);
         }
         if self.reference.len() == order.len() {
+            // `new_springs` is free between builds: the permuted positions go there.
             self.new_springs.clear();
             self.new_springs
                 .extend(order.iter().map(|&k| self.reference[k as usize]));

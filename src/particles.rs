@@ -3,9 +3,9 @@
 //! Each field is one contiguous array indexed by the grain's *slot*. Slots are dense
 //! (0..len); the *id* of a grain never changes. Slots change when grains are removed
 //! (the arrays are compacted in place, keeping the survivors' relative order) and
-//! when the scene renumbers its grains into the order of the pair list's cells at each
-//! list build ([`Particles::permute`]), so that grains near each other in space are
-//! near each other in memory. Both are functions of the state alone, so every loop
+//! when the scene renumbers its grains into spatial order every few hundred steps
+//! ([`Particles::permute`], called by the step), so that grains near each other in
+//! space are near each other in memory. Both are functions of the state alone, so every loop
 //! over slots is deterministic; [`Particles::by_id`] gives the id order, which is what
 //! outputs and the state hash use.
 
@@ -66,7 +66,7 @@ impl Particles {
         self.pos.is_empty()
     }
 
-    /// Adds a grain at rest and returns its id (one more than the last id).
+    /// Adds a grain at rest and returns its id (one more than the largest id so far).
     pub fn push(&mut self, pos: Vec3, radius: Real, mass: Real) -> u32 {
         let id = self.next_id;
         self.next_id += 1;

@@ -217,8 +217,9 @@ impl Neighbours {
     /// pair's slots renumbered, turned round where that puts them out of order (its
     /// spring then negated: the law is antisymmetric, ξⱼᵢ = −ξᵢⱼ), and the list sorted
     /// again; the reference positions follow the grains. The list holds the same pairs,
-    /// so it is exactly as fresh as before.
-    pub(crate) fn renumber(&mut self, order: &[u32]) {
+    /// so it is exactly as fresh as before. Returns the inverse permutation, old slot →
+    /// new slot.
+    pub(crate) fn renumber(&mut self, order: &[u32]) -> &[u32] {
         let inverse = &mut self.cell_fill;
         inverse.clear();
         inverse.resize(order.len(), 0);
@@ -252,6 +253,7 @@ impl Neighbours {
         } else {
             self.reference.clear();
         }
+        &self.cell_fill
     }
 
     /// Follows a compaction of the grains (`new_slot[old]`, see

@@ -210,16 +210,10 @@ impl Scene {
     /// list, its springs and the wall springs following the grains.
     pub(crate) fn apply_order(&mut self, order: &[u32]) {
         self.particles.permute(order, &mut self.scratch);
-        self.neighbours.renumber(order);
+        let new_slot = self.neighbours.renumber(order);
         // Wall springs: in (slot, wall) order again, in the new slots.
-        let new_slot = &mut self.new_slot;
-        new_slot.clear();
-        new_slot.resize(order.len(), None);
-        for (new, &old) in order.iter().enumerate() {
-            new_slot[old as usize] = Some(new as u32);
-        }
         for w in &mut self.wall_springs {
-            w.slot = new_slot[w.slot as usize].expect("order is a permutation");
+            w.slot = new_slot[w.slot as usize];
         }
         self.wall_springs.sort_unstable_by_key(|w| (w.slot, w.wall));
     }

@@ -79,7 +79,8 @@ impl Worst {
 
 /// Steps between renumberings of the grains into spatial order (see [`Scene::step`]).
 /// **(choice)**: grains move well under a diameter in this many steps at this study's
-/// speeds and time steps, and the renumbering costs about 1% of a step at this interval.
+/// speeds and time steps (200 × 1.42e-6 s at 0.5 m/s is 0.14 d), and the renumbering's
+/// sorts are under 0.5% of a one-thread profile of the flowing silo at this interval.
 pub const RENUMBER_EVERY: u64 = 200;
 
 impl Scene {
@@ -181,7 +182,7 @@ impl Scene {
     /// sums that follow are too; the state itself is unchanged, only stored in another
     /// order.
     fn renumber_grains(&mut self) {
-        let p = &mut self.particles;
+        let p = &self.particles;
         let h = 2.0 * p.radius.iter().copied().fold(0.0, Real::max);
         if p.len() < 2 || h.is_nan() || h <= 0.0 {
             return;

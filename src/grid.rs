@@ -47,6 +47,9 @@ pub struct Neighbours {
     pub springs: Vec<Vec3>,
     /// Number of builds so far.
     pub builds: u64,
+    /// An upper bound of j − i over the pairs (i, j) of the list: exact after a build
+    /// or a renumbering, still a bound after a compaction (which only closes gaps).
+    pub(crate) span: usize,
     /// Positions at the last build.
     reference: Vec<Vec3>,
     // Scratch, kept to avoid allocating in the step.
@@ -101,6 +104,7 @@ impl Neighbours {
         if n == 0 {
             std::mem::swap(&mut self.pairs, &mut self.new_pairs);
             std::mem::swap(&mut self.springs, &mut self.new_springs);
+            self.span = 0;
             return;
         }
         let rmax = radius.iter().copied().fold(0.0, Real::max);
@@ -211,6 +215,22 @@ impl Neighbours {
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.springs, &mut self.new_springs);
+        self.span = span(&self.pairs);
+    }
+
+    /// The pairs, their springs to read (this step's, in list order) and, beside them, a buffer
+    /// of the same length for the advanced springs, which [`Neighbours::advance_springs`]
+    /// then makes the list's (a force evaluation that runs in parts reads springs that
+    /// other parts are advancing). Its contents are whatever was left there.
+    pub(crate) fn spring_buffers(&mut self) -> (&[[u32; 2]], &[Vec3], &mut [Vec3]) {
+        self.new_springs.resize(self.springs.len(), Vec3::ZERO);
+        (&self.pairs, &self.springs, &mut self.new_springs)
+    }
+
+    /// Makes the buffer of [`Neighbours::spring_buffers`], filled, the list's springs.
+    pub(crate) fn advance_springs(&mut self) {
+        debug_assert_eq!(self.springs.len(), self.new_springs.len());
+        std::mem::swap(&mut self.springs, &mut self.new_springs);
     }
 
     /// Follows a renumbering of the grains (`order[new] = old`, a permutation): each
@@ -244,6 +264,7 @@ impl Neighbours {
             self.pairs.push(p);
             self.springs.push(s);
         }
+        self.span = span(&self.pairs);
         if self.reference.len() == order.len() {
             // `new_springs` is free between builds: the permuted positions go there.
             self.new_springs.clear();
@@ -280,6 +301,13 @@ impl Neighbours {
         }
         self.reference.truncate(w);
     }
+}
+
+/// The largest j − i over `pairs` (0 for none).
+fn span(pairs: &[[u32; 2]]) -> usize {
+    pairs
+        .iter()
+        .fold(0, |m, &[i, j]| m.max(j.saturating_sub(i))) as usize
 }
 
 #[cfg(test)]

@@ -5,24 +5,27 @@
 //! list is sorted by i, so these are a range of it too); the cuts share out pairs and
 //! grains together. A step is three parallel stages:
 //! - **drift** (each part its range of grains): half kick, drift, wrap, checks;
-//! - **contacts** (each part its pairs and its grains): gravity into its grains'
-//!   force, then its pairs' and its grains' wall contacts through the batched law
-//!   ([`crate::kernel`]), each contact's force and torque kept in the part's list in
-//!   pair-list or (slot, wall) order, and a copy of each pair contact whose grain j is
-//!   a later part's in a list for that part; springs advanced in place (each pair's
-//!   spring and each grain's wall springs belong to one part);
-//! - **sums** (each part its grains): the pair contacts of its grains that earlier
-//!   parts computed, part after part, then its own pairs' contacts, then its grains'
-//!   wall contacts in (slot, wall) order, then the closing half kick. Only a grain's
-//!   part writes its force, so no cache line goes back and forth between threads.
+//! - **contacts** (each part its grains, and the pairs that reach them): gravity into
+//!   its grains' force; then the pairs whose grain i is an earlier part's and whose
+//!   grain j is its own ("incoming": the earlier part computes them too, for its grain
+//!   i), added to grain j only; then its own pairs, added to grain i and, where grain
+//!   j is its own too, to grain j; then its grains' wall contacts. All through the
+//!   batched law ([`crate::kernel`]). The springs are read from this step's list and
+//!   written to a second one (another part may be reading a spring that its owner is
+//!   advancing); each pair's new spring and each grain's wall springs are written by
+//!   one part, the owner of grain i;
+//! - **kick** (each part its grains): the closing half kick, once the guard has
+//!   passed.
 //!
-//! A grain g's pairs in pair-list order are (i, g) for i < g, by i, then (g, j), by
-//! j: those of earlier parts, part after part, then its own part's. So each grain's
-//! force is summed in the order of the one-contact loop (gravity, its pairs in
-//! pair-list order, its walls in wall order) whatever the number of parts, and the
-//! largest overlap is the first largest in that order (each part keeps its first, the
-//! parts are merged front to back with a strict comparison). A part count of one runs
-//! every stage on the calling thread and adds each batch's forces at once.
+//! Only a grain's part writes its force, so no cache line goes back and forth between
+//! threads. A grain g's pairs in pair-list order are (i, g) for i < g, by i, then
+//! (g, j), by j: those with i in earlier parts come first, then its own part's. So each
+//! grain's force is summed in the order of the one-contact loop (gravity, its pairs in
+//! pair-list order, its walls in wall order) whatever the number of parts; an incoming
+//! pair, computed from the same inputs by the same operations, gives the same bits in
+//! both parts. The largest overlap is the first largest in list order (each part keeps
+//! the first of its own pairs and walls, the parts are merged front to back with a
+//! strict comparison). A part count of one runs every stage on the calling thread.
 //!
 //! Touching pairs are staged into the batch without branches; where the processor has
 //! AVX-512, eight at a time (masks, compression to the front of a register), with
@@ -68,33 +71,20 @@ macro_rules! multiversion {
     };
 }
 
-/// One contact's result, waiting to be added: force and torque on body i.
-#[derive(Clone, Copy, Debug, Default)]
-struct Out {
-    /// The pair's grain i, or the grain's slot (walls), or, in a list for another
-    /// part, the pair's grain j.
-    i: u32,
-    /// The pair's grain j (walls: unused).
-    j: u32,
-    force: Vec3,
-    torque: Vec3,
-}
-
 /// What one part owns: its ranges, its batch and its results.
 #[derive(Clone, Debug)]
 struct Part {
-    /// Its place among the parts.
-    index: usize,
     /// Its grains, slots `grains.0..grains.1`.
     grains: (usize, usize),
     /// Its pairs, `pairs.0..pairs.1` of the pair list: those whose grain i is its.
     pairs: (usize, usize),
     batch: Box<Batch>,
-    /// Its pairs' contacts, in pair-list order.
-    pair_out: Vec<Out>,
-    /// Those of them whose grain j is part m's, by m, in pair-list order.
-    cross: Vec<Vec<Out>>,
-    wall_out: Vec<Out>,
+    /// The incoming pairs (grain i an earlier part's, grain j its own), in pair-list
+    /// order, with their springs, and room for the springs the law returns (unused:
+    /// the owner of grain i keeps them).
+    incoming: Vec<[u32; 2]>,
+    incoming_springs: Vec<Vec3>,
+    incoming_next: Vec<Vec3>,
     wall_next: Vec<WallSpring>,
     /// Where its walk through the last step's wall springs is.
     wall_at: usize,
@@ -109,15 +99,14 @@ struct Part {
 }
 
 impl Part {
-    fn new(index: usize) -> Part {
+    fn new() -> Part {
         Part {
-            index,
             grains: (0, 0),
             pairs: (0, 0),
             batch: Batch::new(),
-            pair_out: vec![],
-            cross: vec![],
-            wall_out: vec![],
+            incoming: vec![],
+            incoming_springs: vec![],
+            incoming_next: vec![],
             wall_next: vec![],
             wall_at: 0,
             worst_pairs: Worst::default(),
@@ -133,19 +122,13 @@ impl Part {
 #[derive(Debug)]
 pub struct Parts {
     parts: Vec<Part>,
-    /// The parts' pair results while the sums read them (kept: no allocation).
-    outs: Vec<(Vec<Out>, Vec<Vec<Out>>)>,
-    /// Each part's first grain (kept: no allocation).
-    starts: Vec<usize>,
     team: Option<Team>,
 }
 
 impl Default for Parts {
     fn default() -> Self {
         Parts {
-            parts: vec![Part::new(0)],
-            outs: vec![],
-            starts: vec![],
+            parts: vec![Part::new()],
             team: None,
         }
     }
@@ -168,9 +151,7 @@ impl Parts {
             None
         };
         Ok(Parts {
-            parts: (0..threads).map(Part::new).collect(),
-            outs: vec![],
-            starts: vec![],
+            parts: (0..threads).map(|_| Part::new()).collect(),
             team,
         })
     }
@@ -266,8 +247,10 @@ struct Ctx<'a> {
     vel: &'a [Vec3],
     omega: &'a [Vec3],
     pairs: &'a [[u32; 2]],
-    /// Each part's first grain.
-    starts: &'a [usize],
+    /// This step's pair springs, in list order.
+    springs: &'a [Vec3],
+    /// An upper bound of j − i over the pairs.
+    span: usize,
     /// Whether the processor has what [`x86::stage_pairs`] needs.
     avx512: bool,
     walls: &'a [Wall],
@@ -290,7 +273,11 @@ pub(crate) struct Forces<'a> {
     pub force: &'a mut [Vec3],
     pub torque: &'a mut [Vec3],
     pub pairs: &'a [[u32; 2]],
-    pub springs: &'a mut [Vec3],
+    /// An upper bound of j − i over `pairs`.
+    pub span: usize,
+    /// This step's pair springs, and where the advanced ones go (same length).
+    pub springs: &'a [Vec3],
+    pub springs_next: &'a mut [Vec3],
     pub walls: &'a [Wall],
     pub wall_springs: &'a mut Vec<WallSpring>,
 }
@@ -298,20 +285,18 @@ pub(crate) struct Forces<'a> {
 impl Parts {
     /// Stages 5–7 of the step for grains of one size: F, T at the current state, the
     /// springs advanced, and, if `kick` = Δt/2 · (1/m, 1/I) and no overlap exceeds
-    /// `max_overlap` (the guard will pass), the closing half kick. Returns the largest
-    /// overlap and whether it kicked.
+    /// `max_overlap` (the guard will pass), the closing half kick, unless `defer` leaves
+    /// it to the caller. Returns the largest overlap and whether it kicked (or would
+    /// have).
     pub(crate) fn forces(
         &mut self,
         s: Forces<'_>,
         kick: Option<(Real, Real)>,
+        defer: bool,
         max_overlap: Real,
     ) -> (Worst, bool) {
         let n = s.pos.len();
         self.cut(n, s.pairs);
-        // Each part's first grain, for the contacts stage (kept: no allocation).
-        let mut starts = std::mem::take(&mut self.starts);
-        starts.clear();
-        starts.extend(self.parts.iter().map(|p| p.grains.0));
         let ctx = Ctx {
             c: s.c,
             dt: s.dt,
@@ -337,18 +322,16 @@ impl Parts {
             vel: &*s.vel,
             omega: &*s.omega,
             pairs: s.pairs,
-            starts: &starts,
+            springs: s.springs,
+            span: s.span,
             avx512: simd_stage(),
             walls: s.walls,
             wall_springs: &s.wall_springs[..],
         };
-        // One part adds each batch's forces at once (nothing to wait for); several keep
-        // them for the ordered additions below.
-        let direct = self.parts.len() == 1;
         self.run(
             [&mut *s.force, &mut *s.torque],
-            s.springs,
-            &|part, [f, t], sp| contacts(part, &ctx, f, t, sp, direct),
+            s.springs_next,
+            &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),
         );
         // The new springs, in (slot, wall) order.
         s.wall_springs.clear();
@@ -368,42 +351,28 @@ impl Parts {
         };
         // A step the guard stops is left unkicked, as the one-contact step leaves it.
         let kick = kick.filter(|_| worst.overlap <= max_overlap);
-        // Each part adds, to its own grains only, every part's pair contacts in order
-        // (so each grain sees its pairs in pair-list order), then its walls, then kicks.
-        let mut outs = std::mem::take(&mut self.outs);
-        outs.resize_with(self.parts.len(), Default::default);
-        for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
-            std::mem::swap(&mut part.pair_out, &mut out.0);
-            std::mem::swap(&mut part.cross, &mut out.1);
+        if let Some(kick) = kick.filter(|_| !defer) {
+            self.run(
+                [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
+                &mut [],
+                &|_, [f, t, v, w], _| half_kick(v, w, f, t, kick),
+            );
         }
-        self.run(
-            [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
-            &mut [],
-            &|part, [f, t, v, w], _| {
-                if !direct {
-                    add_pairs(part.index, part.grains, &outs, f, t);
-                }
-                add_walls(part, f, t, v, w, kick)
-            },
-        );
-        for (part, out) in self.parts.iter_mut().zip(outs.iter_mut()) {
-            std::mem::swap(&mut part.pair_out, &mut out.0);
-            std::mem::swap(&mut part.cross, &mut out.1);
-        }
-        self.outs = outs;
-        self.starts = starts;
         (worst, kick.is_some())
     }
 
-    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T,
+    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T
+    /// (`twice`: two such additions, the last step's closing kick and this one's),
     /// x += Δt v, x wrapped. Returns whether a grain is below `below` and whether a
     /// grain moved farther than the pair list allows (`reference`: the positions at the
     /// list's build and the squared limit, see [`crate::grid::Neighbours::stale`];
     /// `None`: stale), or the slot of the first grain whose state is not finite.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,
         p: &mut Particles,
         kick: (Real, Real),
+        twice: bool,
         dt: Real,
         periodic: Option<Real>,
         below: Real,
@@ -420,7 +389,7 @@ impl Parts {
             ],
             &mut [],
             &|part, [x, v, w, f, t], _| {
-                let (below, bad) = drift_part(x, v, w, f, t, kick, dt, periodic, below);
+                let (below, bad) = drift_part(x, v, w, f, t, kick, twice, dt, periodic, below);
                 part.below = below;
                 part.bad = bad.map(|k| part.grains.0 + k);
                 part.moved = match reference {
@@ -442,15 +411,16 @@ impl Parts {
 }
 
 multiversion! {
-    /// The contact stage of one part: gravity into its grains, then its pairs' and its
-    /// grains' wall contacts through the batched law, results kept in order.
+    /// The contact stage of one part: gravity into its grains, then its incoming
+    /// pairs, its own pairs and its grains' wall contacts through the batched law,
+    /// each batch's results added to its grains at once. `force`, `torque` are its
+    /// grains' (from slot `part.grains.0`), `springs` its pairs' new springs.
     fn contacts(
         part: &mut Part,
         ctx: &Ctx<'_>,
         force: &mut [Vec3],
         torque: &mut [Vec3],
         springs: &mut [Vec3],
-        direct: bool,
     ) {
         for (f, t) in force.iter_mut().zip(torque.iter_mut()) {
             *f = ctx.weight;
@@ -460,51 +430,102 @@ multiversion! {
             let sum = ctx.r + ctx.r;
             sum * sum
         };
-        part.pair_out.clear();
-        part.cross.resize_with(ctx.starts.len(), Vec::new);
-        for c in &mut part.cross {
-            c.clear();
-        }
         part.worst_pairs = Worst::default();
         part.batch.len = 0;
-        let (p0, p1) = part.pairs;
-        // Blocks of pairs that cannot overfill the batch; it is evaluated once nearly
-        // full, so that its vectors run on real contacts.
-        let mut k0 = 0;
-        while k0 < p1 - p0 {
-            let k1 = (k0 + part.batch.room()).min(p1 - p0);
-            let block = &ctx.pairs[p0 + k0..p0 + k1];
-            let sp = &mut springs[k0..k1];
-            match ctx.periodic {
-                Some(w) => stage_pairs::<true>(&mut part.batch, ctx, block, sp, p0 + k0, w, reach2),
-                None => stage_pairs::<false>(&mut part.batch, ctx, block, sp, p0 + k0, 0.0, reach2),
-            }
-            k0 = k1;
-            if part.batch.room() < 16 {
-                flush_pairs(part, ctx, springs, direct, force, torque);
+        let (g0, g1) = part.grains;
+
+        // Incoming pairs: grain i in an earlier part, so i ≥ g0 − span, and j its own.
+        let mut incoming = std::mem::take(&mut part.incoming);
+        let mut incoming_springs = std::mem::take(&mut part.incoming_springs);
+        let mut incoming_next = std::mem::take(&mut part.incoming_next);
+        incoming.clear();
+        incoming_springs.clear();
+        if g0 > 0 {
+            let from = ctx.pairs.partition_point(|p| (p[0] as usize) < g0.saturating_sub(ctx.span));
+            for k in from..part.pairs.0 {
+                let [i, j] = ctx.pairs[k];
+                if (g0..g1).contains(&(j as usize)) {
+                    debug_assert!((i as usize) < g0);
+                    incoming.push([i, j]);
+                    incoming_springs.push(ctx.springs[k]);
+                }
             }
         }
-        flush_pairs(part, ctx, springs, direct, force, torque);
+        incoming_next.clear();
+        incoming_next.resize(incoming.len(), Vec3::ZERO);
+        pair_blocks::<true>(part, ctx, &incoming, &incoming_springs, &mut incoming_next, 0, reach2, force, torque);
+        part.incoming = incoming;
+        part.incoming_springs = incoming_springs;
+        part.incoming_next = incoming_next;
 
-        part.wall_out.clear();
+        // Its own pairs.
+        let (p0, p1) = part.pairs;
+        pair_blocks::<false>(part, ctx, &ctx.pairs[p0..p1], &ctx.springs[p0..p1], springs, p0, reach2, force, torque);
+
         part.wall_next.clear();
         // The first of the last step's wall springs that can be one of this part's.
-        part.wall_at = ctx.wall_springs.partition_point(|o| (o.slot as usize) < part.grains.0);
+        part.wall_at = ctx.wall_springs.partition_point(|o| (o.slot as usize) < g0);
         part.worst_walls = Worst::default();
         // Blocks of grains whose wall candidates cannot overfill the batch.
         let nw = ctx.walls.len().max(1);
-        let (g0, g1) = part.grains;
         let mut i0 = g0;
         while i0 < g1 {
             let i1 = (i0 + part.batch.room() / nw).min(g1);
             stage_walls(part, ctx, i0..i1);
             i0 = i1;
             if part.batch.room() < nw.max(16) {
-                flush_walls(part, ctx, direct, force, torque);
+                flush_walls(part, ctx, force, torque);
             }
         }
-        flush_walls(part, ctx, direct, force, torque);
+        flush_walls(part, ctx, force, torque);
     }
+}
+
+/// The pairs `pairs` (pairs `base..` of the list, or, `INCOMING`, a part's incoming
+/// pairs, `base` 0) through the law in batches, with their springs `old` and the new
+/// ones written to `next`; their forces added to the part's grains (`force`, `torque`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn pair_blocks<const INCOMING: bool>(
+    part: &mut Part,
+    ctx: &Ctx<'_>,
+    pairs: &[[u32; 2]],
+    old: &[Vec3],
+    next: &mut [Vec3],
+    base: usize,
+    reach2: Real,
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+) {
+    // Blocks of pairs that cannot overfill the batch; it is evaluated once nearly
+    // full, so that its vectors run on real contacts.
+    let mut k0 = 0;
+    while k0 < pairs.len() {
+        let k1 = (k0 + part.batch.room()).min(pairs.len());
+        let block = &pairs[k0..k1];
+        let (old, new) = (&old[k0..k1], &mut next[k0..k1]);
+        match ctx.periodic {
+            Some(w) => {
+                stage_pairs::<true>(&mut part.batch, ctx, block, old, new, base + k0, w, reach2)
+            }
+            None => stage_pairs::<false>(
+                &mut part.batch,
+                ctx,
+                block,
+                old,
+                new,
+                base + k0,
+                0.0,
+                reach2,
+            ),
+        }
+        k0 = k1;
+        if part.batch.room() < 16 {
+            flush_pairs::<INCOMING>(part, ctx, next, base, force, torque);
+        }
+    }
+    // The incoming pairs' contacts are added before the part's own (list order).
+    flush_pairs::<INCOMING>(part, ctx, next, base, force, torque);
 }
 
 /// Stages the wall contacts of grains `grains` (at most the batch's room / walls):
@@ -538,37 +559,42 @@ fn stage_walls(part: &mut Part, ctx: &Ctx<'_>, grains: std::ops::Range<usize>) {
 }
 
 /// Stages the touching pairs of `block` (pairs `base..`, at most the batch's room) into
-/// the batch with their springs, and zeroes the springs of the others. About half the
+/// the batch with their springs `old`, and writes to `new` each pair's spring if it
+/// touches (the law overwrites it), zero if not. About half the
 /// listed pairs touch, in no pattern: every pair is written after the batch's last
 /// entry and kept only if it touches, without a branch to mispredict; the square root
 /// and the overlap are the batch's (the worst overlap is seen there).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn stage_pairs<const PERIODIC: bool>(
     b: &mut Batch,
     ctx: &Ctx<'_>,
     block: &[[u32; 2]],
-    springs: &mut [Vec3],
+    old: &[Vec3],
+    new: &mut [Vec3],
     base: usize,
     width: Real,
     reach2: Real,
 ) {
     debug_assert!(block.len() <= CHUNK - b.len);
+    assert!(old.len() == block.len() && new.len() == block.len());
     // Eight pairs at a time in AVX-512 registers where the processor has them, the
     // rest (or all) one at a time: the same operations, so the same bits.
     #[cfg(target_arch = "x86_64")]
     let done = if ctx.avx512 {
         // SAFETY: the processor has AVX-512 (checked when `ctx` was made).
-        unsafe { x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, springs, base, width, reach2) }
+        unsafe { x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2) }
     } else {
         0
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0;
-    let (block, springs, base) = (&block[done..], &mut springs[done..], base + done);
+    let (block, base) = (&block[done..], base + done);
+    let (old, new) = (&old[done..], &mut new[done..]);
     let n = ctx.pos.len();
     let half = 0.5 * width;
     let mut len = b.len;
-    for (k, (&[i, j], spring)) in block.iter().zip(springs.iter_mut()).enumerate() {
+    for (k, ((&[i, j], &s), spring)) in block.iter().zip(old).zip(new.iter_mut()).enumerate() {
         let (i, j) = (i as usize, j as usize);
         assert!(i < j && j < n, "pair list out of date");
         let mut d = ctx.pos[i] - ctx.pos[j];
@@ -580,7 +606,6 @@ fn stage_pairs<const PERIODIC: bool>(
         }
         let r2 = d.length_squared();
         let touching = r2 < reach2;
-        let s = *spring;
         *spring = Vec3::select(BVec3::splat(touching), s, Vec3::ZERO);
         // `len` < CHUNK here (the block fits); the min only spares a bounds check.
         let e = len.min(CHUNK - 1);
@@ -599,19 +624,21 @@ fn stage_pairs<const PERIODIC: bool>(
     b.len = len;
 }
 
-/// Evaluates a batch of pair contacts and keeps their results in batch order, or,
-/// `direct` (one part, which owns every grain), adds them to both grains now.
+/// Evaluates a batch of pair contacts and adds them to the part's grains: to both
+/// grains of its own pairs where grain j is its too (else to grain i only; grain j's
+/// part adds it), to grain j only of `INCOMING` pairs. Writes each pair's new spring
+/// to `next[key − base]` and sees its overlap, its own pairs only.
 #[inline(always)]
-fn flush_pairs(
+fn flush_pairs<const INCOMING: bool>(
     part: &mut Part,
     ctx: &Ctx<'_>,
-    springs: &mut [Vec3],
-    direct: bool,
+    next: &mut [Vec3],
+    base: usize,
     force: &mut [Vec3],
     torq: &mut [Vec3],
 ) {
     let b = &mut part.batch;
-    let p0 = part.pairs.0;
+    let (g0, g1) = part.grains;
     // The one-contact loop's dv = vᵢ − vⱼ and w = Rᵢωᵢ + Rⱼωⱼ (Rᵢ = Rⱼ = R); the
     // springs are staged.
     let r = ctx.r;
@@ -622,58 +649,40 @@ fn flush_pairs(
     }
     law(&ctx.c, &ctx.pair_shape, ctx.dt, b);
     for e in 0..b.len {
-        let k = b.key[e] as usize;
-        let (i, j) = (b.slot[e], b.other[e]);
-        part.worst_pairs
-            .see(b.overlap[e], i as usize, false, j as usize);
+        let (i, j) = (b.slot[e] as usize, b.other[e] as usize);
+        if !INCOMING {
+            part.worst_pairs.see(b.overlap[e], i, false, j);
+        }
         if b.dist[e] == 0.0 {
             // Two centres at one point have no normal: no force, the spring kept; the
             // guard stops the run.
             continue;
         }
         let (f, t, spring) = b.out(e);
-        springs[k - p0] = spring;
-        if direct {
-            let (i, j) = (i as usize, j as usize);
-            force[i] += f;
-            force[j] -= f;
-            // Equal radii: the same torque on both grains.
-            torq[i] += t;
-            torq[j] += t;
+        // Equal radii: the same torque on both grains.
+        if INCOMING {
+            force[j - g0] -= f;
+            torq[j - g0] += t;
         } else {
-            part.pair_out.push(Out {
-                i,
-                j,
-                force: f,
-                torque: t,
-            });
-            // Grain j in a later part: that part adds it, after its earlier parts'.
-            if j as usize >= part.grains.1 {
-                let m = ctx.starts.partition_point(|&s| s <= j as usize) - 1;
-                part.cross[m].push(Out {
-                    i: j,
-                    j,
-                    force: f,
-                    torque: t,
-                });
+            next[b.key[e] as usize - base] = spring;
+            force[i - g0] += f;
+            torq[i - g0] += t;
+            if j < g1 {
+                force[j - g0] -= f;
+                torq[j - g0] += t;
             }
         }
     }
     b.len = 0;
 }
 
-/// Evaluates a batch of wall contacts (key: slot × walls + wall) and keeps their
-/// results and new springs in batch ((slot, wall)) order; `direct`, it adds them to
-/// the grains now (after all pairs: one part's walls come after its pairs).
+/// Evaluates a batch of wall contacts (key: slot × walls + wall), adds them to the
+/// part's grains (after all its pairs) and keeps their new springs in batch ((slot,
+/// wall)) order.
 #[inline(always)]
-fn flush_walls(
-    part: &mut Part,
-    ctx: &Ctx<'_>,
-    direct: bool,
-    force: &mut [Vec3],
-    torq: &mut [Vec3],
-) {
+fn flush_walls(part: &mut Part, ctx: &Ctx<'_>, force: &mut [Vec3], torq: &mut [Vec3]) {
     let b = &mut part.batch;
+    let g0 = part.grains.0;
     let nw = ctx.walls.len();
     // dv = vᵢ, w = ωᵢ, and the law's s = R: the one-contact wall's v − R(ω × n). The
     // spring: the last step's, found by walking its list (sorted by key, like the
@@ -703,73 +712,23 @@ fn flush_walls(
             wall: b.key[e] % nw as u32,
             spring,
         });
-        if direct {
-            force[slot as usize] += f;
-            torq[slot as usize] += t;
-        } else {
-            part.wall_out.push(Out {
-                i: slot,
-                j: slot,
-                force: f,
-                torque: t,
-            });
-        }
+        force[slot as usize - g0] += f;
+        torq[slot as usize - g0] += t;
     }
     b.len = 0;
 }
 
 multiversion! {
-    /// Adds to part `m`'s grains (`grains`; the slices start at `grains.0`) their pair
-    /// contacts in pair-list order: those whose grain j is theirs from each earlier
-    /// part in turn, then those of the part's own pairs (whose grain i is theirs).
-    fn add_pairs(
-        m: usize,
-        grains: (usize, usize),
-        outs: &[(Vec<Out>, Vec<Vec<Out>>)],
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
-    ) {
-        let (g0, g1) = grains;
-        for (_, cross) in &outs[..m] {
-            for o in &cross[m] {
-                let j = o.i as usize - g0;
-                force[j] -= o.force;
-                // Equal radii: the same torque on both grains.
-                torque[j] += o.torque;
-            }
-        }
-        for o in &outs[m].0 {
-            let (i, j) = (o.i as usize - g0, o.j as usize);
-            force[i] += o.force;
-            torque[i] += o.torque;
-            if j < g1 {
-                force[j - g0] -= o.force;
-                torque[j - g0] += o.torque;
-            }
-        }
-    }
-}
-
-multiversion! {
-    /// Adds a part's wall contacts to its grains, then the closing half kick, if any.
-    fn add_walls(
-        part: &mut Part,
-        force: &mut [Vec3],
-        torque: &mut [Vec3],
+    /// The closing half kick of a part's grains: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T.
+    fn half_kick(
         vel: &mut [Vec3],
         omega: &mut [Vec3],
-        kick: Option<(Real, Real)>,
+        force: &mut [Vec3],
+        torque: &mut [Vec3],
+        kick: (Real, Real),
     ) {
-        let g0 = part.grains.0;
-        for o in &part.wall_out {
-            let i = o.i as usize - g0;
-            force[i] += o.force;
-            torque[i] += o.torque;
-        }
-        if let Some((km, ki)) = kick {
-            axpy(vel, km, force);
-            axpy(omega, ki, torque);
-        }
+        axpy(vel, kick.0, force);
+        axpy(omega, kick.1, torque);
     }
 }
 
@@ -784,6 +743,17 @@ fn axpy(y: &mut [Vec3], a: Real, x: &[Vec3]) {
     }
 }
 
+/// y += a·x twice, in one pass: (y + a·x) + a·x, the same operations as two [`axpy`].
+#[inline(always)]
+fn axpy_twice(y: &mut [Vec3], a: Real, x: &[Vec3]) {
+    let y: &mut [Real] = bytemuck::cast_slice_mut(y);
+    let x: &[Real] = bytemuck::cast_slice(x);
+    for (y, x) in y.iter_mut().zip(x) {
+        let ax = a * *x;
+        *y = (*y + ax) + ax;
+    }
+}
+
 multiversion! {
     /// Stages 1–2 on one part's grains; the first grain that is not finite is found by
     /// a scan afterwards (each grain's update is its own, so it is the one a per-grain
@@ -795,12 +765,18 @@ multiversion! {
         force: &mut [Vec3],
         torque: &mut [Vec3],
         kick: (Real, Real),
+        twice: bool,
         dt: Real,
         periodic: Option<Real>,
         below: Real,
     ) -> (bool, Option<usize>) {
-        axpy(vel, kick.0, force);
-        axpy(omega, kick.1, torque);
+        if twice {
+            axpy_twice(vel, kick.0, force);
+            axpy_twice(omega, kick.1, torque);
+        } else {
+            axpy(vel, kick.0, force);
+            axpy(omega, kick.1, torque);
+        }
         axpy(pos, dt, vel);
         let mut any_below = false;
         for x in pos.iter_mut() {
@@ -871,11 +847,13 @@ mod x86 {
     /// # Safety
     /// The processor must have AVX-512F, VL, BW and DQ, and BMI2.
     #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,popcnt,bmi2")]
+    #[allow(clippy::too_many_arguments)]
     pub(super) unsafe fn stage_pairs<const PERIODIC: bool>(
         b: &mut Batch,
         pos: &[Vec3],
         block: &[[u32; 2]],
-        springs: &mut [Vec3],
+        old: &[Vec3],
+        new: &mut [Vec3],
         base: usize,
         width: Real,
         reach2: Real,
@@ -884,7 +862,7 @@ mod x86 {
         let mut len = b.len;
         // The block fits in the batch, so eight entries from `len` always do while
         // eight pairs remain.
-        assert!(len + 8 * groups <= CHUNK && springs.len() >= 8 * groups);
+        assert!(len + 8 * groups <= CHUNK && old.len() >= 8 * groups && new.len() >= 8 * groups);
         assert!(pos.len() < i32::MAX as usize);
         let n = _mm256_set1_epi32(pos.len() as i32);
         let half = _mm512_set1_pd(0.5 * width);
@@ -939,8 +917,9 @@ mod x86 {
                 _mm512_mul_pd(dz, dz),
             );
             let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, reach2);
-            // The springs, kept where touching, zero elsewhere; x y z x y z … in place.
-            let sp: *mut f64 = springs.as_mut_ptr().add(k).cast();
+            // The springs, kept where touching, zero elsewhere; x y z x y z ….
+            let sp: *const f64 = old.as_ptr().add(k).cast();
+            let to: *mut f64 = new.as_mut_ptr().add(k).cast();
             let s = [
                 _mm512_loadu_pd(sp),
                 _mm512_loadu_pd(sp.add(8)),
@@ -951,7 +930,7 @@ mod x86 {
             let spread = once | once << 1 | once << 2;
             for (q, s) in s.iter().enumerate() {
                 let keep = (spread >> (8 * q)) as u8;
-                _mm512_storeu_pd(sp.add(8 * q), _mm512_maskz_mov_pd(keep, *s));
+                _mm512_storeu_pd(to.add(8 * q), _mm512_maskz_mov_pd(keep, *s));
             }
             let e = len;
             let mut put = [dx, dy, dz, r2, dx, dx, dx];
@@ -1045,7 +1024,8 @@ mod tests {
                 vel: &pos,
                 omega: &pos,
                 pairs: &pairs,
-                starts: &[0],
+                springs: &springs,
+                span: n,
                 avx512,
                 walls: &[],
                 wall_springs: &[],
@@ -1062,15 +1042,34 @@ mod tests {
                 for avx512 in [false, true] {
                     let mut b = Batch::new();
                     b.len = len % 11;
-                    let mut sp = springs[at..at + take].to_vec();
+                    let old = &springs[at..at + take];
+                    let mut sp = vec![Vec3::splat(7.0); take];
                     let (w, p) = match periodic {
                         Some(w) => (w, true),
                         None => (0.0, false),
                     };
                     if p {
-                        stage_pairs::<true>(&mut b, &ctx(avx512), block, &mut sp, at, w, reach2);
+                        stage_pairs::<true>(
+                            &mut b,
+                            &ctx(avx512),
+                            block,
+                            old,
+                            &mut sp,
+                            at,
+                            w,
+                            reach2,
+                        );
                     } else {
-                        stage_pairs::<false>(&mut b, &ctx(avx512), block, &mut sp, at, w, reach2);
+                        stage_pairs::<false>(
+                            &mut b,
+                            &ctx(avx512),
+                            block,
+                            old,
+                            &mut sp,
+                            at,
+                            w,
+                            reach2,
+                        );
                     }
                     let e = b.len;
                     let bits = |a: &[Real]| a[..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();

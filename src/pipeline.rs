@@ -103,8 +103,24 @@ impl Scene {
     /// AVX-512 and picked at run time (see [`crate::kernel`] for why the bits do not
     /// change).
     pub fn step(&mut self) -> Result<(), StepError> {
+        self.advance(None, false).map(|_| ())
+    }
+
+    /// [`Scene::step`], where `pending` is the last step's closing half kick if it was
+    /// left to this step's drift to take (stage 7 of one step and stage 1 of the next
+    /// add Δt/2·F/m to v one after the other, whoever takes them: the same bits), and,
+    /// with `defer`, this step's closing half kick is left to the next in the same way
+    /// where the batched path would take it: returned, not taken. Only
+    /// [`Scene::run_steps`] defers, never after its last step, so the scene is never
+    /// seen with a kick pending.
+    fn advance(
+        &mut self,
+        pending: Option<(Real, Real)>,
+        defer: bool,
+    ) -> Result<Option<(Real, Real)>, StepError> {
         if !self.forces_current {
-            self.compute_forces(None, None)?;
+            debug_assert!(pending.is_none());
+            self.compute_forces(None, None, false)?;
         }
         let dt = self.params.dt;
         let half = 0.5 * dt;
@@ -118,8 +134,21 @@ impl Scene {
         let kick = batched.then(|| (half * p.inv_mass[0], half * p.inv_inertia[0]));
         let reference = self.neighbours.reference(p.len());
         let drifted = match kick {
-            Some(kick) => self.parts.drift(p, kick, dt, periodic, below, reference),
-            None => kick_drift(p, half, dt, periodic, below).map(|b| (b, true)),
+            Some(kick) => {
+                let twice = pending.is_some();
+                self.parts
+                    .drift(p, kick, twice, dt, periodic, below, reference)
+            }
+            None => {
+                // Not batched any more (no grains left): the last step's kick first.
+                if let Some((km, ki)) = pending {
+                    for i in 0..p.len() {
+                        p.vel[i] += km * p.force[i];
+                        p.omega[i] += ki * p.torque[i];
+                    }
+                }
+                kick_drift(p, half, dt, periodic, below).map(|b| (b, true))
+            }
         };
         let (any_below, stale) = drifted.map_err(|i| StepError::NonFinite {
             grain: p.id[i],
@@ -144,8 +173,8 @@ impl Scene {
         // removal, the drift's staleness test is the one stage 4 would make (same
         // positions, same reference); after one, stage 4 tests the survivors.
         let stale = (kick.is_some() && !any_below).then_some(stale);
-        if self.compute_forces(kick, stale)? {
-            return Ok(());
+        if self.compute_forces(kick, stale, defer)? {
+            return Ok(kick.filter(|_| defer));
         }
 
         // 7. v(t+Δt) = v(t+Δt/2) + Δt/2·F(t+Δt)/m;  ω likewise with T/I
@@ -158,7 +187,7 @@ impl Scene {
             vel[i] += half * inv_m[i] * force[i];
             omega[i] += half * inv_i[i] * torq[i];
         }
-        Ok(())
+        Ok(None)
     }
 
     /// Whether the step takes the batched path ([`crate::parts`]): grains of one size.
@@ -167,10 +196,15 @@ impl Scene {
     }
 
     /// Takes `n` steps, stopping at the first error.
+    /// Each step but the last leaves its closing half kick to the next step's drift
+    /// (one pass over the grains and, on several threads, one hand-over fewer; the
+    /// same bits as [`Scene::step`] `n` times).
     pub fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
-        for _ in 0..n {
-            self.step()?;
+        let mut pending = None;
+        for k in 0..n {
+            pending = self.advance(pending, k + 1 < n)?;
         }
+        debug_assert!(pending.is_none());
         Ok(())
     }
 
@@ -237,12 +271,14 @@ impl Scene {
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
     /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I), it
-    /// also takes stage 7 when the guard passes, and returns whether it did. `stale`:
-    /// whether the pair list is stale, if already known.
+    /// also takes stage 7 when the guard passes (with `defer`, leaves it to the caller),
+    /// and returns whether it did. `stale`: whether the pair list is stale, if already
+    /// known.
     pub(crate) fn compute_forces(
         &mut self,
         kick: Option<(Real, Real)>,
         stale: Option<bool>,
+        defer: bool,
     ) -> Result<bool, StepError> {
         match stale {
             Some(true) => self.rebuild_neighbours(),
@@ -251,7 +287,7 @@ impl Scene {
                 self.update_neighbours();
             }
         }
-        let (worst, kicked) = self.contacts(kick);
+        let (worst, kicked) = self.contacts(kick, defer);
         self.forces_current = true;
         self.check_overlap(worst)?;
         Ok(kicked)
@@ -261,11 +297,11 @@ impl Scene {
     /// grain–wall contact's force and torque, in the fixed order, springs advanced.
     /// Returns the largest overlap (for benchmarks of the contact kernel).
     pub fn contact_forces(&mut self) -> Worst {
-        self.contacts(None).0
+        self.contacts(None, false).0
     }
 
     /// Stage 5, and with `kick` (batched only) stage 7 if the guard will pass.
-    fn contacts(&mut self, kick: Option<(Real, Real)>) -> (Worst, bool) {
+    fn contacts(&mut self, kick: Option<(Real, Real)>, defer: bool) -> (Worst, bool) {
         let Some((r, m)) = self.particles.uniform().filter(|_| self.batched()) else {
             let g = self.params.gravity;
             let p = &mut self.particles;
@@ -281,6 +317,8 @@ impl Scene {
             return (worst, false);
         };
         let p = &mut self.particles;
+        let span = self.neighbours.span;
+        let (pairs, springs, springs_next) = self.neighbours.spring_buffers();
         let forces = Forces {
             c: self.contact,
             dt: self.params.dt,
@@ -293,12 +331,18 @@ impl Scene {
             omega: &mut p.omega,
             force: &mut p.force,
             torque: &mut p.torque,
-            pairs: &self.neighbours.pairs,
-            springs: &mut self.neighbours.springs,
+            pairs,
+            span,
+            springs,
+            springs_next,
             walls: &self.walls,
             wall_springs: &mut self.wall_springs,
         };
-        self.parts.forces(forces, kick, self.params.max_overlap)
+        let out = self
+            .parts
+            .forces(forces, kick, defer, self.params.max_overlap);
+        self.neighbours.advance_springs();
+        out
     }
 
     /// Stage 4: rebuilds the pair list if a grain moved more than skin/2 since the last
@@ -551,5 +595,24 @@ mod tests {
             worst = worst.max((s.particles.pos[a] - t.particles.pos[b]).length());
         }
         assert!(worst < 1e-9 * D, "positions differ by {worst:e} m");
+    }
+
+    /// `run_steps` leaves each closing half kick to the next step's drift; the state
+    /// after it is the same bits as after as many single steps, on one thread and on
+    /// two (where each part also computes the pairs that reach into it from the one
+    /// before).
+    #[test]
+    fn deferred_kicks_and_parts_keep_the_bits() {
+        let s = settling();
+        let mut one = s.clone();
+        for _ in 0..300 {
+            one.step().unwrap();
+        }
+        for threads in [1, 2] {
+            let mut t = s.clone();
+            t.set_threads(threads).unwrap();
+            t.run_steps(300).unwrap();
+            assert_eq!(t.state_hash(), one.state_hash(), "{threads} threads");
+        }
     }
 }

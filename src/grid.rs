@@ -50,6 +50,8 @@ pub struct Neighbours {
     /// An upper bound of j − i over the pairs (i, j) of the list: exact after a build
     /// or a renumbering, still a bound after a compaction (which only closes gaps).
     pub(crate) span: usize,
+    /// Changes whenever the list does (a build, a renumbering, a compaction).
+    pub(crate) version: u64,
     /// Positions at the last build.
     reference: Vec<Vec3>,
     // Scratch, kept to avoid allocating in the step.
@@ -97,6 +99,7 @@ impl Neighbours {
     pub fn build(&mut self, pos: &[Vec3], radius: &[Real], periodic: Option<Real>) {
         let n = pos.len();
         self.builds += 1;
+        self.version += 1;
         self.reference.clear();
         self.reference.extend_from_slice(pos);
         self.new_pairs.clear();
@@ -240,6 +243,7 @@ impl Neighbours {
     /// so it is exactly as fresh as before. Returns the inverse permutation, old slot →
     /// new slot.
     pub(crate) fn renumber(&mut self, order: &[u32]) -> &[u32] {
+        self.version += 1;
         let inverse = &mut self.cell_fill;
         inverse.clear();
         inverse.resize(order.len(), 0);
@@ -281,6 +285,7 @@ impl Neighbours {
     /// [`crate::particles::Particles::compact`]): drops pairs with a removed grain and
     /// renumbers the rest. Slot renumbering is monotone, so the order is kept.
     pub fn compact(&mut self, new_slot: &[Option<u32>]) {
+        self.version += 1;
         let mut w = 0;
         for k in 0..self.pairs.len() {
             let [i, j] = self.pairs[k];

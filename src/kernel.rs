@@ -76,6 +76,8 @@ pub struct Batch {
     pub slot: [u32; CHUNK],
     /// A pair's other grain j, for the caller (walls: unused).
     pub other: [u32; CHUNK],
+    /// Scratch for the caller's staging (kept here so that it is not zeroed per use).
+    pub scratch: [[Real; CHUNK]; 3],
 }
 
 impl Batch {
@@ -91,6 +93,7 @@ impl Batch {
             spring: [[0.0; CHUNK]; 3],
             force: [[0.0; CHUNK]; 3],
             torque: [[0.0; CHUNK]; 3],
+            scratch: [[0.0; CHUNK]; 3],
             key: [0; CHUNK],
             slot: [0; CHUNK],
             other: [0; CHUNK],

@@ -123,6 +123,8 @@ impl Part {
 pub struct Parts {
     parts: Vec<Part>,
     team: Option<Team>,
+    /// The grain count and list version the cuts were made for (`None`: grains only).
+    cut_for: Option<(usize, u64)>,
 }
 
 impl Default for Parts {
@@ -130,6 +132,7 @@ impl Default for Parts {
         Parts {
             parts: vec![Part::new()],
             team: None,
+            cut_for: None,
         }
     }
 }
@@ -153,6 +156,7 @@ impl Parts {
         Ok(Parts {
             parts: (0..threads).map(|_| Part::new()).collect(),
             team,
+            cut_for: None,
         })
     }
 
@@ -169,25 +173,27 @@ impl Parts {
         let t = self.parts.len();
         let before = |g: usize| pairs.partition_point(|p| (p[0] as usize) < g);
         let total = pairs.len() + n;
-        let mut starts = vec![(0, 0); t + 1];
-        for (k, start) in starts.iter_mut().enumerate().skip(1) {
-            let target = total * k / t;
-            // The first grain whose pairs and grains before it reach the target.
-            let (mut lo, mut hi) = (0, n);
-            while lo < hi {
-                let mid = (lo + hi) / 2;
-                if before(mid) + mid < target {
-                    lo = mid + 1;
-                } else {
-                    hi = mid;
-                }
-            }
-            *start = (lo, before(lo));
-        }
-        starts[t] = (n, pairs.len());
+        let mut start = (0, 0);
         for (k, part) in self.parts.iter_mut().enumerate() {
-            part.grains = (starts[k].0, starts[k + 1].0);
-            part.pairs = (starts[k].1, starts[k + 1].1);
+            let end = if k + 1 == t {
+                (n, pairs.len())
+            } else {
+                let target = total * (k + 1) / t;
+                // The first grain whose pairs and grains before it reach the target.
+                let (mut lo, mut hi) = (start.0, n);
+                while lo < hi {
+                    let mid = (lo + hi) / 2;
+                    if before(mid) + mid < target {
+                        lo = mid + 1;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                (lo, before(lo))
+            };
+            part.grains = (start.0, end.0);
+            part.pairs = (start.1, end.1);
+            start = end;
         }
     }
 
@@ -275,6 +281,9 @@ pub(crate) struct Forces<'a> {
     pub pairs: &'a [[u32; 2]],
     /// An upper bound of j − i over `pairs`.
     pub span: usize,
+    /// The list's version ([`crate::grid::Neighbours`]): the cuts are kept while it
+    /// and the grain count stay the same.
+    pub version: u64,
     /// This step's pair springs, and where the advanced ones go (same length).
     pub springs: &'a [Vec3],
     pub springs_next: &'a mut [Vec3],
@@ -296,7 +305,10 @@ impl Parts {
         max_overlap: Real,
     ) -> (Worst, bool) {
         let n = s.pos.len();
-        self.cut(n, s.pairs);
+        if self.cut_for != Some((n, s.version)) {
+            self.cut(n, s.pairs);
+            self.cut_for = Some((n, s.version));
+        }
         let ctx = Ctx {
             c: s.c,
             dt: s.dt,
@@ -333,9 +345,10 @@ impl Parts {
             s.springs_next,
             &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),
         );
-        // The new springs, in (slot, wall) order.
-        s.wall_springs.clear();
-        for part in &self.parts {
+        // The new springs, in (slot, wall) order: the first part's list becomes the
+        // scene's (the old one its buffer), the others' are appended.
+        std::mem::swap(s.wall_springs, &mut self.parts[0].wall_next);
+        for part in &self.parts[1..] {
             s.wall_springs.extend_from_slice(&part.wall_next);
         }
         let mut pairs = Worst::default();
@@ -378,7 +391,11 @@ impl Parts {
         below: Real,
         reference: Option<(&[Vec3], Real)>,
     ) -> Result<(bool, bool), usize> {
-        self.cut(p.len(), &[]);
+        // The last force evaluation's cuts (it was of these grains), or even ones.
+        if self.parts.last().map(|p| p.grains.1) != Some(p.len()) {
+            self.cut(p.len(), &[]);
+            self.cut_for = None;
+        }
         self.run(
             [
                 &mut p.pos[..],
@@ -882,7 +899,7 @@ mod x86 {
         }
         // The separations first, one pair at a time (eight-lane gathers measured no
         // faster than this): loads in order, no dependence on `len`.
-        let mut sep = [[0.0; CHUNK]; 3];
+        let sep = &mut b.scratch;
         for (k, &[i, j]) in block[..8 * groups].iter().enumerate() {
             let d = pos[i as usize] - pos[j as usize];
             sep[0][k] = d.x;

@@ -317,7 +317,7 @@ impl Scene {
             return (worst, false);
         };
         let p = &mut self.particles;
-        let span = self.neighbours.span;
+        let (span, version) = (self.neighbours.span, self.neighbours.version);
         let (pairs, springs, springs_next) = self.neighbours.spring_buffers();
         let forces = Forces {
             c: self.contact,
@@ -333,6 +333,7 @@ impl Scene {
             torque: &mut p.torque,
             pairs,
             span,
+            version,
             springs,
             springs_next,
             walls: &self.walls,

@@ -13,9 +13,13 @@
 //!   batched law ([`crate::kernel`]). The springs are read from this step's list and
 //!   written to a second one (another part may be reading a spring that its owner is
 //!   advancing); each pair's new spring and each grain's wall springs are written by
-//!   one part, the owner of grain i;
+//!   one part, the owner of grain i. Between the steps of one
+//!   [`Scene::run_steps`](crate::scene::Scene::run_steps) each part keeps its new
+//!   wall springs and walks them at the next step, while the cuts stay the same (the
+//!   list stays in that thread's cache); the scene's list is made from them whenever
+//!   something else needs it (see [`Parts::settle_walls`]);
 //! - **kick** (each part its grains): the closing half kick, once the guard has
-//!   passed.
+//!   passed; between the steps of one `run_steps`, the next drift takes it instead.
 //!
 //! Only a grain's part writes its force, so no cache line goes back and forth between
 //! threads. A grain g's pairs in pair-list order are (i, g) for i < g, by i, then
@@ -74,6 +78,8 @@ macro_rules! multiversion {
 /// What one part owns: its ranges, its batch and its results.
 #[derive(Clone, Debug)]
 struct Part {
+    /// Its place among the parts.
+    index: usize,
     /// Its grains, slots `grains.0..grains.1`.
     grains: (usize, usize),
     /// Its pairs, `pairs.0..pairs.1` of the pair list: those whose grain i is its.
@@ -99,8 +105,9 @@ struct Part {
 }
 
 impl Part {
-    fn new() -> Part {
+    fn new(index: usize) -> Part {
         Part {
+            index,
             grains: (0, 0),
             pairs: (0, 0),
             batch: Batch::new(),
@@ -125,14 +132,21 @@ pub struct Parts {
     team: Option<Team>,
     /// The grain count and list version the cuts were made for (`None`: grains only).
     cut_for: Option<(usize, u64)>,
+    /// Each part's new wall springs of the last force evaluation, when the scene's
+    /// list has not been made from them yet (`walls_pending`): each part then walks
+    /// its own, in its own thread's cache, as long as the cuts stay the same.
+    wall_prev: Vec<Vec<WallSpring>>,
+    walls_pending: bool,
 }
 
 impl Default for Parts {
     fn default() -> Self {
         Parts {
-            parts: vec![Part::new()],
+            parts: vec![Part::new(0)],
             team: None,
             cut_for: None,
+            wall_prev: vec![vec![]],
+            walls_pending: false,
         }
     }
 }
@@ -154,9 +168,11 @@ impl Parts {
             None
         };
         Ok(Parts {
-            parts: (0..threads).map(|_| Part::new()).collect(),
+            parts: (0..threads).map(Part::new).collect(),
             team,
             cut_for: None,
+            wall_prev: vec![vec![]; threads],
+            walls_pending: false,
         })
     }
 
@@ -204,32 +220,45 @@ impl Parts {
     where
         F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
     {
-        let Some(team) = &self.team else {
-            // One part: it owns everything.
-            return f(&mut self.parts[0], grain, springs);
-        };
-        let mut rest = grain;
-        let mut rest_springs = springs;
-        let with_springs = !rest_springs.is_empty();
-        let mut jobs = Vec::with_capacity(self.parts.len());
-        for part in self.parts.iter_mut() {
-            let g = part.grains.1 - part.grains.0;
-            let mine: [&mut [Vec3]; G] = std::array::from_fn(|k| take_front(&mut rest[k], g));
-            let p = if with_springs {
-                part.pairs.1 - part.pairs.0
-            } else {
-                0
-            };
-            let sp = take_front(&mut rest_springs, p);
-            jobs.push(Mutex::new(Some((part, mine, sp))));
-        }
-        team.run(&|k| {
-            let job = jobs[k].lock().unwrap_or_else(|e| e.into_inner()).take();
-            if let Some((part, g, sp)) = job {
-                f(part, g, sp);
-            }
-        });
+        run_parts(&mut self.parts, self.team.as_ref(), grain, springs, f)
     }
+}
+
+/// [`Parts::run`] on the parts and team borrowed apart from the rest of [`Parts`].
+fn run_parts<const G: usize, F>(
+    parts: &mut [Part],
+    team: Option<&Team>,
+    grain: [&mut [Vec3]; G],
+    springs: &mut [Vec3],
+    f: &F,
+) where
+    F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
+{
+    let Some(team) = team else {
+        // One part: it owns everything.
+        return f(&mut parts[0], grain, springs);
+    };
+    let mut rest = grain;
+    let mut rest_springs = springs;
+    let with_springs = !rest_springs.is_empty();
+    let mut jobs = Vec::with_capacity(parts.len());
+    for part in parts.iter_mut() {
+        let g = part.grains.1 - part.grains.0;
+        let mine: [&mut [Vec3]; G] = std::array::from_fn(|k| take_front(&mut rest[k], g));
+        let p = if with_springs {
+            part.pairs.1 - part.pairs.0
+        } else {
+            0
+        };
+        let sp = take_front(&mut rest_springs, p);
+        jobs.push(Mutex::new(Some((part, mine, sp))));
+    }
+    team.run(&|k| {
+        let job = jobs[k].lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some((part, g, sp)) = job {
+            f(part, g, sp);
+        }
+    });
 }
 
 /// The first `n` values of `s`, leaving the rest in `s`.
@@ -259,9 +288,40 @@ struct Ctx<'a> {
     span: usize,
     /// Whether the processor has what [`x86::stage_pairs`] needs.
     avx512: bool,
+    /// Whether the walls are two planes and profiles, and those planes.
+    two_planes: Option<TwoPlanes>,
     walls: &'a [Wall],
-    /// The wall springs of the last step, sorted by (slot, wall).
+    /// The wall springs of the last step, sorted by (slot, wall), or, if the parts
+    /// kept theirs, each part's (`wall_prev`, made for the same cuts).
     wall_springs: &'a [WallSpring],
+    wall_prev: Option<&'a [Vec<WallSpring>]>,
+}
+
+/// Walls that are two planes (the plates) and profiles (the floor): the planes, by
+/// wall index, unit normal and offset, and the highest point of any profile, above
+/// which a grain farther than its radius touches none of them
+/// ([`crate::geometry::Profile::contact`]'s first test).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TwoPlanes {
+    planes: [(usize, Vec3, Real); 2],
+    z_max: Real,
+}
+
+impl TwoPlanes {
+    fn of(walls: &[Wall]) -> Option<TwoPlanes> {
+        let mut planes = vec![];
+        let mut z_max = Real::NEG_INFINITY;
+        for (w, wall) in walls.iter().enumerate() {
+            match wall {
+                Wall::Plane { normal, offset } => planes.push((w, *normal, *offset)),
+                Wall::Profile(p) => z_max = z_max.max(p.z_max),
+            }
+        }
+        (planes.len() == 2).then(|| TwoPlanes {
+            planes: [planes[0], planes[1]],
+            z_max,
+        })
+    }
 }
 
 /// The scene's pieces a force evaluation needs, borrowed apart.
@@ -306,6 +366,8 @@ impl Parts {
     ) -> (Worst, bool) {
         let n = s.pos.len();
         if self.cut_for != Some((n, s.version)) {
+            // The parts' wall springs were made for the old cuts.
+            self.settle_walls(s.wall_springs);
             self.cut(n, s.pairs);
             self.cut_for = Some((n, s.version));
         }
@@ -337,19 +399,26 @@ impl Parts {
             springs: s.springs,
             span: s.span,
             avx512: simd_stage(),
+            two_planes: TwoPlanes::of(s.walls),
             walls: s.walls,
             wall_springs: &s.wall_springs[..],
+            wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
         };
-        self.run(
+        run_parts(
+            &mut self.parts,
+            self.team.as_ref(),
             [&mut *s.force, &mut *s.torque],
             s.springs_next,
             &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),
         );
-        // The new springs, in (slot, wall) order: the first part's list becomes the
-        // scene's (the old one its buffer), the others' are appended.
-        std::mem::swap(s.wall_springs, &mut self.parts[0].wall_next);
-        for part in &self.parts[1..] {
-            s.wall_springs.extend_from_slice(&part.wall_next);
+        // The new wall springs stay with the parts (the old lists become their
+        // buffers); the scene's list is made from them when it is next needed.
+        for (part, prev) in self.parts.iter_mut().zip(self.wall_prev.iter_mut()) {
+            std::mem::swap(&mut part.wall_next, prev);
+        }
+        self.walls_pending = true;
+        if !defer {
+            self.settle_walls(s.wall_springs);
         }
         let mut pairs = Worst::default();
         let mut walls = Worst::default();
@@ -372,6 +441,19 @@ impl Parts {
             );
         }
         (worst, kick.is_some())
+    }
+
+    /// Makes `scene`'s wall springs, sorted by (slot, wall), the parts' new ones if
+    /// these are pending (the first part's list becomes the scene's, the others' are
+    /// appended); else leaves it.
+    pub(crate) fn settle_walls(&mut self, scene: &mut Vec<WallSpring>) {
+        if !std::mem::take(&mut self.walls_pending) {
+            return;
+        }
+        std::mem::swap(scene, &mut self.wall_prev[0]);
+        for prev in &self.wall_prev[1..] {
+            scene.extend_from_slice(prev);
+        }
     }
 
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T
@@ -481,7 +563,11 @@ multiversion! {
 
         part.wall_next.clear();
         // The first of the last step's wall springs that can be one of this part's.
-        part.wall_at = ctx.wall_springs.partition_point(|o| (o.slot as usize) < g0);
+        let old = match ctx.wall_prev {
+            Some(prev) => &prev[part.index][..],
+            None => ctx.wall_springs,
+        };
+        part.wall_at = old.partition_point(|o| (o.slot as usize) < g0);
         part.worst_walls = Worst::default();
         // Blocks of grains whose wall candidates cannot overfill the batch.
         let nw = ctx.walls.len().max(1);
@@ -491,10 +577,10 @@ multiversion! {
             stage_walls(part, ctx, i0..i1);
             i0 = i1;
             if part.batch.room() < nw.max(16) {
-                flush_walls(part, ctx, force, torque);
+                flush_walls(part, ctx, old, force, torque);
             }
         }
-        flush_walls(part, ctx, force, torque);
+        flush_walls(part, ctx, old, force, torque);
     }
 }
 
@@ -553,8 +639,36 @@ fn stage_walls(part: &mut Part, ctx: &Ctx<'_>, grains: std::ops::Range<usize>) {
     let nw = ctx.walls.len();
     let b = &mut part.batch;
     let worst = &mut part.worst_walls;
+    debug_assert!(grains.len() * nw <= CHUNK - b.len);
+    // Eight grains at a time in AVX-512 registers where the walls allow (two planes,
+    // the rest profiles that these grains are all above) and the processor has them;
+    // the others one at a time: the same operations, the same entries in the same
+    // order, the same worst.
+    let mut i = grains.start;
+    #[cfg(target_arch = "x86_64")]
+    if let (true, Some(two)) = (ctx.avx512, ctx.two_planes.as_ref()) {
+        while i + 8 <= grains.end {
+            // SAFETY: the processor has AVX-512 (checked when `ctx` was made); the
+            // block's candidates fit in the batch, so sixteen entries from its end do.
+            if !unsafe { x86::stage_walls(b, ctx.pos, i, ctx.r, nw, two, worst) } {
+                stage_walls_one_by_one(b, worst, ctx, i..i + 8);
+            }
+            i += 8;
+        }
+    }
+    stage_walls_one_by_one(b, worst, ctx, i..grains.end);
+}
+
+/// [`stage_walls`] one grain and one wall at a time.
+#[inline(always)]
+fn stage_walls_one_by_one(
+    b: &mut Batch,
+    worst: &mut Worst,
+    ctx: &Ctx<'_>,
+    grains: std::ops::Range<usize>,
+) {
+    let nw = ctx.walls.len();
     let mut len = b.len;
-    debug_assert!(grains.len() * nw <= CHUNK - len);
     for i in grains {
         let x = ctx.pos[i];
         for (w, wall) in ctx.walls.iter().enumerate() {
@@ -697,14 +811,19 @@ fn flush_pairs<const INCOMING: bool>(
 /// part's grains (after all its pairs) and keeps their new springs in batch ((slot,
 /// wall)) order.
 #[inline(always)]
-fn flush_walls(part: &mut Part, ctx: &Ctx<'_>, force: &mut [Vec3], torq: &mut [Vec3]) {
+fn flush_walls(
+    part: &mut Part,
+    ctx: &Ctx<'_>,
+    old: &[WallSpring],
+    force: &mut [Vec3],
+    torq: &mut [Vec3],
+) {
     let b = &mut part.batch;
     let g0 = part.grains.0;
     let nw = ctx.walls.len();
     // dv = vᵢ, w = ωᵢ, and the law's s = R: the one-contact wall's v − R(ω × n). The
     // spring: the last step's, found by walking its list (sorted by key, like the
     // batch) alongside; zero for a new contact.
-    let old = ctx.wall_springs;
     let mut at = part.wall_at;
     let key_of = |o: &WallSpring| o.slot * nw as u32 + o.wall;
     for e in 0..b.len {
@@ -825,7 +944,7 @@ fn simd_stage() -> bool {
 /// The pair stage in AVX-512 registers.
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use super::{Batch, Real, Vec3, CHUNK};
+    use super::{Batch, Real, TwoPlanes, Vec3, Worst, CHUNK};
     use std::arch::x86_64::*;
 
     /// Whether the processor has what [`stage_pairs`] needs.
@@ -854,6 +973,129 @@ mod x86 {
             t += 1;
         }
         (first, second)
+    }
+
+    /// Stages the wall contacts of grains `i..i + 8` as [`super::stage_walls_one_by_one`]
+    /// does, if none of them is within its radius of the profiles' highest point (so
+    /// that the profiles give no contact and no overlap): the two planes' candidates,
+    /// (i, a), (i, b), (i + 1, a), …, computed lane by lane with the same operations
+    /// (n·x − offset as glam's dot, then R − dist), the touching ones compressed to the
+    /// batch's end; the worst seen in that order. Returns false, staging nothing, if
+    /// some grain is that close.
+    ///
+    /// # Safety
+    /// The processor must have AVX-512F, VL, BW and DQ, and BMI2; the batch must have
+    /// room for sixteen entries.
+    #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,popcnt,bmi2")]
+    pub(super) unsafe fn stage_walls(
+        b: &mut Batch,
+        pos: &[Vec3],
+        i: usize,
+        r: Real,
+        nw: usize,
+        two: &TwoPlanes,
+        worst: &mut Worst,
+    ) -> bool {
+        assert!(i + 8 <= pos.len() && b.len + 16 <= CHUNK);
+        assert!((i + 8) * nw < i32::MAX as usize);
+        let p: *const f64 = pos.as_ptr().add(i).cast();
+        let s = [
+            _mm512_loadu_pd(p),
+            _mm512_loadu_pd(p.add(8)),
+            _mm512_loadu_pd(p.add(16)),
+        ];
+        const IDX: [([i64; 8], [i64; 8]); 3] = [deinterleave(0), deinterleave(1), deinterleave(2)];
+        let mut c = [_mm512_setzero_pd(); 3];
+        for (to, (f, z)) in c.iter_mut().zip(IDX.iter()) {
+            let f = _mm512_loadu_si512(f.as_ptr().cast());
+            let z = _mm512_loadu_si512(z.as_ptr().cast());
+            *to = _mm512_permutex2var_pd(_mm512_permutex2var_pd(s[0], f, s[1]), z, s[2]);
+        }
+        let [x, y, z] = c;
+        let rv = _mm512_set1_pd(r);
+        // The profiles' first test: p.z − R > z_max, for every grain.
+        let far = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(_mm512_sub_pd(z, rv), _mm512_set1_pd(two.z_max));
+        if far != 0xff {
+            return false;
+        }
+        // dist = n·x − offset, glam's dot: (nx x + ny y) + nz z; touching: 0 ≤ dist < R.
+        // (No closure: see `stage_pairs`.)
+        let mut touch = [(0u8, _mm512_setzero_pd()); 2];
+        for (to, &(_, n, off)) in touch.iter_mut().zip(two.planes.iter()) {
+            let dot = _mm512_add_pd(
+                _mm512_add_pd(
+                    _mm512_mul_pd(_mm512_set1_pd(n.x), x),
+                    _mm512_mul_pd(_mm512_set1_pd(n.y), y),
+                ),
+                _mm512_mul_pd(_mm512_set1_pd(n.z), z),
+            );
+            let dist = _mm512_sub_pd(dot, _mm512_set1_pd(off));
+            let m = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(dist, _mm512_setzero_pd())
+                & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dist, rv);
+            *to = (m, _mm512_sub_pd(rv, dist));
+        }
+        let [(ma, oa), (mb, ob)] = touch;
+        // The worst: only if some touching candidate beats it, in candidate order.
+        let beat = _mm512_set1_pd(worst.overlap);
+        let beats = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(ma, oa, beat)
+            | _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(mb, ob, beat);
+        if beats != 0 {
+            let (mut va, mut vb) = ([0.0; 8], [0.0; 8]);
+            _mm512_storeu_pd(va.as_mut_ptr(), _mm512_maskz_mov_pd(ma, oa));
+            _mm512_storeu_pd(vb.as_mut_ptr(), _mm512_maskz_mov_pd(mb, ob));
+            for t in 0..8 {
+                worst.see(va[t], i + t, true, two.planes[0].0);
+                worst.see(vb[t], i + t, true, two.planes[1].0);
+            }
+        }
+        // Candidates in (grain, wall) order: a and b interleaved, four grains a register.
+        let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
+        let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
+        let (ma, mb) = (ma as u32, mb as u32);
+        let masks = [
+            (_pdep_u32(ma & 0xf, 0x55) | _pdep_u32(mb & 0xf, 0xaa)) as u8,
+            (_pdep_u32(ma >> 4, 0x55) | _pdep_u32(mb >> 4, 0xaa)) as u8,
+        ];
+        let (wa, na) = (two.planes[0].0, two.planes[0].1);
+        let (wb, nb) = (two.planes[1].0, two.planes[1].1);
+        let normal = [
+            _mm512_setr_pd(na.x, nb.x, na.x, nb.x, na.x, nb.x, na.x, nb.x),
+            _mm512_setr_pd(na.y, nb.y, na.y, nb.y, na.y, nb.y, na.y, nb.y),
+            _mm512_setr_pd(na.z, nb.z, na.z, nb.z, na.z, nb.z, na.z, nb.z),
+        ];
+        let (i32_, nw32) = (i as i32, nw as i32);
+        let mut len = b.len;
+        for (half, (idx, m)) in [lo, hi].into_iter().zip(masks).enumerate() {
+            let e = len;
+            let overlap = _mm512_permutex2var_pd(oa, idx, ob);
+            _mm512_storeu_pd(
+                b.overlap.as_mut_ptr().add(e),
+                _mm512_maskz_compress_pd(m, overlap),
+            );
+            for (c, n) in normal.iter().enumerate() {
+                _mm512_storeu_pd(b.d[c].as_mut_ptr().add(e), _mm512_maskz_compress_pd(m, *n));
+            }
+            let g = i32_ + 4 * half as i32;
+            let slot = _mm256_setr_epi32(g, g, g + 1, g + 1, g + 2, g + 2, g + 3, g + 3);
+            let key = _mm256_add_epi32(
+                _mm256_mullo_epi32(slot, _mm256_set1_epi32(nw32)),
+                _mm256_setr_epi32(
+                    wa as i32, wb as i32, wa as i32, wb as i32, wa as i32, wb as i32, wa as i32,
+                    wb as i32,
+                ),
+            );
+            _mm256_storeu_si256(
+                b.key.as_mut_ptr().add(e).cast(),
+                _mm256_maskz_compress_epi32(m, key),
+            );
+            _mm256_storeu_si256(
+                b.slot.as_mut_ptr().add(e).cast(),
+                _mm256_maskz_compress_epi32(m, slot),
+            );
+            len += m.count_ones() as usize;
+        }
+        b.len = len;
+        true
     }
 
     /// Stages the first multiple of eight pairs of `block` as [`super::stage_pairs`]
@@ -989,6 +1231,101 @@ mod tests {
     use crate::material::Material;
     use rand::{Rng, SeedableRng};
 
+    /// The wall stage in AVX-512 registers stages the same entries, the same bits, in
+    /// the same order, and sees the same worst overlap as the one-at-a-time loop, on
+    /// grains touching the plates or not, and near the floor (where it hands over).
+    #[test]
+    fn wall_stage_is_the_same_in_vector_registers() {
+        if !simd_stage() {
+            eprintln!("no AVX-512 here: nothing to compare");
+            return;
+        }
+        use crate::geometry::{Cell, Container};
+        let (d, r) = (1e-3, 0.5e-3);
+        let cell = Cell::paper(Container::Silo, 5.5, 0.0).unwrap();
+        let walls = cell.walls(false);
+        assert!(TwoPlanes::of(&walls).is_some());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let n = 3000;
+        // Half of the centres within 0.05 d of the mid-plane (touching a plate when
+        // beyond it), a few just outside; heights from below the floor to 40 d.
+        let pos: Vec<Vec3> = (0..n)
+            .map(|k| {
+                let y = rng.gen_range(-0.07 * d..0.07 * d);
+                let z = if k % 5 == 0 {
+                    rng.gen_range(-0.6 * d..1.2 * d)
+                } else {
+                    rng.gen_range(0.0..40.0 * d)
+                };
+                Vec3::new(rng.gen_range(-30.0 * d..30.0 * d), y, z)
+            })
+            .collect();
+        let c = ContactParams::new(&Material::PAPER);
+        let shape = Shape {
+            r_eff: r,
+            m_eff: 1.0,
+            w_scale: r,
+            r_torque: r,
+            reach: None,
+        };
+        let ctx = |avx512| Ctx {
+            c,
+            dt: 1e-6,
+            periodic: None,
+            r,
+            weight: Vec3::ZERO,
+            pair_shape: shape,
+            wall_shape: shape,
+            pos: &pos,
+            vel: &pos,
+            omega: &pos,
+            pairs: &[],
+            springs: &[],
+            span: 0,
+            avx512,
+            two_planes: TwoPlanes::of(&walls),
+            walls: &walls,
+            wall_springs: &[],
+            wall_prev: None,
+        };
+        let nw = walls.len();
+        let (mut kept, mut handed) = (0, 0);
+        let mut at = 0;
+        let mut round = 0;
+        while at < n {
+            // Blocks of every length up to the batch's room, from varied fills.
+            let fill = round % 13;
+            let take = (round % 37 + 1).min((CHUNK - fill) / nw).min(n - at);
+            let mut out = vec![];
+            for avx512 in [false, true] {
+                let mut part = Part::new(0);
+                part.batch.len = fill;
+                // A worst to beat, sometimes.
+                part.worst_walls
+                    .see(if round % 3 == 0 { 0.02 * d } else { 0.0 }, 0, true, 0);
+                stage_walls(&mut part, &ctx(avx512), at..at + take);
+                let b = &part.batch;
+                let e = b.len;
+                let bits = |a: &[Real]| a[fill..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                out.push((
+                    e,
+                    [&b.d[0][..], &b.d[1], &b.d[2], &b.overlap].map(bits),
+                    (b.key[fill..e].to_vec(), b.slot[fill..e].to_vec()),
+                    part.worst_walls,
+                ));
+            }
+            assert_eq!(out[0], out[1], "grains {at}..{}", at + take);
+            kept += out[0].0 - fill;
+            handed += pos[at..at + take].iter().filter(|p| p.z - r <= 0.0).count();
+            at += take;
+            round += 1;
+        }
+        assert!(
+            kept > 500 && handed > 100,
+            "{kept} contacts, {handed} near the floor"
+        );
+    }
+
     /// The pair stage in AVX-512 registers stages the same entries, the same bits, and
     /// leaves the same springs as the one-pair-at-a-time loop, periodic or not.
     #[test]
@@ -1044,8 +1381,10 @@ mod tests {
                 springs: &springs,
                 span: n,
                 avx512,
+                two_planes: None,
                 walls: &[],
                 wall_springs: &[],
+                wall_prev: None,
             };
             let reach2 = (2.0 * r) * (2.0 * r);
             let mut touched = 0;

@@ -47,7 +47,7 @@ pub enum StepError {
 }
 
 /// The largest overlap seen while computing forces, and with what.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Worst {
     /// The largest overlap (m).
     pub overlap: Real,
@@ -150,12 +150,19 @@ impl Scene {
                 kick_drift(p, half, dt, periodic, below).map(|b| (b, true))
             }
         };
-        let (any_below, stale) = drifted.map_err(|i| StepError::NonFinite {
-            grain: p.id[i],
-            time: self.time,
-            step: self.steps,
-            dt,
-        })?;
+        let (any_below, stale) = match drifted {
+            Ok(drifted) => drifted,
+            Err(i) => {
+                let grain = p.id[i];
+                self.settle_walls();
+                return Err(StepError::NonFinite {
+                    grain,
+                    time: self.time,
+                    step: self.steps,
+                    dt,
+                });
+            }
+        };
         self.time += dt;
         self.steps += 1;
         self.grain_steps += p.len() as u64;
@@ -244,6 +251,7 @@ impl Scene {
     /// Stores grain `order[k]` in slot k (a permutation of the slots), with the pair
     /// list, its springs and the wall springs following the grains.
     pub(crate) fn apply_order(&mut self, order: &[u32]) {
+        self.settle_walls();
         self.particles.permute(order, &mut self.scratch);
         let new_slot = self.neighbours.renumber(order);
         // Wall springs: in (slot, wall) order again, in the new slots.
@@ -253,7 +261,14 @@ impl Scene {
         self.wall_springs.sort_unstable_by_key(|w| (w.slot, w.wall));
     }
 
+    /// Makes the scene's wall springs the last force evaluation's, if its parts kept
+    /// them (see [`Parts::settle_walls`](crate::parts::Parts::settle_walls)).
+    pub(crate) fn settle_walls(&mut self) {
+        self.parts.settle_walls(&mut self.wall_springs);
+    }
+
     fn remove_below(&mut self, below: Real) {
+        self.settle_walls();
         let mut map = std::mem::take(&mut self.new_slot);
         let n = self.particles.compact(|_, x| x.z < below, &mut map);
         self.removed += n;
@@ -289,7 +304,10 @@ impl Scene {
         }
         let (worst, kicked) = self.contacts(kick, defer);
         self.forces_current = true;
-        self.check_overlap(worst)?;
+        if let Err(e) = self.check_overlap(worst) {
+            self.settle_walls();
+            return Err(e);
+        }
         Ok(kicked)
     }
 
@@ -303,6 +321,7 @@ impl Scene {
     /// Stage 5, and with `kick` (batched only) stage 7 if the guard will pass.
     fn contacts(&mut self, kick: Option<(Real, Real)>, defer: bool) -> (Worst, bool) {
         let Some((r, m)) = self.particles.uniform().filter(|_| self.batched()) else {
+            self.settle_walls();
             let g = self.params.gravity;
             let p = &mut self.particles;
             for i in 0..p.len() {

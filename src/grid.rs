@@ -14,6 +14,8 @@
 //! since the last build, which guarantees that no touching pair is missing.
 
 use crate::math::{Real, Vec3};
+use crate::team::Team;
+use std::sync::Mutex;
 
 /// Minimum-image x separation in a cell periodic with length `w`, or `dx` itself.
 #[inline]
@@ -63,6 +65,7 @@ pub struct Neighbours {
     new_pairs: Vec<[u32; 2]>,
     new_springs: Vec<Vec3>,
     renumbered: Vec<([u32; 2], Vec3)>,
+    part_rows: Vec<PartRows>,
 }
 
 impl Neighbours {
@@ -97,6 +100,18 @@ impl Neighbours {
     /// Rebuilds the pair list for positions `pos` (x wrapped into [−w/2, w/2) when
     /// periodic), carrying springs over from the previous list.
     pub fn build(&mut self, pos: &[Vec3], radius: &[Real], periodic: Option<Real>) {
+        self.build_on(pos, radius, periodic, None)
+    }
+
+    /// [`Neighbours::build`], the rows of the list found by `team`'s threads, each its
+    /// range of grains i, if there is one (the same list).
+    pub(crate) fn build_on(
+        &mut self,
+        pos: &[Vec3],
+        radius: &[Real],
+        periodic: Option<Real>,
+        team: Option<&Team>,
+    ) {
         let n = pos.len();
         self.builds += 1;
         self.version += 1;
@@ -161,60 +176,65 @@ impl Neighbours {
             *f += 1;
         }
 
-        for i in 0..n {
-            let c = self.cell_of[i] as usize;
-            let (cx, cz) = (c % nx, c / nx);
-            self.row.clear();
-            for dz in -1i64..=1 {
-                let z = cz as i64 + dz;
-                if z < 0 || z >= nz as i64 {
-                    continue;
+        let cells = Cells {
+            nx,
+            nz,
+            periodic,
+            skin: self.skin,
+            cell_of: &self.cell_of,
+            cell_start: &self.cell_start,
+            cell_items: &self.cell_items,
+            pos,
+            radius,
+            old_pairs: &self.pairs,
+            old_springs: &self.springs,
+        };
+        match team.filter(|t| t.threads() > 1 && n >= 2 * t.threads()) {
+            None => cells.rows(
+                0..n,
+                &mut self.row,
+                &mut self.new_pairs,
+                &mut self.new_springs,
+            ),
+            Some(team) => {
+                // Each thread its range of grains i (even), into its own lists; then
+                // each copies its lists to their place in the new list.
+                let t = team.threads();
+                self.part_rows.resize_with(t, Default::default);
+                let outs: Vec<Mutex<&mut PartRows>> =
+                    self.part_rows.iter_mut().map(Mutex::new).collect();
+                team.run(&|k| {
+                    let mut out = outs[k].lock().unwrap_or_else(|e| e.into_inner());
+                    let PartRows {
+                        row,
+                        pairs,
+                        springs,
+                    } = &mut **out;
+                    pairs.clear();
+                    springs.clear();
+                    cells.rows(n * k / t..n * (k + 1) / t, row, pairs, springs);
+                });
+                drop(outs);
+                let total = self.part_rows.iter().map(|o| o.pairs.len()).sum();
+                self.new_pairs.resize(total, [0, 0]);
+                self.new_springs.resize(total, Vec3::ZERO);
+                let mut pairs_rest = &mut self.new_pairs[..];
+                let mut springs_rest = &mut self.new_springs[..];
+                let mut jobs = Vec::with_capacity(t);
+                for o in &self.part_rows {
+                    let (p, rest) = std::mem::take(&mut pairs_rest).split_at_mut(o.pairs.len());
+                    pairs_rest = rest;
+                    let (s, rest) = std::mem::take(&mut springs_rest).split_at_mut(o.pairs.len());
+                    springs_rest = rest;
+                    jobs.push(Mutex::new((p, s, o)));
                 }
-                for dx in -1i64..=1 {
-                    if nx == 1 && dx != 0 {
-                        continue;
-                    }
-                    let mut x = cx as i64 + dx;
-                    if periodic.is_some() {
-                        x = x.rem_euclid(nx as i64);
-                    } else if x < 0 || x >= nx as i64 {
-                        continue;
-                    }
-                    let cell = z as usize * nx + x as usize;
-                    let items = &self.cell_items
-                        [self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize];
-                    for &j in items {
-                        if (j as usize) <= i {
-                            continue;
-                        }
-                        let j = j as usize;
-                        let mut d = pos[i] - pos[j];
-                        d.x = wrap_dx(d.x, periodic);
-                        let lim = radius[i] + radius[j] + self.skin;
-                        if d.length_squared() < lim * lim {
-                            self.row.push(j as u32);
-                        }
-                    }
-                }
+                team.run(&|k| {
+                    let mut job = jobs[k].lock().unwrap_or_else(|e| e.into_inner());
+                    let (p, s, o) = &mut *job;
+                    p.copy_from_slice(&o.pairs);
+                    s.copy_from_slice(&o.springs);
+                });
             }
-            self.row.sort_unstable();
-            for &j in &self.row {
-                self.new_pairs.push([i as u32, j]);
-            }
-        }
-
-        // Merge springs from the old list (both lists sorted by (i, j)).
-        let mut k = 0;
-        for p in &self.new_pairs {
-            while k < self.pairs.len() && self.pairs[k] < *p {
-                k += 1;
-            }
-            let s = if k < self.pairs.len() && self.pairs[k] == *p {
-                self.springs[k]
-            } else {
-                Vec3::ZERO
-            };
-            self.new_springs.push(s);
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.springs, &mut self.new_springs);
@@ -260,13 +280,38 @@ impl Neighbours {
                 ([b, a], -s)
             }
         }));
-        // Pairs are distinct, so the order is total and an unstable sort deterministic.
-        both.sort_unstable_by_key(|&(p, _)| p);
-        self.pairs.clear();
-        self.springs.clear();
+        // Sorted by (a, b): a counting sort by a (stable), then each a's few pairs by b
+        // (insertion). Pairs are distinct, so the order is total: the one sort gives.
+        let start = &mut self.cell_start;
+        start.clear();
+        start.resize(order.len() + 1, 0);
+        for &([a, _], _) in both.iter() {
+            start[a as usize + 1] += 1;
+        }
+        for a in 0..order.len() {
+            start[a + 1] += start[a];
+        }
+        self.pairs.resize(both.len(), [0, 0]);
+        self.springs.resize(both.len(), Vec3::ZERO);
+        // (`cell_fill` holds the inverse; the build's other scratch is free.)
+        self.cell_of.clear();
+        self.cell_of.extend_from_slice(&start[..order.len()]);
         for &(p, s) in both.iter() {
-            self.pairs.push(p);
-            self.springs.push(s);
+            let at = &mut self.cell_of[p[0] as usize];
+            self.pairs[*at as usize] = p;
+            self.springs[*at as usize] = s;
+            *at += 1;
+        }
+        for a in 0..order.len() {
+            let (from, to) = (start[a] as usize, start[a + 1] as usize);
+            for k in from + 1..to {
+                let mut m = k;
+                while m > from && self.pairs[m - 1][1] > self.pairs[m][1] {
+                    self.pairs.swap(m - 1, m);
+                    self.springs.swap(m - 1, m);
+                    m -= 1;
+                }
+            }
         }
         self.span = span(&self.pairs);
         if self.reference.len() == order.len() {
@@ -305,6 +350,102 @@ impl Neighbours {
             }
         }
         self.reference.truncate(w);
+    }
+}
+
+/// What the rows of the pair list are found from: the cells, the grains and the old
+/// list (for its springs).
+struct Cells<'a> {
+    nx: usize,
+    nz: usize,
+    periodic: Option<Real>,
+    skin: Real,
+    cell_of: &'a [u32],
+    cell_start: &'a [u32],
+    cell_items: &'a [u32],
+    pos: &'a [Vec3],
+    radius: &'a [Real],
+    old_pairs: &'a [[u32; 2]],
+    old_springs: &'a [Vec3],
+}
+
+/// One thread's rows of a build on several: its scratch row, its pairs and springs.
+#[derive(Clone, Debug, Default)]
+struct PartRows {
+    row: Vec<u32>,
+    pairs: Vec<[u32; 2]>,
+    springs: Vec<Vec3>,
+}
+
+impl Cells<'_> {
+    /// Appends to `pairs` the pairs (i, j), i < j, of grains i in `grains`, sorted, and
+    /// to `springs` their springs from the old list (zero for a new pair).
+    fn rows(
+        &self,
+        grains: std::ops::Range<usize>,
+        row: &mut Vec<u32>,
+        pairs: &mut Vec<[u32; 2]>,
+        springs: &mut Vec<Vec3>,
+    ) {
+        let (nx, nz, periodic, pos, radius) =
+            (self.nx, self.nz, self.periodic, self.pos, self.radius);
+        let from = pairs.len();
+        for i in grains.clone() {
+            let c = self.cell_of[i] as usize;
+            let (cx, cz) = (c % nx, c / nx);
+            row.clear();
+            for dz in -1i64..=1 {
+                let z = cz as i64 + dz;
+                if z < 0 || z >= nz as i64 {
+                    continue;
+                }
+                for dx in -1i64..=1 {
+                    if nx == 1 && dx != 0 {
+                        continue;
+                    }
+                    let mut x = cx as i64 + dx;
+                    if periodic.is_some() {
+                        x = x.rem_euclid(nx as i64);
+                    } else if x < 0 || x >= nx as i64 {
+                        continue;
+                    }
+                    let cell = z as usize * nx + x as usize;
+                    let items = &self.cell_items
+                        [self.cell_start[cell] as usize..self.cell_start[cell + 1] as usize];
+                    for &j in items {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let j = j as usize;
+                        let mut d = pos[i] - pos[j];
+                        d.x = wrap_dx(d.x, periodic);
+                        let lim = radius[i] + radius[j] + self.skin;
+                        if d.length_squared() < lim * lim {
+                            row.push(j as u32);
+                        }
+                    }
+                }
+            }
+            row.sort_unstable();
+            for &j in row.iter() {
+                pairs.push([i as u32, j]);
+            }
+        }
+
+        // Merge springs from the old list (both lists sorted by (i, j)).
+        let old = self.old_pairs;
+        let mut k = old.partition_point(|p| (p[0] as usize) < grains.start);
+        for p in &pairs[from..] {
+            while k < old.len() && old[k] < *p {
+                k += 1;
+            }
+            let s = if k < old.len() && old[k] == *p {
+                self.old_springs[k]
+            } else {
+                Vec3::ZERO
+            };
+            springs.push(s);
+        }
     }
 }
 
@@ -351,6 +492,25 @@ mod tests {
             let mut nb = Neighbours::new(2e-4);
             nb.build(&pos, &radius, periodic);
             assert_eq!(nb.pairs, brute(&pos, 5e-4, 2e-4, periodic), "{periodic:?}");
+            // Springs on some pairs; moved grains; rebuilt on one thread and on several:
+            // the same list and the same springs carried over.
+            for (k, s) in nb.springs.iter_mut().enumerate() {
+                *s = Vec3::splat(k as Real);
+            }
+            let moved: Vec<Vec3> = pos
+                .iter()
+                .map(|p| *p + Vec3::new(1e-4, 0.0, -5e-5))
+                .collect();
+            let mut one = nb.clone();
+            one.build(&moved, &radius, periodic);
+            assert!(one.springs.iter().any(|s| *s != Vec3::ZERO));
+            for threads in [2, 3] {
+                let team = Team::new(threads).unwrap();
+                let mut many = nb.clone();
+                many.build_on(&moved, &radius, periodic, Some(&team));
+                assert_eq!((&many.pairs, &many.springs), (&one.pairs, &one.springs));
+                assert_eq!(many.span, one.span);
+            }
         }
     }
 }

@@ -181,6 +181,11 @@ impl Parts {
         self.parts.len()
     }
 
+    /// The threads, if more than one.
+    pub(crate) fn team(&self) -> Option<&Team> {
+        self.team.as_ref()
+    }
+
     /// Cuts `n` grains into ranges, one per part, and the pair list (sorted by grain i)
     /// at their starts, so that each part's pairs have their grain i in it. Low slots
     /// are grain i of more pairs than high ones (i < j), so the cuts share out pairs

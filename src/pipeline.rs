@@ -236,14 +236,51 @@ impl Scene {
                 .enumerate()
                 .map(|(k, x)| ((x.z / h).floor() as i64, (x.x / h).floor() as i64, k as u32)),
         );
-        // Distinct keys (the slot breaks ties): an unstable sort is deterministic.
-        keys.sort_unstable();
-        if keys.iter().enumerate().all(|(k, key)| key.2 as usize == k) {
-            return;
-        }
         let mut order = std::mem::take(&mut self.order);
         order.clear();
-        order.extend(keys.iter().map(|key| key.2));
+        // Sorted by (row, cell, slot): a counting sort over the (row, cell) boxes, slots
+        // in increasing order within each (a stable pass), where the boxes are not
+        // many more than the grains; else a comparison sort (distinct keys, the slot
+        // breaks ties: an unstable sort is deterministic). The same order either way.
+        let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
+        for &(row, cell, _) in keys.iter() {
+            lo = (lo.0.min(row), lo.1.min(cell));
+            hi = (hi.0.max(row), hi.1.max(cell));
+        }
+        let rows = hi.0.abs_diff(lo.0).saturating_add(1);
+        let cells = hi.1.abs_diff(lo.1).saturating_add(1);
+        let boxes = rows.saturating_mul(cells);
+        if boxes <= 4 * keys.len() as u64 + 64 {
+            let at = |&(row, cell, _): &(i64, i64, u32)| {
+                (row.abs_diff(lo.0) * cells + cell.abs_diff(lo.1)) as usize
+            };
+            let count = &mut self.boxes;
+            count.clear();
+            count.resize(boxes as usize + 1, 0);
+            for key in keys.iter() {
+                count[at(key) + 1] += 1;
+            }
+            for b in 0..boxes as usize {
+                count[b + 1] += count[b];
+            }
+            order.resize(keys.len(), 0);
+            for key in keys.iter() {
+                let b = &mut count[at(key)];
+                order[*b as usize] = key.2;
+                *b += 1;
+            }
+        } else {
+            keys.sort_unstable();
+            order.extend(keys.iter().map(|key| key.2));
+        }
+        if order
+            .iter()
+            .enumerate()
+            .all(|(k, &slot)| slot as usize == k)
+        {
+            self.order = order;
+            return;
+        }
         self.apply_order(&order);
         self.order = order;
     }
@@ -371,16 +408,17 @@ impl Scene {
         let periodic = self.periodic_x;
         let stale = self.neighbours.stale(&self.particles.pos, periodic);
         if stale {
-            self.neighbours
-                .build(&self.particles.pos, &self.particles.radius, periodic);
+            self.rebuild_neighbours();
         }
         stale
     }
 
     /// Rebuilds the pair list now, whether or not it is stale (for benchmarks).
     pub fn rebuild_neighbours(&mut self) {
+        let p = &self.particles;
+        let team = self.parts.team();
         self.neighbours
-            .build(&self.particles.pos, &self.particles.radius, self.periodic_x);
+            .build_on(&p.pos, &p.radius, self.periodic_x, team);
     }
 
     /// Stage 5, grain pairs, one contact at a time (grains of several sizes): adds

@@ -77,9 +77,10 @@ pub struct Scene {
     pub(crate) wall_springs_next: Vec<WallSpring>,
     pub(crate) new_slot: Vec<Option<u32>>,
     /// Scratch for the renumbering into spatial order: (row, cell, slot) keys, new slot
-    /// → old slot, the arrays' buffers.
+    /// → old slot, grains per (row, cell) box, the arrays' buffers.
     pub(crate) keys: Vec<(i64, i64, u32)>,
     pub(crate) order: Vec<u32>,
+    pub(crate) boxes: Vec<u32>,
     pub(crate) scratch: crate::particles::Scratch,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
@@ -115,6 +116,7 @@ impl Scene {
             new_slot: vec![],
             keys: vec![],
             order: vec![],
+            boxes: vec![],
             scratch: Default::default(),
             forces_current: false,
             parts: Parts::default(),

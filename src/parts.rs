@@ -36,7 +36,7 @@
 //! the same operations, so the same bits (a unit test compares the two).
 
 use crate::geometry::Wall;
-use crate::grid::moved;
+use crate::grid::wrap_dx;
 use crate::kernel::{law, Batch, Isa, Shape, CHUNK};
 use crate::material::ContactParams;
 use crate::math::{Real, Vec3};
@@ -493,13 +493,18 @@ impl Parts {
             ],
             &mut [],
             &|part, [x, v, w, f, t], _| {
-                let (below, bad) = drift_part(x, v, w, f, t, kick, twice, dt, periodic, below);
+                let reference = reference.map(|(r, lim)| (&r[part.grains.0..part.grains.1], lim));
+                let moves = Moves {
+                    kick,
+                    twice,
+                    dt,
+                    periodic,
+                    below,
+                };
+                let (below, bad, moved) = drift_part(x, v, w, f, t, &moves, reference);
                 part.below = below;
                 part.bad = bad.map(|k| part.grains.0 + k);
-                part.moved = match reference {
-                    Some((r, lim)) => moved(x, &r[part.grains.0..part.grains.1], lim, periodic),
-                    None => true,
-                };
+                part.moved = moved;
             },
         );
         let (mut below, mut stale) = (false, false);
@@ -895,46 +900,78 @@ fn axpy_twice(y: &mut [Vec3], a: Real, x: &[Vec3]) {
     }
 }
 
+/// The drift's constants: Δt/2 · (1/m, 1/I), whether to kick twice (see
+/// [`Parts::drift`]), Δt, the periodic width, the removal height.
+struct Moves {
+    kick: (Real, Real),
+    twice: bool,
+    dt: Real,
+    periodic: Option<Real>,
+    below: Real,
+}
+
+/// Grains the drift takes at a time: each block's arrays stay in the L1 cache from its
+/// kicks to its checks.
+const DRIFT_BLOCK: usize = 64;
+
 multiversion! {
-    /// Stages 1–2 on one part's grains; the first grain that is not finite is found by
-    /// a scan afterwards (each grain's update is its own, so it is the one a per-grain
-    /// loop would stop at).
+    /// Stages 1–2 on one part's grains, a block at a time: the kicks and the drift over
+    /// the flat components, then the wrap, the removal test, the finiteness test and
+    /// the staleness test of [`Neighbours::stale`](crate::grid::Neighbours::stale)
+    /// (`reference`: the part's positions at the list's build and the squared limit;
+    /// `None`: stale) grain by grain. Returns whether a grain is below the removal
+    /// height, the first grain that is not finite (found by a scan afterwards: each
+    /// grain's update is its own, so it is the one a per-grain loop would stop at),
+    /// and whether a grain moved farther than the list allows.
     fn drift_part(
         pos: &mut [Vec3],
         vel: &mut [Vec3],
         omega: &mut [Vec3],
         force: &mut [Vec3],
         torque: &mut [Vec3],
-        kick: (Real, Real),
-        twice: bool,
-        dt: Real,
-        periodic: Option<Real>,
-        below: Real,
-    ) -> (bool, Option<usize>) {
-        if twice {
-            axpy_twice(vel, kick.0, force);
-            axpy_twice(omega, kick.1, torque);
-        } else {
-            axpy(vel, kick.0, force);
-            axpy(omega, kick.1, torque);
-        }
-        axpy(pos, dt, vel);
-        let mut any_below = false;
-        for x in pos.iter_mut() {
-            if let Some(w) = periodic {
-                x.x = wrap_x(x.x, w);
+        m: &Moves,
+        reference: Option<(&[Vec3], Real)>,
+    ) -> (bool, Option<usize>, bool) {
+        let (mut any_below, mut finite, mut moved) = (false, true, reference.is_none());
+        let n = pos.len();
+        let mut k0 = 0;
+        while k0 < n {
+            let k1 = (k0 + DRIFT_BLOCK).min(n);
+            let (x, v, w) = (&mut pos[k0..k1], &mut vel[k0..k1], &mut omega[k0..k1]);
+            let (f, t) = (&force[k0..k1], &torque[k0..k1]);
+            if m.twice {
+                axpy_twice(v, m.kick.0, f);
+                axpy_twice(w, m.kick.1, t);
+            } else {
+                axpy(v, m.kick.0, f);
+                axpy(w, m.kick.1, t);
             }
-            any_below |= x.z < below;
+            axpy(x, m.dt, v);
+            for x in x.iter_mut() {
+                if let Some(w) = m.periodic {
+                    x.x = wrap_x(x.x, w);
+                }
+                any_below |= x.z < m.below;
+            }
+            let all_finite = |v: &[Vec3]| {
+                let flat: &[Real] = bytemuck::cast_slice(v);
+                flat.iter().fold(true, |ok, x| ok & x.is_finite())
+            };
+            finite &= all_finite(x) & all_finite(v) & all_finite(w);
+            if let Some((r, lim)) = reference {
+                moved |= x.iter().zip(&r[k0..k1]).fold(false, |any, (p, r)| {
+                    let mut d = *p - *r;
+                    d.x = wrap_dx(d.x, m.periodic);
+                    any | (d.length_squared() > lim)
+                });
+            }
+            k0 = k1;
         }
-        let finite = |v: &[Vec3]| {
-            let flat: &[Real] = bytemuck::cast_slice(v);
-            flat.iter().fold(true, |ok, x| ok & x.is_finite())
-        };
-        if finite(pos) & finite(vel) & finite(omega) {
-            return (any_below, None);
+        if finite {
+            return (any_below, None, moved);
         }
         let ok = |i: usize| pos[i].is_finite() && vel[i].is_finite() && omega[i].is_finite();
-        (any_below, (0..pos.len()).find(|&i| !ok(i)))
+        (any_below, (0..n).find(|&i| !ok(i)), moved)
     }
 }
 

@@ -314,18 +314,21 @@ pub(crate) struct TwoPlanes {
 
 impl TwoPlanes {
     fn of(walls: &[Wall]) -> Option<TwoPlanes> {
-        let mut planes = vec![];
-        let mut z_max = Real::NEG_INFINITY;
+        let mut planes = [(0, Vec3::ZERO, 0.0); 2];
+        let (mut found, mut z_max) = (0, Real::NEG_INFINITY);
         for (w, wall) in walls.iter().enumerate() {
             match wall {
-                Wall::Plane { normal, offset } => planes.push((w, *normal, *offset)),
+                Wall::Plane { normal, offset } => {
+                    if found == 2 {
+                        return None;
+                    }
+                    planes[found] = (w, *normal, *offset);
+                    found += 1;
+                }
                 Wall::Profile(p) => z_max = z_max.max(p.z_max),
             }
         }
-        (planes.len() == 2).then(|| TwoPlanes {
-            planes: [planes[0], planes[1]],
-            z_max,
-        })
+        (found == 2).then_some(TwoPlanes { planes, z_max })
     }
 }
 

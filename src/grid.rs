@@ -280,8 +280,8 @@ impl Neighbours {
                 ([b, a], -s)
             }
         }));
-        // Sorted by (a, b): a counting sort by a (stable), then each a's few pairs by b
-        // (insertion). Pairs are distinct, so the order is total: the one sort gives.
+        // Sorted by (a, b): a counting sort by a, then each a's few pairs by b (insertion
+        // sort). Pairs are distinct, so (a, b) orders them totally: any sort gives this.
         let start = &mut self.cell_start;
         start.clear();
         start.resize(order.len() + 1, 0);

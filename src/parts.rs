@@ -36,7 +36,7 @@
 //! the same operations, so the same bits (a unit test compares the two).
 
 use crate::geometry::Wall;
-use crate::grid::wrap_dx;
+use crate::grid;
 use crate::kernel::{law, Batch, Isa, Shape, CHUNK};
 use crate::material::ContactParams;
 use crate::math::{Real, Vec3};
@@ -962,11 +962,7 @@ multiversion! {
             };
             finite &= all_finite(x) & all_finite(v) & all_finite(w);
             if let Some((r, lim)) = reference {
-                moved |= x.iter().zip(&r[k0..k1]).fold(false, |any, (p, r)| {
-                    let mut d = *p - *r;
-                    d.x = wrap_dx(d.x, m.periodic);
-                    any | (d.length_squared() > lim)
-                });
+                moved = moved || grid::moved(x, &r[k0..k1], lim, m.periodic);
             }
             k0 = k1;
         }

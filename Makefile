@@ -2,7 +2,7 @@
 # runs every test. Nothing to install by hand: cargo fetches the crates.
 
 CARGO ?= cargo
-SILO  := target/release/silo
+SILO  := $(or $(CARGO_TARGET_DIR),target)/release/silo
 TIER  ?= quick
 
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles

@@ -82,8 +82,43 @@ fn absolute(p: &Path) -> PathBuf {
     std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf())
 }
 
+/// A value as one POSIX shell word: single-quoted, with each `'` written `'\''`.
+pub fn shell_quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
 fn quote(p: &Path) -> String {
-    format!("'{}'", p.display().to_string().replace('\'', r"'\''"))
+    shell_quote(&p.display().to_string())
+}
+
+/// Checks what goes into `#SBATCH` lines, which sbatch splits at white space and does
+/// not unquote: the time limit, the partition and the folder of the outputs.
+fn check_sbatch(opts: &SlurmOptions, dir: &Path) -> Result<(), String> {
+    let t = &opts.time;
+    let time_ok = !t.is_empty()
+        && t.len() <= 16
+        && t.chars()
+            .all(|c| c.is_ascii_digit() || c == ':' || c == '-');
+    if !time_ok {
+        return Err(format!(
+            "--time `{t}`: a Slurm time limit such as 24:00:00 or 2-00:00:00 (digits, ':' and '-')"
+        ));
+    }
+    if let Some(p) = &opts.partition {
+        if !crate::manifest::is_word(p) {
+            return Err(format!("--partition `{p}`: {}", crate::manifest::WORD));
+        }
+    }
+    let d = dir.display().to_string();
+    if d.chars()
+        .any(|c| c.is_whitespace() || c.is_control() || "'\"\\$`%".contains(c))
+    {
+        return Err(format!(
+            "--out: `{d}` holds white space, a quote, '$', '`', '%' or '\\', which an #SBATCH \
+             --output line cannot carry; choose a plainer folder"
+        ));
+    }
+    Ok(())
 }
 
 /// Writes `array.sbatch`, `finish.sbatch` and `campaign.json` into the tier folder's
@@ -93,10 +128,15 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     let out = absolute(&opts.out);
     let tier_dir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
     let dir = tier_dir.join("slurm");
+    check_sbatch(opts, &dir)?;
+    if plan.realisations.is_empty() {
+        return Err(format!("tier `{}` plans no realisation", plan.tier));
+    }
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let shards = shards(&plan, opts.tasks);
     let manifest = absolute(&loaded.path);
     let silo = absolute(silo);
+    // Both are words (checked by the manifest's validation), safe in #SBATCH lines.
     let name = format!("silo-{}-{}", loaded.manifest.name, plan.tier);
     let mut header = format!(
         "#!/bin/bash\n#SBATCH --time={}\n#SBATCH --ntasks=1\n#SBATCH --cpus-per-task=1\n",
@@ -134,7 +174,7 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
         "exec {} run {} --tier {} --out {} --jobs 1 --only \"${{RANGES[$SLURM_ARRAY_TASK_ID]}}\"",
         quote(&silo),
         quote(&manifest),
-        plan.tier,
+        shell_quote(&plan.tier),
         quote(&out)
     );
     let mut finish = header;
@@ -151,7 +191,7 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
         "{} run {} --tier {} --out {} --jobs 1 --only 0..0",
         quote(&silo),
         quote(&manifest),
-        plan.tier,
+        shell_quote(&plan.tier),
         quote(&out)
     );
     let _ = writeln!(finish, "{} verify {}", quote(&silo), quote(&tier_dir));

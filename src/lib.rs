@@ -28,6 +28,20 @@ pub mod record;
 pub mod runner;
 pub mod scene;
 pub mod team;
+pub mod verify;
 
 /// The engine's version, written into every output.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// Writes one line to standard error, never panicking: a closed or full standard
+/// error loses the line, not the run (`eprintln!` would panic).
+pub fn say(line: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
+/// [`say`] with `format!` arguments.
+#[macro_export]
+macro_rules! say {
+    ($($t:tt)*) => { $crate::say(&format!($($t)*)) };
+}

@@ -43,7 +43,8 @@ pub struct Manifest {
     pub systems: Vec<SystemSpec>,
     /// Frames recorded during the discharge.
     pub frames: FrameSpec,
-    /// Named tiers; `paper` must have no overrides.
+    /// Named tiers; `paper` must have no overrides; no name twice.
+    #[serde(deserialize_with = "unique_keys")]
     pub tiers: BTreeMap<String, Tier>,
     /// Variants of the scene, each turning one knob away from the manifest's values
     /// (the speed–accuracy study); the manifest's own values are the reference, which
@@ -378,14 +379,150 @@ pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
 pub fn parse(text: &str, path: &Path) -> Result<Manifest, ManifestError> {
     let options =
         ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    let m: Manifest = options.from_str(text).map_err(|e| ManifestError::Parse {
-        file: path.to_path_buf(),
-        line: e.position.line,
-        col: e.position.col,
-        message: e.code.to_string(),
+    // A byte-order mark, as some editors write, is not RON: read past it.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let m: Manifest = options.from_str(text).map_err(|e| {
+        let (line, col) = (e.position.line, e.position.col);
+        let mut message = e.code.to_string();
+        // RON reads `6000.0` for an integer field as 6000 followed by a stray `.`.
+        let here: Vec<char> = text
+            .lines()
+            .nth(line.saturating_sub(1))
+            .unwrap_or("")
+            .chars()
+            .collect();
+        let at = col.saturating_sub(1);
+        if here.get(at) == Some(&'.') && at > 0 && here[at - 1].is_ascii_digit() {
+            message =
+                format!("{message}: this field is an integer; write it without a decimal point");
+        }
+        ManifestError::Parse {
+            file: path.to_path_buf(),
+            line,
+            col,
+            message,
+        }
     })?;
     validate(&m, path)?;
     Ok(m)
+}
+
+/// What a name that becomes a path or a shell word may be: [`is_word`].
+pub const WORD: &str = "a word of ASCII letters, digits, '.', '_' and '-' that starts with a \
+                        letter or digit (it becomes a folder name)";
+
+/// Whether `s` matches `[A-Za-z0-9][A-Za-z0-9._-]*` (at most 64 characters): safe as
+/// a file name and as a shell word, never `.`, `..` or a path.
+pub fn is_word(s: &str) -> bool {
+    let mut c = s.chars();
+    s.len() <= 64
+        && c.next().is_some_and(|c| c.is_ascii_alphanumeric())
+        && c.all(|c| c.is_ascii_alphanumeric() || "._-".contains(c))
+}
+
+/// A real as the manifest would write it: plain when short, else in e-notation.
+fn num(x: Real) -> String {
+    let plain = x.to_string();
+    if plain.len() <= 12 {
+        plain
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Most grains in one realisation (memory: about 1 kB a grain with its lists).
+pub const MAX_GRAINS: i64 = 1_000_000;
+/// Most realisations a tier may plan (memory of the plan, and the folder's size).
+pub const MAX_REALISATIONS: u128 = 1_000_000;
+/// Most grain-steps one realisation may cost, estimated as grains × (longest
+/// settling plus longest discharge) / Δt: 1e12 is about 14 hours of one core at 20 M
+/// grain-steps/s (the paper's realisation is at most 1.4e11).
+pub const MAX_GRAIN_STEPS: Real = 1e12;
+
+/// The documented range of every real-valued field: (field, low, high, low included).
+/// Lengths in d, times in s, energies in J, speeds in m/s.
+const RANGES: [(&str, Real, Real, bool, &str); 17] = [
+    ("grain_diameter", 1e-5, 0.1, true, " m"),
+    ("material.density", 100.0, 1e5, true, " kg/m³"),
+    ("material.young", 1e4, 1e12, true, " Pa"),
+    ("cell.width_d", 0.0, 1e4, false, " d"),
+    ("cell.gap_d", 1.0, 4.0, false, " d"),
+    ("cell.bevel_run_d", 0.0, 10.0, true, " d"),
+    ("dt_fraction", 1e-3, 1.0, true, " Rayleigh times"),
+    ("skin_d", 0.0, 2.0, false, " d"),
+    ("max_overlap_d", 0.0, 0.5, false, " d"),
+    ("kinetic_energy", 0.0, 1e3, false, " J"),
+    ("settle_speed", 0.0, 10.0, false, " m/s"),
+    ("settle_time_max", 0.0, 100.0, false, " s"),
+    ("record_interval", 1e-4, 100.0, true, " s"),
+    ("jam_interval", 1e-4, 100.0, true, " s"),
+    ("discharge_time_max", 0.0, 1000.0, false, " s"),
+    ("removal_depth_d", 0.0, 100.0, false, " d"),
+    ("frames.interval", 1e-4, 100.0, true, " s"),
+];
+
+/// The range of a real field (its last path component looked up in the table), as
+/// words, and whether `x` lies in it.
+fn in_range(field: &str, x: Real) -> Result<(), String> {
+    let key = field.rsplit('.').next().unwrap_or(field);
+    let key = if field.ends_with("frames.interval") {
+        "frames.interval"
+    } else {
+        key
+    };
+    let Some(&(_, lo, hi, closed, unit)) = RANGES
+        .iter()
+        .find(|(f, ..)| *f == key || f.rsplit('.').next() == Some(key))
+    else {
+        return Ok(());
+    };
+    let ok = x.is_finite() && (if closed { x >= lo } else { x > lo }) && x <= hi;
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "{}{lo}, {hi}]{unit}",
+            if closed { "[" } else { "(" }
+        ))
+    }
+}
+
+/// A realisation's estimated cost in grain-steps: grains × (longest settling +
+/// longest discharge) / Δt.
+pub fn estimated_grain_steps(protocol: &Protocol, material: &Material) -> Real {
+    let dt = protocol.params(material).dt;
+    protocol.grains as Real * (protocol.settle_time_max + protocol.discharge_time_max) / dt
+}
+
+/// Reads a `BTreeMap` and refuses a key given twice (RON's maps keep the last).
+fn unique_keys<'de, D, V>(d: D) -> Result<BTreeMap<String, V>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    V: Deserialize<'de>,
+{
+    struct Visit<V>(std::marker::PhantomData<V>);
+    impl<'de, V: Deserialize<'de>> serde::de::Visitor<'de> for Visit<V> {
+        type Value = BTreeMap<String, V>;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("a map of tiers with distinct names")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut a: A,
+        ) -> Result<Self::Value, A::Error> {
+            let mut out = BTreeMap::new();
+            while let Some((k, v)) = a.next_entry::<String, V>()? {
+                if out.contains_key(&k) {
+                    return Err(serde::de::Error::custom(format!(
+                        "tier `{k}` is given twice"
+                    )));
+                }
+                out.insert(k, v);
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_map(Visit(std::marker::PhantomData))
 }
 
 fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
@@ -397,7 +534,6 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             range: range.to_string(),
         })
     };
-    let pos = |x: Real| x > 0.0 && x.is_finite();
     if m.version != VERSION {
         return bad(
             "version",
@@ -405,21 +541,21 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             &format!("this engine reads version {VERSION}"),
         );
     }
-    if m.name.is_empty()
-        || !m
-            .name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-    {
-        return bad(
-            "name",
-            &format!("{:?}", m.name),
-            "letters, digits, '_' and '-', not empty",
-        );
+    if !is_word(&m.name) {
+        return bad("name", &format!("{:?}", m.name), WORD);
     }
-    if !pos(m.grain_diameter) {
-        return bad("grain_diameter", &m.grain_diameter, "> 0 m");
+    for name in m.tiers.keys() {
+        if !is_word(name) {
+            return bad(&format!("tiers.{name:?}"), &format!("{name:?}"), WORD);
+        }
     }
+    let range = |field: &str, x: Real| -> Result<(), ManifestError> {
+        match in_range(field, x) {
+            Ok(()) => Ok(()),
+            Err(r) => bad(field, &num(x), &r),
+        }
+    };
+    range("grain_diameter", m.grain_diameter)?;
     if let Err(e) = m.material.validate() {
         let (field, range) = e.split_once(" must be ").unwrap_or(("material", &e));
         let value = match field {
@@ -431,42 +567,46 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         };
         return bad(&format!("material.{field}"), &value, range);
     }
+    range("material.density", m.material.density)?;
+    range("material.young", m.material.young)?;
+    if m.material.friction > 10.0 {
+        return bad("material.friction", &m.material.friction, "[0, 10]");
+    }
     let c = &m.cell;
-    if !(c.gap_d > 1.0 && c.gap_d.is_finite()) {
+    if !(c.gap_d > 1.0 && c.gap_d <= 4.0) {
         return bad(
             "cell.gap_d",
             &c.gap_d,
-            "> 1 (the gap must be wider than a grain)",
+            "(1, 4] (wider than a grain, at most a few grains: quasi-2D)",
         );
     }
-    if !(c.bevel_run_d >= 0.0 && c.bevel_run_d.is_finite()) {
-        return bad("cell.bevel_run_d", &c.bevel_run_d, ">= 0");
-    }
+    range("cell.bevel_run_d", c.bevel_run_d)?;
+    range("cell.width_d", c.width_d)?;
     let p = &m.protocol;
     let counts = [
-        ("protocol.grains", p.grains, 1),
-        ("protocol.end_count", p.end_count, 0),
-        ("frames.count", m.frames.count, 0),
-        ("frames.skip", m.frames.skip, 0),
+        ("protocol.grains", p.grains, 1, MAX_GRAINS),
+        ("protocol.end_count", p.end_count, 1, MAX_GRAINS),
+        ("frames.count", m.frames.count, 0, 100_000),
+        ("frames.skip", m.frames.skip, 0, 100_000),
         (
             "frames.profile_realisations",
             m.frames.profile_realisations,
             0,
+            100_000,
         ),
-        ("frames.mcap_realisations", m.frames.mcap_realisations, 0),
+        (
+            "frames.mcap_realisations",
+            m.frames.mcap_realisations,
+            0,
+            100_000,
+        ),
     ];
-    for (field, v, min) in counts {
-        if v < min || v > u32::MAX as i64 {
-            return bad(field, &v, &format!("an integer in [{min}, {}]", u32::MAX));
+    for (field, v, min, max) in counts {
+        if v < min || v > max {
+            return bad(field, &v, &format!("an integer in [{min}, {max}]"));
         }
     }
-    if !(pos(p.dt_fraction) && p.dt_fraction <= 1.0) {
-        return bad(
-            "protocol.dt_fraction",
-            &p.dt_fraction,
-            "(0, 1] Rayleigh times",
-        );
-    }
+    range("protocol.dt_fraction", p.dt_fraction)?;
     for (f, v) in [
         ("protocol.skin_d", p.skin_d),
         ("protocol.max_overlap_d", p.max_overlap_d),
@@ -479,9 +619,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         ("protocol.removal_depth_d", p.removal_depth_d),
         ("frames.interval", m.frames.interval),
     ] {
-        if !pos(v) {
-            return bad(f, &v, "> 0");
-        }
+        range(f, v)?;
     }
     if p.end_count >= p.grains {
         return bad(
@@ -494,12 +632,21 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         return bad("systems", &"[]", "at least one system");
     }
     for (k, s) in m.systems.iter().enumerate() {
-        if s.realisations < 1 || s.realisations > u32::MAX as i64 {
+        if s.realisations < 1 || s.realisations > 100_000 {
             return bad(
                 &format!("systems[{k}].realisations"),
                 &s.realisations,
-                &format!("an integer in [1, {}]", u32::MAX),
+                "an integer in [1, 100000]",
             );
+        }
+        for (x, list) in [("outlets_d", &s.outlets_d), ("angles_deg", &s.angles_deg)] {
+            if let Some(j) = (1..list.len()).find(|&j| list[..j].contains(&list[j])) {
+                return bad(
+                    &format!("systems[{k}].{x}[{j}]"),
+                    &list[j],
+                    "a value not already in the list",
+                );
+            }
         }
         if s.outlets_d.is_empty() || s.angles_deg.is_empty() {
             return bad(
@@ -570,18 +717,18 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
     }
     for (name, t) in &m.tiers {
         let f = |x: &str| format!("tiers.{name}.{x}");
-        for (x, v, min) in [
-            ("realisations", t.realisations, 1),
-            ("grains", t.grains, 1),
-            ("end_count", t.end_count, 0),
-            ("frames", t.frames, 0),
-            ("frames_skip", t.frames_skip, 0),
-            ("profile_realisations", t.profile_realisations, 0),
-            ("mcap_realisations", t.mcap_realisations, 0),
+        for (x, v, min, max) in [
+            ("realisations", t.realisations, 1, 100_000),
+            ("grains", t.grains, 1, MAX_GRAINS),
+            ("end_count", t.end_count, 1, MAX_GRAINS),
+            ("frames", t.frames, 0, 100_000),
+            ("frames_skip", t.frames_skip, 0, 100_000),
+            ("profile_realisations", t.profile_realisations, 0, 100_000),
+            ("mcap_realisations", t.mcap_realisations, 0, 100_000),
         ] {
             if let Some(v) = v {
-                if v < min || v > u32::MAX as i64 {
-                    return bad(&f(x), &v, &format!("an integer in [{min}, {}]", u32::MAX));
+                if v < min || v > max {
+                    return bad(&f(x), &v, &format!("an integer in [{min}, {max}]"));
                 }
             }
         }
@@ -594,11 +741,10 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             ("kinetic_energy", t.kinetic_energy),
             ("settle_time_max", t.settle_time_max),
             ("discharge_time_max", t.discharge_time_max),
+            ("width_d", t.width_d),
         ] {
             if let Some(v) = v {
-                if !pos(v) {
-                    return bad(&f(x), &v, "> 0");
-                }
+                range(&f(x), v)?;
             }
         }
         let all_outlets: Vec<Real> = m.systems.iter().flat_map(|s| s.outlets_d.clone()).collect();
@@ -613,6 +759,13 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         ] {
             if let Some(sub) = sub {
                 for (j, v) in sub.iter().enumerate() {
+                    if sub[..j].contains(v) {
+                        return bad(
+                            &format!("tiers.{name}.{x}[{j}]"),
+                            v,
+                            "a value not already in the list",
+                        );
+                    }
                     if !all.contains(v) {
                         return bad(
                             &format!("tiers.{name}.{x}[{j}]"),
@@ -631,7 +784,15 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
     }
     let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     for (name, t) in &m.tiers {
-        for (j, v) in t.variants.iter().flatten().enumerate() {
+        let sel = t.variants.as_deref().unwrap_or_default();
+        for (j, v) in sel.iter().enumerate() {
+            if sel[..j].contains(v) {
+                return bad(
+                    &format!("tiers.{name}.variants[{j}]"),
+                    &format!("{v:?}"),
+                    "a variant not already in the list",
+                );
+            }
             if !names.contains(&v.as_str()) {
                 return bad(
                     &format!("tiers.{name}.variants[{j}]"),
@@ -643,13 +804,8 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
     }
     for (i, v) in m.variants.iter().enumerate() {
         let f = |x: &str| format!("variants[{i}].{x}");
-        let ok_name = |c: char| c.is_ascii_alphanumeric() || "_-.".contains(c);
-        if v.name.is_empty() || !v.name.chars().all(ok_name) {
-            return bad(
-                &f("name"),
-                &format!("{:?}", v.name),
-                "letters, digits, '_', '-' and '.', not empty",
-            );
+        if !is_word(&v.name) {
+            return bad(&f("name"), &format!("{:?}", v.name), WORD);
         }
         if names[..i].contains(&v.name.as_str()) {
             return bad(
@@ -671,23 +827,21 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             }
         }
         if let Some(r) = v.realisations {
-            if r < 1 || r > u32::MAX as i64 {
+            if !(1..=100_000).contains(&r) {
+                return bad(&f("realisations"), &r, "an integer in [1, 100000]");
+            }
+        }
+        if let Some(list) = &v.systems {
+            if let Some(j) = (1..list.len()).find(|&j| list[..j].contains(&list[j])) {
                 return bad(
-                    &f("realisations"),
-                    &r,
-                    &format!("an integer in [1, {}]", u32::MAX),
+                    &format!("variants[{i}].systems[{j}]"),
+                    &list[j],
+                    "a system not already in the list",
                 );
             }
         }
-        if let Some(x) = v.dt_fraction {
-            if !(pos(x) && x <= 1.0) {
-                return bad(&f("dt_fraction"), &x, "(0, 1] Rayleigh times");
-            }
-        }
         for (x, val) in [
-            ("young_factor", v.young_factor),
-            ("grains_factor", v.grains_factor),
-            ("width_factor", v.width_factor),
+            ("dt_fraction", v.dt_fraction),
             ("removal_depth_d", v.removal_depth_d),
             ("skin_d", v.skin_d),
             ("kinetic_energy", v.kinetic_energy),
@@ -695,8 +849,17 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             ("settle_speed", v.settle_speed),
         ] {
             if let Some(val) = val {
-                if !pos(val) {
-                    return bad(&f(x), &val, "> 0");
+                range(&f(x), val)?;
+            }
+        }
+        for (x, val) in [
+            ("young_factor", v.young_factor),
+            ("grains_factor", v.grains_factor),
+            ("width_factor", v.width_factor),
+        ] {
+            if let Some(val) = val {
+                if !(val.is_finite() && (1e-3..=1e3).contains(&val)) {
+                    return bad(&f(x), &val, "[0.001, 1000]");
                 }
             }
         }
@@ -725,17 +888,132 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             let scale = v.grains_factor.unwrap_or(1.0) * v.width_factor.unwrap_or(1.0);
             let grains = (t.grains.unwrap_or(p.grains) as Real * scale).round();
             let end = (t.end_count.unwrap_or(p.end_count) as Real * scale).round();
-            if grains < 1.0 || end >= grains {
+            if grains < 1.0 || end >= grains || end < 1.0 {
+                let field = match (v.grains_factor, v.width_factor) {
+                    (Some(_), None) => f("grains_factor"),
+                    (None, Some(_)) => f("width_factor"),
+                    _ => format!("variants[{i}].grains_factor × width_factor"),
+                };
                 return bad(
-                    &f("grains_factor"),
+                    &field,
                     &scale,
                     &format!(
-                        "a factor that leaves at least one grain and the end count below the \
-                         grains in tier `{name}` (here {grains} grains, end count {end})"
+                        "a factor that leaves an end count of at least 1 and below the grains \
+                         in tier `{name}` (here {grains} grains, end count {end})"
                     ),
                 );
             }
         }
+    }
+    // Every tier planned: bounded first (counted without building), then expanded,
+    // so that each realisation's derived values and cost are checked before any run.
+    for (name, t) in &m.tiers {
+        let count = planned_count(m, t);
+        if count > MAX_REALISATIONS {
+            return bad(
+                &format!("tiers.{name}"),
+                &format!("{count} realisations"),
+                &format!("at most {MAX_REALISATIONS} realisations a tier"),
+            );
+        }
+        if count == 0 {
+            return bad(
+                &format!("tiers.{name}"),
+                &"no realisation",
+                "a selection of at least one system and replica",
+            );
+        }
+    }
+    let loaded = Loaded {
+        manifest: m.clone(),
+        path: path.to_path_buf(),
+        sha256: String::new(),
+    };
+    for name in m.tiers.keys() {
+        loaded.plan(name)?;
+    }
+    Ok(())
+}
+
+/// How many realisations tier `t` plans, counted without building them.
+fn planned_count(m: &Manifest, t: &Tier) -> u128 {
+    let variants = std::iter::once(None).chain(
+        m.variants
+            .iter()
+            .filter(|v| t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name)))
+            .map(Some),
+    );
+    let mut n: u128 = 0;
+    for v in variants {
+        for (k, s) in m.systems.iter().enumerate() {
+            if v.is_some_and(|v| v.systems.as_ref().is_some_and(|only| !only.contains(&k))) {
+                continue;
+            }
+            let keep =
+                |x: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|s| s.contains(x));
+            let outlets = s.outlets_d.iter().filter(|x| keep(x, &t.outlets_d)).count() as u128;
+            let angles = s
+                .angles_deg
+                .iter()
+                .filter(|x| keep(x, &t.angles_deg))
+                .count() as u128;
+            let mut reps = t
+                .realisations
+                .map_or(s.realisations, |r| r.min(s.realisations));
+            if let Some(r) = v.and_then(|v| v.realisations) {
+                reps = reps.min(r);
+            }
+            n += outlets * angles * reps.max(0) as u128;
+        }
+    }
+    n
+}
+
+/// Checks a realisation's derived values (after the tier's and variant's changes):
+/// what no single field can bound. Err: (what, value, allowed range).
+fn check_derived(
+    protocol: &Protocol,
+    material: &Material,
+    width_d: Real,
+) -> Result<(), (&'static str, String, String)> {
+    let p = protocol;
+    if !(material.young.is_finite() && (1e4..=1e12).contains(&material.young)) {
+        return Err((
+            "Young's modulus (Pa)",
+            material.young.to_string(),
+            "[10000, 1000000000000]".into(),
+        ));
+    }
+    if !(width_d.is_finite() && width_d <= 1e4) {
+        return Err(("cell width (d)", width_d.to_string(), "<= 10000".into()));
+    }
+    if p.grains as i64 > MAX_GRAINS {
+        return Err(("grains", p.grains.to_string(), format!("<= {MAX_GRAINS}")));
+    }
+    if p.record_interval > p.settle_time_max.min(p.discharge_time_max) {
+        return Err((
+            "record_interval (s)",
+            p.record_interval.to_string(),
+            format!(
+                "<= the longest settling and discharge, here {} s",
+                p.settle_time_max.min(p.discharge_time_max)
+            ),
+        ));
+    }
+    if p.jam_interval > p.discharge_time_max {
+        return Err((
+            "jam_interval (s)",
+            p.jam_interval.to_string(),
+            format!("<= the longest discharge, here {} s", p.discharge_time_max),
+        ));
+    }
+    let cost = estimated_grain_steps(p, material);
+    if !(cost.is_finite() && cost <= MAX_GRAIN_STEPS) {
+        return Err((
+            "estimated cost (grain-steps = grains × (longest settling + longest discharge) / Δt)",
+            format!("{cost:.3e}"),
+            format!("<= {MAX_GRAIN_STEPS:e} (about 14 hours of one core)"),
+        ));
     }
     Ok(())
 }
@@ -947,6 +1225,22 @@ impl Loaded {
                                 discharge_time_max: dis_max,
                                 removal_depth: v.removal_depth_d.unwrap_or(p.removal_depth_d) * d,
                             };
+                            if replica == 0 {
+                                check_derived(&protocol, &material, width).map_err(
+                                    |(what, value, range)| ManifestError::Value {
+                                        file: self.path.clone(),
+                                        field: match variant {
+                                            Some(v) => format!(
+                                                "tiers.{tier} with variant `{}` on systems[{k}]: {what}",
+                                                v.name
+                                            ),
+                                            None => format!("tiers.{tier} on systems[{k}]: {what}"),
+                                        },
+                                        value,
+                                        range,
+                                    },
+                                )?;
+                            }
                             realisations.push(RealisationSpec {
                                 index: realisations.len(),
                                 container: s.container,

@@ -21,7 +21,7 @@ use crate::manifest::{Loaded, Plan, RealisationSpec};
 use crate::material::Material;
 use crate::math::Real;
 use crate::protocol::{discharge, settle, FrameSchedule, Outcome, Phase, Settled, Settling};
-use crate::record::{write_atomic, write_sums, FrameHasher, McapRecorder, Profiles, Recorder};
+use crate::record::{write_atomic, write_sums_of, FrameHasher, McapRecorder, Profiles, Recorder};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -123,6 +123,8 @@ pub struct RunResult {
     pub finalised: bool,
     /// Realisations that failed (their records say why).
     pub failed: Vec<usize>,
+    /// Realisations whose record was on disk but could not be trusted, and why.
+    pub redone: Vec<(usize, String)>,
 }
 
 /// Why a run could not go on.
@@ -134,6 +136,16 @@ pub enum RunnerError {
     /// A file could not be written or read.
     #[error("{0}: {1}")]
     Io(PathBuf, std::io::Error),
+    /// An output could not be written (the message names the file and the cause).
+    #[error("{0}")]
+    Output(std::io::Error),
+    /// Another run holds the folder.
+    #[error("{0}")]
+    Lock(String),
+    /// Realisations rerun to regenerate a missing output gave other records than the
+    /// verified ones on disk: the committed results are not what this code produces.
+    #[error("not reproduced: the rerun gave records other than the verified ones on disk: {}", .0.join(", "))]
+    NotReproduced(Vec<String>),
     /// `--only` outside the tier.
     #[error("--only {start}..{end}: the tier has realisations 0..{total}")]
     Range {
@@ -188,6 +200,7 @@ pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
 }
 
 /// Reads the record of a realisation, if it exists and was made from this very spec.
+/// Checks nothing else: a resume uses [`check_realisation`].
 pub fn read_record(dir: &Path, spec: &RealisationSpec, spec_hash: &str) -> Option<Record> {
     let path = dir
         .join("realisations")
@@ -195,6 +208,118 @@ pub fn read_record(dir: &Path, spec: &RealisationSpec, spec_hash: &str) -> Optio
     let text = std::fs::read_to_string(path).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
     (r.spec_sha256 == spec_hash).then_some(r)
+}
+
+/// A realisation to run, with the record bytes its rerun must give back (if any).
+type Todo<'a> = (&'a RealisationSpec, Option<Vec<u8>>);
+
+/// A verified realisation: its spec, record and files with their hashes.
+pub type Checked<'a> = (&'a RealisationSpec, Record, Vec<(String, String)>);
+
+/// What a resume found of one planned realisation.
+#[derive(Clone, Debug)]
+pub enum Found {
+    /// Its record and outputs verified against their hashes.
+    Done {
+        /// The record.
+        record: Box<Record>,
+        /// Its files (relative to the tier folder) with their verified hashes.
+        files: Vec<(String, String)>,
+    },
+    /// No record yet.
+    Missing,
+    /// To be run again, and why.
+    Redo {
+        /// Why, for the run's output.
+        why: String,
+        /// The record's bytes when the record itself verified and only an output was
+        /// missing or damaged: the rerun must give these bytes back.
+        expect: Option<Vec<u8>>,
+    },
+}
+
+/// The hashes a run wrote for a realisation (its ledger, `timings/<stem>.json`): what
+/// a resume checks the files against before the tier's `SHA256SUMS` exists.
+fn ledger(dir: &Path, stem: &str) -> serde_json::Value {
+    std::fs::read_to_string(dir.join("timings").join(format!("{stem}.json")))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default()
+}
+
+/// Checks one planned realisation's record and outputs against the hashes the folder
+/// holds for them: `sums` (the tier's `SHA256SUMS`, if any) or the ledger the run that
+/// wrote them left. A file is trusted only when its bytes hash to one of the two.
+pub fn check_realisation(
+    dir: &Path,
+    plan: &Plan,
+    spec: &RealisationSpec,
+    sums: &BTreeMap<String, String>,
+) -> Found {
+    use crate::record::{bytes_sha256, file_sha256};
+    let stem = spec.stem();
+    let rel = format!("realisations/{stem}.json");
+    let bytes = match std::fs::read(dir.join(&rel)) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Found::Missing,
+        Err(e) => {
+            return Found::Redo {
+                why: format!("{rel}: cannot read ({e})"),
+                expect: None,
+            }
+        }
+    };
+    let led = ledger(dir, &stem);
+    let known = |path: &str, key: &str, hash: &str| {
+        sums.get(path).is_some_and(|h| h == hash) || led[key].as_str() == Some(hash)
+    };
+    let redo = |why: String| Found::Redo { why, expect: None };
+    let h = bytes_sha256(&bytes);
+    if !known(&rel, "record_sha256", &h) {
+        return redo(format!(
+            "{rel}: its hash matches neither SHA256SUMS nor the run's ledger (damaged, edited, or              written by no run of this folder)"
+        ));
+    }
+    let record: Record = match serde_json::from_slice(&bytes) {
+        Ok(r) => r,
+        Err(e) => return redo(format!("{rel}: not a record ({e})")),
+    };
+    if record.spec_sha256 != spec_sha256(plan, spec) {
+        return redo(format!(
+            "{rel}: made from another spec (the manifest changed)"
+        ));
+    }
+    let mut files = vec![(rel, h)];
+    if let Some(t) = &record.trajectory {
+        let expected = format!("trajectories/{stem}.mcap");
+        if *t != expected {
+            return redo(format!(
+                "{}: names trajectory `{t}`, not `{expected}`",
+                files[0].0
+            ));
+        }
+        let why = match file_sha256(&dir.join(t)) {
+            Ok(th) if known(t, "trajectory_sha256", &th) => {
+                files.push((t.clone(), th));
+                None
+            }
+            Ok(_) => Some(format!("{t}: differs from its hash")),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Some(format!(
+                "{t}: missing (trajectories are not committed; a rerun regenerates it)"
+            )),
+            Err(e) => Some(format!("{t}: cannot read ({e})")),
+        };
+        if let Some(why) = why {
+            return Found::Redo {
+                why,
+                expect: Some(bytes),
+            };
+        }
+    }
+    Found::Done {
+        record: Box::new(record),
+        files,
+    }
 }
 
 /// The key of a realisation's settled packing: SHA-256 of everything the pour and the
@@ -332,7 +457,16 @@ fn run_one_from(
             rec.final_state_hash = Some(rep.final_hash);
             rec.trajectory = trajectory;
         }
-        Ok(Err(crate::protocol::RunError::Record(e))) => return Err(e),
+        // Only the MCAP writer does I/O among the recorders: name its file.
+        Ok(Err(crate::protocol::RunError::Record(e))) => {
+            let file = trajectory
+                .as_ref()
+                .map_or_else(|| dir.to_path_buf(), |t| dir.join(t));
+            return Err(std::io::Error::new(
+                e.kind(),
+                format!("{}: {e}", file.display()),
+            ));
+        }
         Ok(Err(e)) => {
             rec.outcome = "failed".into();
             rec.error = Some(e.to_string());
@@ -342,6 +476,12 @@ fn run_one_from(
 }
 
 /// Runs (the missing part of) a tier and, once complete, writes its summary and sums.
+///
+/// A realisation is skipped only when [`check_realisation`] verifies its record and
+/// outputs; any other record is run again and the reason printed. Where the record
+/// verified and only an output was missing (a fresh clone has no trajectories), the
+/// rerun must give the record's very bytes back, or the run fails with
+/// [`RunnerError::NotReproduced`].
 pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError> {
     let plan = loaded.plan(&opts.tier)?;
     let total = plan.realisations.len();
@@ -358,10 +498,44 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         let p = dir.join(sub);
         std::fs::create_dir_all(&p).map_err(io_err(&p))?;
     }
-    let todo: Vec<&RealisationSpec> = plan.realisations[range.clone()]
-        .iter()
-        .filter(|s| read_record(&dir, s, &spec_sha256(&plan, s)).is_none())
-        .collect();
+    let say = |line: &str| {
+        if opts.progress {
+            crate::say(line);
+        }
+    };
+    // One whole-tier run at a time; shards (`--only`) side by side.
+    let lock = crate::record::lock_folder(&dir, opts.only.is_none()).map_err(RunnerError::Lock)?;
+    if lock.exclusive {
+        let n = crate::record::remove_orphans(&dir, &["realisations", "trajectories", "timings"]);
+        if n > 0 {
+            say(&format!("removed {n} temporary files left by killed runs"));
+        }
+    }
+    let sums = match crate::record::read_sums(&dir) {
+        Ok(s) => s,
+        Err(crate::record::SumsError::Io(_, e)) if e.kind() == std::io::ErrorKind::NotFound => {
+            BTreeMap::new()
+        }
+        Err(e) => {
+            say(&format!(
+                "{e}: ignored; every record is checked against its ledger"
+            ));
+            BTreeMap::new()
+        }
+    };
+    let mut todo: Vec<Todo> = vec![];
+    let mut redone = vec![];
+    for spec in &plan.realisations[range.clone()] {
+        match check_realisation(&dir, &plan, spec, &sums) {
+            Found::Done { .. } => {}
+            Found::Missing => todo.push((spec, None)),
+            Found::Redo { why, expect } => {
+                say(&format!("#{} {}: redone: {why}", spec.index, spec.stem()));
+                redone.push((spec.index, why));
+                todo.push((spec, expect));
+            }
+        }
+    }
     let skipped = range.len() - todo.len();
 
     let tty = opts.progress && std::io::stderr().is_terminal();
@@ -390,16 +564,16 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     };
     // Realisations that settle to the same packing (common random numbers) run as a
     // group: settled once, cloned into each. Groups keep index order.
-    let mut groups: Vec<Vec<&RealisationSpec>> = vec![];
+    let mut groups: Vec<Vec<&Todo>> = vec![];
     let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
-    for &spec in &todo {
-        match packing_key(spec) {
-            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(spec),
+    for item in &todo {
+        match packing_key(item.0) {
+            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(item),
             Some(k) => {
                 by_key.insert(k, groups.len());
-                groups.push(vec![spec]);
+                groups.push(vec![item]);
             }
-            None => groups.push(vec![spec]),
+            None => groups.push(vec![item]),
         }
     }
     // What a running realisation reports to the progress bar.
@@ -413,6 +587,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     };
     let next = AtomicUsize::new(0);
     let failed = Mutex::new(vec![]);
+    let not_reproduced = Mutex::new(vec![]);
     let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
     let jobs = opts.jobs.max(1).min(groups.len().max(1));
     std::thread::scope(|scope| {
@@ -422,7 +597,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                 let Some(group) = groups.get(k) else { break };
                 let mut start = Instant::now();
                 let shared = (group.len() > 1).then(|| {
-                    let first = group[0];
+                    let first = group[0].0;
                     settle(
                         &first.cell,
                         &first.material,
@@ -431,7 +606,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                     )
                     .map_err(|e| e.to_string())
                 });
-                for spec in group {
+                for &(spec, expect) in group {
                     if first_error.lock().unwrap().is_some() {
                         return;
                     }
@@ -443,30 +618,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                     let wall = start.elapsed().as_secs_f64();
                     start = Instant::now();
                     let written = result.and_then(|rec| {
-                        let stem = spec.stem();
-                        let timing = format!(
-                            "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
-                            spec.index, rec.grain_steps
-                        );
-                        write_atomic(
-                            &dir.join("timings").join(format!("{stem}.json")),
-                            timing.as_bytes(),
-                        )?;
-                        let json = serde_json::to_string_pretty(&rec)
-                            .map_err(std::io::Error::other)?
-                            + "\n";
-                        write_atomic(
-                            &dir.join("realisations").join(format!("{stem}.json")),
-                            json.as_bytes(),
-                        )?;
-                        Ok(rec)
+                        let json = write_realisation(&dir, spec, &rec, wall)?;
+                        Ok((rec, json))
                     });
                     match written {
-                        Ok(rec) => {
+                        Ok((rec, json)) => {
                             if rec.outcome == "failed" {
                                 failed.lock().unwrap().push(spec.index);
                             }
-                            let line = format!(
+                            let mut line = format!(
                                 "#{} {}: {}{} ({wall:.1} s)",
                                 spec.index,
                                 spec.stem(),
@@ -476,15 +636,29 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                                     r.rate
                                 )),
                             );
+                            match expect {
+                                Some(old) if *old == json => {
+                                    line.push_str("; record byte-identical to the one on disk")
+                                }
+                                Some(_) => {
+                                    line.push_str("; record DIFFERS from the one on disk");
+                                    not_reproduced.lock().unwrap().push(format!(
+                                        "{}/realisations/{}.json",
+                                        dir.display(),
+                                        spec.stem()
+                                    ));
+                                }
+                                None => {}
+                            }
                             if tty {
                                 bar.println(line);
-                            } else if opts.progress {
-                                eprintln!("{line}");
+                            } else {
+                                say(&line);
                             }
                             bar.inc(1);
                         }
                         Err(e) => {
-                            *first_error.lock().unwrap() = Some(RunnerError::Io(dir.clone(), e));
+                            *first_error.lock().unwrap() = Some(RunnerError::Output(e));
                         }
                     }
                 }
@@ -495,15 +669,22 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     if let Some(e) = first_error.into_inner().unwrap() {
         return Err(e);
     }
-    let missing: Vec<usize> = plan
-        .realisations
-        .iter()
-        .filter(|s| read_record(&dir, s, &spec_sha256(&plan, s)).is_none())
-        .map(|s| s.index)
-        .collect();
+    let mut missing = vec![];
+    let mut checked = vec![];
+    for spec in &plan.realisations {
+        match check_realisation(&dir, &plan, spec, &sums) {
+            Found::Done { record, files } => checked.push((spec, *record, files)),
+            _ => missing.push(spec.index),
+        }
+    }
     let finalised = missing.is_empty();
     if finalised {
-        finalise(loaded, &plan, &dir)?;
+        finalise(loaded, &plan, &dir, &checked)?;
+    }
+    drop(lock);
+    let not_reproduced = not_reproduced.into_inner().unwrap();
+    if !not_reproduced.is_empty() {
+        return Err(RunnerError::NotReproduced(not_reproduced));
     }
     let mut failed = failed.into_inner().unwrap();
     failed.sort();
@@ -515,16 +696,69 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         missing,
         finalised,
         failed,
+        redone,
     })
 }
 
-/// Writes `manifest.ron`, `run.json`, `summary.csv` and `SHA256SUMS` of a complete tier.
-pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerError> {
-    let mut files: Vec<PathBuf> = vec![];
+/// Writes a realisation's record and its ledger (`timings/<stem>.json`: wall time,
+/// grain-steps, and the hashes of the record and trajectory just written); returns
+/// the record's bytes.
+fn write_realisation(
+    dir: &Path,
+    spec: &RealisationSpec,
+    rec: &Record,
+    wall: f64,
+) -> std::io::Result<Vec<u8>> {
+    use crate::record::{bytes_sha256, file_sha256};
+    let stem = spec.stem();
+    let json =
+        (serde_json::to_string_pretty(rec).map_err(std::io::Error::other)? + "\n").into_bytes();
+    let trajectory = match &rec.trajectory {
+        Some(t) => {
+            let p = dir.join(t);
+            let h = file_sha256(&p)
+                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
+            serde_json::Value::String(h)
+        }
+        None => serde_json::Value::Null,
+    };
+    let timing = serde_json::json!({
+        "index": spec.index,
+        "wall_time_s": (wall * 1e3).round() / 1e3,
+        "grain_steps": rec.grain_steps,
+        "record_sha256": bytes_sha256(&json),
+        "trajectory_sha256": trajectory,
+    });
+    // The ledger first: a record on disk always has the hash it is checked against.
+    write_atomic(
+        &dir.join("timings").join(format!("{stem}.json")),
+        (timing.to_string() + "\n").as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("realisations").join(format!("{stem}.json")),
+        &json,
+    )?;
+    Ok(json)
+}
+
+/// Writes `manifest.ron`, `run.json`, `summary.csv` and `SHA256SUMS` of a complete
+/// tier, from the records and hashes [`check_realisation`] has just verified (`checked`,
+/// in plan order) and the files written here: nothing unchecked is pinned.
+pub fn finalise(
+    loaded: &Loaded,
+    plan: &Plan,
+    dir: &Path,
+    checked: &[Checked],
+) -> Result<(), RunnerError> {
+    use crate::record::bytes_sha256;
+    let mut entries: BTreeMap<String, String> = BTreeMap::new();
+    let mut put = |rel: &str, bytes: &[u8]| -> Result<(), RunnerError> {
+        write_atomic(&dir.join(rel), bytes).map_err(RunnerError::Output)?;
+        entries.insert(rel.to_string(), bytes_sha256(bytes));
+        Ok(())
+    };
     let bytes = std::fs::read(&loaded.path).map_err(io_err(&loaded.path))?;
-    let p = dir.join("manifest.ron");
-    write_atomic(&p, &bytes).map_err(io_err(&p))?;
-    files.push("manifest.ron".into());
+    put("manifest.ron", &bytes)?;
 
     let run = serde_json::json!({
         "format": "silo-run-v1",
@@ -535,10 +769,8 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
         "realisations": plan.realisations.len(),
         "reductions": plan.reductions,
     });
-    let p = dir.join("run.json");
     let text = serde_json::to_string_pretty(&run).expect("json") + "\n";
-    write_atomic(&p, text.as_bytes()).map_err(io_err(&p))?;
-    files.push("run.json".into());
+    put("run.json", text.as_bytes())?;
 
     let mut csv = String::from(
         "index,container,outlet_d,angle_deg,replica,seed,outcome,settle_time_s,settle_kinetic_energy_j,\
@@ -546,13 +778,9 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
     );
     let with_variants = plan.realisations.iter().any(|s| s.variant.is_some());
     csv.push_str(if with_variants { ",variant\n" } else { "\n" });
-    for spec in &plan.realisations {
-        let rec = read_record(dir, spec, &spec_sha256(plan, spec)).expect("complete tier");
-        let stem = spec.stem();
-        files.push(format!("realisations/{stem}.json").into());
-        if let Some(t) = &rec.trajectory {
-            files.push(t.into());
-        }
+    let mut pinned: Vec<(String, String)> = vec![];
+    for (spec, rec, files) in checked {
+        pinned.extend(files.iter().cloned());
         let opt = |v: Option<Real>| v.map_or(String::new(), |v| v.to_string());
         let sci = |v: Option<Real>| v.map_or(String::new(), |v| format!("{v:e}"));
         let s = rec.settling.as_ref();
@@ -586,9 +814,8 @@ pub fn finalise(loaded: &Loaded, plan: &Plan, dir: &Path) -> Result<(), RunnerEr
             csv.push_str(&format!(",{}\n", rec.variant.as_deref().unwrap_or("")));
         }
     }
-    let p = dir.join("summary.csv");
-    write_atomic(&p, csv.as_bytes()).map_err(io_err(&p))?;
-    files.push("summary.csv".into());
-    write_sums(dir, &files).map_err(io_err(dir))?;
+    put("summary.csv", csv.as_bytes())?;
+    entries.extend(pinned);
+    write_sums_of(dir, &entries).map_err(RunnerError::Output)?;
     Ok(())
 }

@@ -25,8 +25,10 @@ pub struct RunSet {
     pub dir: PathBuf,
     /// The tier's reductions, from `run.json`.
     pub reductions: Vec<String>,
-    /// Every record, in index order.
+    /// Every record the plan names, sorted by system, variant and replica.
     pub records: Vec<Record>,
+    /// Record files in `realisations/` that the plan does not name (not analysed).
+    pub ignored: Vec<PathBuf>,
 }
 
 /// Why the analysis could not be done.
@@ -43,7 +45,10 @@ pub enum AnalysisError {
     Empty(PathBuf),
 }
 
-/// Finds every finished tier folder (one with `run.json`) under `root` and reads it.
+/// Finds every finished tier folder (one with `run.json`) under `root`, without
+/// following symbolic links, and reads the records its plan names (from the folder's
+/// own `manifest.ron` and `run.json`): a record left over from an earlier plan is not
+/// analysed, and is named in [`RunSet::ignored`].
 pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
     let mut dirs = vec![];
     let mut stack = vec![root.to_path_buf()];
@@ -53,7 +58,12 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
             continue;
         }
         if let Ok(entries) = std::fs::read_dir(&d) {
-            stack.extend(entries.flatten().map(|e| e.path()).filter(|p| p.is_dir()));
+            stack.extend(
+                entries
+                    .flatten()
+                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+                    .map(|e| e.path()),
+            );
         }
     }
     dirs.sort();
@@ -82,21 +92,34 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
                     .collect()
             })
             .unwrap_or_default();
+        let manifest_path = dir.join("manifest.ron");
+        let plan = crate::manifest::load(&manifest_path)
+            .and_then(|l| l.plan(&tier))
+            .map_err(|e| AnalysisError::Format(manifest_path.clone(), e.to_string()))?;
         let rdir = dir.join("realisations");
-        let mut paths: Vec<PathBuf> = std::fs::read_dir(&rdir)
-            .map_err(|e| AnalysisError::Io(rdir.clone(), e))?
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.extension().is_some_and(|x| x == "json"))
-            .collect();
-        paths.sort();
         let mut records = vec![];
-        for p in paths {
+        let mut planned = std::collections::BTreeSet::new();
+        for spec in &plan.realisations {
+            let p = rdir.join(format!("{}.json", spec.stem()));
+            planned.insert(p.clone());
             let t = std::fs::read_to_string(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
             let r: Record = serde_json::from_str(&t)
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
+            if r.spec_sha256 != crate::runner::spec_sha256(&plan, spec) {
+                return Err(AnalysisError::Format(
+                    p,
+                    "made from another spec than the folder's plan (rerun `silo run`)".into(),
+                ));
+            }
             records.push(r);
         }
+        let mut ignored: Vec<PathBuf> = std::fs::read_dir(&rdir)
+            .map_err(|e| AnalysisError::Io(rdir.clone(), e))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json") && !planned.contains(p))
+            .collect();
+        ignored.sort();
         records.sort_by_key(|r| (System::of(r).sort_key(), r.variant.clone(), r.replica));
         sets.push(RunSet {
             experiment,
@@ -104,6 +127,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
             dir,
             reductions,
             records,
+            ignored,
         });
     }
     Ok(sets)

@@ -34,6 +34,15 @@ struct Findings<'a> {
 /// Returns the files written, relative to `root`.
 pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     let sets = load_runs(root)?;
+    for set in &sets {
+        for p in &set.ignored {
+            crate::say!(
+                "silo analyse: {}: not in the folder's plan (tier {}), ignored",
+                p.display(),
+                set.tier
+            );
+        }
+    }
     let io = |p: &Path| {
         let p = p.to_path_buf();
         move |e| AnalysisError::Io(p, e)

@@ -8,6 +8,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+/// `println!` that never panics: a closed or full standard output loses the line.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "silo",
@@ -37,8 +45,8 @@ enum Command {
         /// Output root; results go to OUT/<experiment>/<tier>/.
         #[arg(long, default_value = "results")]
         out: PathBuf,
-        /// Realisations run at once (each one serial and deterministic).
-        #[arg(long, default_value_t = default_jobs())]
+        /// Realisations run at once (each one serial and deterministic), at least 1.
+        #[arg(long, default_value_t = default_jobs(), value_parser = parse_jobs)]
         jobs: usize,
         /// Only the realisations with index in A..B (for sharding a campaign).
         #[arg(long, value_parser = parse_range)]
@@ -183,7 +191,7 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             let loaded = match silo::manifest::load(&manifest) {
                 Ok(l) => l,
                 Err(e) => {
-                    eprintln!("silo campaign slurm: {e}");
+                    silo::say!("silo campaign slurm: {e}");
                     return ExitCode::from(2);
                 }
             };
@@ -198,16 +206,16 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             let scripts = match silo::campaign::write_slurm(&loaded, &opts, &exe) {
                 Ok(s) => s,
                 Err(e) => {
-                    eprintln!("silo campaign slurm: {e}");
+                    silo::say!("silo campaign slurm: {e}");
                     return ExitCode::from(2);
                 }
             };
-            println!(
+            out!(
                 "# {}\n{}",
                 scripts.dir.join("array.sbatch").display(),
                 scripts.array
             );
-            println!(
+            out!(
                 "# {}\n{}",
                 scripts.dir.join("finish.sbatch").display(),
                 scripts.finish
@@ -215,10 +223,10 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             if submit {
                 match silo::campaign::submit(&scripts) {
                     Ok((a, f)) => {
-                        println!("submitted: array job {a}, final job {f} (afterany:{a})")
+                        out!("submitted: array job {a}, final job {f} (afterany:{a})")
                     }
                     Err(e) => {
-                        eprintln!("silo campaign slurm: {e}");
+                        silo::say!("silo campaign slurm: {e}");
                         return ExitCode::FAILURE;
                     }
                 }
@@ -227,11 +235,11 @@ fn campaign(what: CampaignCommand) -> ExitCode {
         }
         CampaignCommand::Status { dir } => match silo::campaign::status(&dir) {
             Ok(r) => {
-                print!("{r}");
+                out!("{}", r.trim_end());
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("silo campaign status: {e}");
+                silo::say!("silo campaign status: {e}");
                 ExitCode::FAILURE
             }
         },
@@ -243,7 +251,7 @@ fn finish(cmd: &str, result: Result<(), String>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("silo {cmd}: {e}");
+            silo::say!("silo {cmd}: {e}");
             ExitCode::FAILURE
         }
     }
@@ -255,6 +263,13 @@ fn load_fixture(path: &std::path::Path) -> Result<silo::particles::Particles, St
 
 fn default_jobs() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+fn parse_jobs(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=4096).contains(&n) => Ok(n),
+        _ => Err(format!("`{s}` is not a number of jobs in [1, 4096]")),
+    }
 }
 
 fn parse_range(s: &str) -> Result<std::ops::Range<usize>, String> {
@@ -292,12 +307,12 @@ fn main() -> ExitCode {
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
                 for f in files {
-                    println!("{}", dir.join(f).display());
+                    out!("{}", dir.join(f).display());
                 }
                 ExitCode::SUCCESS
             }
             Err(e) => {
-                eprintln!("silo analyse: {e}");
+                silo::say!("silo analyse: {e}");
                 ExitCode::FAILURE
             }
         },
@@ -344,7 +359,7 @@ fn run(
     let loaded = match silo::manifest::load(manifest) {
         Ok(l) => l,
         Err(e) => {
-            eprintln!("silo run: {e}");
+            silo::say!("silo run: {e}");
             return ExitCode::from(2);
         }
     };
@@ -352,11 +367,23 @@ fn run(
     let plan = match loaded.plan(tier) {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("silo run: {e}");
+            silo::say!("silo run: {e}");
             return ExitCode::from(2);
         }
     };
-    eprintln!(
+    if let Some(r) = &only {
+        if r.end > plan.realisations.len() {
+            silo::say!(
+                "silo run: --only {}..{}: tier `{tier}` of {} has realisations 0..{}",
+                r.start,
+                r.end,
+                manifest.display(),
+                plan.realisations.len()
+            );
+            return ExitCode::from(2);
+        }
+    }
+    silo::say!(
         "{}: tier {}, {} realisations{}",
         loaded.manifest.name,
         tier,
@@ -377,18 +404,20 @@ fn run(
     let start = Instant::now();
     match silo::runner::run(&loaded, &opts) {
         Ok(r) => {
-            eprintln!(
-                "{}: ran {}, {} already done, {} missing in the folder; {:.1} s",
+            silo::say!(
+                "{}: ran {} ({} redone: see above), {} already done and verified, {} missing in \
+                 the folder; {:.1} s",
                 r.dir.display(),
                 r.ran,
+                r.redone.len(),
                 r.skipped,
                 r.missing.len(),
                 start.elapsed().as_secs_f64()
             );
             if r.finalised {
-                eprintln!("wrote {}", r.dir.join("SHA256SUMS").display());
+                silo::say!("wrote {}", r.dir.join("SHA256SUMS").display());
             } else {
-                eprintln!(
+                silo::say!(
                     "SHA256SUMS not written until every realisation is done (missing: {:?})",
                     r.missing
                 );
@@ -396,55 +425,20 @@ fn run(
             if r.failed.is_empty() {
                 ExitCode::SUCCESS
             } else {
-                eprintln!("failed realisations (see their records): {:?}", r.failed);
+                silo::say!("failed realisations (see their records): {:?}", r.failed);
                 ExitCode::FAILURE
             }
         }
         Err(e) => {
-            eprintln!("silo run: {e}");
+            silo::say!("silo run: {e}");
             ExitCode::FAILURE
         }
     }
 }
 
 fn verify(dir: &std::path::Path) -> ExitCode {
-    let mut sums = vec![];
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        if d.join("SHA256SUMS").is_file() {
-            sums.push(d.clone());
-        }
-        if let Ok(entries) = std::fs::read_dir(&d) {
-            let mut subs: Vec<PathBuf> = entries
-                .flatten()
-                .map(|e| e.path())
-                .filter(|p| p.is_dir())
-                .collect();
-            subs.sort();
-            stack.extend(subs.into_iter().rev());
-        }
-    }
-    if sums.is_empty() {
-        eprintln!("silo verify: no SHA256SUMS under {}", dir.display());
-        return ExitCode::FAILURE;
-    }
-    let mut ok = true;
-    for d in sums {
-        match silo::record::verify_sums(&d) {
-            Ok((bad, n)) if bad.is_empty() => println!("{}: {n} files OK", d.display()),
-            Ok((bad, n)) => {
-                ok = false;
-                println!("{}: {} of {n} files differ", d.display(), bad.len());
-                for b in bad {
-                    println!("  {b}");
-                }
-            }
-            Err(e) => {
-                ok = false;
-                println!("{e}");
-            }
-        }
-    }
+    let (text, ok) = silo::verify::verify_tree(dir);
+    out!("{}", text.trim_end());
     if ok {
         ExitCode::SUCCESS
     } else {
@@ -458,7 +452,7 @@ fn fixture(out: &std::path::Path, seed: u64, flowing_from: Option<&std::path::Pa
         Some(settled) => match silo::fixture::load(settled) {
             Ok(p) => silo::fixture::flow_silo_5k(p, 0.2),
             Err(e) => {
-                eprintln!("silo fixture: {e}");
+                silo::say!("silo fixture: {e}");
                 return ExitCode::FAILURE;
             }
         },
@@ -467,15 +461,15 @@ fn fixture(out: &std::path::Path, seed: u64, flowing_from: Option<&std::path::Pa
     let scene = match made {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("silo fixture: {e}");
+            silo::say!("silo fixture: {e}");
             return ExitCode::FAILURE;
         }
     };
     if let Err(e) = silo::fixture::save(&scene.particles, out) {
-        eprintln!("silo fixture: {}: {e}", out.display());
+        silo::say!("silo fixture: {}: {e}", out.display());
         return ExitCode::FAILURE;
     }
-    println!(
+    out!(
         "wrote {} ({} grains after {:.3} s, fastest {:.2e} m/s, {:.1} s wall)",
         out.display(),
         scene.particles.len(),
@@ -500,7 +494,7 @@ fn drain(
     let cell = match Cell::paper(container, outlet, angle) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("silo drain: {e}");
+            silo::say!("silo drain: {e}");
             return ExitCode::from(2);
         }
     };
@@ -528,11 +522,11 @@ fn drain(
             let wall = start.elapsed().as_secs_f64();
             let (t_end, left_in) = *out.remaining.last().expect("one count at least");
             let s = out.settling;
-            println!(
+            out!(
                 "poured {grains}, settled after {:.3} s (kinetic energy {:.3e} J, fastest grain {:.3e} m/s)",
                 s.time, s.kinetic_energy, s.max_speed
             );
-            println!(
+            out!(
                 "{:?}: {} of {grains} grains left in {t_end:.3} s of discharge; {} steps in {wall:.2} s wall time \
                  ({:.2} M grain-steps/s)",
                 out.outcome,
@@ -540,11 +534,11 @@ fn drain(
                 out.steps,
                 out.grain_steps as f64 / wall / 1e6
             );
-            println!("state hash {}", out.final_hash);
+            out!("state hash {}", out.final_hash);
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("silo drain: {e}");
+            silo::say!("silo drain: {e}");
             ExitCode::FAILURE
         }
     }
@@ -616,7 +610,7 @@ fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> 
     s.run_steps(steps).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
-    println!(
+    out!(
         "silo: {} thread(s), {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
         s.threads(),
         s.particles.len(),
@@ -628,7 +622,7 @@ fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> 
     let (listed, builds) = s.neighbour_stats();
     let (touching, walls) = s.contact_count();
     let per = |k: usize| k as f64 / s.particles.len() as f64;
-    println!(
+    out!(
         "contacts at the end, per grain: {:.2} pairs listed, {:.2} touching, {:.2} wall contacts; {builds} list builds",
         per(listed),
         per(touching),
@@ -639,8 +633,8 @@ fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> 
 
 fn scaling(fixture: &std::path::Path, steps: u64) -> Result<(), String> {
     let settled = load_fixture(fixture)?;
-    println!("| grains | ms per step | ns per grain-step | M grain-steps/s |");
-    println!("| --- | --- | --- | --- |");
+    out!("| grains | ms per step | ns per grain-step | M grain-steps/s |");
+    out!("| --- | --- | --- | --- |");
     for n in [1000, 2500, 5000, 10000, 15000, 20000] {
         let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
             continue;
@@ -652,7 +646,7 @@ fn scaling(fixture: &std::path::Path, steps: u64) -> Result<(), String> {
         s.run_steps(steps).map_err(fail)?;
         let wall = start.elapsed().as_secs_f64();
         let gs = (s.grain_steps - g0) as f64;
-        println!(
+        out!(
             "| {} | {:.3} | {:.1} | {:.2} |",
             s.particles.len(),
             1e3 * wall / steps as f64,

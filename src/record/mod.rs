@@ -2,13 +2,18 @@
 //! `write`, `finish`) that the trajectory hasher, the velocity-profile accumulator and
 //! the MCAP writer implement; and the SHA256SUMS of a run folder.
 
+mod lock;
 mod mcap;
 mod profiles;
 mod sums;
 
 pub use self::mcap::McapRecorder;
+pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};
-pub use sums::{verify_sums, write_atomic, write_sums, SumsError};
+pub use sums::{
+    bytes_sha256, file_sha256, is_inside, read_sums, verify_sums, verify_sums_with, write_atomic,
+    write_sums, write_sums_of, SumsError, Verified,
+};
 
 use crate::geometry::Cell;
 use crate::math::Real;

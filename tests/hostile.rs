@@ -1,0 +1,586 @@
+//! Hostile input and damaged folders (issue #18): names that would escape their
+//! folder or a shell word, values that would hang or crash, damaged and stale run
+//! folders, and a seeded fuzz of parse → validate → plan. Each family here fails if
+//! the guard it tests is taken away.
+
+use silo::manifest::load;
+use silo::runner::{run, RunOptions, RunnerError};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const FIG3: &str = "experiments/fig3_discharge.ron";
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn fig3_with(from: &str, to: &str) -> String {
+    let t = std::fs::read_to_string(FIG3).unwrap();
+    assert!(t.contains(from), "{from}");
+    t.replacen(from, to, 1)
+}
+
+fn smoke(out: &Path) -> Result<silo::runner::RunResult, RunnerError> {
+    let loaded = load(Path::new(FIG3)).unwrap();
+    run(
+        &loaded,
+        &RunOptions {
+            tier: "smoke".into(),
+            out: out.to_path_buf(),
+            jobs: 2,
+            only: None,
+            progress: false,
+        },
+    )
+}
+
+fn sums(dir: &Path) -> String {
+    std::fs::read_to_string(dir.join("SHA256SUMS")).unwrap()
+}
+
+#[test]
+fn hostile_names_are_refused_before_anything_is_written() {
+    let d = tempfile::tempdir().unwrap();
+    for name in [
+        "../../x",
+        "/abs",
+        "$(touch${IFS}FILE)",
+        "a b",
+        "it's",
+        ".",
+        ".hidden",
+        "",
+    ] {
+        let q = format!("{name:?}");
+        let text = fig3_with("\"smoke\": (", &format!("{q}: ("));
+        let p = write(d.path(), "t.ron", &text);
+        let e = load(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("tiers.") && e.contains("a word of ASCII"),
+            "{name}: {e}"
+        );
+        let text = fig3_with("name: \"fig3_discharge\"", &format!("name: {q}"));
+        let e = load(&write(d.path(), "n.ron", &text))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("name = ") && e.contains("a word of ASCII"),
+            "{name}: {e}"
+        );
+    }
+    let ok = ["smoke", "quick-2", "v1.5", "A_b"];
+    assert!(ok.iter().all(|n| silo::manifest::is_word(n)));
+    assert_eq!(
+        std::fs::read_dir(d.path()).unwrap().count(),
+        2,
+        "nothing else written"
+    );
+}
+
+#[test]
+fn slurm_scripts_quote_every_value_and_refuse_what_sbatch_lines_cannot_hold() {
+    let d = tempfile::tempdir().unwrap();
+    let loaded = load(Path::new(FIG3)).unwrap();
+    let opts = |out: &Path, partition: Option<&str>, time: &str| silo::campaign::SlurmOptions {
+        tier: "smoke".into(),
+        out: out.to_path_buf(),
+        tasks: 2,
+        partition: partition.map(str::to_string),
+        time: time.into(),
+    };
+    let exe = Path::new("/opt/it's here/silo");
+    let s = silo::campaign::write_slurm(&loaded, &opts(d.path(), Some("long"), "1-00:00:00"), exe)
+        .unwrap();
+    assert!(s.array.contains("--tier 'smoke'"), "{}", s.array);
+    assert!(s.array.contains(r"'/opt/it'\''s here/silo'"), "{}", s.array);
+    assert!(s.finish.contains("--tier 'smoke'"));
+    // bash reads the quoted word back as the value itself.
+    let back = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "printf %s {}",
+            silo::campaign::shell_quote("$(touch x) 'a' \"b\"")
+        ))
+        .current_dir(d.path())
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&back.stdout),
+        "$(touch x) 'a' \"b\""
+    );
+    assert!(!d.path().join("x").exists());
+    for (p, t) in [
+        (Some("a b"), "24:00:00"),
+        (Some("$(x)"), "24:00:00"),
+        (None, "1:00 x"),
+    ] {
+        let e = silo::campaign::write_slurm(&loaded, &opts(d.path(), p, t), exe).unwrap_err();
+        assert!(e.contains("--partition") || e.contains("--time"), "{e}");
+    }
+    let spaced = d.path().join("with space");
+    let e =
+        silo::campaign::write_slurm(&loaded, &opts(&spaced, None, "24:00:00"), exe).unwrap_err();
+    assert!(e.contains("--out"), "{e}");
+}
+
+#[test]
+fn values_that_would_hang_crash_or_exhaust_are_refused_with_their_range() {
+    let d = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "grain_diameter: 1e-3",
+            "grain_diameter: 1e300",
+            "grain_diameter",
+        ),
+        ("young: 1e8", "young: 1e300", "material.young"),
+        (
+            "dt_fraction: 0.1",
+            "dt_fraction: 1e-300",
+            "protocol.dt_fraction",
+        ),
+        (
+            "record_interval: 0.01",
+            "record_interval: 1e300",
+            "protocol.record_interval",
+        ),
+        (
+            "record_interval: 0.01",
+            "record_interval: 0.5",
+            "record_interval (s)",
+        ),
+        (
+            "jam_interval: 0.05",
+            "jam_interval: 50.0",
+            "jam_interval (s)",
+        ),
+        ("grains: 6000,", "grains: 4294967295,", "protocol.grains"),
+        (
+            "realisations: 91,",
+            "realisations: 4294967295,",
+            "systems[0].realisations",
+        ),
+        ("end_count: 1000,", "end_count: 0,", "protocol.end_count"),
+        ("gap_d: 1.1", "gap_d: 1e6", "cell.gap_d"),
+        ("width_d: 60.0", "width_d: 1e300", "cell.width_d"),
+        (
+            "discharge_time_max: 30.0,",
+            "discharge_time_max: 1e9,",
+            "discharge_time_max",
+        ),
+        ("grains: 6000,", "grains: 900000,", "estimated cost"),
+        ("angles_deg: [0, 45],", "angles_deg: [],", "no realisation"),
+        (
+            "angles_deg: [0, 45],",
+            "angles_deg: [0, 45, 0],",
+            "tiers.smoke.angles_deg[2]",
+        ),
+        (
+            "outlets_d: [5.5], realisations: 91,\n",
+            "outlets_d: [5.5, 5.5], realisations: 91,\n",
+            "systems[0].outlets_d[1]",
+        ),
+        (
+            "grains: 6000,",
+            "grains: 6000.0,",
+            "write it without a decimal point",
+        ),
+        (
+            "\"smoke\": (",
+            "\"quick\": (",
+            "tier `quick` is given twice",
+        ),
+    ];
+    for (from, to, field) in cases {
+        let p = write(d.path(), "m.ron", &fig3_with(from, to));
+        let start = std::time::Instant::now();
+        let e = load(&p).unwrap_err().to_string();
+        assert!(e.contains(field), "{to}: {e}");
+        assert!(
+            e.starts_with(&p.display().to_string()),
+            "names the file: {e}"
+        );
+        assert!(start.elapsed().as_secs() < 5, "{to}: slow refusal");
+    }
+    // A byte-order mark is read past.
+    let bom = format!("\u{feff}{}", std::fs::read_to_string(FIG3).unwrap());
+    assert!(load(&write(d.path(), "bom.ron", &bom)).is_ok());
+}
+
+#[test]
+fn variant_errors_name_their_own_field() {
+    let d = tempfile::tempdir().unwrap();
+    let sa = Path::new("experiments/speed_accuracy.ron");
+    let base = std::fs::read_to_string(sa).unwrap();
+    let idx = 0;
+    // One more variant, first in the list (its index is then 0).
+    let at = base.find("\n    variants: [\n").unwrap() + "\n    variants: [\n".len();
+    for (v, field) in [
+        (
+            "width_factor: 1e300",
+            format!("variants[{idx}].width_factor"),
+        ),
+        (
+            "grains_factor: 1e300",
+            format!("variants[{idx}].grains_factor"),
+        ),
+        (
+            "young_factor: 1e300",
+            format!("variants[{idx}].young_factor"),
+        ),
+        ("skin_d: 1e300", format!("variants[{idx}].skin_d")),
+    ] {
+        let text = format!(
+            "{}        (name: \"hostile\", knob: \"k\", value: \"v\", {v}),\n{}",
+            &base[..at],
+            &base[at..]
+        );
+        let e = load(&write(d.path(), "v.ron", &text))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(&field), "{v}: {e}");
+    }
+}
+
+#[test]
+fn the_command_line_refuses_bad_selections_before_printing_anything() {
+    let silo = env!("CARGO_BIN_EXE_silo");
+    let d = tempfile::tempdir().unwrap();
+    let o = Command::new(silo)
+        .args(["run", FIG3, "--tier", "smoke", "--jobs", "0", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--jobs"));
+    let o = Command::new(silo)
+        .args(["run", FIG3, "--tier", "smoke", "--only", "0..99", "--out"])
+        .arg(d.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.starts_with("silo run: --only 0..99"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    // A closed or full standard error or output is not a panic.
+    let bad = write(d.path(), "bad.ron", "Experiment(");
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = Command::new(silo)
+        .args(["run"])
+        .arg(&bad)
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let full = std::fs::OpenOptions::new()
+        .write(true)
+        .open("/dev/full")
+        .unwrap();
+    let o = Command::new(silo)
+        .args(["verify", "results/quick"])
+        .stdout(full)
+        .output()
+        .unwrap();
+    assert_ne!(
+        o.status.code(),
+        Some(101),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
+    let out = tempfile::tempdir().unwrap();
+    let first = smoke(out.path()).unwrap();
+    let dir = first.dir.clone();
+    let pinned = sums(&dir);
+    let rec0 = dir.join("realisations/silo-D5.5-a0-r000.json");
+    let traj0 = dir.join("trajectories/silo-D5.5-a0-r000.mcap");
+    let rec_bytes = std::fs::read(&rec0).unwrap();
+
+    // A truncated trajectory: redone, the record comes back byte for byte.
+    let t = std::fs::read(&traj0).unwrap();
+    std::fs::write(&traj0, &t[..t.len() / 2]).unwrap();
+    let r = smoke(out.path()).unwrap();
+    assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
+    assert!(
+        r.redone[0].1.contains("differs from its hash"),
+        "{:?}",
+        r.redone
+    );
+    assert_eq!(sums(&dir), pinned);
+    assert_eq!(std::fs::read(&traj0).unwrap(), t);
+
+    // A record edited to another outcome: redone, not re-pinned.
+    let edited = String::from_utf8(rec_bytes.clone())
+        .unwrap()
+        .replace("\"finished\"", "\"jammed\"");
+    std::fs::write(&rec0, edited).unwrap();
+    let r = smoke(out.path()).unwrap();
+    assert_eq!(r.ran, 1, "{:?}", r.redone);
+    assert_eq!(std::fs::read(&rec0).unwrap(), rec_bytes);
+    assert_eq!(sums(&dir), pinned);
+
+    // A deleted trajectory (a fresh clone): redone, named by file, record identical.
+    std::fs::remove_file(&traj0).unwrap();
+    let r = smoke(out.path()).unwrap();
+    assert_eq!(r.ran, 1);
+    assert!(
+        r.redone[0].1.contains("silo-D5.5-a0-r000.mcap: missing"),
+        "{:?}",
+        r.redone
+    );
+    assert_eq!(sums(&dir), pinned);
+
+    // The ledgers gone too (a fresh clone has no timings): SHA256SUMS vouches.
+    std::fs::remove_dir_all(dir.join("timings")).unwrap();
+    let r = smoke(out.path()).unwrap();
+    assert_eq!(r.ran, 0);
+    assert_eq!(sums(&dir), pinned);
+
+    // Stray temporary files of a killed run are removed by the next whole run.
+    let orphan = dir.join("realisations/.x.json.4242.tmp");
+    std::fs::write(&orphan, b"half").unwrap();
+    smoke(out.path()).unwrap();
+    assert!(!orphan.exists());
+}
+
+#[test]
+fn a_record_whose_missing_output_does_not_regenerate_fails_the_run() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = smoke(out.path()).unwrap().dir;
+    // As if committed by other code: the record differs, SHA256SUMS agrees with it,
+    // and its trajectory is missing. The rerun cannot give those bytes back.
+    let rel = "realisations/silo-D5.5-a0-r000.json";
+    let text = std::fs::read_to_string(dir.join(rel)).unwrap();
+    let forged = text.replacen("\"steps\": ", "\"steps\": 1", 1);
+    std::fs::write(dir.join(rel), &forged).unwrap();
+    let old = silo::record::bytes_sha256(text.as_bytes());
+    let new = silo::record::bytes_sha256(forged.as_bytes());
+    let s = sums(&dir).replace(&old, &new);
+    std::fs::write(dir.join("SHA256SUMS"), s).unwrap();
+    std::fs::remove_dir_all(dir.join("timings")).unwrap();
+    std::fs::remove_file(dir.join("trajectories/silo-D5.5-a0-r000.mcap")).unwrap();
+    match smoke(out.path()) {
+        Err(RunnerError::NotReproduced(v)) => assert!(v[0].ends_with(rel), "{v:?}"),
+        other => panic!("expected NotReproduced, got {other:?}"),
+    }
+}
+
+#[test]
+fn verify_means_complete() {
+    let silo = env!("CARGO_BIN_EXE_silo");
+    let out = tempfile::tempdir().unwrap();
+    let dir = smoke(out.path()).unwrap().dir;
+    let verify = |p: &Path| {
+        let o = Command::new(silo).arg("verify").arg(p).output().unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).to_string(),
+        )
+    };
+    let (ok, text) = verify(out.path());
+    assert!(
+        ok && text.contains("all 4 planned realisations listed"),
+        "{text}"
+    );
+    let pinned = sums(&dir);
+
+    // Trajectories absent: OK, and said.
+    let traj = dir.join("trajectories");
+    let kept = tempfile::tempdir().unwrap();
+    for e in std::fs::read_dir(&traj).unwrap() {
+        let e = e.unwrap();
+        std::fs::rename(e.path(), kept.path().join(e.file_name())).unwrap();
+    }
+    let (ok, text) = verify(&dir);
+    assert!(
+        ok && text.contains("trajectories absent by design"),
+        "{text}"
+    );
+
+    // A record deleted together with its line: the plan misses it.
+    let rec = "realisations/hopper-D5.5-a45-r000.json";
+    let without: String = pinned
+        .lines()
+        .filter(|l| !l.ends_with(rec))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("SHA256SUMS"), &without).unwrap();
+    std::fs::remove_file(dir.join(rec)).unwrap();
+    let (ok, text) = verify(&dir);
+    assert!(!ok && text.contains("not listed in SHA256SUMS"), "{text}");
+
+    // An empty list, an absolute path, a `..`: refused.
+    for bad in [
+        String::new(),
+        format!("{}  /etc/hostname\n", "0".repeat(64)),
+        format!("{}  ../x\n", "0".repeat(64)),
+    ] {
+        std::fs::write(dir.join("SHA256SUMS"), &bad).unwrap();
+        let (ok, text) = verify(&dir);
+        assert!(!ok, "{bad:?}: {text}");
+    }
+    // Uppercase hex verifies.
+    std::fs::write(
+        dir.join("SHA256SUMS"),
+        pinned
+            .to_uppercase()
+            .replace("REALISATIONS", "realisations"),
+    )
+    .unwrap();
+    let up = silo::record::read_sums(&dir);
+    assert!(up.is_ok());
+
+    // Two links to `.` do not make the walk run forever.
+    std::os::unix::fs::symlink(".", out.path().join("loop1")).unwrap();
+    std::os::unix::fs::symlink("..", dir.join("loop2")).unwrap();
+    let start = std::time::Instant::now();
+    let _ = verify(out.path());
+    assert!(start.elapsed().as_secs() < 10);
+    let a = silo::analysis::load_runs(out.path());
+    assert!(a.is_err() || a.is_ok());
+    assert!(start.elapsed().as_secs() < 10);
+}
+
+#[test]
+fn analyse_reads_only_the_plans_realisations_and_names_the_others() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = smoke(out.path()).unwrap().dir;
+    let stale = dir.join("realisations/silo-D5.5-a30-r000.json");
+    std::fs::copy(dir.join("realisations/silo-D5.5-a0-r000.json"), &stale).unwrap();
+    let sets = silo::analysis::load_runs(out.path()).unwrap();
+    assert_eq!(sets[0].records.len(), 4);
+    assert_eq!(sets[0].ignored, vec![stale]);
+}
+
+/// A tiny, seeded generator (splitmix64) for the fuzz below.
+struct Mix(u64);
+impl Mix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    fn pick<'a>(&mut self, v: &[&'a str]) -> &'a str {
+        v[(self.next() % v.len() as u64) as usize]
+    }
+}
+
+#[test]
+fn fuzzed_manifests_give_ok_or_a_clean_error_quickly() {
+    let hostile = [
+        "NaN",
+        "inf",
+        "-inf",
+        "1e300",
+        "-1e300",
+        "1e-300",
+        "0",
+        "-1",
+        "0.0",
+        "4294967295",
+        "18446744073709551615",
+        "9223372036854775807",
+        "-9223372036854775808",
+        "1.5",
+        "2",
+        "1e6",
+        "\"x\"",
+        "[]",
+        "()",
+        "[0, 0]",
+        "0.6",
+        "1e-12",
+    ];
+    let mut bases = vec![];
+    for f in std::fs::read_dir("experiments").unwrap() {
+        bases.push(std::fs::read_to_string(f.unwrap().path()).unwrap());
+    }
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("fuzz.ron");
+    let mut rng = Mix(20261215);
+    let start = std::time::Instant::now();
+    let mut refused = 0;
+    let cases = 400;
+    for case in 0..cases {
+        let base = &bases[case % bases.len()];
+        // Replace 1-3 numeric literals with hostile values, sometimes drop or double a line.
+        let mut text = base.clone();
+        for _ in 0..1 + rng.next() % 3 {
+            let nums: Vec<(usize, usize)> = {
+                let b = text.as_bytes();
+                let mut v = vec![];
+                let mut i = 0;
+                while i < b.len() {
+                    if b[i].is_ascii_digit() && (i == 0 || !b[i - 1].is_ascii_alphanumeric()) {
+                        let s = i;
+                        while i < b.len()
+                            && (b[i].is_ascii_alphanumeric() || b[i] == b'.' || b[i] == b'-')
+                        {
+                            i += 1;
+                        }
+                        v.push((s, i));
+                    }
+                    i += 1;
+                }
+                v
+            };
+            if nums.is_empty() {
+                break;
+            }
+            let (s, e) = nums[(rng.next() % nums.len() as u64) as usize];
+            text.replace_range(s..e, rng.pick(&hostile));
+        }
+        if rng.next().is_multiple_of(4) {
+            let lines: Vec<&str> = text.lines().collect();
+            let k = (rng.next() % lines.len() as u64) as usize;
+            let mut v: Vec<&str> = lines.clone();
+            if rng.next().is_multiple_of(2) {
+                v.remove(k);
+            } else {
+                v.insert(k, lines[k]);
+            }
+            text = v.join("\n");
+        }
+        std::fs::write(&path, &text).unwrap();
+        let t0 = std::time::Instant::now();
+        let result = std::panic::catch_unwind(|| {
+            load(&path).map(|l| {
+                for tier in l.manifest.tiers.keys() {
+                    let plan = l.plan(tier).expect("validated tiers plan");
+                    assert!(!plan.realisations.is_empty());
+                    for s in &plan.realisations {
+                        let cost = silo::manifest::estimated_grain_steps(&s.protocol, &s.material);
+                        assert!(cost <= silo::manifest::MAX_GRAIN_STEPS, "{cost}");
+                    }
+                }
+            })
+        });
+        let r = result.unwrap_or_else(|_| panic!("case {case} panicked:\n{text}"));
+        if let Err(e) = r {
+            refused += 1;
+            assert!(
+                e.to_string().starts_with(&path.display().to_string()),
+                "{e}"
+            );
+        }
+        assert!(
+            t0.elapsed().as_secs() < 2,
+            "case {case} took {:?}",
+            t0.elapsed()
+        );
+    }
+    assert!(
+        refused > cases / 4,
+        "the fuzz hardly touched the validation: {refused}"
+    );
+    assert!(start.elapsed().as_secs() < 120);
+}

@@ -20,13 +20,8 @@ pub fn shards(plan: &Plan, tasks: usize) -> Vec<Range<usize>> {
         .realisations
         .iter()
         .map(|r| {
-            let d = r.protocol.diameter;
-            let open = ((r.outlet_d - 1.4) * d).max(0.5 * d);
-            let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
-            let vg = std::f64::consts::PI * d * d * d / 6.0;
-            let leave =
-                (r.protocol.grains - r.protocol.end_count.min(r.protocol.grains)) as Real * vg / w;
-            r.protocol.settle_time_max + leave
+            let (settle, discharge) = expected_times(r);
+            settle + discharge
         })
         .collect();
     let n = cost.len();
@@ -50,6 +45,27 @@ pub fn shards(plan: &Plan, tasks: usize) -> Vec<Range<usize>> {
     out
 }
 
+/// A realisation's expected simulated times (s): settling (its limit) and discharge,
+/// from Beverloo's law with the paper's constants, (N − end) / (1.3 √g (D − 1.4 d)^{3/2}
+/// / v_grain), at most its limit. Close enough to balance shards and to drive an ETA.
+pub fn expected_times(r: &crate::manifest::RealisationSpec) -> (Real, Real) {
+    let d = r.protocol.diameter;
+    let open = ((r.outlet_d - 1.4) * d).max(0.5 * d);
+    let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
+    let vg = std::f64::consts::PI * d * d * d / 6.0;
+    let leave = (r.protocol.grains - r.protocol.end_count.min(r.protocol.grains)) as Real * vg / w;
+    (
+        r.protocol.settle_time_max,
+        leave.min(r.protocol.discharge_time_max),
+    )
+}
+
+/// A realisation's expected cost in grain-steps: [`expected_times`] × grains / Δt.
+pub fn expected_grain_steps(r: &crate::manifest::RealisationSpec) -> Real {
+    let (s, t) = expected_times(r);
+    (s + t) * r.protocol.grains as Real / r.protocol.params(&r.material).dt
+}
+
 /// Options of `silo campaign slurm`.
 #[derive(Clone, Debug)]
 pub struct SlurmOptions {
@@ -61,8 +77,37 @@ pub struct SlurmOptions {
     pub tasks: usize,
     /// Partition, if any.
     pub partition: Option<String>,
-    /// Time limit per task, HH:MM:SS.
+    /// Time limit per task, HH:MM:SS (or D-HH:MM:SS).
     pub time: String,
+    /// More `sbatch` options, each one word such as `--account=proj` or `--mem=4G`,
+    /// written as `#SBATCH` lines into both scripts.
+    pub extra: Vec<String>,
+}
+
+/// Grain-steps per second of one core assumed for the time estimate: below what
+/// `make bench-peer` measures on this project's machines (about 20 M), for margin.
+pub const ASSUMED_RATE: Real = 15e6;
+
+/// Seconds of a Slurm time limit (`MM`, `MM:SS`, `HH:MM:SS`, `D-HH`, `D-HH:MM`,
+/// `D-HH:MM:SS`), if it parses.
+pub fn slurm_seconds(t: &str) -> Option<u64> {
+    let (days, rest) = match t.split_once('-') {
+        Some((d, r)) => (d.parse::<u64>().ok()?, r),
+        None => (0, t),
+    };
+    let parts: Vec<u64> = rest
+        .split(':')
+        .map(|p| p.parse().ok())
+        .collect::<Option<_>>()?;
+    let s = match (t.contains('-'), parts.as_slice()) {
+        (false, [m]) => m * 60,
+        (false, [m, s]) => m * 60 + s,
+        (_, [h, m, s]) => h * 3600 + m * 60 + s,
+        (true, [h]) => h * 3600,
+        (true, [h, m]) => h * 3600 + m * 60,
+        _ => return None,
+    };
+    Some(days * 86400 + s)
 }
 
 /// The scripts of a campaign and where they were written.
@@ -76,6 +121,8 @@ pub struct Scripts {
     pub finish: String,
     /// The shards, in task order.
     pub shards: Vec<Range<usize>>,
+    /// Warnings for the user (e.g. a time limit shorter than the estimate).
+    pub warnings: Vec<String>,
 }
 
 fn absolute(p: &Path) -> PathBuf {
@@ -104,9 +151,26 @@ fn check_sbatch(opts: &SlurmOptions, dir: &Path) -> Result<(), String> {
             "--time `{t}`: a Slurm time limit such as 24:00:00 or 2-00:00:00 (digits, ':' and '-')"
         ));
     }
+    if slurm_seconds(t).is_none() {
+        return Err(format!(
+            "--time `{t}`: not a Slurm time limit (e.g. 24:00:00, 2-00:00:00)"
+        ));
+    }
     if let Some(p) = &opts.partition {
         if !crate::manifest::is_word(p) {
             return Err(format!("--partition `{p}`: {}", crate::manifest::WORD));
+        }
+    }
+    for o in &opts.extra {
+        let ok = o.starts_with("--")
+            && o.len() > 2
+            && o.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_=.,:/@+".contains(c));
+        if !ok {
+            return Err(format!(
+                "--sbatch `{o}`: one sbatch option as a single word, `--name=value` of letters, \
+                 digits and - _ = . , : / @ + (it becomes an #SBATCH line)"
+            ));
         }
     }
     let d = dir.display().to_string();
@@ -145,6 +209,9 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     if let Some(p) = &opts.partition {
         let _ = writeln!(header, "#SBATCH --partition={p}");
     }
+    for o in &opts.extra {
+        let _ = writeln!(header, "#SBATCH {o}");
+    }
     let mut array = header.clone();
     let _ = writeln!(array, "#SBATCH --job-name={name}");
     let _ = writeln!(array, "#SBATCH --array=0-{}", shards.len() - 1);
@@ -155,9 +222,8 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     );
     let _ = writeln!(
         array,
-        "# {} realisations of {} in {} shards of similar cost.",
+        "# {} realisations in {} shards of similar cost.",
         plan.realisations.len(),
-        manifest.display(),
         shards.len()
     );
     let _ = writeln!(
@@ -215,11 +281,35 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
         crate::record::write_atomic(&dir.join(f), text.as_bytes())
             .map_err(|e| format!("{}: {e}", dir.join(f).display()))?;
     }
+    // The longest shard's expected time at ASSUMED_RATE, against the limit.
+    let longest = shards
+        .iter()
+        .map(|r| {
+            plan.realisations[r.clone()]
+                .iter()
+                .map(expected_grain_steps)
+                .sum::<Real>()
+        })
+        .fold(0.0, Real::max)
+        / ASSUMED_RATE;
+    let mut warnings = vec![];
+    let limit = slurm_seconds(&opts.time).unwrap_or(0) as Real;
+    if longest > limit {
+        warnings.push(format!(
+            "--time {} is shorter than the longest shard's estimate, {:.1} h at {:.0} M \
+             grain-steps/s per core: raise --time or --tasks (a task that runs out is \
+             resumed by resubmitting; finished realisations are kept)",
+            opts.time,
+            longest / 3600.0,
+            ASSUMED_RATE / 1e6
+        ));
+    }
     Ok(Scripts {
         dir,
         array,
         finish,
         shards,
+        warnings,
     })
 }
 
@@ -299,7 +389,7 @@ pub fn status(dir: &Path) -> Result<String, String> {
             match crate::runner::read_record(&tdir, s, &crate::runner::spec_sha256(&plan, s)) {
                 Some(r) => {
                     done += 1;
-                    if r.outcome == "jammed" {
+                    if r.outcome == crate::protocol::Outcome::Jammed {
                         jammed += 1;
                     }
                 }

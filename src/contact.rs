@@ -138,26 +138,21 @@ pub fn torque(r: Real, n: Vec3, ft: Vec3) -> Vec3 {
 mod tests {
     use super::*;
     use crate::material::Material;
-    use rand::{Rng, SeedableRng};
 
     #[test]
     fn coulomb_cap_holds_for_random_contacts() {
         // |F_t| ≤ μ|F_n| for any overlap, spring and velocity, 1e-12 relative.
         let c = ContactParams::new(&Material::PAPER);
         let m = Material::PAPER.sphere_mass(0.5e-3);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let v3 = |rng: &mut rand_chacha::ChaCha8Rng, s: Real| {
-            Vec3::new(
-                rng.gen_range(-s..s),
-                rng.gen_range(-s..s),
-                rng.gen_range(-s..s),
-            )
+        let mut rng = crate::rng::Stream::new(7);
+        let v3 = |rng: &mut crate::rng::Stream, s: Real| {
+            Vec3::new(rng.range(-s..s), rng.range(-s..s), rng.range(-s..s))
         };
         for _ in 0..100_000 {
             let normal = v3(&mut rng, 1.0).normalize();
             let k = Kinematics {
                 normal,
-                overlap: rng.gen_range(1e-9..5e-5),
+                overlap: rng.range(1e-9..5e-5),
                 v_rel: v3(&mut rng, 2.0),
                 r_eff: 0.25e-3,
                 m_eff: 0.5 * m,

@@ -459,7 +459,6 @@ fn span(pairs: &[[u32; 2]]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
 
     fn brute(pos: &[Vec3], r: Real, skin: Real, periodic: Option<Real>) -> Vec<[u32; 2]> {
         let mut out = vec![];
@@ -477,14 +476,14 @@ mod tests {
 
     #[test]
     fn cell_list_finds_exactly_the_brute_force_pairs() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut rng = crate::rng::Stream::new(3);
         for periodic in [Some(0.02), None] {
             let pos: Vec<Vec3> = (0..800)
                 .map(|_| {
                     Vec3::new(
-                        rng.gen_range(-0.01..0.01),
-                        rng.gen_range(-5e-5..5e-5),
-                        rng.gen_range(0.0..0.03),
+                        rng.range(-0.01..0.01),
+                        rng.range(-5e-5..5e-5),
+                        rng.range(0.0..0.03),
                     )
                 })
                 .collect();

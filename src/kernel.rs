@@ -155,19 +155,59 @@ pub enum Isa {
     Baseline,
 }
 
-impl Isa {
-    /// The widest instruction set this processor has.
-    pub fn detect() -> Isa {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::is_x86_feature_detected!("avx512f") {
-                return Isa::Avx512;
-            }
-            if std::is_x86_feature_detected!("avx2") {
-                return Isa::Avx2;
-            }
+/// Every feature that a path compiled for [`Isa::Avx512`] may enable (the
+/// `#[target_feature(enable = …)]` of `kernel.rs` and `parts.rs`): [`Isa::detect`]
+/// reports AVX-512 only when the processor has every one of them, so no such path runs
+/// where one is missing. A test checks each attribute's list against this one.
+pub const AVX512_FEATURES: [&str; 11] = [
+    "avx512f", "avx512vl", "avx512dq", "avx512bw", "avx512cd", "avx2", "fma", "bmi1", "bmi2",
+    "lzcnt", "popcnt",
+];
+
+/// Every feature that a path compiled for [`Isa::Avx2`] may enable.
+pub const AVX2_FEATURES: [&str; 1] = ["avx2"];
+
+/// Whether this processor has `feature` (one of [`AVX512_FEATURES`] or
+/// [`AVX2_FEATURES`]; any other name is false).
+pub fn has_feature(feature: &str) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::is_x86_feature_detected as has;
+        match feature {
+            "avx512f" => has!("avx512f"),
+            "avx512vl" => has!("avx512vl"),
+            "avx512dq" => has!("avx512dq"),
+            "avx512bw" => has!("avx512bw"),
+            "avx512cd" => has!("avx512cd"),
+            "avx2" => has!("avx2"),
+            "fma" => has!("fma"),
+            "bmi1" => has!("bmi1"),
+            "bmi2" => has!("bmi2"),
+            "lzcnt" => has!("lzcnt"),
+            "popcnt" => has!("popcnt"),
+            _ => false,
         }
-        Isa::Baseline
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = feature;
+        false
+    }
+}
+
+impl Isa {
+    /// The widest instruction set this processor has all the features of.
+    pub fn detect() -> Isa {
+        static DETECTED: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
+        *DETECTED.get_or_init(|| {
+            if AVX512_FEATURES.iter().all(|f| has_feature(f)) {
+                Isa::Avx512
+            } else if AVX2_FEATURES.iter().all(|f| has_feature(f)) {
+                Isa::Avx2
+            } else {
+                Isa::Baseline
+            }
+        })
     }
 
     /// Every instruction set this processor can run, widest first.
@@ -192,12 +232,12 @@ pub fn law_on(isa: Isa, c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batc
     #[cfg(target_arch = "x86_64")]
     {
         match isa {
-            // SAFETY: the processor has the feature, checked at run time.
-            Isa::Avx512 if std::is_x86_feature_detected!("avx512f") => unsafe {
+            // SAFETY: the processor has every feature of the path, checked at run time.
+            Isa::Avx512 if Isa::detect() == Isa::Avx512 => unsafe {
                 return law_avx512(c, shape, dt, b);
             },
             // SAFETY: as above.
-            Isa::Avx512 | Isa::Avx2 if std::is_x86_feature_detected!("avx2") => unsafe {
+            Isa::Avx512 | Isa::Avx2 if Isa::detect() != Isa::Baseline => unsafe {
                 return law_avx2(c, shape, dt, b);
             },
             _ => {}
@@ -343,18 +383,11 @@ mod tests {
     use super::*;
     use crate::contact::{hertz_mindlin, torque, Kinematics};
     use crate::material::Material;
-    use rand::{Rng, SeedableRng};
 
     /// Random contacts, half of them with a zero spring, some sliding, some stuck,
     /// some with a spring along the normal, some with a zero spin part.
-    fn fill(rng: &mut rand_chacha::ChaCha8Rng, b: &mut Batch, wall: bool) {
-        let mut v3 = |s: Real| {
-            Vec3::new(
-                rng.gen_range(-s..s),
-                rng.gen_range(-s..s),
-                rng.gen_range(-s..s),
-            )
-        };
+    fn fill(rng: &mut crate::rng::Stream, b: &mut Batch, wall: bool) {
+        let mut v3 = |s: Real| Vec3::new(rng.range(-s..s), rng.range(-s..s), rng.range(-s..s));
         b.len = 0;
         for k in 0..CHUNK {
             let d = if wall { v3(1.0).normalize() } else { v3(1e-3) };
@@ -385,7 +418,7 @@ mod tests {
                 clamp_normal: clamp,
                 ..Material::PAPER
             });
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            let mut rng = crate::rng::Stream::new(11);
             for round in 0..200 {
                 let wall = round % 2 == 1;
                 let shape = if wall {

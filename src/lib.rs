@@ -25,6 +25,7 @@ pub mod plot;
 pub mod pour;
 pub mod protocol;
 pub mod record;
+pub mod rng;
 pub mod runner;
 pub mod scene;
 pub mod team;

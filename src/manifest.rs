@@ -51,6 +51,10 @@ pub struct Manifest {
     /// is always run. Absent in the figure manifests.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub variants: Vec<Variant>,
+    /// Common random numbers for the manifest's own values too (see
+    /// [`Variant::shared_packings`]); a variant that does not set it inherits it.
+    #[serde(default)]
+    pub shared_packings: bool,
 }
 
 /// One knob turned away from the reference (the manifest's values after the tier's
@@ -97,7 +101,7 @@ pub struct Variant {
     /// Longest settling (s).
     #[serde(default)]
     pub settle_time_max: Option<Real>,
-    /// Largest grain speed allowed when settled (m/s).
+    /// 99th-percentile grain speed allowed when settled, after landing (m/s).
     #[serde(default)]
     pub settle_speed: Option<Real>,
     /// Common random numbers: the pour's seed depends on the container and the replica
@@ -133,7 +137,7 @@ pub struct ProtocolSpec {
     pub max_overlap_d: Real,
     /// Kinetic-energy threshold of settling and jamming (J).
     pub kinetic_energy: Real,
-    /// Largest grain speed allowed when settled (m/s).
+    /// 99th-percentile grain speed allowed when settled, after landing (m/s).
     pub settle_speed: Real,
     /// Settling ends after this long at most (s).
     pub settle_time_max: Real,
@@ -382,7 +386,7 @@ pub fn parse(text: &str, path: &Path) -> Result<Manifest, ManifestError> {
     // A byte-order mark, as some editors write, is not RON: read past it.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let m: Manifest = options.from_str(text).map_err(|e| {
-        let (line, col) = (e.position.line, e.position.col);
+        let (line, col) = (e.span.start.line, e.span.start.col);
         let mut message = e.code.to_string();
         // RON reads `6000.0` for an integer field as 6000 followed by a stray `.`.
         let here: Vec<char> = text
@@ -1138,7 +1142,7 @@ impl Loaded {
             let width = width * v.width_factor.unwrap_or(1.0);
             let mut material = m.material;
             material.young *= v.young_factor.unwrap_or(1.0);
-            let shared = v.shared_packings.unwrap_or(false);
+            let shared = v.shared_packings.unwrap_or(m.shared_packings);
             for (k, s) in m.systems.iter().enumerate() {
                 if variant.is_some() && v.systems.as_ref().is_some_and(|only| !only.contains(&k)) {
                     continue;

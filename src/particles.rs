@@ -195,6 +195,19 @@ impl Particles {
             .all(|v| v.is_finite())
     }
 
+    /// The speed (m/s) below which a fraction `q` of the grains move (0 < q ≤ 1): the
+    /// ⌈q·n⌉-th smallest |v|, by an exact selection (the same bits whatever the order
+    /// of equal speeds). 0 for no grain.
+    pub fn speed_quantile(&self, q: Real) -> Real {
+        let mut v: Vec<Real> = self.vel.iter().map(|v| v.length_squared()).collect();
+        if v.is_empty() {
+            return 0.0;
+        }
+        let k = ((q * v.len() as Real).ceil() as usize).clamp(1, v.len()) - 1;
+        let (_, kth, _) = v.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+        kth.sqrt()
+    }
+
     /// Largest grain speed |v| (m/s).
     pub fn max_speed(&self) -> Real {
         self.vel

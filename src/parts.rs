@@ -67,7 +67,8 @@ macro_rules! multiversion {
             unsafe fn avx512($($a: $t),*) $(-> $r)? { imp($($a),*) }
             #[cfg(target_arch = "x86_64")]
             if Isa::detect() == Isa::Avx512 {
-                // SAFETY: the processor has AVX-512F, checked at run time.
+                // SAFETY: the processor has every feature enabled here (all of
+                // `kernel::AVX512_FEATURES`), checked at run time by `Isa::detect`.
                 return unsafe { avx512($($a),*) };
             }
             imp($($a),*)
@@ -990,12 +991,7 @@ mod x86 {
 
     /// Whether the processor has what [`stage_pairs`] needs.
     pub(super) fn available() -> bool {
-        std::is_x86_feature_detected!("avx512f")
-            && std::is_x86_feature_detected!("avx512vl")
-            && std::is_x86_feature_detected!("avx512dq")
-            && std::is_x86_feature_detected!("avx512bw")
-            && std::is_x86_feature_detected!("bmi2")
-            && std::is_x86_feature_detected!("popcnt")
+        crate::kernel::Isa::detect() == crate::kernel::Isa::Avx512
     }
 
     /// Lane `t` of x, y or z (`c`) of eight springs stored x y z x y z … in three
@@ -1270,7 +1266,6 @@ mod x86 {
 mod tests {
     use super::*;
     use crate::material::Material;
-    use rand::{Rng, SeedableRng};
 
     /// The wall stage in AVX-512 registers stages the same entries, the same bits, in
     /// the same order, and sees the same worst overlap as the one-at-a-time loop, on
@@ -1286,19 +1281,19 @@ mod tests {
         let cell = Cell::paper(Container::Silo, 5.5, 0.0).unwrap();
         let walls = cell.walls(false);
         assert!(TwoPlanes::of(&walls).is_some());
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut rng = crate::rng::Stream::new(9);
         let n = 3000;
         // Half of the centres within 0.05 d of the mid-plane (touching a plate when
         // beyond it), a few just outside; heights from below the floor to 40 d.
         let pos: Vec<Vec3> = (0..n)
             .map(|k| {
-                let y = rng.gen_range(-0.07 * d..0.07 * d);
+                let y = rng.range(-0.07 * d..0.07 * d);
                 let z = if k % 5 == 0 {
-                    rng.gen_range(-0.6 * d..1.2 * d)
+                    rng.range(-0.6 * d..1.2 * d)
                 } else {
-                    rng.gen_range(0.0..40.0 * d)
+                    rng.range(0.0..40.0 * d)
                 };
-                Vec3::new(rng.gen_range(-30.0 * d..30.0 * d), y, z)
+                Vec3::new(rng.range(-30.0 * d..30.0 * d), y, z)
             })
             .collect();
         let c = ContactParams::new(&Material::PAPER);
@@ -1375,11 +1370,11 @@ mod tests {
             eprintln!("no AVX-512 here: nothing to compare");
             return;
         }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut rng = crate::rng::Stream::new(5);
         let (n, r, width) = (400, 0.5e-3, 12e-3);
         let pos: Vec<Vec3> = (0..n)
             .map(|_| {
-                let mut v = || rng.gen_range(-0.5 * width..0.5 * width);
+                let mut v = || rng.range(-0.5 * width..0.5 * width);
                 Vec3::new(v(), 0.2 * v(), 0.2 * v())
             })
             .collect();
@@ -1396,7 +1391,13 @@ mod tests {
         }
         assert!(pairs.len() > 300, "{} pairs", pairs.len());
         let springs: Vec<Vec3> = (0..pairs.len())
-            .map(|_| Vec3::new(rng.gen(), rng.gen(), rng.gen()) * 1e-6)
+            .map(|_| {
+                Vec3::new(
+                    rng.uniform(0.0, 1.0),
+                    rng.uniform(0.0, 1.0),
+                    rng.uniform(0.0, 1.0),
+                ) * 1e-6
+            })
             .collect();
         let c = ContactParams::new(&Material::PAPER);
         let shape = Shape {

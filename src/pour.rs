@@ -4,11 +4,11 @@ use crate::geometry::{Cell, Container};
 use crate::material::Material;
 use crate::math::{radians, tan, Real, Vec3};
 use crate::particles::Particles;
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use crate::rng::Stream;
 
 /// Places `n` grains of diameter `d` in `cell`, above its floor (lid closed), at
-/// random positions drawn from a ChaCha8 stream seeded with `seed`, at least
+/// random positions drawn from a ChaCha8 stream seeded with `seed` (three uniform
+/// samples a candidate, x, y, z, by [`Stream::uniform`]), at least
 /// `d·(1 + gap)` apart. The region's height is chosen so that grains fill about 30% of
 /// its cross-section; grains are drawn one by one by rejection.
 ///
@@ -21,7 +21,7 @@ pub fn pour(
     seed: u64,
     gap: Real,
 ) -> Result<Particles, String> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = Stream::new(seed);
     let r = 0.5 * d;
     let w = cell.width;
     let half_gap = 0.5 * cell.gap - r;
@@ -51,13 +51,13 @@ pub fn pour(
     let periodic = cell.periodic_x();
     let mut attempts = 0u64;
     while p.len() < n {
-        let x = rng.gen_range(x_lo..x_hi);
+        let x = rng.uniform(x_lo, x_hi);
         let y = if half_gap > 0.0 {
-            rng.gen_range(-half_gap..half_gap)
+            rng.uniform(-half_gap, half_gap)
         } else {
             0.0
         };
-        let z = rng.gen_range(0.0..height);
+        let z = rng.uniform(0.0, height);
         attempts += 1;
         if attempts > 10_000 * n as u64 {
             return Err(format!(

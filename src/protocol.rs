@@ -6,10 +6,14 @@
 //!                              └───────TimedOut──▶ done
 //! ```
 //!
-//! Settling starts from the seeded pour with the lid closed. `Settled` fires when the
-//! kinetic energy is below its threshold and the fastest grain is slower than
-//! `settle_speed`, or when `settle_time_max` has passed; the lid is then removed and
-//! t = 0. During the discharge the remaining count (centres above the lip) is taken
+//! Settling starts from the seeded pour with the lid closed. The criteria are tested
+//! only once the pour has landed (SPEC §6.2): once the kinetic energy, after its peak,
+//! has fallen below a tenth of that peak ([`LANDED_FRACTION`]); grains placed at rest
+//! meet the energy criterion before they fall. `Settled` fires when, after landing,
+//! the kinetic energy is below its threshold and the 99th percentile of grain speeds
+//! ([`SETTLE_QUANTILE`]) is below `settle_speed` (a settled bed meets it; the single
+//! fastest rattler need not), or when `settle_time_max` has passed; the lid is then
+//! removed and t = 0. During the discharge the remaining count (centres above the lip) is taken
 //! every `record_interval`, frames go to the recorders every frame interval, and the
 //! jam check runs every `jam_interval` once the first grains could have reached the
 //! lip (see `jam_from` in [`run_realisation`]).
@@ -40,7 +44,7 @@ pub struct Protocol {
     pub max_overlap: Real,
     /// Kinetic-energy threshold of settling and jamming (J).
     pub settle_energy: Real,
-    /// Settled also needs the fastest grain slower than this (m/s) …
+    /// Settled also needs the 99th-percentile grain speed below this (m/s) …
     pub settle_speed: Real,
     /// … unless this much settling time has passed (s).
     pub settle_time_max: Real,
@@ -110,6 +114,27 @@ pub enum Outcome {
     Jammed,
     /// Neither finished nor jammed within `discharge_time_max`.
     TimedOut,
+    /// The realisation stopped on an error (the pour, the overlap guard, …); its record
+    /// says which. The state machine never ends here: only a record does.
+    Failed,
+}
+
+impl Outcome {
+    /// Its name in records and tables (`finished`, `jammed`, `timed_out`, `failed`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Outcome::Finished => "finished",
+            Outcome::Jammed => "jammed",
+            Outcome::TimedOut => "timed_out",
+            Outcome::Failed => "failed",
+        }
+    }
+}
+
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// A transition of the state machine.
@@ -138,6 +163,13 @@ impl Phase {
     }
 }
 
+/// The pour has landed once its kinetic energy, past its peak, is below this fraction
+/// of the peak.
+pub const LANDED_FRACTION: Real = 0.1;
+
+/// The settled-bed speed criterion tests this quantile of grain speeds.
+pub const SETTLE_QUANTILE: Real = 0.99;
+
 /// What settling ended on.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -148,9 +180,14 @@ pub struct Settling {
     pub kinetic_energy: Real,
     /// Largest grain speed at the opening (m/s).
     pub max_speed: Real,
-    /// When the kinetic energy first fell below the threshold (s), if it did.
+    /// 99th percentile of grain speeds at the opening (m/s): the speed criterion.
+    pub speed_p99: Real,
+    /// When the pour had landed (s): the first check after the kinetic energy's peak
+    /// with the energy below [`LANDED_FRACTION`] of it; the criteria count from here.
+    pub landed_at: Option<Real>,
+    /// When the kinetic energy first fell below the threshold after landing (s).
     pub energy_met_at: Option<Real>,
-    /// When the speed criterion was first met (s), if it was.
+    /// When the speed criterion was first met after landing (s), if it was.
     pub speed_met_at: Option<Real>,
     /// Whether settling ended on the time limit rather than both criteria.
     pub hit_time_limit: bool,
@@ -247,23 +284,36 @@ pub fn settle(
     // Settling: the criteria are checked every record interval.
     let phase = Phase::Settling;
     let (mut energy_met_at, mut speed_met_at) = (None, None);
+    let (mut peak, mut landed_at) = (0.0, None);
     let settling = loop {
         scene.run_steps(record)?;
         let ke = scene.particles.kinetic_energy();
-        let vmax = scene.particles.max_speed();
-        if ke < pr.settle_energy && energy_met_at.is_none() {
+        let p99 = scene.particles.speed_quantile(SETTLE_QUANTILE);
+        if landed_at.is_none() {
+            if ke > peak {
+                peak = ke;
+            } else if ke < LANDED_FRACTION * peak {
+                landed_at = Some(scene.time);
+            }
+        }
+        let landed = landed_at.is_some();
+        let energy = landed && ke < pr.settle_energy;
+        let speed = landed && p99 < pr.settle_speed;
+        if energy && energy_met_at.is_none() {
             energy_met_at = Some(scene.time);
         }
-        if vmax < pr.settle_speed && speed_met_at.is_none() {
+        if speed && speed_met_at.is_none() {
             speed_met_at = Some(scene.time);
         }
         progress(phase, scene.time);
-        let both = ke < pr.settle_energy && vmax < pr.settle_speed;
+        let both = energy && speed;
         if both || scene.time >= pr.settle_time_max {
             break Settling {
                 time: scene.time,
                 kinetic_energy: ke,
-                max_speed: vmax,
+                max_speed: scene.particles.max_speed(),
+                speed_p99: p99,
+                landed_at,
                 energy_met_at,
                 speed_met_at,
                 hit_time_limit: !both,

@@ -10,6 +10,11 @@
 //! - `summary.csv`: one row per realisation;
 //! - `timings/<stem>.json`: wall time per realisation — the one thing that differs
 //!   between runs, so it is outside `SHA256SUMS`;
+//! - `ledger/<stem>.sha256`: the SHA-256 of the record and trajectory a run wrote, which
+//!   a resume checks them against while the tier's `SHA256SUMS` does not exist yet
+//!   (see [`check_realisation`]); removed once `SHA256SUMS` is written, and committed
+//!   with the records of a folder that is not finished;
+//! - `.lock`: held while a run writes the folder (see [`crate::record::lock_folder`]);
 //! - `SHA256SUMS`: every other file, sorted by path.
 //!
 //! Every file is written to a temporary name and renamed. The summary, `run.json` and
@@ -61,7 +66,7 @@ pub struct Record {
     /// Time step (s).
     pub dt: Real,
     /// `finished`, `jammed`, `timed_out`, or `failed`.
-    pub outcome: String,
+    pub outcome: Outcome,
     /// The error, when `failed`.
     pub error: Option<String>,
     /// Settling values (SPEC §6.2), absent when failed before opening.
@@ -238,13 +243,22 @@ pub enum Found {
     },
 }
 
-/// The hashes a run wrote for a realisation (its ledger, `timings/<stem>.json`): what
-/// a resume checks the files against before the tier's `SHA256SUMS` exists.
-fn ledger(dir: &Path, stem: &str) -> serde_json::Value {
-    std::fs::read_to_string(dir.join("timings").join(format!("{stem}.json")))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default()
+/// The hashes a run wrote for a realisation (its ledger, `ledger/<stem>.sha256`, in
+/// `sha256sum` format): what a resume checks the files against before the tier's
+/// `SHA256SUMS` exists. Path → lowercase hash; empty when absent or malformed.
+fn ledger(dir: &Path, stem: &str) -> BTreeMap<String, String> {
+    let text = std::fs::read_to_string(dir.join("ledger").join(format!("{stem}.sha256")))
+        .unwrap_or_default();
+    let mut out = BTreeMap::new();
+    for line in text.lines() {
+        match line.split_once("  ") {
+            Some((h, p)) if h.len() == 64 && h.bytes().all(|b| b.is_ascii_hexdigit()) => {
+                out.insert(p.to_string(), h.to_ascii_lowercase());
+            }
+            _ => return BTreeMap::new(),
+        }
+    }
+    out
 }
 
 /// Checks one planned realisation's record and outputs against the hashes the folder
@@ -270,12 +284,12 @@ pub fn check_realisation(
         }
     };
     let led = ledger(dir, &stem);
-    let known = |path: &str, key: &str, hash: &str| {
-        sums.get(path).is_some_and(|h| h == hash) || led[key].as_str() == Some(hash)
+    let known = |path: &str, hash: &str| {
+        sums.get(path).is_some_and(|h| h == hash) || led.get(path).is_some_and(|h| h == hash)
     };
     let redo = |why: String| Found::Redo { why, expect: None };
     let h = bytes_sha256(&bytes);
-    if !known(&rel, "record_sha256", &h) {
+    if !known(&rel, &h) {
         return redo(format!(
             "{rel}: its hash matches neither SHA256SUMS nor the run's ledger (damaged, edited, or              written by no run of this folder)"
         ));
@@ -299,7 +313,7 @@ pub fn check_realisation(
             ));
         }
         let why = match file_sha256(&dir.join(t)) {
-            Ok(th) if known(t, "trajectory_sha256", &th) => {
+            Ok(th) if known(t, &th) => {
                 files.push((t.clone(), th));
                 None
             }
@@ -416,7 +430,7 @@ fn run_one_from(
         grain_volume,
         end_count: pr.end_count as u32,
         dt: pr.params(&material).dt,
-        outcome: String::new(),
+        outcome: Outcome::Failed,
         error: None,
         settling: None,
         steps: 0,
@@ -433,16 +447,11 @@ fn run_one_from(
     };
     match result {
         Err(settle_error) => {
-            rec.outcome = "failed".into();
+            rec.outcome = Outcome::Failed;
             rec.error = Some(settle_error);
         }
         Ok(Ok(rep)) => {
-            rec.outcome = match rep.outcome {
-                Outcome::Finished => "finished",
-                Outcome::Jammed => "jammed",
-                Outcome::TimedOut => "timed_out",
-            }
-            .into();
+            rec.outcome = rep.outcome;
             if rep.outcome == Outcome::Finished {
                 rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, 0.2, 0.8);
             }
@@ -468,7 +477,7 @@ fn run_one_from(
             ));
         }
         Ok(Err(e)) => {
-            rec.outcome = "failed".into();
+            rec.outcome = Outcome::Failed;
             rec.error = Some(e.to_string());
         }
     }
@@ -494,7 +503,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         });
     }
     let dir = tier_dir(&opts.out, &loaded.manifest.name, &plan.tier);
-    for sub in ["realisations", "trajectories", "timings"] {
+    for sub in ["realisations", "trajectories", "timings", "ledger"] {
         let p = dir.join(sub);
         std::fs::create_dir_all(&p).map_err(io_err(&p))?;
     }
@@ -506,7 +515,10 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     // One whole-tier run at a time; shards (`--only`) side by side.
     let lock = crate::record::lock_folder(&dir, opts.only.is_none()).map_err(RunnerError::Lock)?;
     if lock.exclusive {
-        let n = crate::record::remove_orphans(&dir, &["realisations", "trajectories", "timings"]);
+        let n = crate::record::remove_orphans(
+            &dir,
+            &["realisations", "trajectories", "timings", "ledger"],
+        );
         if n > 0 {
             say(&format!("removed {n} temporary files left by killed runs"));
         }
@@ -539,17 +551,48 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     let skipped = range.len() - todo.len();
 
     let tty = opts.progress && std::io::stderr().is_terminal();
+    // The bar counts expected grain-steps (simulated time × grains / Δt), so that its
+    // ETA moves from the first seconds on, not only when a realisation ends.
+    // Per realisation: expected grain-steps, grain-steps per simulated second, and
+    // the expected settling time (the discharge's clock starts at the opening).
+    let expected: BTreeMap<usize, (Real, Real, Real)> = todo
+        .iter()
+        .map(|(s, _)| {
+            let per_second = s.protocol.grains as Real / s.protocol.params(&s.material).dt;
+            let (settle, discharge) = crate::campaign::expected_times(s);
+            (
+                s.index,
+                ((settle + discharge) * per_second, per_second, settle),
+            )
+        })
+        .collect();
+    let expected_total: Real = expected.values().map(|e| e.0).sum();
     let bar = if tty {
-        let b = indicatif::ProgressBar::new(todo.len() as u64);
+        let b = indicatif::ProgressBar::new(expected_total.max(1.0) as u64);
         b.set_style(
             indicatif::ProgressStyle::with_template(
-                "{bar:30} {pos}/{len} realisations, {elapsed} elapsed, ETA {eta} | {msg}",
+                "{bar:30} {percent}% of the expected grain-steps, {elapsed} elapsed, ETA {eta} | {msg}",
             )
             .expect("template"),
         );
         b
     } else {
         indicatif::ProgressBar::hidden()
+    };
+    let finished_steps = Mutex::new(0.0);
+    let position = |running: &BTreeMap<usize, (Phase, Real)>| {
+        let now: Real = running
+            .iter()
+            .map(|(i, (ph, t))| {
+                let (cost, per_second, settle) = expected[i];
+                let sim = match ph {
+                    Phase::Settling => *t,
+                    _ => settle + t,
+                };
+                (sim * per_second).min(cost)
+            })
+            .sum();
+        (*finished_steps.lock().unwrap() + now) as u64
     };
     let running: Mutex<BTreeMap<usize, (Phase, Real)>> = Mutex::new(BTreeMap::new());
     let show = |running: &BTreeMap<usize, (Phase, Real)>| {
@@ -578,11 +621,12 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     }
     // What a running realisation reports to the progress bar.
     let progress_of = |index: usize| {
-        let (running, bar, show) = (&running, &bar, &show);
+        let (running, bar, show, position) = (&running, &bar, &show, &position);
         move |ph: Phase, t: Real| {
             let mut r = running.lock().unwrap();
             r.insert(index, (ph, t));
             bar.set_message(show(&r));
+            bar.set_position(position(&r));
         }
     };
     let next = AtomicUsize::new(0);
@@ -623,7 +667,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                     });
                     match written {
                         Ok((rec, json)) => {
-                            if rec.outcome == "failed" {
+                            if rec.outcome == Outcome::Failed {
                                 failed.lock().unwrap().push(spec.index);
                             }
                             let mut line = format!(
@@ -655,7 +699,8 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
                             } else {
                                 say(&line);
                             }
-                            bar.inc(1);
+                            *finished_steps.lock().unwrap() += expected[&spec.index].0;
+                            bar.set_position(position(&running.lock().unwrap()));
                         }
                         Err(e) => {
                             *first_error.lock().unwrap() = Some(RunnerError::Output(e));
@@ -713,26 +758,29 @@ fn write_realisation(
     let stem = spec.stem();
     let json =
         (serde_json::to_string_pretty(rec).map_err(std::io::Error::other)? + "\n").into_bytes();
-    let trajectory = match &rec.trajectory {
-        Some(t) => {
-            let p = dir.join(t);
-            let h = file_sha256(&p)
-                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
-            serde_json::Value::String(h)
-        }
-        None => serde_json::Value::Null,
-    };
-    let timing = serde_json::json!({
-        "index": spec.index,
-        "wall_time_s": (wall * 1e3).round() / 1e3,
-        "grain_steps": rec.grain_steps,
-        "record_sha256": bytes_sha256(&json),
-        "trajectory_sha256": trajectory,
-    });
+    let mut ledger = String::new();
+    if let Some(t) = &rec.trajectory {
+        let p = dir.join(t);
+        let h = file_sha256(&p)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
+        ledger.push_str(&format!("{h}  {t}\n"));
+    }
+    ledger.push_str(&format!(
+        "{}  realisations/{stem}.json\n",
+        bytes_sha256(&json)
+    ));
     // The ledger first: a record on disk always has the hash it is checked against.
     write_atomic(
+        &dir.join("ledger").join(format!("{stem}.sha256")),
+        ledger.as_bytes(),
+    )?;
+    let timing = format!(
+        "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
+        spec.index, rec.grain_steps
+    );
+    write_atomic(
         &dir.join("timings").join(format!("{stem}.json")),
-        (timing.to_string() + "\n").as_bytes(),
+        timing.as_bytes(),
     )?;
     write_atomic(
         &dir.join("realisations").join(format!("{stem}.json")),
@@ -774,7 +822,7 @@ pub fn finalise(
 
     let mut csv = String::from(
         "index,container,outlet_d,angle_deg,replica,seed,outcome,settle_time_s,settle_kinetic_energy_j,\
-         settle_max_speed_m_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash",
+         settle_max_speed_m_s,settle_speed_p99_m_s,settle_landed_at_s,steps,discharge_time_s,grains_left,rate_m3_s,rate_t_start_s,rate_t_end_s,final_state_hash",
     );
     let with_variants = plan.realisations.iter().any(|s| s.variant.is_some());
     csv.push_str(if with_variants { ",variant\n" } else { "\n" });
@@ -785,7 +833,7 @@ pub fn finalise(
         let sci = |v: Option<Real>| v.map_or(String::new(), |v| format!("{v:e}"));
         let s = rec.settling.as_ref();
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             spec.index,
             serde_json::to_value(rec.container)
                 .expect("json")
@@ -799,6 +847,8 @@ pub fn finalise(
             opt(s.map(|s| s.time)),
             sci(s.map(|s| s.kinetic_energy)),
             sci(s.map(|s| s.max_speed)),
+            sci(s.map(|s| s.speed_p99)),
+            opt(s.and_then(|s| s.landed_at)),
             rec.steps,
             rec.discharge_time,
             rec.remaining
@@ -817,5 +867,7 @@ pub fn finalise(
     put("summary.csv", csv.as_bytes())?;
     entries.extend(pinned);
     write_sums_of(dir, &entries).map_err(RunnerError::Output)?;
+    // SHA256SUMS now vouches for every record: the ledgers of the partial runs go.
+    let _ = std::fs::remove_dir_all(dir.join("ledger"));
     Ok(())
 }

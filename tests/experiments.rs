@@ -101,7 +101,12 @@ fn fig3_smoke_drains_at_a_positive_rate_with_falling_counts() {
     let out = tempfile::tempdir().unwrap();
     let r = smoke("fig3_discharge", out.path(), 2, None);
     for rec in records(&r.dir) {
-        assert_eq!(rec.outcome, "finished", "{}", rec.spec_sha256);
+        assert_eq!(
+            rec.outcome,
+            silo::protocol::Outcome::Finished,
+            "{}",
+            rec.spec_sha256
+        );
         let rate = rec.rate.expect("finished realisations have a rate");
         assert!(rate.rate > 0.0 && rate.points >= 3, "{rate:?}");
         assert!(
@@ -131,7 +136,8 @@ fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
     );
     let rb = smoke(name, b.path(), 2, Some(1..4));
     // Merge b into a, then let the runner finish the folder: it has nothing to run.
-    for sub in ["realisations", "trajectories", "timings"] {
+    // The ledgers come along: they are what vouches for unfinished folders' records.
+    for sub in ["realisations", "trajectories", "timings", "ledger"] {
         for e in std::fs::read_dir(rb.dir.join(sub)).unwrap() {
             let e = e.unwrap();
             std::fs::copy(e.path(), ra.dir.join(sub).join(e.file_name())).unwrap();

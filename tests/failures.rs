@@ -62,7 +62,7 @@ fn a_small_outlet_jams_and_the_campaign_goes_on() {
         .collect();
     assert_eq!(rows.len(), 4);
     for row in &rows {
-        let (outlet, outcome, rate) = (row[2], row[6], row[13]);
+        let (outlet, outcome, rate) = (row[2], row[6], row[15]);
         match outlet {
             "2.5" => {
                 assert_eq!(outcome, "jammed", "{row:?}");

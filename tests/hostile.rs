@@ -89,6 +89,7 @@ fn slurm_scripts_quote_every_value_and_refuse_what_sbatch_lines_cannot_hold() {
         tasks: 2,
         partition: partition.map(str::to_string),
         time: time.into(),
+        extra: vec!["--account=proj-1".into(), "--mem=4G".into()],
     };
     let exe = Path::new("/opt/it's here/silo");
     let s = silo::campaign::write_slurm(&loaded, &opts(d.path(), Some("long"), "1-00:00:00"), exe)
@@ -119,6 +120,30 @@ fn slurm_scripts_quote_every_value_and_refuse_what_sbatch_lines_cannot_hold() {
         let e = silo::campaign::write_slurm(&loaded, &opts(d.path(), p, t), exe).unwrap_err();
         assert!(e.contains("--partition") || e.contains("--time"), "{e}");
     }
+    assert!(s
+        .array
+        .contains("#SBATCH --account=proj-1\n#SBATCH --mem=4G\n"));
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let mut bad = opts(d.path(), None, "24:00:00");
+    bad.extra = vec!["--mem=4G; rm -rf x".into()];
+    let e = silo::campaign::write_slurm(&loaded, &bad, exe).unwrap_err();
+    assert!(e.contains("--sbatch"), "{e}");
+    // The paper tier in 4 tasks of one minute: far shorter than its estimate.
+    let mut short = opts(d.path(), None, "1");
+    short.tier = "paper".into();
+    short.tasks = 4;
+    let s = silo::campaign::write_slurm(&loaded, &short, exe).unwrap();
+    assert!(
+        s.warnings[0].contains("shorter than the longest shard"),
+        "{:?}",
+        s.warnings
+    );
+    assert_eq!(
+        silo::campaign::slurm_seconds("2-03:04:05"),
+        Some(2 * 86400 + 3 * 3600 + 245)
+    );
+    assert_eq!(silo::campaign::slurm_seconds("90"), Some(5400));
+    assert_eq!(silo::campaign::slurm_seconds("1:00 x"), None);
     let spaced = d.path().join("with space");
     let e =
         silo::campaign::write_slurm(&loaded, &opts(&spaced, None, "24:00:00"), exe).unwrap_err();
@@ -337,7 +362,8 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     );
     assert_eq!(sums(&dir), pinned);
 
-    // The ledgers gone too (a fresh clone has no timings): SHA256SUMS vouches.
+    // A finished folder keeps no ledgers (a fresh clone has none): SHA256SUMS vouches.
+    assert!(!dir.join("ledger").exists());
     std::fs::remove_dir_all(dir.join("timings")).unwrap();
     let r = smoke(out.path()).unwrap();
     assert_eq!(r.ran, 0);
@@ -364,7 +390,6 @@ fn a_record_whose_missing_output_does_not_regenerate_fails_the_run() {
     let new = silo::record::bytes_sha256(forged.as_bytes());
     let s = sums(&dir).replace(&old, &new);
     std::fs::write(dir.join("SHA256SUMS"), s).unwrap();
-    std::fs::remove_dir_all(dir.join("timings")).unwrap();
     std::fs::remove_file(dir.join("trajectories/silo-D5.5-a0-r000.mcap")).unwrap();
     match smoke(out.path()) {
         Err(RunnerError::NotReproduced(v)) => assert!(v[0].ends_with(rel), "{v:?}"),

@@ -74,3 +74,44 @@ fn flowing_silo_is_the_same_bits_on_one_two_and_three_threads() {
     assert_eq!(hashes[0], hashes[1], "2 threads");
     assert_eq!(hashes[0], hashes[2], "3 threads");
 }
+
+/// Every `#[target_feature(enable = …)]` in the engine enables only features that the
+/// run-time check of its path detects: an AVX-512 path only features of
+/// `AVX512_FEATURES` (all detected before `Isa::Avx512` is reported), any other only
+/// those of `AVX2_FEATURES`. Fails when a feature is added to an attribute alone.
+#[test]
+fn every_enabled_feature_is_detected_before_its_path_runs() {
+    use silo::kernel::{AVX2_FEATURES, AVX512_FEATURES};
+    let mut seen = 0;
+    for file in ["src/kernel.rs", "src/parts.rs"] {
+        let text = std::fs::read_to_string(file).unwrap();
+        for (at, _) in text.match_indices("#[target_feature(") {
+            let rest = &text[at..];
+            let start = rest.find("enable = \"").unwrap() + "enable = \"".len();
+            let list = &rest[start..start + rest[start..].find('"').unwrap()];
+            let features: Vec<&str> = list.split(',').map(str::trim).collect();
+            let allowed: &[&str] = if features.iter().any(|f| f.starts_with("avx512")) {
+                &AVX512_FEATURES
+            } else {
+                &AVX2_FEATURES
+            };
+            for f in &features {
+                assert!(
+                    allowed.contains(f),
+                    "{file}: `{f}` enabled but not detected"
+                );
+            }
+            seen += 1;
+        }
+    }
+    assert!(seen >= 4, "found {seen} target_feature attributes");
+    // What this processor has, for the test log.
+    println!(
+        "isa: {:?}; missing for AVX-512: {:?}",
+        silo::kernel::Isa::detect(),
+        AVX512_FEATURES
+            .iter()
+            .filter(|f| !silo::kernel::has_feature(f))
+            .collect::<Vec<_>>()
+    );
+}

@@ -1,8 +1,6 @@
 //! MCAP files stay shareable: 500 frames of 6000 grains must fit in 100 MB. This test
 //! writes a tenth of that (50 frames) with seeded random grains — worse for the
 //! compressor than a real packing — and requires a tenth of the budget.
-
-use rand::{Rng, SeedableRng};
 use silo::geometry::{Cell, Container};
 use silo::material::Material;
 use silo::math::Vec3;
@@ -14,13 +12,13 @@ use silo::scene::{Params, Scene};
 fn fifty_frames_of_6000_grains_fit_in_10_mb() {
     let cell = Cell::paper(Container::Silo, 5.5, 45.0).unwrap();
     let m = Material::PAPER;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let mut rng = silo::rng::Stream::new(9);
     let mut p = Particles::new();
     for _ in 0..6000 {
         let x = Vec3::new(
-            rng.gen_range(-0.03..0.03),
-            rng.gen_range(-5e-5..5e-5),
-            rng.gen_range(0.0..0.1),
+            rng.range(-0.03..0.03),
+            rng.range(-5e-5..5e-5),
+            rng.range(0.0..0.1),
         );
         p.push(x, 5e-4, m.sphere_mass(5e-4));
     }
@@ -37,9 +35,8 @@ fn fifty_frames_of_6000_grains_fit_in_10_mb() {
     w.setup(&cell, &scene).unwrap();
     for k in 0..50 {
         for i in 0..scene.particles.len() {
-            scene.particles.pos[i] += Vec3::new(rng.gen_range(-1e-5..1e-5), 0.0, -3e-3);
-            scene.particles.vel[i] =
-                Vec3::new(rng.gen_range(-0.1..0.1), 0.0, rng.gen_range(-0.6..0.0));
+            scene.particles.pos[i] += Vec3::new(rng.range(-1e-5..1e-5), 0.0, -3e-3);
+            scene.particles.vel[i] = Vec3::new(rng.range(-0.1..0.1), 0.0, rng.range(-0.6..0.0));
         }
         let f = Frame {
             time: 0.01 * k as f64,

@@ -7,7 +7,6 @@
 use super::{mean_se, SystemRates};
 use crate::geometry::Container;
 use crate::math::Real;
-use rand::{Rng, SeedableRng};
 
 /// One fitted (C̃, k).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -214,7 +213,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             }
         },
     };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(BOOTSTRAP_SEED);
+    let mut rng = crate::rng::Stream::new(BOOTSTRAP_SEED);
     let mut samples = vec![];
     for _ in 0..BOOTSTRAP {
         let resampled: Vec<Vec<(Real, Real)>> = data
@@ -223,8 +222,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
                 pts.iter()
                     .map(|p| {
                         let n = p.rates.len();
-                        let m =
-                            (0..n).map(|_| p.rates[rng.gen_range(0..n)]).sum::<Real>() / n as Real;
+                        let m = (0..n).map(|_| p.rates[rng.below(n)]).sum::<Real>() / n as Real;
                         (p.d, m)
                     })
                     .collect()
@@ -263,19 +261,18 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
 
     #[test]
     fn recovers_known_c_and_k_from_noisy_rates() {
         let (d, g): (Real, Real) = (1e-3, 9.81);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut rng = crate::rng::Stream::new(5);
         for (c, k) in [(0.0132, 1.2), (0.010, 0.5), (0.02, 2.0)] {
             let pts: Vec<(Real, Real)> = [5.0, 5.5, 6.0, 6.5, 7.0_f64]
                 .iter()
                 .flat_map(|&x| {
                     let w = c * g.sqrt() * ((x - k) * d).powf(1.5);
                     (0..20)
-                        .map(|_| (x * d, w * (1.0 + rng.gen_range(-0.01..0.01))))
+                        .map(|_| (x * d, w * (1.0 + rng.range(-0.01..0.01))))
                         .collect::<Vec<_>>()
                 })
                 .collect();

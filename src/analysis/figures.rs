@@ -28,7 +28,9 @@ pub(crate) fn figure3(set: &RunSet) -> Result<String, String> {
             let recs: Vec<_> = set
                 .records
                 .iter()
-                .filter(|x| System::of(x) == r.system && x.outcome == "finished")
+                .filter(|x| {
+                    System::of(x) == r.system && x.outcome == crate::protocol::Outcome::Finished
+                })
                 .collect();
             if recs.is_empty() {
                 continue;

@@ -11,6 +11,7 @@ pub mod stability;
 
 use crate::geometry::Container;
 use crate::math::Real;
+use crate::protocol::Outcome;
 use crate::runner::Record;
 use std::path::{Path, PathBuf};
 
@@ -244,13 +245,13 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
                 .collect();
             let rates: Vec<Real> = mine.iter().filter_map(|r| r.rate.map(|f| f.rate)).collect();
             let (mean, se) = mean_se(&rates);
-            let count = |o: &str| mine.iter().filter(|r| r.outcome == o).count();
+            let count = |o: Outcome| mine.iter().filter(|r| r.outcome == o).count();
             SystemRates {
                 system: s,
                 realisations: mine.len(),
-                finished: count("finished"),
-                jammed: count("jammed"),
-                other: mine.len() - count("finished") - count("jammed"),
+                finished: count(Outcome::Finished),
+                jammed: count(Outcome::Jammed),
+                other: mine.len() - count(Outcome::Finished) - count(Outcome::Jammed),
                 rates,
                 mean,
                 se,

@@ -27,7 +27,11 @@ pub struct Profile {
 pub fn average(records: &[Record], system: System, max_realisations: usize) -> Option<Profile> {
     let chosen: Vec<&Record> = records
         .iter()
-        .filter(|r| System::of(r) == system && r.outcome == "finished" && r.profiles.is_some())
+        .filter(|r| {
+            System::of(r) == system
+                && r.outcome == crate::protocol::Outcome::Finished
+                && r.profiles.is_some()
+        })
         .take(max_realisations)
         .collect();
     let first = chosen.first()?.profiles.as_ref()?;

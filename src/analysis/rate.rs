@@ -69,13 +69,12 @@ pub fn fit_rate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
 
     #[test]
     fn recovers_a_known_slope_through_noise() {
         // n(t) = 6000 − 600 t grains, with ±2 grains of seeded noise, sampled every
         // 0.01 s: the fit over 20–80% recovers 600 grains/s within 1%.
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut rng = crate::rng::Stream::new(1);
         let vg = 5.236e-10;
         let n: Vec<(Real, u32)> = (0..=1000)
             .map(|k| {
@@ -84,7 +83,7 @@ mod tests {
                 let noisy = if k == 0 {
                     6000.0
                 } else {
-                    ideal + rng.gen_range(-2.0..2.0)
+                    ideal + rng.range(-2.0..2.0)
                 };
                 (t, noisy.round() as u32)
             })

@@ -9,6 +9,7 @@ use super::{
 };
 use crate::geometry::Container;
 use crate::math::Real;
+use crate::protocol::Outcome;
 use crate::record::{write_atomic, write_sums};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -372,15 +373,15 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let _ = writeln!(r, "\nThe engine's choices beyond SPEC.md are listed in the README; all values marked (choice) in SPEC are used as written.\n");
     for s in f.sets {
         let _ = writeln!(r, "## Run `{}`, tier `{}`\n", s.experiment, s.tier);
-        let outcomes = |o: &str| s.records.iter().filter(|x| x.outcome == o).count();
+        let outcomes = |o: Outcome| s.records.iter().filter(|x| x.outcome == o).count();
         let _ = writeln!(
             r,
             "{} realisations: {} finished, {} jammed, {} timed out, {} failed. Folder: `{}`.\n",
             s.records.len(),
-            outcomes("finished"),
-            outcomes("jammed"),
-            outcomes("timed_out"),
-            outcomes("failed"),
+            outcomes(Outcome::Finished),
+            outcomes(Outcome::Jammed),
+            outcomes(Outcome::TimedOut),
+            outcomes(Outcome::Failed),
             s.dir.strip_prefix(f.root).unwrap_or(&s.dir).display()
         );
         if s.reductions.is_empty() {
@@ -702,14 +703,14 @@ pub const PAPER_JAMS_PER_GRAIN: Real = 5.753641449035618e-5;
 pub(crate) fn jams_by_outlet(sets: &[RunSet]) -> Vec<(Real, usize, usize, u64)> {
     let mut by_d: Vec<(Real, usize, usize, u64)> = vec![];
     for rec in sets.iter().flat_map(|s| &s.records) {
-        if rec.variant.is_some() || !matches!(rec.outcome.as_str(), "finished" | "jammed") {
+        if rec.variant.is_some() || !matches!(rec.outcome, Outcome::Finished | Outcome::Jammed) {
             continue;
         }
         let out = match (rec.remaining.first(), rec.remaining.last()) {
             (Some(a), Some(b)) => a.1.saturating_sub(b.1) as u64,
             _ => 0,
         };
-        let jam = (rec.outcome == "jammed") as usize;
+        let jam = (rec.outcome == Outcome::Jammed) as usize;
         match by_d.iter_mut().find(|x| x.0 == rec.outlet_d) {
             Some(x) => {
                 x.1 += 1;

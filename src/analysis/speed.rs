@@ -11,6 +11,7 @@ use super::{mean_se, system_rates_of, RunSet, System, SystemRates};
 use crate::geometry::Container;
 use crate::manifest::{Manifest, Variant};
 use crate::math::Real;
+use crate::protocol::Outcome;
 use crate::runner::Record;
 
 /// The experiment whose run folders this module reads.
@@ -33,14 +34,16 @@ pub struct Point {
     pub rates: SystemRates,
     /// (W − W_ref)/W_ref and its standard error (both means independent).
     pub deviation: (Real, Real),
-    /// Median grain-steps per discharge, pour to end.
+    /// Median grain-steps per discharge, pour to end, over the finished realisations
+    /// (all, when none finished).
     pub cost: Real,
     /// Median grain-steps of the pour and settling alone.
     pub settle_cost: Real,
     /// Median grain-steps per realisation as run (before sharing packings).
     pub run_cost: Real,
     /// Median over replicas of this point's grain-steps over the reference's for the
-    /// same replica (same seed): the cost relative to the reference.
+    /// same replica (same seed), over the replicas that finished in both (a jammed
+    /// discharge ends early): the cost relative to the reference; NaN when none did.
     pub cost_ratio: Real,
     /// Two-sided Fisher exact p-value of "jams as often as the reference".
     pub jam_p: Real,
@@ -189,8 +192,10 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             let identical = name.is_some()
                 && mine.iter().all(|r| {
                     ref_records.iter().any(|q| {
+                        // A jammed pair is identical too when its whole N(t) is.
                         q.replica == r.replica
-                            && q.rate.is_some()
+                            && !q.remaining.is_empty()
+                            && q.outcome == r.outcome
                             && q.rate == r.rate
                             && q.remaining == r.remaining
                     })
@@ -225,9 +230,19 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 0.0
             };
             let amortised = |r: &Record| r.grain_steps as Real - shared * settle_steps(r);
-            let run_cost = median(mine.iter().map(|r| r.grain_steps as Real).collect());
-            let cost = median(mine.iter().map(|r| amortised(r)).collect());
-            let settle_cost = median(mine.iter().map(|r| settle_steps(r)).collect());
+            // Costs of full discharges: those that finished, when any did.
+            let finished: Vec<&&Record> = mine
+                .iter()
+                .filter(|r| r.outcome == Outcome::Finished)
+                .collect();
+            let full: Vec<&&Record> = if finished.is_empty() {
+                mine.iter().collect()
+            } else {
+                finished
+            };
+            let run_cost = median(full.iter().map(|r| r.grain_steps as Real).collect());
+            let cost = median(full.iter().map(|r| amortised(r)).collect());
+            let settle_cost = median(full.iter().map(|r| settle_steps(r)).collect());
             let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(set, r)).collect();
             let cost_ratio = if name.is_none() {
                 1.0
@@ -235,8 +250,11 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 median(
                     mine.iter()
                         .filter_map(|r| {
+                            // A full discharge against a full discharge: a jam ends
+                            // a realisation early and would pass for a saving.
                             let q = ref_records.iter().find(|q| q.replica == r.replica)?;
-                            Some(amortised(r) / q.grain_steps as Real)
+                            let full = |x: &Record| x.outcome == Outcome::Finished;
+                            (full(q) && full(r)).then(|| amortised(r) / q.grain_steps as Real)
                         })
                         .collect(),
                 )

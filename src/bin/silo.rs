@@ -163,9 +163,14 @@ enum CampaignCommand {
         /// Slurm partition.
         #[arg(long)]
         partition: Option<String>,
-        /// Time limit per task (HH:MM:SS).
+        /// Time limit per task (HH:MM:SS or D-HH:MM:SS); a warning when shorter than
+        /// the longest shard's estimate.
         #[arg(long, default_value = "24:00:00")]
         time: String,
+        /// One more sbatch option for both scripts, e.g. `--sbatch=--account=proj`
+        /// (repeatable).
+        #[arg(long = "sbatch", value_name = "OPTION", allow_hyphen_values = true)]
+        sbatch: Vec<String>,
         /// Call sbatch and print the job ids.
         #[arg(long)]
         submit: bool,
@@ -186,6 +191,7 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             tasks,
             partition,
             time,
+            sbatch,
             submit,
         } => {
             let loaded = match silo::manifest::load(&manifest) {
@@ -201,6 +207,7 @@ fn campaign(what: CampaignCommand) -> ExitCode {
                 tasks,
                 partition,
                 time,
+                extra: sbatch,
             };
             let exe = std::env::current_exe().unwrap_or_else(|_| PathBuf::from("silo"));
             let scripts = match silo::campaign::write_slurm(&loaded, &opts, &exe) {
@@ -210,6 +217,9 @@ fn campaign(what: CampaignCommand) -> ExitCode {
                     return ExitCode::from(2);
                 }
             };
+            for w in &scripts.warnings {
+                silo::say!("silo campaign slurm: warning: {w}");
+            }
             out!(
                 "# {}\n{}",
                 scripts.dir.join("array.sbatch").display(),

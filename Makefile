@@ -8,7 +8,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify speed-accuracy drain clean
+.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify speed-accuracy scale drain clean
 
 all: build
 
@@ -69,6 +69,13 @@ speed-accuracy: build
 	-$(SILO) run experiments/speed_accuracy.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS)
 	$(SILO) analyse results/$(TIER)
 	$(SILO) verify results/$(TIER)
+
+## The paper's scene against the reduced ones (issue #16): about 11 core-hours, resumable;
+## committed as realisations land (results/scale verifies while unfinished, against the
+## runs' ledgers). `make scale JOBS=1` leaves a core free.
+scale: build
+	nice $(SILO) run experiments/scale.ron --tier paper --out results/scale/runs --jobs $(JOBS)
+	$(SILO) verify results/scale
 
 analyse: build
 	$(SILO) analyse results/$(TIER)

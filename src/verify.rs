@@ -8,6 +8,11 @@
 //! listed but absent is reported as absent by design, not as a failure (`silo run`
 //! regenerates it byte for byte, checking the record); one that is present must match.
 //! The walk does not follow symbolic links, so a link loop cannot make it run forever.
+//!
+//! A tier folder that is not finished (no `SHA256SUMS` yet, a long campaign committed
+//! as its realisations land) holds the ledgers its runs wrote (`ledger/*.sha256`):
+//! each record, and the trajectory it names, is checked against its ledger, and the
+//! folder is reported as unfinished, never as complete.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -32,13 +37,14 @@ pub fn optional(path: &str) -> bool {
     path.starts_with("trajectories/") && path.ends_with(".mcap")
 }
 
-/// Every folder under `dir` (itself included) that holds a `SHA256SUMS`, in path
-/// order, without following symbolic links.
+/// Every folder under `dir` (itself included) that holds a `SHA256SUMS`, or that is
+/// an unfinished tier folder (a `ledger/` and no `SHA256SUMS`), in path order, without
+/// following symbolic links.
 pub fn sums_folders(dir: &Path) -> Vec<PathBuf> {
     let mut out = vec![];
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
-        if d.join("SHA256SUMS").is_file() {
+        if d.join("SHA256SUMS").is_file() || d.join("ledger").is_dir() {
             out.push(d.clone());
         }
         if let Ok(entries) = std::fs::read_dir(&d) {
@@ -54,8 +60,72 @@ pub fn sums_folders(dir: &Path) -> Vec<PathBuf> {
     out
 }
 
+/// Verifies an unfinished tier folder: every ledger's files, and that every record has
+/// a ledger. `planned` stays None: the plan is not known before `run.json` exists.
+fn verify_unfinished(dir: &Path) -> FolderReport {
+    let mut r = FolderReport {
+        dir: dir.to_path_buf(),
+        ok: 0,
+        bad: vec![],
+        absent: vec![],
+        planned: None,
+    };
+    let mut listed = std::collections::BTreeSet::new();
+    let mut ledgers: Vec<PathBuf> = std::fs::read_dir(dir.join("ledger"))
+        .map(|e| e.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    ledgers.sort();
+    for l in ledgers {
+        if l.extension().is_none_or(|x| x != "sha256") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&l).unwrap_or_default();
+        for line in text.lines() {
+            let Some((hash, path)) = line.split_once("  ") else {
+                r.bad
+                    .push(format!("{}: not a `<hash>  <path>` line", l.display()));
+                continue;
+            };
+            if !crate::record::is_inside(path) {
+                r.bad
+                    .push(format!("{}: `{path}` is outside the folder", l.display()));
+                continue;
+            }
+            listed.insert(path.to_string());
+            match crate::record::file_sha256(&dir.join(path)) {
+                Ok(h) if h.eq_ignore_ascii_case(hash) => r.ok += 1,
+                Ok(_) => r
+                    .bad
+                    .push(format!("{path}: FAILED (differs from its ledger)")),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound && optional(path) => {
+                    r.absent.push(path.to_string())
+                }
+                Err(e) => r.bad.push(format!("{path}: FAILED to read ({e})")),
+            }
+        }
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir.join("realisations"))
+        .map(|e| {
+            e.flatten()
+                .map(|e| format!("realisations/{}", e.file_name().to_string_lossy()))
+                .filter(|n| n.ends_with(".json"))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    for n in names {
+        if !listed.contains(&n) {
+            r.bad.push(format!("{n}: no ledger vouches for it"));
+        }
+    }
+    r
+}
+
 /// Verifies one folder: its sums and, for a tier folder, its completeness.
 pub fn verify_folder(dir: &Path) -> FolderReport {
+    if !dir.join("SHA256SUMS").exists() {
+        return verify_unfinished(dir);
+    }
     let mut r = FolderReport {
         dir: dir.to_path_buf(),
         ok: 0,
@@ -162,9 +232,16 @@ pub fn verify_tree(dir: &Path) -> (String, bool) {
     let mut absent = 0;
     for d in folders {
         let r = verify_folder(&d);
-        let plan = r.planned.map_or(String::new(), |n| {
-            format!(", all {n} planned realisations listed")
-        });
+        let unfinished = !d.join("SHA256SUMS").exists();
+        let plan = if unfinished {
+            ", UNFINISHED: checked against the runs' ledgers; SHA256SUMS is written when every \
+             planned realisation is done"
+                .to_string()
+        } else {
+            r.planned.map_or(String::new(), |n| {
+                format!(", all {n} planned realisations listed")
+            })
+        };
         if r.bad.is_empty() {
             let _ = write!(text, "{}: {} files OK{plan}", d.display(), r.ok);
         } else {

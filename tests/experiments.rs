@@ -6,7 +6,7 @@ use silo::manifest::load;
 use silo::runner::{run, Record, RunOptions};
 use std::path::{Path, PathBuf};
 
-const MANIFESTS: [&str; 3] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"];
+const MANIFESTS: [&str; 4] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles", "scale"];
 
 fn manifest(name: &str) -> PathBuf {
     Path::new("experiments").join(format!("{name}.ron"))

@@ -609,3 +609,49 @@ fn fuzzed_manifests_give_ok_or_a_clean_error_quickly() {
     );
     assert!(start.elapsed().as_secs() < 120);
 }
+
+#[test]
+fn an_unfinished_folder_verifies_against_its_ledgers_and_says_so() {
+    let silo = env!("CARGO_BIN_EXE_silo");
+    let out = tempfile::tempdir().unwrap();
+    let loaded = load(Path::new(FIG3)).unwrap();
+    let opts = RunOptions {
+        tier: "smoke".into(),
+        out: out.path().to_path_buf(),
+        jobs: 1,
+        only: Some(0..2),
+        progress: false,
+    };
+    let dir = run(&loaded, &opts).unwrap().dir;
+    assert!(!dir.join("SHA256SUMS").exists());
+    let verify = || {
+        let o = Command::new(silo)
+            .arg("verify")
+            .arg(out.path())
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stdout).to_string(),
+        )
+    };
+    let (ok, text) = verify();
+    assert!(
+        ok && text.contains("UNFINISHED") && text.contains("4 files OK"),
+        "{text}"
+    );
+    // Committed without timings (they are not): the ledgers alone let a resume go on.
+    std::fs::remove_dir_all(dir.join("timings")).unwrap();
+    let resumed = run(&loaded, &opts).unwrap();
+    assert_eq!(resumed.ran, 0);
+    // A damaged record fails, and so does one no ledger vouches for.
+    let rec = dir.join("realisations/silo-D5.5-a0-r000.json");
+    let good = std::fs::read(&rec).unwrap();
+    std::fs::write(&rec, b"{}").unwrap();
+    let (ok, text) = verify();
+    assert!(!ok && text.contains("differs from its ledger"), "{text}");
+    std::fs::write(&rec, &good).unwrap();
+    std::fs::remove_file(dir.join("ledger/silo-D5.5-a0-r000.sha256")).unwrap();
+    let (ok, text) = verify();
+    assert!(!ok && text.contains("no ledger vouches"), "{text}");
+}

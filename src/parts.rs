@@ -1271,11 +1271,15 @@ mod tests {
     /// the same order, and sees the same worst overlap as the one-at-a-time loop, on
     /// grains touching the plates or not, and near the floor (where it hands over).
     #[test]
+    #[cfg_attr(
+        no_avx512_host,
+        ignore = "skipped: this processor lacks a feature of kernel::AVX512_FEATURES"
+    )]
     fn wall_stage_is_the_same_in_vector_registers() {
-        if !simd_stage() {
-            eprintln!("no AVX-512 here: nothing to compare");
-            return;
-        }
+        assert!(
+            simd_stage(),
+            "run on a processor without every AVX-512 feature: nothing to compare"
+        );
         use crate::geometry::{Cell, Container};
         let (d, r) = (1e-3, 0.5e-3);
         let cell = Cell::paper(Container::Silo, 5.5, 0.0).unwrap();
@@ -1365,11 +1369,15 @@ mod tests {
     /// The pair stage in AVX-512 registers stages the same entries, the same bits, and
     /// leaves the same springs as the one-pair-at-a-time loop, periodic or not.
     #[test]
+    #[cfg_attr(
+        no_avx512_host,
+        ignore = "skipped: this processor lacks a feature of kernel::AVX512_FEATURES"
+    )]
     fn pair_stage_is_the_same_in_vector_registers() {
-        if !simd_stage() {
-            eprintln!("no AVX-512 here: nothing to compare");
-            return;
-        }
+        assert!(
+            simd_stage(),
+            "run on a processor without every AVX-512 feature: nothing to compare"
+        );
         let mut rng = crate::rng::Stream::new(5);
         let (n, r, width) = (400, 0.5e-3, 12e-3);
         let pos: Vec<Vec3> = (0..n)

@@ -6,6 +6,68 @@ use crate::math::{rsqrt, Real, Vec3};
 use crate::particles::Particles;
 use crate::parts::Forces;
 use crate::scene::{wrap_x, Scene, WallSpring};
+use std::time::Instant;
+
+/// The stages [`StageTimes`] times, in step order.
+pub const STAGES: [&str; 6] = [
+    "1-2 kick and drift",
+    "3 removal",
+    "renumbering",
+    "4 neighbour list",
+    "5 (and 7) contact forces",
+    "6 overlap guard",
+];
+
+/// Wall time spent in each of [`STAGES`] (and the closing kick, when it is not fused
+/// into the contact stage), for `silo peer-run --profile`: where the next speed-up
+/// should start. Timing reads the clock between stages only, so the bits do not change.
+#[derive(Clone, Debug, Default)]
+pub struct StageTimes {
+    /// Seconds per stage, in [`STAGES`] order, then the separate closing kick.
+    pub seconds: [f64; 7],
+    at: Option<Instant>,
+}
+
+impl StageTimes {
+    /// Names of the seven entries of [`StageTimes::seconds`].
+    pub fn names() -> [&'static str; 7] {
+        let mut n = ["7 closing kick"; 7];
+        n[..6].copy_from_slice(&STAGES);
+        n
+    }
+}
+
+impl Scene {
+    /// Turns the per-stage timers on (with zeroed times) or off.
+    pub fn set_profile(&mut self, on: bool) {
+        self.profile = on.then(Box::default);
+    }
+
+    /// The per-stage times, when profiling.
+    pub fn profile(&self) -> Option<&StageTimes> {
+        self.profile.as_deref()
+    }
+
+    /// Starts the clock of the next stage (when profiling).
+    #[inline]
+    fn lap_start(&mut self) {
+        if let Some(p) = self.profile.as_mut() {
+            p.at = Some(Instant::now());
+        }
+    }
+
+    /// Adds the time since the last lap to `stage` and restarts the clock.
+    #[inline]
+    fn lap(&mut self, stage: usize) {
+        if let Some(p) = self.profile.as_mut() {
+            let now = Instant::now();
+            if let Some(at) = p.at {
+                p.seconds[stage] += (now - at).as_secs_f64();
+            }
+            p.at = Some(now);
+        }
+    }
+}
 
 /// Why a step could not be taken. The scene is left as it was at the failing step.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -126,6 +188,7 @@ impl Scene {
         let half = 0.5 * dt;
         let periodic = self.periodic_x;
         let batched = self.batched();
+        self.lap_start();
         let p = &mut self.particles;
 
         // 1–2. v(t+Δt/2) = v(t) + Δt/2·F(t)/m;  x(t+Δt) = x(t) + Δt·v(t+Δt/2)
@@ -166,14 +229,17 @@ impl Scene {
         self.time += dt;
         self.steps += 1;
         self.grain_steps += p.len() as u64;
+        self.lap(0);
 
         // 3. Removal.
         if any_below {
             self.remove_below(below);
+            self.lap(1);
         }
         // Every RENUMBER_EVERY steps, from the first: grains into spatial order.
         if (self.steps - 1).is_multiple_of(RENUMBER_EVERY) {
             self.renumber_grains();
+            self.lap(2);
         }
 
         // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces). Without a
@@ -194,6 +260,7 @@ impl Scene {
             vel[i] += half * inv_m[i] * force[i];
             omega[i] += half * inv_i[i] * torq[i];
         }
+        self.lap(6);
         Ok(None)
     }
 
@@ -339,9 +406,13 @@ impl Scene {
                 self.update_neighbours();
             }
         }
+        self.lap(3);
         let (worst, kicked) = self.contacts(kick, defer);
         self.forces_current = true;
-        if let Err(e) = self.check_overlap(worst) {
+        self.lap(4);
+        let guard = self.check_overlap(worst);
+        self.lap(5);
+        if let Err(e) = guard {
             self.settle_walls();
             return Err(e);
         }

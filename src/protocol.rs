@@ -27,8 +27,9 @@ use crate::record::{Frame, Recorder};
 use crate::scene::{Params, Scene};
 use serde::{Deserialize, Serialize};
 
-/// Values that drive one realisation.
-#[derive(Clone, Debug, PartialEq)]
+/// Values that drive one realisation. Serialised whole into a realisation's key
+/// ([`crate::runner::spec_sha256`]): a field added here changes every key.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Protocol {
     /// Grains poured.
     pub grains: usize,

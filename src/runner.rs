@@ -172,35 +172,53 @@ pub fn tier_dir(out: &Path, experiment: &str, tier: &str) -> PathBuf {
     out.join(experiment).join(tier)
 }
 
-/// SHA-256 of everything that defines a realisation, as canonical JSON: the engine
-/// version, the material, the cell, the protocol (with its seed), the frames and what
-/// is recorded. Editing a manifest elsewhere (another tier, a description) leaves it
-/// unchanged, so finished realisations stay finished.
+/// Everything that defines a realisation, as typed values: its key is their serde
+/// serialisation, so a field added to the material, the cell or the protocol is in the
+/// key without anyone listing it.
+#[derive(Serialize)]
+struct SpecKey<'a> {
+    format: &'static str,
+    engine_version: &'static str,
+    material: &'a Material,
+    cell: &'a crate::geometry::Cell,
+    protocol: &'a crate::protocol::Protocol,
+    frames: FramesKey,
+    profiles: bool,
+    mcap: bool,
+    stem: String,
+}
+
+/// What the frame schedule adds to a realisation's key.
+#[derive(Serialize)]
+struct FramesKey {
+    interval: Real,
+    count: i64,
+    skip: i64,
+}
+
+/// SHA-256 of everything that defines a realisation, as canonical JSON (keys sorted at
+/// every level, as `serde_json::Value` writes them): the engine version, the material,
+/// the cell, the protocol (with its seed), the frames and what is recorded. Editing a
+/// manifest elsewhere (another tier, a description) leaves it unchanged, so finished
+/// realisations stay finished.
 pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
     use sha2::{Digest, Sha256};
-    let c = &spec.cell;
-    let p = &spec.protocol;
-    let canon = serde_json::json!({
-        "format": "silo-spec-v1",
-        "engine_version": crate::ENGINE_VERSION,
-        "material": spec.material,
-        "cell": {
-            "container": c.container, "width": c.width, "gap": c.gap, "outlet": c.outlet,
-            "angle_deg": c.angle_deg, "bevel_run": c.bevel_run, "grain_diameter": c.grain_diameter,
+    let key = SpecKey {
+        format: "silo-spec-v1",
+        engine_version: crate::ENGINE_VERSION,
+        material: &spec.material,
+        cell: &spec.cell,
+        protocol: &spec.protocol,
+        frames: FramesKey {
+            interval: plan.frames.interval,
+            count: plan.frames.count,
+            skip: plan.frames.skip,
         },
-        "protocol": {
-            "grains": p.grains, "diameter": p.diameter, "seed": p.seed, "dt_fraction": p.dt_fraction,
-            "skin": p.skin, "max_overlap": p.max_overlap, "settle_energy": p.settle_energy,
-            "settle_speed": p.settle_speed, "settle_time_max": p.settle_time_max,
-            "record_interval": p.record_interval, "jam_interval": p.jam_interval,
-            "end_count": p.end_count, "discharge_time_max": p.discharge_time_max,
-            "removal_depth": p.removal_depth,
-        },
-        "frames": { "interval": plan.frames.interval, "count": plan.frames.count, "skip": plan.frames.skip },
-        "profiles": spec.profiles,
-        "mcap": spec.mcap,
-        "stem": spec.stem(),
-    });
+        profiles: spec.profiles,
+        mcap: spec.mcap,
+        stem: spec.stem(),
+    };
+    let canon = serde_json::to_value(&key).expect("a spec serialises");
     crate::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
 }
 
@@ -870,4 +888,45 @@ pub fn finalise(
     // SHA256SUMS now vouches for every record: the ledgers of the partial runs go.
     let _ = std::fs::remove_dir_all(dir.join("ledger"));
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The key is the typed spec's serialisation: the committed records' keys still
+    /// hold (checked on every resume), and every field of the protocol and the cell
+    /// is in it, a field added later included, because the test walks the serialised
+    /// fields rather than a list.
+    #[test]
+    fn every_field_of_the_spec_changes_the_key() {
+        let loaded = crate::manifest::load(Path::new("experiments/fig3_discharge.ron")).unwrap();
+        let plan = loaded.plan("smoke").unwrap();
+        let spec = &plan.realisations[0];
+        let base = spec_sha256(&plan, spec);
+        let mut seen = 0;
+        for part in ["protocol", "cell"] {
+            let value = match part {
+                "protocol" => serde_json::to_value(&spec.protocol).unwrap(),
+                _ => serde_json::to_value(&spec.cell).unwrap(),
+            };
+            for field in value.as_object().unwrap().keys() {
+                let mut v = value.clone();
+                v[field] = match &v[field] {
+                    serde_json::Value::Number(n) if n.is_u64() => (n.as_u64().unwrap() + 1).into(),
+                    serde_json::Value::Number(n) => (n.as_f64().unwrap() * 1.5 + 1e-9).into(),
+                    serde_json::Value::String(_) => "hopper".into(),
+                    other => panic!("{part}.{field}: {other}"),
+                };
+                let mut changed = spec.clone();
+                match part {
+                    "protocol" => changed.protocol = serde_json::from_value(v).unwrap(),
+                    _ => changed.cell = serde_json::from_value(v).unwrap(),
+                }
+                assert_ne!(spec_sha256(&plan, &changed), base, "{part}.{field}");
+                seen += 1;
+            }
+        }
+        assert!(seen >= 21, "{seen} fields");
+    }
 }

@@ -88,6 +88,8 @@ pub struct Scene {
     pub(crate) parts: Parts,
     /// Use the one-contact law for every contact (see [`Scene::set_one_by_one`]).
     pub(crate) one_by_one: bool,
+    /// Wall time per stage of the step, when profiling (`set_profile`); never hashed.
+    pub(crate) profile: Option<Box<crate::pipeline::StageTimes>>,
 }
 
 impl Scene {
@@ -121,6 +123,7 @@ impl Scene {
             forces_current: false,
             parts: Parts::default(),
             one_by_one: false,
+            profile: None,
         };
         if let Some(w) = periodic_x {
             for p in &mut s.particles.pos {

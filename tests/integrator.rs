@@ -181,3 +181,23 @@ fn removal_keeps_ids_and_springs() {
     assert!(ids.windows(2).all(|w| w[0] < w[1]) && ids.iter().all(|&id| id < 400));
     assert!(s.particles.pos.iter().all(|p| p.z >= -5.0 * D));
 }
+
+/// The per-stage timers (`silo peer-run --profile`) read the clock between stages and
+/// change no bit; the contact stage, the step's main cost, gets time.
+#[test]
+fn stage_timers_change_no_bit() {
+    let p =
+        silo::fixture::load(std::path::Path::new("benches/fixtures/silo_5k_flowing.bin")).unwrap();
+    let mut a = silo::fixture::silo_5k_flowing_scene(p.clone());
+    let mut b = silo::fixture::silo_5k_flowing_scene(p);
+    b.set_profile(true);
+    a.run_steps(60).unwrap();
+    b.run_steps(60).unwrap();
+    assert_eq!(a.state_hash(), b.state_hash());
+    let t = b.profile().unwrap();
+    assert!(
+        t.seconds[4] > 0.0 && t.seconds.iter().all(|s| *s >= 0.0),
+        "{t:?}"
+    );
+    assert!(a.profile().is_none());
+}

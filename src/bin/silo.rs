@@ -118,6 +118,10 @@ enum Command {
         /// Threads of the step (the bits do not depend on it).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
         threads: u32,
+        /// Also print each stage's share of the wall time (timers between stages; the
+        /// bits do not change).
+        #[arg(long)]
+        profile: bool,
     },
     /// Time per step against grain count (1000 to 20000 grains) from the settled
     /// fixture: the scaling table of the README.
@@ -312,7 +316,11 @@ fn main() -> ExitCode {
             time,
             skin,
             threads,
-        } => finish("peer-run", peer_run(&fixture, time, skin, threads as usize)),
+            profile,
+        } => finish(
+            "peer-run",
+            peer_run(&fixture, time, skin, threads as usize, profile),
+        ),
         Command::Scaling { fixture, steps } => finish("scaling", scaling(&fixture, steps)),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
@@ -609,12 +617,19 @@ fn peer_data(fixture: &std::path::Path, out: &std::path::Path) -> Result<(), Str
     std::fs::write(out, s).map_err(|e| format!("{}: {e}", out.display()))
 }
 
-fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> Result<(), String> {
+fn peer_run(
+    fixture: &std::path::Path,
+    time: f64,
+    skin: f64,
+    threads: usize,
+    profile: bool,
+) -> Result<(), String> {
     let p = load_fixture(fixture)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
     s.set_skin(skin * 1e-3);
     s.set_threads(threads)?;
+    s.set_profile(profile);
     let steps = (time / s.params.dt).round() as u64;
     let start = Instant::now();
     s.run_steps(steps).map_err(|e| e.to_string())?;
@@ -629,6 +644,13 @@ fn peer_run(fixture: &std::path::Path, time: f64, skin: f64, threads: usize) -> 
         left as f64 / (steps as f64 * s.params.dt),
         &s.state_hash()[..16]
     );
+    if let Some(p) = s.profile() {
+        let total: f64 = p.seconds.iter().sum();
+        out!("| stage | seconds | share |\n| --- | --- | --- |");
+        for (name, t) in silo::pipeline::StageTimes::names().iter().zip(p.seconds) {
+            out!("| {name} | {t:.3} | {:.1}% |", 100.0 * t / total.max(1e-12));
+        }
+    }
     let (listed, builds) = s.neighbour_stats();
     let (touching, walls) = s.contact_count();
     let per = |k: usize| k as f64 / s.particles.len() as f64;

@@ -31,8 +31,9 @@ pub enum GeometryError {
     },
 }
 
-/// The cell: container, sizes and outlet shape, in SI units.
-#[derive(Clone, Debug, PartialEq)]
+/// The cell: container, sizes and outlet shape, in SI units. Serialised whole into a
+/// realisation's key ([`crate::runner::spec_sha256`]).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Cell {
     /// Silo or hopper.
     pub container: Container,

@@ -39,6 +39,14 @@ impl Stream {
         self.uniform(r.start, r.end)
     }
 
+    /// A standard normal sample (Box–Muller on two uniforms, the cosine branch; `libm`
+    /// functions, so the same bits everywhere).
+    pub fn normal(&mut self) -> Real {
+        let u1 = 1.0 - self.uniform(0.0, 1.0); // (0, 1]: ln is finite
+        let u2 = self.uniform(0.0, 1.0);
+        (-2.0 * crate::math::ln(u1)).sqrt() * crate::math::cos(2.0 * std::f64::consts::PI * u2)
+    }
+
     /// A uniform integer in [0, n), n ≥ 1, without bias: 64-bit draws above the
     /// largest multiple of n are drawn again.
     pub fn below(&mut self, n: usize) -> usize {

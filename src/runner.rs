@@ -419,7 +419,36 @@ fn run_one_from(
     let trajectory = spec
         .mcap
         .then(|| format!("trajectories/{}.mcap", spec.stem()));
-    let mut mcap = trajectory.as_ref().map(|t| McapRecorder::new(&dir.join(t)));
+    let mut mcap = trajectory.as_ref().map(|t| {
+        let c = spec.container;
+        let meta: BTreeMap<String, String> = [
+            ("experiment", m.name.clone()),
+            ("tier", plan.tier.clone()),
+            ("variant", spec.variant.clone().unwrap_or_default()),
+            (
+                "system",
+                format!(
+                    "{} D = {} d, alpha = {} deg",
+                    crate::analysis::container_name(c),
+                    spec.outlet_d,
+                    spec.angle_deg
+                ),
+            ),
+            ("replica", spec.replica.to_string()),
+            ("seed", spec.protocol.seed.to_string()),
+            ("spec_sha256", spec_sha256(plan, spec)),
+            ("silo_version", crate::ENGINE_VERSION.to_string()),
+            (
+                "frame",
+                "silo: metres, x across, y between the plates, z up, origin at the outlet's centre"
+                    .to_string(),
+            ),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        McapRecorder::new(&dir.join(t)).with_metadata(meta)
+    });
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher];
     if let Some(p) = profiles.as_mut() {
         recorders.push(p);

@@ -238,6 +238,18 @@ fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
     // The header names the library, fixed so that the bytes are stable.
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     assert_eq!(summary.channels.len(), 3);
+    // The metadata record says which realisation the file is.
+    assert_eq!(summary.metadata_indexes.len(), 1);
+    let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(meta.name, "silo.realisation");
+    let m = &meta.metadata;
+    assert_eq!(m["experiment"], "fig3_discharge");
+    assert_eq!(m["tier"], "smoke");
+    assert_eq!(m["seed"], rec.seed.to_string());
+    assert_eq!(m["spec_sha256"], rec.spec_sha256);
+    assert_eq!(m["replica"], "0");
+    assert_eq!(m["silo_version"], silo::ENGINE_VERSION);
+    assert!(m["system"].starts_with("silo D = 5.5 d"), "{}", m["system"]);
     assert!(bytes.windows(12).any(|w| w == b"silo-mcap-v1"));
 }
 
@@ -380,4 +392,30 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
         insta::assert_snapshot!("speed_accuracy__smoke__SHA256SUMS", std::fs::read_to_string(r.dir.join("SHA256SUMS")).unwrap());
         insta::assert_snapshot!("speed_accuracy__smoke__table", table);
     });
+}
+
+/// The shipped Foxglove layout frames a 3D panel on the silo (a camera a few cm away,
+/// a near clip below a grain) and names the topics the trajectories have.
+#[test]
+fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
+    let text = std::fs::read_to_string("foxglove/silo-layout.json").unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let three = &v["configById"]["3D!silo"];
+    let cam = &three["cameraState"];
+    let distance = cam["distance"].as_f64().unwrap();
+    assert!((0.02..0.5).contains(&distance), "camera {distance} m away");
+    assert!(
+        cam["near"].as_f64().unwrap() < 1e-3,
+        "near clip below a grain"
+    );
+    assert_eq!(three["followTf"], "silo");
+    for topic in [silo::record::GRAINS_TOPIC, silo::record::WALLS_TOPIC] {
+        assert_eq!(three["topics"][topic]["visible"], true, "{topic}");
+    }
+    let plot = &v["configById"]["Plot!remaining"]["paths"][0]["value"];
+    assert_eq!(
+        plot.as_str().unwrap(),
+        format!("{}.remaining", silo::record::REMAINING_TOPIC)
+    );
+    assert_eq!(v["layout"]["first"], "3D!silo");
 }

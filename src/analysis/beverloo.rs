@@ -117,7 +117,7 @@ pub fn fit_k(points: &[(Real, Real)], c: Real, d: Real, g: Real) -> Result<Real,
 
 /// g (m/s²) used by the fits.
 pub const G: Real = 9.81;
-/// Bootstrap resamples of the Beverloo fit.
+/// Parametric-bootstrap draws of the Beverloo fit.
 pub const BOOTSTRAP: usize = 200;
 /// Seed of the bootstrap.
 pub const BOOTSTRAP_SEED: u64 = 2024;
@@ -142,17 +142,27 @@ pub struct Beverloo {
     pub dk: Vec<(Real, Real)>,
     /// Why there is no fit, if there is none.
     pub error: Option<String>,
+    /// Degrees of freedom of the pooled scatter the errors come from: the t quantile
+    /// of an interval is taken with these.
+    pub df: usize,
 }
 
 struct Point {
     d: Real,
     rates: Vec<Real>,
+    /// The pooled relative scatter of one realisation's W.
+    rel_sd: Real,
 }
 
 /// One Beverloo estimate: free (C̃, k) per angle, the common C̃, k(α) with it.
 type Estimate = (Vec<(Real, Real)>, Real, Vec<Real>);
 
-/// Fits every angle with ≥ 3 sizes; errors by bootstrap over realisations.
+/// Fits every angle with ≥ 3 sizes. Errors by a parametric bootstrap: each system's
+/// mean W is drawn again from N(W̄, (W̄ s_p)²/n) with the pooled relative scatter s_p
+/// of the run ([`super::stats::pooled_relative_sd`]), and every fit repeated; the
+/// error is the standard deviation of the refitted values. (A bootstrap over two or
+/// three realisations per system has only a few distinct resamples and its variance is
+/// biased low by (n−1)/n.) Its coverage is checked on synthetic data in the tests.
 pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -> Beverloo {
     let mut angles: Vec<Real> = rates
         .iter()
@@ -174,6 +184,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
                 .map(|s| Point {
                     d: s.system.outlet_d * d,
                     rates: s.rates.clone(),
+                    rel_sd: s.rel_sd,
                 })
                 .collect()
         })
@@ -221,9 +232,9 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             .map(|pts| {
                 pts.iter()
                     .map(|p| {
-                        let n = p.rates.len();
-                        let m = (0..n).map(|_| p.rates[rng.below(n)]).sum::<Real>() / n as Real;
-                        (p.d, m)
+                        let n = p.rates.len() as Real;
+                        let m = mean_se(&p.rates).0;
+                        (p.d, m * (1.0 + p.rel_sd / n.sqrt() * rng.normal()))
                     })
                     .collect()
             })
@@ -255,6 +266,10 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             None => vec![],
         },
         error: None,
+        df: rates
+            .iter()
+            .find(|s| s.system.container == container)
+            .map_or(0, |s| s.df),
     }
 }
 

@@ -8,6 +8,7 @@ pub mod rate;
 pub mod report;
 pub mod speed;
 pub mod stability;
+pub mod stats;
 
 use crate::geometry::Container;
 use crate::math::Real;
@@ -189,14 +190,28 @@ pub struct SystemRates {
     pub rates: Vec<Real>,
     /// Mean W (m³/s).
     pub mean: Real,
-    /// Standard error of the mean (m³/s); 0 with one rate.
+    /// Standard error of the mean (m³/s) from the pooled within-system scatter:
+    /// mean × s_p / √n, with s_p from every system of the same run and scene
+    /// ([`stats::pooled_relative_sd`]); never 0 for n = 1, NaN when nothing pools.
     pub se: Real,
+    /// The system's own sample standard error (NaN below two rates), for comparison.
+    pub se_own: Real,
+    /// The pooled relative scatter s_p between realisations.
+    pub rel_sd: Real,
+    /// Degrees of freedom of s_p (and of the t quantiles of [`SystemRates::ci`]).
+    pub df: usize,
 }
 
 impl SystemRates {
     /// Jam fraction: jammed / realisations.
     pub fn jam_fraction(&self) -> Real {
         self.jammed as Real / self.realisations.max(1) as Real
+    }
+
+    /// Half-width of the two-sided `level` confidence interval of the mean:
+    /// t_{(1+level)/2, df} × se. NaN when nothing pools.
+    pub fn ci(&self, level: Real) -> Real {
+        stats::t_quantile(0.5 * (1.0 + level), self.df as Real) * self.se
     }
 }
 
@@ -235,7 +250,7 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
         }
     }
     systems.sort_by_key(|s| s.sort_key());
-    systems
+    let mut out: Vec<SystemRates> = systems
         .into_iter()
         .map(|s| {
             let mine: Vec<&Record> = records
@@ -244,7 +259,8 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
                 .filter(|r| System::of(r) == s)
                 .collect();
             let rates: Vec<Real> = mine.iter().filter_map(|r| r.rate.map(|f| f.rate)).collect();
-            let (mean, se) = mean_se(&rates);
+            let (mean, se_own) = mean_se(&rates);
+            let se_own = if rates.len() < 2 { Real::NAN } else { se_own };
             let count = |o: Outcome| mine.iter().filter(|r| r.outcome == o).count();
             SystemRates {
                 system: s,
@@ -254,10 +270,25 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
                 other: mine.len() - count(Outcome::Finished) - count(Outcome::Jammed),
                 rates,
                 mean,
-                se,
+                se: Real::NAN,
+                se_own,
+                rel_sd: Real::NAN,
+                df: 0,
             }
         })
-        .collect()
+        .collect();
+    let samples: Vec<&[Real]> = out.iter().map(|s| s.rates.as_slice()).collect();
+    let (rel_sd, df) = stats::pooled_relative_sd(&samples);
+    for s in &mut out {
+        s.rel_sd = rel_sd;
+        s.df = df;
+        s.se = if s.rates.is_empty() {
+            Real::NAN
+        } else {
+            s.mean * rel_sd / (s.rates.len() as Real).sqrt()
+        };
+    }
+    out
 }
 
 /// A float in scientific notation with 4 decimals, "—" when not finite.

@@ -431,21 +431,40 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let _ = writeln!(r, "## Rates per system\n");
     let _ = writeln!(
         r,
-        "| run | container | D (d) | α (°) | runs | jammed | W (m³/s) | SE |"
+        "SE is the standard error of the mean from the scatter between realisations pooled \
+         over the systems of each run (two or three realisations cannot estimate their own; \
+         the scatter is relative, a near-constant fraction of W): SE = W̄ s_p / √n. The 95% \
+         interval is W̄ ± t(0.975, df) SE with the run's degrees of freedom. Coverage of these \
+         intervals at their nominal rates is checked on synthetic data (`tests/statistics.rs`).\n"
     );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- |");
+    let mut pooled: Vec<(String, Real, usize)> = vec![];
     for (e, s) in &f.rates {
+        if !pooled.iter().any(|p| &p.0 == e) {
+            pooled.push((e.clone(), s.rel_sd, s.df));
+        }
+    }
+    for (e, sd, df) in &pooled {
+        let _ = writeln!(r, "- {e}: s_p = {:.1}% of W, df = {df}", 100.0 * sd);
+    }
+    let _ = writeln!(
+        r,
+        "\n| run | container | D (d) | α (°) | runs | jammed | W (m³/s) | SE | 95% interval |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for (e, s) in &f.rates {
+        let ci = s.ci(0.95);
         let _ = writeln!(
             r,
-            "| {e} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {e} | {} | {} | {} | {} | {} | {} | {} | {} |",
             container_name(s.system.container),
             s.system.outlet_d,
             s.system.angle_deg,
             s.realisations,
             s.jammed,
             fmt_e(s.mean),
-            if s.rates.len() > 1 {
-                fmt_e(s.se)
+            fmt_e(s.se),
+            if ci.is_finite() {
+                format!("{} – {}", fmt_e(s.mean - ci), fmt_e(s.mean + ci))
             } else {
                 "—".into()
             }
@@ -484,7 +503,18 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             }
         }
     }
-    let _ = writeln!(r, "\nErrors: standard deviation over {BOOTSTRAP} bootstrap resamples of the realisations (seed {BOOTSTRAP_SEED}); fits are unweighted least squares on the per-system means. δk(α) = k(0) − k(α), the widening of the effective opening D − k d: SPEC §7 writes k(α) − k(0), but the paper's δk is positive with D_eff = D + δk d, which is this sign.\n");
+    let _ = writeln!(
+        r,
+        "\nErrors: standard deviation over {BOOTSTRAP} draws of a parametric bootstrap (seed \
+         {BOOTSTRAP_SEED}): each system's mean W drawn again from a normal distribution with the \
+         pooled scatter of the run (SE = W̄ s_p / √n, above) and every fit repeated; a 95% \
+         interval is ± t(0.975, df) times the error, df = {} (silo), {} (hopper); coverage \
+         checked on synthetic data (`tests/statistics.rs`). Fits are unweighted least squares on \
+         the per-system means. δk(α) = k(0) − k(α), the widening of the effective opening \
+         D − k d: SPEC §7 writes k(α) − k(0), but the paper's δk is positive with D_eff = D + δk \
+         d, which is this sign.\n",
+        f.silo.df, f.hopper.df
+    );
 
     // Claims.
     let _ = writeln!(r, "## The paper's findings beside ours\n");

@@ -526,6 +526,9 @@ fn verdict(p: &Point) -> &'static str {
         "identical"
     } else if p.rates.rates.is_empty() {
         "failed"
+    } else if !p.deviation.1.is_finite() {
+        // One realisation in every system of the point: no scatter to compare with.
+        "not testable at this n"
     } else if p.usable() {
         "within"
     } else if !p.within_error() {

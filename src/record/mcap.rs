@@ -1,5 +1,11 @@
 //! MCAP trajectories that open in Foxglove: grains as `foxglove.SceneUpdate` spheres
-//! coloured by speed, the walls, and the remaining count on its own channel.
+//! coloured by speed, the walls, and the remaining count on its own channel; a
+//! metadata record (`silo.realisation`) says which realisation the file is.
+//!
+//! Frame: every entity is in the fixed frame `silo` (no transforms are published, so
+//! Foxglove takes it as the root): metres, x across the cell, y across the gap between
+//! the plates, z up, the origin at the centre of the outlet on the floor. The layout
+//! `foxglove/silo-layout.json` frames a 3D panel on it.
 //!
 //! Byte-stable: JSON written by hand with fixed decimals, a fixed `library` string,
 //! single-threaded zstd chunks, and log times derived from the simulated time, so the
@@ -24,6 +30,9 @@ pub const WALLS_TOPIC: &str = "/walls";
 /// The remaining count, every frame.
 pub const REMAINING_TOPIC: &str = "/remaining";
 
+/// Name of the metadata record that says which realisation a file is.
+pub const METADATA_NAME: &str = "silo.realisation";
+
 /// Speed (m/s) at the top of the colour scale.
 pub const SPEED_SCALE: Real = 0.5;
 
@@ -41,6 +50,7 @@ pub struct McapRecorder {
     remaining: u16,
     seq: u32,
     buf: String,
+    metadata: BTreeMap<String, String>,
     /// Frames written.
     pub frames: u32,
 }
@@ -113,8 +123,16 @@ impl McapRecorder {
             remaining: 0,
             seq: 0,
             buf: String::new(),
+            metadata: BTreeMap::new(),
             frames: 0,
         }
+    }
+
+    /// The file's `silo.realisation` metadata record: what realisation it is (written
+    /// at setup, before the first message; none when empty).
+    pub fn with_metadata(mut self, metadata: BTreeMap<String, String>) -> McapRecorder {
+        self.metadata = metadata;
+        self
     }
 
     fn send(&mut self, channel: u16, ns: u64) -> io::Result<()> {
@@ -235,6 +253,13 @@ impl Recorder for McapRecorder {
             .compression_threads(0)
             .chunk_size(Some(4 << 20));
         let mut w = opts.create(file).map_err(mcap_err)?;
+        if !self.metadata.is_empty() {
+            w.write_metadata(&mcap::records::Metadata {
+                name: METADATA_NAME.into(),
+                metadata: self.metadata.clone(),
+            })
+            .map_err(mcap_err)?;
+        }
         let scene_schema = w
             .add_schema(
                 "foxglove.SceneUpdate",

@@ -7,7 +7,7 @@ mod mcap;
 mod profiles;
 mod sums;
 
-pub use self::mcap::McapRecorder;
+pub use self::mcap::{McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, WALLS_TOPIC};
 pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};
 pub use sums::{

@@ -1,0 +1,175 @@
+//! Small-sample statistics: Student's t distribution (for intervals from a pooled
+//! variance with few degrees of freedom) and the pooled within-system scatter of W.
+//!
+//! The t distribution's CDF comes from the regularised incomplete beta function
+//! (continued fraction, Lentz's method), its quantiles by bisection on the CDF: slow
+//! next to a table, exact to 1e-12, and the same bits on every machine (`libm`).
+
+use crate::math::{ln, Real};
+
+fn ln_gamma(x: Real) -> Real {
+    libm::lgamma(x)
+}
+
+/// The continued fraction of the incomplete beta function (x < (a+1)/(a+b+2)).
+fn beta_cf(a: Real, b: Real, x: Real) -> Real {
+    let tiny = 1e-300;
+    let (qab, qap, qam) = (a + b, a + 1.0, a - 1.0);
+    let mut c = 1.0;
+    let mut d = 1.0 - qab * x / qap;
+    if d.abs() < tiny {
+        d = tiny;
+    }
+    d = 1.0 / d;
+    let mut h = d;
+    // One step of Lentz's method for the next partial numerator `aa`: the factor h
+    // is multiplied by.
+    let step = |aa: Real, c: &mut Real, d: &mut Real| {
+        *d = 1.0 + aa * *d;
+        if d.abs() < tiny {
+            *d = tiny;
+        }
+        *c = 1.0 + aa / *c;
+        if c.abs() < tiny {
+            *c = tiny;
+        }
+        *d = 1.0 / *d;
+        *d * *c
+    };
+    for m in 1..=300 {
+        let m = m as Real;
+        let m2 = 2.0 * m;
+        h *= step(m * (b - m) * x / ((qam + m2) * (a + m2)), &mut c, &mut d);
+        let del = step(
+            -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)),
+            &mut c,
+            &mut d,
+        );
+        h *= del;
+        if (del - 1.0).abs() < 1e-15 {
+            break;
+        }
+    }
+    h
+}
+
+/// The regularised incomplete beta function I_x(a, b).
+pub fn inc_beta(a: Real, b: Real, x: Real) -> Real {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= 1.0 {
+        return 1.0;
+    }
+    let front = (ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * ln(x) + b * ln(1.0 - x)).exp();
+    if x < (a + 1.0) / (a + b + 2.0) {
+        front * beta_cf(a, b, x) / a
+    } else {
+        1.0 - front * beta_cf(b, a, 1.0 - x) / b
+    }
+}
+
+/// P(T ≤ t) for Student's t with `df` degrees of freedom (df ≥ 1).
+pub fn t_cdf(t: Real, df: Real) -> Real {
+    let x = df / (df + t * t);
+    let tail = 0.5 * inc_beta(0.5 * df, 0.5, x);
+    if t >= 0.0 {
+        1.0 - tail
+    } else {
+        tail
+    }
+}
+
+/// The quantile t_p of Student's t with `df` degrees of freedom: P(T ≤ t_p) = p. NaN
+/// for df < 1 or p outside (0, 1).
+///
+/// ```
+/// use silo::analysis::stats::t_quantile;
+/// assert!((t_quantile(0.975, 1.0) - 12.7062).abs() < 1e-3);
+/// assert!((t_quantile(0.975, 10.0) - 2.2281).abs() < 1e-3);
+/// assert!((t_quantile(0.975, 1e6) - 1.95996).abs() < 1e-4);
+/// ```
+pub fn t_quantile(p: Real, df: Real) -> Real {
+    if !(df >= 1.0 && p > 0.0 && p < 1.0) {
+        return Real::NAN;
+    }
+    if p < 0.5 {
+        return -t_quantile(1.0 - p, df);
+    }
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while t_cdf(hi, df) < p {
+        hi *= 2.0;
+        if hi > 1e12 {
+            return Real::INFINITY;
+        }
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if t_cdf(mid, df) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi - lo < 1e-13 * hi.max(1.0) {
+            break;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The pooled relative scatter of W within systems: s_p with s_p² = Σ_i Σ_j (w_ij/m_i
+/// − 1)² / Σ_i (n_i − 1) over the systems given (each a list of rates), and its degrees
+/// of freedom Σ_i (n_i − 1). Relative, because the scatter between realisations is a
+/// near-constant fraction of W across outlet sizes and angles; pooled, because two or
+/// three realisations per system cannot estimate their own. (NaN, 0) without a system
+/// of two or more rates.
+pub fn pooled_relative_sd(systems: &[&[Real]]) -> (Real, usize) {
+    let (mut ss, mut df) = (0.0, 0usize);
+    for rates in systems {
+        if rates.len() < 2 {
+            continue;
+        }
+        let m = rates.iter().sum::<Real>() / rates.len() as Real;
+        ss += rates.iter().map(|w| (w / m - 1.0).powi(2)).sum::<Real>();
+        df += rates.len() - 1;
+    }
+    if df == 0 {
+        (Real::NAN, 0)
+    } else {
+        ((ss / df as Real).sqrt(), df)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn t_quantiles_match_tables() {
+        // Student's tables: t_{0.975} and t_{0.84} (a 68% two-sided interval).
+        for (df, q975) in [
+            (1.0, 12.7062),
+            (2.0, 4.3027),
+            (3.0, 3.1824),
+            (5.0, 2.5706),
+            (30.0, 2.0423),
+        ] {
+            assert!((t_quantile(0.975, df) - q975).abs() < 2e-4, "df {df}");
+        }
+        assert!((t_quantile(0.025, 4.0) + 2.7764).abs() < 2e-4);
+        assert!((t_cdf(0.0, 7.0) - 0.5).abs() < 1e-15);
+        assert!(t_quantile(0.5, 0.0).is_nan());
+    }
+
+    #[test]
+    fn pooled_sd_weights_by_degrees_of_freedom() {
+        let a = [1.0, 1.2];
+        let b = [2.0];
+        let (s, df) = pooled_relative_sd(&[&a, &b]);
+        assert_eq!(df, 1);
+        let m = 1.1;
+        let want = (((1.0 / m - 1.0) as Real).powi(2) + ((1.2 / m - 1.0) as Real).powi(2)).sqrt();
+        assert!((s - want).abs() < 1e-12);
+        assert!(pooled_relative_sd(&[&b]).0.is_nan());
+    }
+}

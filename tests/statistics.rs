@@ -1,0 +1,120 @@
+//! Coverage of the reported uncertainties (issue #15): synthetic realisations with a
+//! known scatter, analysed as the real ones are, must put the truth inside the 68% and
+//! 95% intervals at those rates, within the test's own binomial error (3 sigma).
+
+use silo::analysis::beverloo::analyse_container;
+use silo::analysis::stats::{pooled_relative_sd, t_quantile};
+use silo::analysis::{mean_se, System, SystemRates};
+use silo::geometry::Container;
+use silo::rng::Stream;
+
+/// Relative scatter of one realisation's W, as pooled from the quick tier (~4.6%).
+const SIGMA: f64 = 0.046;
+
+/// Systems with the given true means and replicas, their rates drawn with SIGMA, and
+/// the pooled SEs set as `system_rates` sets them.
+fn draw(rng: &mut Stream, truth: &[(System, f64, usize)]) -> Vec<SystemRates> {
+    let mut out: Vec<SystemRates> = truth
+        .iter()
+        .map(|&(system, w, n)| {
+            let rates: Vec<f64> = (0..n).map(|_| w * (1.0 + SIGMA * rng.normal())).collect();
+            SystemRates {
+                system,
+                realisations: n,
+                finished: n,
+                jammed: 0,
+                other: 0,
+                mean: mean_se(&rates).0,
+                rates,
+                se: f64::NAN,
+                se_own: f64::NAN,
+                rel_sd: f64::NAN,
+                df: 0,
+            }
+        })
+        .collect();
+    let samples: Vec<&[f64]> = out.iter().map(|s| s.rates.as_slice()).collect();
+    let (rel, df) = pooled_relative_sd(&samples);
+    for s in &mut out {
+        s.rel_sd = rel;
+        s.df = df;
+        s.se = s.mean * rel / (s.rates.len() as f64).sqrt();
+    }
+    out
+}
+
+/// Whether `hits` of `trials` is within 3 binomial standard errors of rate `p`.
+fn covers(hits: usize, trials: usize, p: f64) -> bool {
+    let rate = hits as f64 / trials as f64;
+    (rate - p).abs() <= 3.0 * (p * (1.0 - p) / trials as f64).sqrt()
+}
+
+#[test]
+fn pooled_t_intervals_of_w_cover_at_their_rates_even_with_one_or_two_runs() {
+    let mut rng = Stream::new(15);
+    let truth: Vec<(System, f64, usize)> = (0..12)
+        .map(|k| {
+            let s = System::of_parts(
+                Container::Silo,
+                5.0 + 0.5 * (k % 4) as f64,
+                15.0 * (k / 4) as f64,
+            );
+            (s, 3e-7 * (1.0 + 0.1 * k as f64), [1, 2, 2, 3][k % 4])
+        })
+        .collect();
+    let (mut h68, mut h95, mut n) = (0, 0, 0);
+    for _ in 0..400 {
+        for (s, &(_, w, _)) in draw(&mut rng, &truth).iter().zip(&truth) {
+            assert!(s.se > 0.0, "a system with one run never has SE 0");
+            let err = (s.mean - w).abs();
+            h68 += (err <= s.ci(0.68)) as usize;
+            h95 += (err <= s.ci(0.95)) as usize;
+            n += 1;
+        }
+    }
+    assert!(covers(h68, n, 0.68), "68%: {h68} of {n}");
+    assert!(covers(h95, n, 0.95), "95%: {h95} of {n}");
+}
+
+#[test]
+fn beverloo_errors_cover_c_k_and_dk_at_their_rates() {
+    let d: f64 = 1e-3;
+    let g: f64 = 9.81;
+    let c: f64 = 0.0132; // C̃ (the fit's units, as in its doc test)
+    let ks = [(0.0, 1.4), (45.0, 0.9), (70.0, 0.5)];
+    let w = |dd: f64, k: f64| c * g.sqrt() * ((dd - k) * d).powf(1.5);
+    let mut truth = vec![];
+    for &(a, k) in &ks {
+        for dd in [5.0, 6.0, 7.0] {
+            truth.push((System::of_parts(Container::Silo, dd, a), w(dd, k), 2));
+        }
+    }
+    let mut rng = Stream::new(16);
+    let trials = 300;
+    let (mut dk68, mut dk95, mut k68, mut c68) = (0, 0, 0, 0);
+    for _ in 0..trials {
+        let rates = draw(&mut rng, &truth);
+        let b = analyse_container(&rates, Container::Silo, d);
+        assert!(b.error.is_none(), "{:?}", b.error);
+        let t68 = t_quantile(0.84, b.df as f64);
+        let t95 = t_quantile(0.975, b.df as f64);
+        let (dk, se) = b.dk[1];
+        let true_dk = ks[0].1 - ks[1].1;
+        dk68 += ((dk - true_dk).abs() <= t68 * se) as usize;
+        dk95 += ((dk - true_dk).abs() <= t95 * se) as usize;
+        let (k, se) = b.k_free[2];
+        k68 += ((k - ks[2].1).abs() <= t68 * se) as usize;
+        let (cf, se) = b.c[0];
+        c68 += ((cf - c).abs() <= t68 * se) as usize;
+    }
+    assert!(
+        covers(dk68, trials, 0.68),
+        "δk(45°) 68%: {dk68} of {trials}"
+    );
+    assert!(
+        covers(dk95, trials, 0.95),
+        "δk(45°) 95%: {dk95} of {trials}"
+    );
+    assert!(covers(k68, trials, 0.68), "k(70°) 68%: {k68} of {trials}");
+    assert!(covers(c68, trials, 0.68), "C̃(0°) 68%: {c68} of {trials}");
+}

@@ -3,12 +3,12 @@
 # of this repository's HEAD must exit 0, every committed tier must verify, and the
 # clone's `git status` must stay clean — twice in a row. The first run regenerates the
 # trajectories, which are not committed, and checks each rerun gives the committed
-# record byte for byte (it fails otherwise). The build reuses this checkout's target
-# folder (CARGO_TARGET_DIR), so only the silo crate itself is compiled again.
+# record byte for byte (it fails otherwise). The clone builds in its own target folder,
+# as a newcomer's would (a shared one races any build in this checkout).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 src=$PWD
-export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$src/target}
+unset CARGO_TARGET_DIR
 tmp=$(mktemp -d /tmp/silo-fresh.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 git clone -q "$src" "$tmp/c"
@@ -23,7 +23,7 @@ for round in 1 2; do
   }
   echo "  $(( $(date +%s) - start )) s"
   for tier in results/*/; do
-    "$CARGO_TARGET_DIR/release/silo" verify "$tier" | tail -3
+    target/release/silo verify "$tier" | tail -3
   done
   dirty=$(git status --porcelain)
   if [ -n "$dirty" ]; then

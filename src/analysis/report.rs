@@ -341,6 +341,16 @@ fn equivalent_openings(profiles: &[Profile], d: Real) -> (String, String) {
     )
 }
 
+/// The profile findings have no between-realisation error yet (issue #15 item 5): what
+/// the old comparison found is shown, the verdict is *not testable*.
+fn not_testable(found: &str) -> String {
+    if found.starts_with("not tested") {
+        format!("not testable: {}", found.trim_start_matches("not tested "))
+    } else {
+        format!("not testable: the profiles have no error bars yet (a heuristic finds: {found})")
+    }
+}
+
 fn verdict(ok: Option<bool>) -> &'static str {
     match ok {
         Some(true) => "reproduced",
@@ -516,15 +526,50 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         f.silo.df, f.hopper.df
     );
 
-    // Claims.
+    // Claims, each as a test with its interval (pooled errors, t quantiles).
     let _ = writeln!(r, "## The paper's findings beside ours\n");
-    let _ = writeln!(r, "| finding | paper | ours | verdict |");
-    let _ = writeln!(r, "| --- | --- | --- | --- |");
-    let b = &f.silo;
     let _ = writeln!(
         r,
-        "| common C̃ | 1.32(1) cm (units unclear) | {} | not comparable (the paper's units are unclear) |",
-        if b.error.is_none() { format!("{} ± {} m", fmt_e(b.c_common.0), fmt_e(b.c_common.1)) } else { "no fit".into() }
+        "Verdicts from a fixed set: *reproduced* (the interval supports the paper's claim), \
+         *consistent* (the data do not contradict it, but cannot confirm it), *contradicted* \
+         (the interval excludes it), *not testable* (and why). Steps and differences are \
+         one-sided tests at 95% with the pooled errors (t quantile, the run's df); a value is \
+         tested by its 95% interval; power is the probability of a *reproduced* verdict if \
+         the paper's value were true, where the paper gives one.\n"
+    );
+    let _ = writeln!(
+        r,
+        "| finding | paper | ours (95% interval) | test | power | verdict |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
+    let b = &f.silo;
+    let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
+    // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
+    // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
+    let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
+    let row = if b.error.is_none() && b.c_common.1.is_finite() && b.df > 0 {
+        let (v, e) = (b.c_common.0 * paper_units, b.c_common.1 * paper_units);
+        let h = tq(0.975, b.df) * e;
+        let verdict = if !(v - h..=v + h).contains(&1.32) {
+            "contradicted"
+        } else if h <= 0.1 * 1.32 {
+            "reproduced"
+        } else {
+            "consistent"
+        };
+        format!(
+            "{} \"cm\" ({} – {}); {} m in SI | interval contains 1.32 and is within ±10% | — | {verdict}",
+            fmt_f(v, 3),
+            fmt_f(v - h, 2),
+            fmt_f(v + h, 2),
+            fmt_e(b.c_common.0)
+        )
+    } else {
+        "no fit | — | — | not testable: no Beverloo fit in this tier".into()
+    };
+    let _ = writeln!(
+        r,
+        "| common C̃ | 1.32(1) \"cm\" (units read as W in mm³/s, D in mm, g in m/s²) | {row} |"
     );
     for (a, paper) in [(45.0, 0.5), (70.0, 0.9)] {
         let ours = b
@@ -532,22 +577,34 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             .iter()
             .position(|&x| x == a)
             .and_then(|i| b.dk.get(i).copied());
-        let (txt, ok) = match ours {
-            Some((v, e)) if e.is_finite() => {
-                let ok = if e > 0.5 * paper {
-                    None
+        let row = match ours {
+            Some((v, e)) if e.is_finite() && e > 0.0 && b.df > 0 => {
+                let h = tq(0.975, b.df) * e;
+                let (lo, hi) = (v - h, v + h);
+                let z = |x: Real| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
+                // Reproduced needs the interval to contain the paper's value and to
+                // exclude 0: its probability if the paper is right, v ~ N(paper, e):
+                // v in [max(t e, paper − t e), paper + t e] (normal approximation).
+                let t = tq(0.975, b.df);
+                let power = (z(t) - z((t * e).max(paper - t * e) / e - paper / e)).max(0.0);
+                let v = if paper < lo || paper > hi {
+                    "contradicted"
+                } else if lo > 0.0 {
+                    "reproduced"
                 } else {
-                    Some((v - paper).abs() <= 2.0 * e)
+                    "consistent"
                 };
-                (format!("{} ± {} d", fmt_f(v, 2), fmt_f(e, 2)), ok)
+                format!(
+                    "{} d ({} – {}) | interval contains {paper} and excludes 0 | {}% | {v}",
+                    fmt_f(ours.map_or(Real::NAN, |o| o.0), 2),
+                    fmt_f(lo, 2),
+                    fmt_f(hi, 2),
+                    fmt_f(100.0 * power, 0)
+                )
             }
-            _ => ("—".into(), None),
+            _ => "— | — | — | not testable: no Beverloo fit with an error in this tier".into(),
         };
-        let v = match (ok, ours) {
-            (None, Some(_)) => "inconclusive: error above half the paper's value",
-            _ => verdict(ok),
-        };
-        let _ = writeln!(r, "| δk({a}°), silo | ≈ {paper} d | {txt} | {v} |");
+        let _ = writeln!(r, "| δk({a}°), silo | ≈ {paper} d | {row} |");
     }
     let fig45: Vec<&SystemRates> = f
         .rates
@@ -555,9 +612,36 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         .filter(|(e, _)| e == "fig4_5_rates")
         .map(|(_, s)| s)
         .collect();
+    // A one-sided step: +1 when `diff` > 0 at 95%, −1 when < 0, 0 when unclear; None
+    // without an error.
+    let step = |diff: Real, se: Real, df: usize| -> Option<i8> {
+        if !(se.is_finite() && se > 0.0 && df > 0) {
+            return None;
+        }
+        let c = tq(0.95, df);
+        Some(if diff > c * se {
+            1
+        } else if diff < -c * se {
+            -1
+        } else {
+            0
+        })
+    };
+    let claim = |steps: &[Option<i8>]| -> &'static str {
+        if steps.is_empty() || steps.iter().any(|s| s.is_none()) {
+            return "not testable: fewer than two systems with errors to compare";
+        }
+        if steps.contains(&Some(-1)) {
+            "contradicted"
+        } else if steps.iter().all(|s| *s == Some(1)) {
+            "reproduced"
+        } else {
+            "consistent"
+        }
+    };
     for c in [Container::Silo, Container::Hopper] {
-        let mut fails = vec![];
-        let mut tested = false;
+        let mut steps = vec![];
+        let mut parts = vec![];
         let mut outlets: Vec<Real> = fig45
             .iter()
             .filter(|s| s.system.container == c)
@@ -572,29 +656,34 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
                     s.system.container == c && s.system.outlet_d == *o && !s.rates.is_empty()
                 })
                 .collect();
-            if ws.len() >= 2 {
-                tested = true;
-                if !ws.windows(2).all(|w| w[1].mean > w[0].mean) {
-                    fails.push(format!("D = {o} d"));
-                }
+            for w in ws.windows(2) {
+                let st = step(w[1].mean - w[0].mean, w[1].se.hypot(w[0].se), w[0].df);
+                parts.push(format!(
+                    "D = {o}: {}°→{}° {}",
+                    w[0].system.angle_deg,
+                    w[1].system.angle_deg,
+                    match st {
+                        Some(1) => "up",
+                        Some(-1) => "down",
+                        Some(_) => "unclear",
+                        None => "no error",
+                    }
+                ));
+                steps.push(st);
             }
         }
-        let ours = if !tested {
-            "—".into()
-        } else if fails.is_empty() {
-            "rises at every D".into()
-        } else {
-            format!("not monotonic at {}", fails.join(", "))
-        };
-        let _ = writeln!(
+        let _ =
+            writeln!(
             r,
-            "| W rises monotonically with α, {} | yes | {ours} | {} |",
+            "| W rises monotonically with α, {} | yes | {} | each step up, one-sided | — | {} |",
             container_name(c),
-            verdict(tested.then_some(fails.is_empty()))
+            if parts.is_empty() { "—".into() } else { parts.join("; ") },
+            claim(&steps)
         );
     }
     // Hopper above silo for α > 50°.
-    let mut cmp = vec![];
+    let mut steps = vec![];
+    let mut parts = vec![];
     for s in fig45.iter().filter(|s| {
         s.system.container == Container::Hopper && s.system.angle_deg > 50.0 && !s.rates.is_empty()
     }) {
@@ -604,26 +693,22 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
                 && t.system.angle_deg == s.system.angle_deg
                 && !t.rates.is_empty()
         }) {
-            cmp.push((
+            steps.push(step(s.mean - t.mean, s.se.hypot(t.se), s.df));
+            parts.push(format!(
+                "D = {}, {}°: hopper/silo = {}",
                 s.system.outlet_d,
                 s.system.angle_deg,
-                s.mean > t.mean,
-                s.mean / t.mean,
+                fmt_f(s.mean / t.mean, 2)
             ));
         }
     }
-    let ours = cmp
-        .iter()
-        .map(|c| format!("D = {}, {}°: hopper/silo = {}", c.0, c.1, fmt_f(c.3, 2)))
-        .collect::<Vec<_>>()
-        .join("; ");
     let _ = writeln!(
         r,
-        "| for α > 50° the hopper's W exceeds the bevelled silo's | yes | {} | {} |",
-        if ours.is_empty() { "—".into() } else { ours },
-        verdict((!cmp.is_empty()).then(|| cmp.iter().all(|c| c.2)))
+        "| for α > 50° the hopper's W exceeds the bevelled silo's | yes | {} | hopper − silo > 0, one-sided, each D | — | {} |",
+        if parts.is_empty() { "—".into() } else { parts.join("; ") },
+        claim(&steps)
     );
-    // Relative rise larger for smaller D.
+    // Relative rise larger for smaller D: the difference of the ratios, step by step.
     for c in [Container::Silo, Container::Hopper] {
         let mut rise = vec![];
         let mut outlets: Vec<Real> = fig45
@@ -635,15 +720,12 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         outlets.dedup();
         for o in outlets {
             let w = |a: Real| {
-                fig45
-                    .iter()
-                    .find(|s| {
-                        s.system.container == c
-                            && s.system.outlet_d == o
-                            && s.system.angle_deg == a
-                            && !s.rates.is_empty()
-                    })
-                    .map(|s| s.mean)
+                fig45.iter().find(|s| {
+                    s.system.container == c
+                        && s.system.outlet_d == o
+                        && s.system.angle_deg == a
+                        && !s.rates.is_empty()
+                })
             };
             let top = fig45
                 .iter()
@@ -652,22 +734,37 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
                 .fold(0.0, Real::max);
             if let (Some(w0), Some(w1)) = (w(0.0), w(top)) {
                 if top > 0.0 {
-                    rise.push((o, top, w1 / w0));
+                    let ratio = w1.mean / w0.mean;
+                    let se = ratio * (w1.se / w1.mean).hypot(w0.se / w0.mean);
+                    rise.push((o, top, ratio, se, w0.df));
                 }
             }
         }
-        let ok = (rise.len() >= 2).then(|| rise.windows(2).all(|w| w[1].2 < w[0].2));
+        let steps: Vec<Option<i8>> = rise
+            .windows(2)
+            .map(|x| step(x[0].2 - x[1].2, x[0].3.hypot(x[1].3), x[0].4))
+            .collect();
         let ours = rise
             .iter()
-            .map(|x| format!("D = {}: W({}°)/W(0) = {}", x.0, x.1, fmt_f(x.2, 3)))
+            .map(|x| {
+                let h = tq(0.975, x.4) * x.3;
+                format!(
+                    "D = {}: W({}°)/W(0) = {} ({} – {})",
+                    x.0,
+                    x.1,
+                    fmt_f(x.2, 3),
+                    fmt_f(x.2 - h, 2),
+                    fmt_f(x.2 + h, 2)
+                )
+            })
             .collect::<Vec<_>>()
             .join("; ");
         let _ = writeln!(
             r,
-            "| the relative rise is larger for smaller D, {} | yes | {} | {} |",
+            "| the relative rise is larger for smaller D, {} | yes | {} | ratio(smaller D) − ratio(larger D) > 0, one-sided, each step | — | {} |",
             container_name(c),
             if ours.is_empty() { "—".into() } else { ours },
-            verdict(ok)
+            claim(&steps)
         );
     }
     // Jam fractions.
@@ -688,7 +785,9 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         .fold((0, 0), |a, x| (a.0 + x.1, a.1 + x.2));
     let _ = writeln!(
         r,
-        "| jam fraction, D ≤ 6 d | ≈ 25% | {} ({}) | {} |",
+        "| jam fraction, D ≤ 6 d | ≈ 25% of 5000-grain discharges | {} ({}) | — | — | not \
+         testable as a fraction: these discharges are far shorter than the paper's; the rate \
+         per grain discharged is compared in the jam section |",
         if small.1 > 0 {
             format!("{}%", fmt_f(100.0 * small.0 as Real / small.1 as Real, 0))
         } else {
@@ -698,23 +797,18 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             .map(|x| format!("D = {}: {}/{}", x.0, x.1, x.2))
             .collect::<Vec<_>>()
             .join(", "),
-        if small.1 == 0 {
-            "not tested in this tier"
-        } else if (small.0 as Real / small.1 as Real - 0.25).abs() < 0.1 {
-            "reproduced"
-        } else {
-            "not reproduced"
-        }
     );
     let _ = writeln!(
         r,
-        "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes | {} | {} |",
-        f.minimum.0, f.minimum.1
+        "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes | {} | — | — | {} |",
+        f.minimum.0,
+        not_testable(&f.minimum.1)
     );
     let _ = writeln!(
         r,
-        "| equal effective openings differ inside x < D/2, agree above 4 d | yes | {} | {} |",
-        f.equivalence.0, f.equivalence.1
+        "| equal effective openings differ inside x < D/2, agree above 4 d | yes | {} | — | — | {} |",
+        f.equivalence.0,
+        not_testable(&f.equivalence.1)
     );
     if !profile_notes.is_empty() {
         let _ = writeln!(r, "\nEqual effective openings, D = 5.5 d at 45° against D = 6 d at 0° (mean over bins of |Δv_z|):\n\n{profile_notes}");

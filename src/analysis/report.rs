@@ -549,14 +549,8 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
     let row = if b.error.is_none() && b.c_common.1.is_finite() && b.df > 0 {
         let (v, e) = (b.c_common.0 * paper_units, b.c_common.1 * paper_units);
-        let h = tq(0.975, b.df) * e;
-        let verdict = if !(v - h..=v + h).contains(&1.32) {
-            "contradicted"
-        } else if h <= 0.1 * 1.32 {
-            "reproduced"
-        } else {
-            "consistent"
-        };
+        let (verdict, lo, hi) = super::stats::value(v, e, b.df, 1.32, Some(0.1));
+        let (verdict, h) = (verdict.word(), 0.5 * (hi - lo));
         format!(
             "{} \"cm\" ({} – {}); {} m in SI | interval contains 1.32 and is within ±10% | — | {verdict}",
             fmt_f(v, 3),
@@ -579,27 +573,20 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             .and_then(|i| b.dk.get(i).copied());
         let row = match ours {
             Some((v, e)) if e.is_finite() && e > 0.0 && b.df > 0 => {
-                let h = tq(0.975, b.df) * e;
-                let (lo, hi) = (v - h, v + h);
+                let (verdict, lo, hi) = super::stats::value(v, e, b.df, paper, None);
                 let z = |x: Real| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
                 // Reproduced needs the interval to contain the paper's value and to
                 // exclude 0: its probability if the paper is right, v ~ N(paper, e):
                 // v in [max(t e, paper − t e), paper + t e] (normal approximation).
                 let t = tq(0.975, b.df);
                 let power = (z(t) - z((t * e).max(paper - t * e) / e - paper / e)).max(0.0);
-                let v = if paper < lo || paper > hi {
-                    "contradicted"
-                } else if lo > 0.0 {
-                    "reproduced"
-                } else {
-                    "consistent"
-                };
                 format!(
-                    "{} d ({} – {}) | interval contains {paper} and excludes 0 | {}% | {v}",
-                    fmt_f(ours.map_or(Real::NAN, |o| o.0), 2),
+                    "{} d ({} – {}) | interval contains {paper} and excludes 0 | {}% | {}",
+                    fmt_f(v, 2),
                     fmt_f(lo, 2),
                     fmt_f(hi, 2),
-                    fmt_f(100.0 * power, 0)
+                    fmt_f(100.0 * power, 0),
+                    verdict.word()
                 )
             }
             _ => "— | — | — | not testable: no Beverloo fit with an error in this tier".into(),
@@ -612,31 +599,13 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         .filter(|(e, _)| e == "fig4_5_rates")
         .map(|(_, s)| s)
         .collect();
-    // A one-sided step: +1 when `diff` > 0 at 95%, −1 when < 0, 0 when unclear; None
-    // without an error.
-    let step = |diff: Real, se: Real, df: usize| -> Option<i8> {
-        if !(se.is_finite() && se > 0.0 && df > 0) {
-            return None;
-        }
-        let c = tq(0.95, df);
-        Some(if diff > c * se {
-            1
-        } else if diff < -c * se {
-            -1
-        } else {
-            0
-        })
-    };
-    let claim = |steps: &[Option<i8>]| -> &'static str {
-        if steps.is_empty() || steps.iter().any(|s| s.is_none()) {
-            return "not testable: fewer than two systems with errors to compare";
-        }
-        if steps.contains(&Some(-1)) {
-            "contradicted"
-        } else if steps.iter().all(|s| *s == Some(1)) {
-            "reproduced"
-        } else {
-            "consistent"
+    use super::stats::{all_up, step};
+    let claim = |steps: &[Option<i8>]| -> String {
+        match all_up(steps) {
+            super::stats::Verdict::NotTestable => {
+                "not testable: fewer than two systems with errors to compare".into()
+            }
+            v => v.word().into(),
         }
     };
     for c in [Container::Silo, Container::Hopper] {

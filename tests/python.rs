@@ -1,0 +1,84 @@
+//! The Python path (issue #19): every record of the smoke tiers validates against
+//! `schemas/realisation.schema.json` and loads with `python/silo_records.py` (pandas);
+//! a damaged record fails. The test installs its Python dependencies (jsonschema,
+//! pandas) into a virtual environment under `target/` the first time.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn python() -> PathBuf {
+    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-tests");
+    let py = venv.join("bin/python3");
+    if !py.exists() {
+        let ok = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .expect("python3 on PATH")
+            .success();
+        assert!(ok, "python3 -m venv failed");
+    }
+    let ok = Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "jsonschema",
+            "pandas",
+        ])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "pip install jsonschema pandas failed");
+    py
+}
+
+#[test]
+fn records_validate_against_the_schema_and_load_in_pandas() {
+    let out = tempfile::tempdir().unwrap();
+    for name in ["fig3_discharge", "fig6_8_profiles", "speed_accuracy"] {
+        let loaded =
+            silo::manifest::load(&Path::new("experiments").join(format!("{name}.ron"))).unwrap();
+        let opts = silo::runner::RunOptions {
+            tier: "smoke".into(),
+            out: out.path().to_path_buf(),
+            jobs: 2,
+            only: None,
+            progress: false,
+        };
+        silo::runner::run(&loaded, &opts).unwrap();
+    }
+    let py = python();
+    let check = |dir: &Path| {
+        Command::new(&py)
+            .arg("python/check_records.py")
+            .arg(dir)
+            .output()
+            .unwrap()
+    };
+    let o = check(out.path());
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(text.contains(" passed, 0 failed"), "{text}");
+    // A record with an outcome the schema does not know fails.
+    let rec = out
+        .path()
+        .join("fig3_discharge/smoke/realisations/silo-D5.5-a0-r000.json");
+    let bad = std::fs::read_to_string(&rec)
+        .unwrap()
+        .replacen("\"finished\"", "\"maybe\"", 1)
+        .replacen("\"jammed\"", "\"maybe\"", 1);
+    std::fs::write(&rec, bad).unwrap();
+    let o = check(out.path());
+    assert!(
+        !o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}

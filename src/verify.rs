@@ -32,6 +32,19 @@ pub struct FolderReport {
     pub planned: Option<usize>,
 }
 
+impl FolderReport {
+    /// Nothing checked yet.
+    fn empty(dir: &Path) -> FolderReport {
+        FolderReport {
+            dir: dir.to_path_buf(),
+            ok: 0,
+            bad: vec![],
+            absent: vec![],
+            planned: None,
+        }
+    }
+}
+
 /// Whether a listed file may be absent: a trajectory.
 pub fn optional(path: &str) -> bool {
     path.starts_with("trajectories/") && path.ends_with(".mcap")
@@ -63,13 +76,7 @@ pub fn sums_folders(dir: &Path) -> Vec<PathBuf> {
 /// Verifies an unfinished tier folder: every ledger's files, and that every record has
 /// a ledger. `planned` stays None: the plan is not known before `run.json` exists.
 fn verify_unfinished(dir: &Path) -> FolderReport {
-    let mut r = FolderReport {
-        dir: dir.to_path_buf(),
-        ok: 0,
-        bad: vec![],
-        absent: vec![],
-        planned: None,
-    };
+    let mut r = FolderReport::empty(dir);
     let mut listed = std::collections::BTreeSet::new();
     let mut ledgers: Vec<PathBuf> = std::fs::read_dir(dir.join("ledger"))
         .map(|e| e.flatten().map(|e| e.path()).collect())
@@ -126,13 +133,7 @@ pub fn verify_folder(dir: &Path) -> FolderReport {
     if !dir.join("SHA256SUMS").exists() {
         return verify_unfinished(dir);
     }
-    let mut r = FolderReport {
-        dir: dir.to_path_buf(),
-        ok: 0,
-        bad: vec![],
-        absent: vec![],
-        planned: None,
-    };
+    let mut r = FolderReport::empty(dir);
     let entries = match crate::record::verify_sums_with(dir, &optional) {
         Ok((v, entries)) => {
             r.ok = v.ok;

@@ -70,66 +70,77 @@ pub struct ContactForce {
 /// assert!((f.normal_force - 1.4055e-3).abs() < 1e-7);
 /// assert_eq!(f.tangential, Vec3::ZERO);
 /// ```
-#[inline]
+#[inline(always)]
 pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) -> ContactForce {
+    // Branch-free: each `if` of the law is a select between two values that are both
+    // computed, so that the batched kernel ([`crate::kernel`]), which calls this
+    // function for every lane, runs in vector registers. The values not selected may be
+    // infinite or NaN (a zero spring's 0·∞); they are never used.
     let n = k.normal;
     let vn = k.v_rel.dot(n);
     let vt = k.v_rel - vn * n;
 
     let s = (k.r_eff * k.overlap).sqrt();
     let q = (k.m_eff * s).sqrt();
+    let fn_raw = c.kn * s * k.overlap - c.gn * q * vn;
+    let fn_ = if c.clamp_normal & (fn_raw < 0.0) {
+        0.0
+    } else {
+        fn_raw
+    };
 
-    let mut fn_ = c.kn * s * k.overlap - c.gn * q * vn;
-    if c.clamp_normal && fn_ < 0.0 {
-        fn_ = 0.0;
-    }
-
-    // Rotate the stored spring into the current tangent plane, keeping its length.
-    let mut xi = spring;
-    let len2 = xi.length_squared();
-    if len2 > 0.0 {
-        let rot = xi - xi.dot(n) * n;
-        let rot2 = rot.length_squared();
-        xi = if rot2 > 0.0 {
-            // √(len²/rot²) = len² / √(len² rot²), with one reciprocal root
-            rot * (len2 * rsqrt(len2 * rot2))
-        } else {
-            Vec3::ZERO
-        };
-    }
+    // Rotate the stored spring into the current tangent plane, keeping its length:
+    // √(len²/rot²) = len² / √(len² rot²), with one reciprocal root. A spring along the
+    // normal (rot² = 0) is dropped; a zero spring stays as it is.
+    let len2 = spring.length_squared();
+    let rot = spring - spring.dot(n) * n;
+    let rot2 = rot.length_squared();
+    let stretch = len2 * rsqrt(len2 * rot2);
+    let rotated = select(rot2 > 0.0, rot * stretch, Vec3::ZERO);
     // ξ(t+Δt) = ξ(t) + Δt·v_t
-    xi += vt * dt;
+    let xi = select(len2 > 0.0, rotated, spring) + vt * dt;
 
     let kt = c.kt * s;
     let cap = c.mu * fn_.abs();
     let elastic = -kt * xi;
     let el2 = elastic.length_squared();
-    let ft = if el2 > cap * cap {
-        // Sliding: the spring holds exactly the Coulomb force.
-        let ratio = cap * rsqrt(el2);
-        xi *= ratio;
-        elastic * ratio
-    } else {
-        let ft = elastic - c.gt * q * vt;
-        let f2 = ft.length_squared();
-        if f2 > cap * cap {
-            ft * (cap * rsqrt(f2))
-        } else {
-            ft
-        }
-    };
+    let cap2 = cap * cap;
+    // Sliding: the spring holds exactly the Coulomb force, undamped.
+    let sliding = el2 > cap2;
+    let damped = elastic - c.gt * q * vt;
+    let f2 = damped.length_squared();
+    // Stuck but over the cap once damped: scaled back to the cap, ξ untouched.
+    let capped = f2 > cap2;
+    // cap / |elastic| when sliding, cap / |damped| when capped: one reciprocal root of
+    // the selected |F|², not two.
+    let factor = cap * rsqrt(if sliding { el2 } else { f2 });
+    let ft = select(
+        sliding,
+        elastic * factor,
+        select(capped, damped * factor, damped),
+    );
 
     ContactForce {
         force: fn_ * n + ft,
         tangential: ft,
         normal_force: fn_,
-        spring: xi,
+        spring: select(sliding, xi * factor, xi),
     }
+}
+
+/// `a` where `yes`, else `b`, component by component (a select, not a branch).
+#[inline(always)]
+fn select(yes: bool, a: Vec3, b: Vec3) -> Vec3 {
+    Vec3::new(
+        if yes { a.x } else { b.x },
+        if yes { a.y } else { b.y },
+        if yes { a.z } else { b.z },
+    )
 }
 
 /// Torque on a body of radius `r` whose contact point lies at −r n from its centre:
 /// T = (−r n) × F_t.
-#[inline]
+#[inline(always)]
 pub fn torque(r: Real, n: Vec3, ft: Vec3) -> Vec3 {
     (-r * n).cross(ft)
 }

@@ -1,20 +1,21 @@
 //! The contact law over a batch of contacts, in a loop the compiler vectorises.
 //!
-//! [`crate::contact::hertz_mindlin`] is the law, written for one contact. For grains of
-//! one size (the study's), the step gathers the touching contacts into a [`Batch`] of
-//! up to [`CHUNK`] contacts, struct-of-arrays, evaluates the law for all of them at once
-//! with [`law`], and only then adds the forces to the grains, in the same order as the
-//! one-contact loop would. The batch loop has no branches: each `if` of the law
-//! becomes a select between two values that are both computed, so the loop runs in
-//! vector registers, 2, 4 or 8 contacts per instruction.
+//! [`crate::contact::hertz_mindlin`] is the law, written once, branch-free. For grains
+//! of one size (the study's), the step gathers the touching contacts into a [`Batch`]
+//! of up to [`CHUNK`] contacts, struct-of-arrays, evaluates the law for all of them at
+//! once with [`law`], and only then adds the forces to the grains, in the same order as
+//! the one-contact loop would. [`law`]'s loop calls the one-contact law for each lane;
+//! since that law has no branches (each `if` is a select between two values that are
+//! both computed), the loop runs in vector registers, 2, 4 or 8 contacts per
+//! instruction.
 //!
 //! # Same bits
-//! Each lane performs exactly the IEEE 754 operations of [`crate::contact::hertz_mindlin`]
-//! on its contact, in the same order: additions, multiplications, divisions and square
-//! roots are correctly rounded in vector registers as in scalar ones, a select returns
-//! one of its inputs untouched, and Rust never fuses a multiply and an add on its own.
-//! So the forces, torques and springs are the same bits as the one-contact law's, for
-//! every instruction set [`law`] picks at run time (the tests compare them all).
+//! Each lane performs exactly the IEEE 754 operations of the one-contact call:
+//! additions, multiplications, divisions and square roots are correctly rounded in
+//! vector registers as in scalar ones, a select returns one of its inputs untouched,
+//! and Rust never fuses a multiply and an add on its own. So the forces, torques and
+//! springs are the same bits as the one-contact law's, for every instruction set [`law`]
+//! picks at run time (the tests compare them all: they guard the vectorisation).
 //!
 //! A contact enters the batch as the pieces the law is built from:
 //! - the normal as `d / dist` (a pair: the centre separation and its length; a wall:
@@ -24,6 +25,7 @@
 //!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
 
+use crate::contact::{hertz_mindlin, torque, Kinematics};
 use crate::material::ContactParams;
 use crate::math::{rsqrt, Real, Vec3};
 
@@ -267,8 +269,8 @@ fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
     }
 }
 
-/// The law of [`crate::contact::hertz_mindlin`], lane by lane, with selects for its
-/// branches. Read the two side by side: the same operations in the same order.
+/// [`crate::contact::hertz_mindlin`] (the law, written once and branch-free) for every
+/// lane: the batch's arrays are loaded into the law's vectors and stored back.
 #[inline(always)]
 fn lanes<const PAIRS: bool>(
     c: &ContactParams,
@@ -284,104 +286,41 @@ fn lanes<const PAIRS: bool>(
         r_torque,
         ..
     } = *shape;
-    let neg_r = -r_torque;
-    let clamp = c.clamp_normal;
     // The filled entries, and up to 7 more so that whole vectors run (lanes are
     // independent: what the extra ones hold is computed and ignored).
     let end = b.len.next_multiple_of(8).min(CHUNK);
     for k in 0..end {
         // Pairs: n = d · (1/|d|), |d| = |d|² · (1/|d|), δ = Rᵢ + Rⱼ − |d|. Walls:
         // the unit normal as given.
-        let (nx, ny, nz) = if PAIRS {
+        let d = get(&b.d, k);
+        let normal = if PAIRS {
             let d2 = b.dist[k];
             let inv = rsqrt(d2);
             let dist = d2 * inv;
             b.dist[k] = dist;
             b.overlap[k] = reach - dist;
-            (b.d[0][k] * inv, b.d[1][k] * inv, b.d[2][k] * inv)
+            d * inv
         } else {
-            (b.d[0][k], b.d[1][k], b.d[2][k])
+            d
         };
-        // v_rel = dv − s (w × n)
-        let (wx, wy, wz) = (b.w[0][k], b.w[1][k], b.w[2][k]);
-        let cx = wy * nz - ny * wz;
-        let cy = wz * nx - nz * wx;
-        let cz = wx * ny - nx * wy;
-        let vx = b.dv[0][k] - w_scale * cx;
-        let vy = b.dv[1][k] - w_scale * cy;
-        let vz = b.dv[2][k] - w_scale * cz;
-
-        let vn = vx * nx + vy * ny + vz * nz;
-        let (vtx, vty, vtz) = (vx - vn * nx, vy - vn * ny, vz - vn * nz);
-
-        let overlap = b.overlap[k];
-        let s = (r_eff * overlap).sqrt();
-        let q = (m_eff * s).sqrt();
-        let fn_raw = c.kn * s * overlap - c.gn * q * vn;
-        let fn_ = if clamp & (fn_raw < 0.0) { 0.0 } else { fn_raw };
-
-        // Rotate the stored spring into the tangent plane, keeping its length.
-        let (sx, sy, sz) = (b.spring[0][k], b.spring[1][k], b.spring[2][k]);
-        let len2 = sx * sx + sy * sy + sz * sz;
-        let along = sx * nx + sy * ny + sz * nz;
-        let (rx, ry, rz) = (sx - along * nx, sy - along * ny, sz - along * nz);
-        let rot2 = rx * rx + ry * ry + rz * rz;
-        // √(len²/rot²) = len² / √(len² rot²)
-        let stretch = len2 * rsqrt(len2 * rot2);
-        let rotated = rot2 > 0.0;
-        let (ax, ay, az) = (
-            if rotated { rx * stretch } else { 0.0 },
-            if rotated { ry * stretch } else { 0.0 },
-            if rotated { rz * stretch } else { 0.0 },
-        );
-        let kept = len2 > 0.0;
-        let xx = if kept { ax } else { sx } + vtx * dt;
-        let xy = if kept { ay } else { sy } + vty * dt;
-        let xz = if kept { az } else { sz } + vtz * dt;
-
-        let kt = c.kt * s;
-        let cap = c.mu * fn_.abs();
-        let neg_kt = -kt;
-        let (ex, ey, ez) = (neg_kt * xx, neg_kt * xy, neg_kt * xz);
-        let el2 = ex * ex + ey * ey + ez * ez;
-        let cap2 = cap * cap;
-        let sliding = el2 > cap2;
-        let gq = c.gt * q;
-        let (dx, dy, dz) = (ex - gq * vtx, ey - gq * vty, ez - gq * vtz);
-        let f2 = dx * dx + dy * dy + dz * dz;
-        let capped = f2 > cap2;
-        // The one-contact law's cap / |elastic| when sliding, cap / |damped| when
-        // capped: one square root and one division of the selected |F|², not two.
-        let factor = cap * rsqrt(if sliding { el2 } else { f2 });
-        let pick = |e: Real, d: Real| {
-            if sliding {
-                e * factor
-            } else if capped {
-                d * factor
-            } else {
-                d
-            }
+        let kin = Kinematics {
+            normal,
+            overlap: b.overlap[k],
+            // v_rel = dv − s (w × n)
+            v_rel: get(&b.dv, k) - w_scale * get(&b.w, k).cross(normal),
+            r_eff,
+            m_eff,
         };
-        let (tx, ty, tz) = (pick(ex, dx), pick(ey, dy), pick(ez, dz));
-        b.spring[0][k] = if sliding { xx * factor } else { xx };
-        b.spring[1][k] = if sliding { xy * factor } else { xy };
-        b.spring[2][k] = if sliding { xz * factor } else { xz };
-
-        b.force[0][k] = fn_ * nx + tx;
-        b.force[1][k] = fn_ * ny + ty;
-        b.force[2][k] = fn_ * nz + tz;
-        // (−R n) × F_t
-        let (px, py, pz) = (neg_r * nx, neg_r * ny, neg_r * nz);
-        b.torque[0][k] = py * tz - ty * pz;
-        b.torque[1][k] = pz * tx - tz * px;
-        b.torque[2][k] = px * ty - tx * py;
+        let f = hertz_mindlin(c, &kin, get(&b.spring, k), dt);
+        put(&mut b.spring, k, f.spring);
+        put(&mut b.force, k, f.force);
+        put(&mut b.torque, k, torque(r_torque, normal, f.tangential));
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::{hertz_mindlin, torque, Kinematics};
     use crate::material::Material;
 
     /// Random contacts, half of them with a zero spring, some sliding, some stuck,

@@ -1,5 +1,5 @@
 //! Tells the tests whether the machine that builds them has every AVX-512 feature the
-//! engine's vector paths use (`kernel::AVX512_FEATURES`): where it lacks one, the tests
+//! engine's vector paths use (`engine::isa::AVX512_FEATURES`): where it lacks one, the tests
 //! of those paths are marked ignored, with the reason, so the test output shows them as
 //! skipped instead of passing without comparing anything. The tests run where they are
 //! built (here and in CI); each one also checks at run time and fails if it is run,

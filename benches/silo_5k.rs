@@ -13,9 +13,9 @@
 //! grains, so criterion's "elem/s" is grain-steps per second.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use silo::engine::particles::Particles;
+use silo::engine::scene::Scene;
 use silo::fixture::{load, silo_5k_flowing_scene, silo_5k_scene};
-use silo::particles::Particles;
-use silo::scene::Scene;
 use std::path::Path;
 
 fn grains(name: &str) -> Particles {

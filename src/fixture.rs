@@ -5,13 +5,13 @@
 //! grain its id (u32), position, velocity, angular velocity (3 × f64 each), radius and
 //! mass (f64). Forces and springs are not stored; they are recomputed on load.
 
-use crate::geometry::{Cell, Container};
-use crate::material::Material;
+use crate::engine::geometry::{Cell, Container};
+use crate::engine::material::Material;
+use crate::engine::particles::Particles;
+use crate::engine::pipeline::StepError;
+use crate::engine::scene::{Params, Scene};
 use crate::math::{Real, Vec3};
-use crate::particles::Particles;
-use crate::pipeline::StepError;
 use crate::pour::pour;
-use crate::scene::{Params, Scene};
 use std::io::{self, Read, Write};
 use std::path::Path;
 
@@ -161,7 +161,8 @@ pub fn scaling_scene(settled: &Particles, n: usize) -> Option<Scene> {
         }
     }
     let cell =
-        crate::geometry::Cell::new(Container::Silo, w, 1.1e-3, 5.5e-3, 0.0, 0.5e-3, 1e-3).ok()?;
+        crate::engine::geometry::Cell::new(Container::Silo, w, 1.1e-3, 5.5e-3, 0.0, 0.5e-3, 1e-3)
+            .ok()?;
     Some(Scene::new(
         p,
         cell.walls(true),

@@ -1,34 +1,29 @@
 //! `silo`: a bit-reproducible discrete-element model of spheres draining from a
 //! quasi-two-dimensional silo with a bevelled outlet, and from a hopper.
 //!
-//! The engine integrates Hertz–Mindlin spheres with tangential history
-//! ([`contact`]) between exact wall primitives ([`geometry`]) with velocity Verlet
-//! ([`pipeline`]). A realisation is a pure function of its inputs: pairs are visited
-//! and forces summed in a fixed, documented order ([`grid`]), transcendental functions
-//! come from `libm` ([`math`]), and [`scene::Scene::state_hash`] pins the bits.
+//! The [`engine`] integrates Hertz–Mindlin spheres with tangential history
+//! ([`engine::contact`]) between exact wall primitives ([`engine::geometry`]) with
+//! velocity Verlet ([`engine::pipeline`]). A realisation is a pure function of its
+//! inputs: pairs are visited and forces summed in a fixed, documented order
+//! ([`engine::grid`]), transcendental functions come from `libm` ([`math`]), and
+//! [`engine::scene::Scene::state_hash`] pins the bits. Around it: the experiment
+//! protocol ([`pour`], [`protocol`]), the manifests and their runner ([`manifest`],
+//! [`runner`], [`campaign`]), the outputs ([`record`], [`verify`]) and the
+//! [`analysis`].
 #![warn(missing_docs)]
 
 pub mod analysis;
 pub mod campaign;
-pub mod contact;
+pub mod engine;
 pub mod fixture;
-pub mod geometry;
-pub mod grid;
-pub mod kernel;
 pub mod manifest;
-pub mod material;
 pub mod math;
-pub mod particles;
-pub mod parts;
-pub mod pipeline;
 pub mod plot;
 pub mod pour;
 pub mod protocol;
 pub mod record;
 pub mod rng;
 pub mod runner;
-pub mod scene;
-pub mod team;
 pub mod verify;
 
 /// The engine's version, written into every output.

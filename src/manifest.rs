@@ -7,8 +7,8 @@
 //! Lengths are in grain diameters d (fields ending in `_d`), angles in degrees, times
 //! in seconds, energies in joules.
 
-use crate::geometry::{Cell, Container};
-use crate::material::Material;
+use crate::engine::geometry::{Cell, Container};
+use crate::engine::material::Material;
 use crate::math::Real;
 use crate::protocol::Protocol;
 use serde::{Deserialize, Serialize};
@@ -375,7 +375,7 @@ pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
     Ok(Loaded {
         manifest,
         path: path.to_path_buf(),
-        sha256: crate::scene::hex(&Sha256::digest(text.as_bytes())),
+        sha256: crate::engine::scene::hex(&Sha256::digest(text.as_bytes())),
     })
 }
 
@@ -530,36 +530,71 @@ where
 }
 
 fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
-    let bad = |field: &str, value: &dyn std::fmt::Display, range: &str| {
+    let ck = Check { path };
+    check_names(m, &ck)?;
+    check_material(m, &ck)?;
+    check_cell(m, &ck)?;
+    check_protocol(m, &ck)?;
+    check_systems(m, &ck)?;
+    check_frames(m, &ck)?;
+    check_tiers(m, &ck)?;
+    check_variants(m, &ck)?;
+    check_plans(m, &ck)
+}
+
+/// Where a check's error points: the manifest's file.
+struct Check<'a> {
+    path: &'a Path,
+}
+
+impl Check<'_> {
+    /// `field = value` is outside `range`.
+    fn bad(
+        &self,
+        field: &str,
+        value: &dyn std::fmt::Display,
+        range: &str,
+    ) -> Result<(), ManifestError> {
         Err(ManifestError::Value {
-            file: path.to_path_buf(),
+            file: self.path.to_path_buf(),
             field: field.to_string(),
             value: value.to_string(),
             range: range.to_string(),
         })
-    };
+    }
+
+    /// `field`'s value `x` is in its [`RANGES`] entry.
+    fn range(&self, field: &str, x: Real) -> Result<(), ManifestError> {
+        match in_range(field, x) {
+            Ok(()) => Ok(()),
+            Err(r) => self.bad(field, &num(x), &r),
+        }
+    }
+}
+
+/// The format version and the names that become paths: the experiment's and the tiers'.
+fn check_names(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     if m.version != VERSION {
-        return bad(
+        return ck.bad(
             "version",
             &m.version,
             &format!("this engine reads version {VERSION}"),
         );
     }
     if !is_word(&m.name) {
-        return bad("name", &format!("{:?}", m.name), WORD);
+        return ck.bad("name", &format!("{:?}", m.name), WORD);
     }
     for name in m.tiers.keys() {
         if !is_word(name) {
-            return bad(&format!("tiers.{name:?}"), &format!("{name:?}"), WORD);
+            return ck.bad(&format!("tiers.{name:?}"), &format!("{name:?}"), WORD);
         }
     }
-    let range = |field: &str, x: Real| -> Result<(), ManifestError> {
-        match in_range(field, x) {
-            Ok(()) => Ok(()),
-            Err(r) => bad(field, &num(x), &r),
-        }
-    };
-    range("grain_diameter", m.grain_diameter)?;
+    Ok(())
+}
+
+/// The grain diameter and the material (SPEC §3).
+fn check_material(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
+    ck.range("grain_diameter", m.grain_diameter)?;
     if let Err(e) = m.material.validate() {
         let (field, range) = e.split_once(" must be ").unwrap_or(("material", &e));
         let value = match field {
@@ -569,23 +604,33 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             "restitution" => m.material.restitution,
             _ => m.material.friction,
         };
-        return bad(&format!("material.{field}"), &value, range);
+        return ck.bad(&format!("material.{field}"), &value, range);
     }
-    range("material.density", m.material.density)?;
-    range("material.young", m.material.young)?;
+    ck.range("material.density", m.material.density)?;
+    ck.range("material.young", m.material.young)?;
     if m.material.friction > 10.0 {
-        return bad("material.friction", &m.material.friction, "[0, 10]");
+        return ck.bad("material.friction", &m.material.friction, "[0, 10]");
     }
+    Ok(())
+}
+
+/// The cell's sizes.
+fn check_cell(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     let c = &m.cell;
     if !(c.gap_d > 1.0 && c.gap_d <= 4.0) {
-        return bad(
+        return ck.bad(
             "cell.gap_d",
             &c.gap_d,
             "(1, 4] (wider than a grain, at most a few grains: quasi-2D)",
         );
     }
-    range("cell.bevel_run_d", c.bevel_run_d)?;
-    range("cell.width_d", c.width_d)?;
+    ck.range("cell.bevel_run_d", c.bevel_run_d)?;
+    ck.range("cell.width_d", c.width_d)?;
+    Ok(())
+}
+
+/// The protocol's counts and values, and the frames' counts.
+fn check_protocol(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     let p = &m.protocol;
     let counts = [
         ("protocol.grains", p.grains, 1, MAX_GRAINS),
@@ -607,10 +652,10 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
     ];
     for (field, v, min, max) in counts {
         if v < min || v > max {
-            return bad(field, &v, &format!("an integer in [{min}, {max}]"));
+            return ck.bad(field, &v, &format!("an integer in [{min}, {max}]"));
         }
     }
-    range("protocol.dt_fraction", p.dt_fraction)?;
+    ck.range("protocol.dt_fraction", p.dt_fraction)?;
     for (f, v) in [
         ("protocol.skin_d", p.skin_d),
         ("protocol.max_overlap_d", p.max_overlap_d),
@@ -623,21 +668,27 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         ("protocol.removal_depth_d", p.removal_depth_d),
         ("frames.interval", m.frames.interval),
     ] {
-        range(f, v)?;
+        ck.range(f, v)?;
     }
     if p.end_count >= p.grains {
-        return bad(
+        return ck.bad(
             "protocol.end_count",
             &p.end_count,
             &format!("< protocol.grains = {}", p.grains),
         );
     }
+    Ok(())
+}
+
+/// The systems: outlets and angles, each outlet fitting every tier's width.
+fn check_systems(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
+    let c = &m.cell;
     if m.systems.is_empty() {
-        return bad("systems", &"[]", "at least one system");
+        return ck.bad("systems", &"[]", "at least one system");
     }
     for (k, s) in m.systems.iter().enumerate() {
         if s.realisations < 1 || s.realisations > 100_000 {
-            return bad(
+            return ck.bad(
                 &format!("systems[{k}].realisations"),
                 &s.realisations,
                 "an integer in [1, 100000]",
@@ -645,7 +696,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         }
         for (x, list) in [("outlets_d", &s.outlets_d), ("angles_deg", &s.angles_deg)] {
             if let Some(j) = (1..list.len()).find(|&j| list[..j].contains(&list[j])) {
-                return bad(
+                return ck.bad(
                     &format!("systems[{k}].{x}[{j}]"),
                     &list[j],
                     "a value not already in the list",
@@ -653,7 +704,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             }
         }
         if s.outlets_d.is_empty() || s.angles_deg.is_empty() {
-            return bad(
+            return ck.bad(
                 &format!("systems[{k}]"),
                 &"no outlets or no angles",
                 "at least one of each",
@@ -661,7 +712,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         }
         for (j, &d) in s.outlets_d.iter().enumerate() {
             if !(d > 1.0 && d.is_finite()) {
-                return bad(&format!("systems[{k}].outlets_d[{j}]"), &d, "> 1 (D > d)");
+                return ck.bad(&format!("systems[{k}].outlets_d[{j}]"), &d, "> 1 (D > d)");
             }
             let min_w = d + 2.0 * c.bevel_run_d + 4.0;
             for (f, w) in [("cell.width_d", c.width_d)].into_iter().chain(
@@ -675,13 +726,13 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
                     } else {
                         format!("tiers.{f}.width_d")
                     };
-                    return bad(&field, &w, &format!(">= D + 2τ + 4 = {min_w} for D = {d}"));
+                    return ck.bad(&field, &w, &format!(">= D + 2τ + 4 = {min_w} for D = {d}"));
                 }
             }
         }
         for (j, &a) in s.angles_deg.iter().enumerate() {
             if !(0.0..90.0).contains(&a) {
-                return bad(
+                return ck.bad(
                     &format!("systems[{k}].angles_deg[{j}]"),
                     &a,
                     "[0, 90) degrees",
@@ -689,16 +740,28 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             }
         }
     }
+    Ok(())
+}
+
+/// The frames skipped, at most those recorded.
+fn check_frames(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     if m.frames.skip > m.frames.count {
-        return bad(
+        return ck.bad(
             "frames.skip",
             &m.frames.skip,
             &format!("<= frames.count = {}", m.frames.count),
         );
     }
+    Ok(())
+}
+
+/// The tiers: the paper tier overrides nothing; each override in range; subsets of the systems' values; variants by name.
+fn check_tiers(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
+    let p = &m.protocol;
+    let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     match m.tiers.get("paper") {
         None => {
-            return bad(
+            return ck.bad(
                 "tiers",
                 &"no `paper` tier",
                 "a `paper` tier (the paper's counts) must exist",
@@ -711,7 +774,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
                     ..Tier::default()
                 } =>
         {
-            return bad(
+            return ck.bad(
                 "tiers.paper",
                 &"overrides",
                 "the paper tier overrides nothing",
@@ -732,14 +795,14 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         ] {
             if let Some(v) = v {
                 if v < min || v > max {
-                    return bad(&f(x), &v, &format!("an integer in [{min}, {max}]"));
+                    return ck.bad(&f(x), &v, &format!("an integer in [{min}, {max}]"));
                 }
             }
         }
         let grains = t.grains.unwrap_or(p.grains);
         let end = t.end_count.unwrap_or(p.end_count);
         if end >= grains {
-            return bad(&f("end_count"), &end, &format!("< grains = {grains}"));
+            return ck.bad(&f("end_count"), &end, &format!("< grains = {grains}"));
         }
         for (x, v) in [
             ("kinetic_energy", t.kinetic_energy),
@@ -748,7 +811,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             ("width_d", t.width_d),
         ] {
             if let Some(v) = v {
-                range(&f(x), v)?;
+                ck.range(&f(x), v)?;
             }
         }
         let all_outlets: Vec<Real> = m.systems.iter().flat_map(|s| s.outlets_d.clone()).collect();
@@ -764,14 +827,14 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             if let Some(sub) = sub {
                 for (j, v) in sub.iter().enumerate() {
                     if sub[..j].contains(v) {
-                        return bad(
+                        return ck.bad(
                             &format!("tiers.{name}.{x}[{j}]"),
                             v,
                             "a value not already in the list",
                         );
                     }
                     if !all.contains(v) {
-                        return bad(
+                        return ck.bad(
                             &format!("tiers.{name}.{x}[{j}]"),
                             v,
                             "one of the systems' values",
@@ -783,22 +846,21 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         let count = t.frames.unwrap_or(m.frames.count);
         let skip = t.frames_skip.unwrap_or(m.frames.skip);
         if skip > count {
-            return bad(&f("frames_skip"), &skip, &format!("<= frames = {count}"));
+            return ck.bad(&f("frames_skip"), &skip, &format!("<= frames = {count}"));
         }
     }
-    let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     for (name, t) in &m.tiers {
         let sel = t.variants.as_deref().unwrap_or_default();
         for (j, v) in sel.iter().enumerate() {
             if sel[..j].contains(v) {
-                return bad(
+                return ck.bad(
                     &format!("tiers.{name}.variants[{j}]"),
                     &format!("{v:?}"),
                     "a variant not already in the list",
                 );
             }
             if !names.contains(&v.as_str()) {
-                return bad(
+                return ck.bad(
                     &format!("tiers.{name}.variants[{j}]"),
                     &format!("{v:?}"),
                     "one of the variants' names",
@@ -806,24 +868,32 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             }
         }
     }
+    Ok(())
+}
+
+/// The variants: names, systems, overrides and factors that leave a usable scene in every tier.
+fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
+    let c = &m.cell;
+    let p = &m.protocol;
+    let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     for (i, v) in m.variants.iter().enumerate() {
         let f = |x: &str| format!("variants[{i}].{x}");
         if !is_word(&v.name) {
-            return bad(&f("name"), &format!("{:?}", v.name), WORD);
+            return ck.bad(&f("name"), &format!("{:?}", v.name), WORD);
         }
         if names[..i].contains(&v.name.as_str()) {
-            return bad(
+            return ck.bad(
                 &f("name"),
                 &format!("{:?}", v.name),
                 "a name no other variant has",
             );
         }
         if v.knob.is_empty() {
-            return bad(&f("knob"), &"\"\"", "the knob's name, not empty");
+            return ck.bad(&f("knob"), &"\"\"", "the knob's name, not empty");
         }
         for (j, &k) in v.systems.iter().flatten().enumerate() {
             if k >= m.systems.len() {
-                return bad(
+                return ck.bad(
                     &format!("variants[{i}].systems[{j}]"),
                     &k,
                     &format!("a system index in [0, {}]", m.systems.len() - 1),
@@ -832,12 +902,12 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         }
         if let Some(r) = v.realisations {
             if !(1..=100_000).contains(&r) {
-                return bad(&f("realisations"), &r, "an integer in [1, 100000]");
+                return ck.bad(&f("realisations"), &r, "an integer in [1, 100000]");
             }
         }
         if let Some(list) = &v.systems {
             if let Some(j) = (1..list.len()).find(|&j| list[..j].contains(&list[j])) {
-                return bad(
+                return ck.bad(
                     &format!("variants[{i}].systems[{j}]"),
                     &list[j],
                     "a system not already in the list",
@@ -853,7 +923,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             ("settle_speed", v.settle_speed),
         ] {
             if let Some(val) = val {
-                range(&f(x), val)?;
+                ck.range(&f(x), val)?;
             }
         }
         for (x, val) in [
@@ -863,7 +933,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
         ] {
             if let Some(val) = val {
                 if !(val.is_finite() && (1e-3..=1e3).contains(&val)) {
-                    return bad(&f(x), &val, "[0.001, 1000]");
+                    return ck.bad(&f(x), &val, "[0.001, 1000]");
                 }
             }
         }
@@ -877,7 +947,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             for (name, t) in &m.tiers {
                 let w = t.width_d.unwrap_or(c.width_d) * wf;
                 if w < min_w {
-                    return bad(
+                    return ck.bad(
                         &f("width_factor"),
                         &wf,
                         &format!(
@@ -898,7 +968,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
                     (None, Some(_)) => f("width_factor"),
                     _ => format!("variants[{i}].grains_factor × width_factor"),
                 };
-                return bad(
+                return ck.bad(
                     &field,
                     &scale,
                     &format!(
@@ -909,19 +979,24 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
             }
         }
     }
+    Ok(())
+}
+
+/// Every tier planned: bounded first (counted without building), then expanded, so that each realisation's derived values and cost are checked before any run.
+fn check_plans(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     // Every tier planned: bounded first (counted without building), then expanded,
     // so that each realisation's derived values and cost are checked before any run.
     for (name, t) in &m.tiers {
         let count = planned_count(m, t);
         if count > MAX_REALISATIONS {
-            return bad(
+            return ck.bad(
                 &format!("tiers.{name}"),
                 &format!("{count} realisations"),
                 &format!("at most {MAX_REALISATIONS} realisations a tier"),
             );
         }
         if count == 0 {
-            return bad(
+            return ck.bad(
                 &format!("tiers.{name}"),
                 &"no realisation",
                 "a selection of at least one system and replica",
@@ -930,7 +1005,7 @@ fn validate(m: &Manifest, path: &Path) -> Result<(), ManifestError> {
     }
     let loaded = Loaded {
         manifest: m.clone(),
-        path: path.to_path_buf(),
+        path: ck.path.to_path_buf(),
         sha256: String::new(),
     };
     for name in m.tiers.keys() {

@@ -1,9 +1,9 @@
 //! Seeded insertion of grains at random, non-overlapping positions (SPEC §6.1).
 
-use crate::geometry::{Cell, Container};
-use crate::material::Material;
+use crate::engine::geometry::{Cell, Container};
+use crate::engine::material::Material;
+use crate::engine::particles::Particles;
 use crate::math::{radians, tan, Real, Vec3};
-use crate::particles::Particles;
 use crate::rng::Stream;
 
 /// Places `n` grains of diameter `d` in `cell`, above its floor (lid closed), at
@@ -86,7 +86,7 @@ pub fn pour(
                 }
                 for &s in &grid[zz as usize * cx + xx as usize] {
                     let mut dv = q - p.pos[s as usize];
-                    dv.x = crate::grid::wrap_dx(dv.x, periodic);
+                    dv.x = crate::engine::periodic::wrap_dx(dv.x, periodic);
                     if dv.length_squared() < min_dist * min_dist {
                         free = false;
                         break 'search;

@@ -18,13 +18,13 @@
 //! jam check runs every `jam_interval` once the first grains could have reached the
 //! lip (see `jam_from` in [`run_realisation`]).
 
-use crate::geometry::Cell;
-use crate::material::Material;
+use crate::engine::geometry::Cell;
+use crate::engine::material::Material;
+use crate::engine::pipeline::StepError;
+use crate::engine::scene::{Params, Scene};
 use crate::math::Real;
-use crate::pipeline::StepError;
 use crate::pour::pour;
 use crate::record::{Frame, Recorder};
-use crate::scene::{Params, Scene};
 use serde::{Deserialize, Serialize};
 
 /// Values that drive one realisation. Serialised whole into a realisation's key

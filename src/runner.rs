@@ -22,8 +22,8 @@
 //! of disjoint `--only` ranges into one folder end with the same bytes as one run.
 
 use crate::analysis::rate::{fit_rate, RateFit};
+use crate::engine::material::Material;
 use crate::manifest::{Loaded, Plan, RealisationSpec};
-use crate::material::Material;
 use crate::math::Real;
 use crate::protocol::{discharge, settle, FrameSchedule, Outcome, Phase, Settled, Settling};
 use crate::record::{write_atomic, write_sums_of, FrameHasher, McapRecorder, Profiles, Recorder};
@@ -48,7 +48,7 @@ pub struct Record {
     /// record is a pure function of it, whatever the manifest, tier or index.
     pub spec_sha256: String,
     /// `silo` or `hopper`.
-    pub container: crate::geometry::Container,
+    pub container: crate::engine::geometry::Container,
     /// Outlet width D (d).
     pub outlet_d: Real,
     /// Angle α (degrees).
@@ -180,7 +180,7 @@ struct SpecKey<'a> {
     format: &'static str,
     engine_version: &'static str,
     material: &'a Material,
-    cell: &'a crate::geometry::Cell,
+    cell: &'a crate::engine::geometry::Cell,
     protocol: &'a crate::protocol::Protocol,
     frames: FramesKey,
     profiles: bool,
@@ -219,7 +219,7 @@ pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
         stem: spec.stem(),
     };
     let canon = serde_json::to_value(&key).expect("a spec serialises");
-    crate::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
+    crate::engine::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
 }
 
 /// Reads the record of a realisation, if it exists and was made from this very spec.
@@ -362,7 +362,7 @@ pub fn check_realisation(
 /// and α.
 pub fn packing_key(spec: &RealisationSpec) -> Option<String> {
     use sha2::{Digest, Sha256};
-    if spec.container != crate::geometry::Container::Silo {
+    if spec.container != crate::engine::geometry::Container::Silo {
         return None;
     }
     let (c, p) = (&spec.cell, &spec.protocol);
@@ -378,7 +378,7 @@ pub fn packing_key(spec: &RealisationSpec) -> Option<String> {
             "record_interval": p.record_interval,
         },
     });
-    Some(crate::scene::hex(&Sha256::digest(
+    Some(crate::engine::scene::hex(&Sha256::digest(
         canon.to_string().as_bytes(),
     )))
 }

@@ -56,7 +56,7 @@ fn head_on_restitution_equals_e_within_1_percent() {
 fn contact_duration_matches_hertz_within_2_percent() {
     // Without damping: t_c = 2.87 (m*² / (R* Y*² v₀))^(1/5) = 3.76e-5 s at 1 m/s.
     let m = material(1.0, 0.5);
-    let c = silo::material::ContactParams::new(&m);
+    let c = silo::engine::material::ContactParams::new(&m);
     let m_eff = 0.5 * mass();
     let r_eff = 0.5 * R;
     for v in [0.5, 1.0, 2.0] {
@@ -80,7 +80,7 @@ fn contact_duration_matches_hertz_within_2_percent() {
 
 /// Drops a grain with velocity `v` (towards `wall`) and returns the restitution
 /// measured along the wall normal `n`.
-fn bounce(wall: silo::geometry::Wall, start: Vec3, v: Vec3, n: Vec3, g: Vec3) -> Real {
+fn bounce(wall: silo::engine::geometry::Wall, start: Vec3, v: Vec3, n: Vec3, g: Vec3) -> Real {
     let e = 0.5;
     let m = material(e, 0.5);
     let p = params(&m, 0.02, g);
@@ -172,9 +172,9 @@ fn sliding_grain_starts_rolling_at_five_sevenths() {
 fn coulomb_cap_holds_in_a_sheared_contact() {
     // A contact whose overlap breathes and whose tangential velocity rises, reverses
     // and falls: stick, slip and reversal, step after step.
-    use silo::contact::{hertz_mindlin, Kinematics};
+    use silo::engine::contact::{hertz_mindlin, Kinematics};
     let m = material(0.5, 0.5);
-    let c = silo::material::ContactParams::new(&m);
+    let c = silo::engine::material::ContactParams::new(&m);
     let dt = 1.4e-6;
     let mut xi = Vec3::ZERO;
     let mut slipped = 0;

@@ -330,7 +330,7 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
             .find(|r| {
                 r.variant.as_deref() == v
                     && r.angle_deg == angle
-                    && r.container == silo::geometry::Container::Silo
+                    && r.container == silo::engine::geometry::Container::Silo
             })
             .unwrap()
     };
@@ -351,7 +351,7 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
         .unwrap()
         .plan("smoke")
         .unwrap();
-    let key = |v: Option<&str>, angle: f64, c: silo::geometry::Container| {
+    let key = |v: Option<&str>, angle: f64, c: silo::engine::geometry::Container| {
         let spec = plan
             .realisations
             .iter()
@@ -359,7 +359,7 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
             .unwrap();
         silo::runner::packing_key(spec)
     };
-    use silo::geometry::Container::{Hopper, Silo};
+    use silo::engine::geometry::Container::{Hopper, Silo};
     assert!(key(Some("crn"), 0.0, Silo).is_some());
     assert_eq!(key(Some("crn"), 0.0, Silo), key(Some("crn"), 45.0, Silo));
     assert_ne!(key(None, 0.0, Silo), key(None, 45.0, Silo));

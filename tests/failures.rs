@@ -4,12 +4,12 @@
 mod common;
 use common::*;
 use silo::analysis::stability::largest_stable_fraction;
-use silo::geometry::{Cell, Container};
-use silo::material::Material;
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
+use silo::engine::pipeline::StepError;
+use silo::engine::scene::Scene;
 use silo::math::{Real, Vec3};
-use silo::pipeline::StepError;
 use silo::pour::pour;
-use silo::scene::Scene;
 
 fn pour_scene(fraction: Real) -> Scene {
     poured(300, 5, Material::PAPER, fraction)
@@ -205,7 +205,7 @@ fn two_grains_at_the_same_point_stop_the_run() {
     for i in 0..p.len() {
         for j in i + 1..p.len() {
             let mut d = p.pos[i] - p.pos[j];
-            d.x = silo::grid::wrap_dx(d.x, cell.periodic_x());
+            d.x = silo::engine::periodic::wrap_dx(d.x, cell.periodic_x());
             assert!(d.length() >= 1.05 * D * (1.0 - 1e-12));
         }
     }

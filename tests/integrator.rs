@@ -3,12 +3,12 @@
 
 mod common;
 use common::*;
-use silo::geometry::{Cell, Container};
-use silo::material::Material;
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
+use silo::engine::pipeline::StepError;
+use silo::engine::scene::{Params, Scene};
 use silo::math::{Real, Vec3};
-use silo::pipeline::StepError;
 use silo::pour::pour;
-use silo::scene::{Params, Scene};
 
 #[test]
 fn elastic_frictionless_pile_conserves_energy() {

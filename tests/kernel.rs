@@ -1,14 +1,14 @@
-//! The batched contact law (`silo::kernel`) against the one-contact law it replaces for
+//! The batched contact law (`silo::engine::kernel`) against the one-contact law it replaces for
 //! grains of one size: a flowing silo and a draining hopper, stepped both ways, must
 //! stay the same bits, step after step; and the same bits on 1, 2 and 3 threads
-//! (`silo::parts`).
+//! (`silo::engine::parts`).
 
 mod common;
 use common::*;
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::scene::{Params, Scene};
 use silo::fixture::{load, silo_5k_flowing_scene};
-use silo::geometry::{Cell, Container};
 use silo::pour::pour;
-use silo::scene::{Params, Scene};
 use std::path::Path;
 
 fn same_bits_both_ways(base: Scene, steps: usize, every: usize) {
@@ -81,10 +81,25 @@ fn flowing_silo_is_the_same_bits_on_one_two_and_three_threads() {
 /// those of `AVX2_FEATURES`. Fails when a feature is added to an attribute alone.
 #[test]
 fn every_enabled_feature_is_detected_before_its_path_runs() {
-    use silo::kernel::{AVX2_FEATURES, AVX512_FEATURES};
+    use silo::engine::isa::{AVX2_FEATURES, AVX512_FEATURES};
+    // Every source file, so that a path added anywhere is checked.
+    fn sources(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                sources(&path, out);
+            } else if path.extension().is_some_and(|e| e == "rs") {
+                out.push(path);
+            }
+        }
+    }
+    let mut files = vec![];
+    sources(std::path::Path::new("src"), &mut files);
+    files.sort();
     let mut seen = 0;
-    for file in ["src/kernel.rs", "src/parts.rs"] {
-        let text = std::fs::read_to_string(file).unwrap();
+    for file in &files {
+        let file = file.display();
+        let text = std::fs::read_to_string(file.to_string()).unwrap();
         for (at, _) in text.match_indices("#[target_feature(") {
             let rest = &text[at..];
             let start = rest.find("enable = \"").unwrap() + "enable = \"".len();
@@ -123,10 +138,10 @@ fn every_enabled_feature_is_detected_before_its_path_runs() {
     // What this processor has, for the test log.
     println!(
         "isa: {:?}; missing for AVX-512: {:?}",
-        silo::kernel::Isa::detect(),
+        silo::engine::isa::Isa::detect(),
         AVX512_FEATURES
             .iter()
-            .filter(|f| !silo::kernel::has_feature(f))
+            .filter(|f| !silo::engine::isa::has_feature(f))
             .collect::<Vec<_>>()
     );
 }

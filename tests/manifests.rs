@@ -66,7 +66,7 @@ fn every_manifest_loads_and_its_paper_tier_has_the_papers_counts() {
     let silo = plan
         .realisations
         .iter()
-        .filter(|r| r.container == silo::geometry::Container::Silo)
+        .filter(|r| r.container == silo::engine::geometry::Container::Silo)
         .count();
     let hopper = plan.realisations.len() - silo;
     assert_eq!(silo, 3 * 15 * 91 + 2 * 15 * 21);
@@ -132,7 +132,7 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         assert_eq!(r.protocol.dt_fraction, 0.05);
         assert!((r.cell.width - 0.06).abs() < 1e-15);
         assert_eq!(r.outlet_d, 5.5);
-        assert_eq!(r.material, silo::material::Material::PAPER);
+        assert_eq!(r.material, silo::engine::material::Material::PAPER);
     }
     let of = |v: &str| {
         p.realisations
@@ -154,12 +154,12 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
     // replicas keep the reference's seeds.
     for r in p.realisations.iter().filter(|r| r.variant.is_some()) {
         if r.variant.as_deref() == Some("crn") {
-            assert_eq!(r.container, silo::geometry::Container::Silo);
+            assert_eq!(r.container, silo::engine::geometry::Container::Silo);
             continue;
         }
         assert_eq!(
             (r.container, r.angle_deg),
-            (silo::geometry::Container::Silo, 0.0)
+            (silo::engine::geometry::Container::Silo, 0.0)
         );
         let twin = refs
             .iter()

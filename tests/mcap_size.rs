@@ -1,12 +1,12 @@
 //! MCAP files stay shareable: 500 frames of 6000 grains must fit in 100 MB. This test
 //! writes a tenth of that (50 frames) with seeded random grains — worse for the
 //! compressor than a real packing — and requires a tenth of the budget.
-use silo::geometry::{Cell, Container};
-use silo::material::Material;
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
+use silo::engine::particles::Particles;
+use silo::engine::scene::{Params, Scene};
 use silo::math::Vec3;
-use silo::particles::Particles;
 use silo::record::{Frame, McapRecorder, Recorder};
-use silo::scene::{Params, Scene};
 
 #[test]
 fn fifty_frames_of_6000_grains_fit_in_10_mb() {

@@ -5,7 +5,7 @@
 use silo::analysis::beverloo::analyse_container;
 use silo::analysis::stats::{pooled_relative_sd, t_quantile};
 use silo::analysis::{mean_se, System, SystemRates};
-use silo::geometry::Container;
+use silo::engine::geometry::Container;
 use silo::rng::Stream;
 
 /// Relative scatter of one realisation's W, as pooled from the quick tier (~4.6%).

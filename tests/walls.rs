@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use silo::geometry::{Cell, Container, Wall};
+use silo::engine::geometry::{Cell, Container, Wall};
 use silo::math::{cos, radians, sin, Real, Vec3};
 
 /// Lets one grain settle under gravity `g` from `start` and returns its final state

@@ -5,7 +5,7 @@
 //! the best grid point. Deterministic, no starting guess, no divergence.
 
 use super::{mean_se, SystemRates};
-use crate::geometry::Container;
+use crate::engine::geometry::Container;
 use crate::math::Real;
 
 /// One fitted (C̃, k).

@@ -3,7 +3,7 @@
 use super::beverloo::{Beverloo, G};
 use super::profiles::Profile;
 use super::{container_name, fmt_f, mean_se, system_rates, RunSet, System, SystemRates};
-use crate::geometry::Container;
+use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::plot::{render, Panel, Series};
 use std::fmt::Write as _;

@@ -10,7 +10,7 @@ pub mod speed;
 pub mod stability;
 pub mod stats;
 
-use crate::geometry::Container;
+use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::runner::Record;

@@ -83,12 +83,12 @@ pub fn average(records: &[Record], system: System, max_realisations: usize) -> O
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{Cell, Container};
-    use crate::material::Material;
+    use crate::engine::geometry::{Cell, Container};
+    use crate::engine::material::Material;
+    use crate::engine::particles::Particles;
+    use crate::engine::scene::{Params, Scene};
     use crate::math::Vec3;
-    use crate::particles::Particles;
     use crate::record::Profiles;
-    use crate::scene::{Params, Scene};
 
     #[test]
     fn binning_gives_a_known_profile() {

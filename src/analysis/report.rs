@@ -7,7 +7,7 @@ use super::profiles::{average, Profile};
 use super::{
     container_name, fmt_e, fmt_f, load_runs, system_rates, AnalysisError, RunSet, SystemRates,
 };
-use crate::geometry::Container;
+use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::record::{write_atomic, write_sums};

@@ -8,7 +8,7 @@
 //! is not hashed (`speed_accuracy_wall.csv`), because they differ from run to run.
 
 use super::{mean_se, system_rates_of, RunSet, System, SystemRates};
-use crate::geometry::Container;
+use crate::engine::geometry::Container;
 use crate::manifest::{Manifest, Variant};
 use crate::math::Real;
 use crate::protocol::Outcome;

@@ -1,8 +1,8 @@
 //! Where the integrator fails: the largest stable time step, found by bisection.
 
+use crate::engine::pipeline::StepError;
+use crate::engine::scene::Scene;
 use crate::math::Real;
-use crate::pipeline::StepError;
-use crate::scene::Scene;
 
 /// The outcome of a run at one time-step fraction.
 #[derive(Clone, Debug, PartialEq)]

@@ -1,8 +1,8 @@
 //! The `silo` command line.
 
 use clap::{Parser, Subcommand, ValueEnum};
-use silo::geometry::{Cell, Container};
-use silo::material::Material;
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
 use silo::protocol::{run_realisation, FrameSchedule, Protocol};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -271,7 +271,7 @@ fn finish(cmd: &str, result: Result<(), String>) -> ExitCode {
     }
 }
 
-fn load_fixture(path: &std::path::Path) -> Result<silo::particles::Particles, String> {
+fn load_fixture(path: &std::path::Path) -> Result<silo::engine::particles::Particles, String> {
     silo::fixture::load(path).map_err(|e| e.to_string())
 }
 
@@ -647,7 +647,10 @@ fn peer_run(
     if let Some(p) = s.profile() {
         let total: f64 = p.seconds.iter().sum();
         out!("| stage | seconds | share |\n| --- | --- | --- |");
-        for (name, t) in silo::pipeline::StageTimes::names().iter().zip(p.seconds) {
+        for (name, t) in silo::engine::timers::StageTimes::names()
+            .iter()
+            .zip(p.seconds)
+        {
             out!("| {name} | {t:.3} | {:.1}% |", 100.0 * t / total.max(1e-12));
         }
     }
@@ -671,7 +674,7 @@ fn scaling(fixture: &std::path::Path, steps: u64) -> Result<(), String> {
         let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
             continue;
         };
-        let fail = |e: silo::pipeline::StepError| format!("{n} grains: {e}");
+        let fail = |e: silo::engine::pipeline::StepError| format!("{n} grains: {e}");
         s.run_steps(50).map_err(fail)?;
         let g0 = s.grain_steps;
         let start = Instant::now();

@@ -12,9 +12,9 @@
 //! same realisation always writes the same file.
 
 use super::{Frame, Recorder};
-use crate::geometry::{Cell, Container};
+use crate::engine::geometry::{Cell, Container};
+use crate::engine::scene::Scene;
 use crate::math::{Real, Vec3};
-use crate::scene::Scene;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::{self, BufWriter};

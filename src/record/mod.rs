@@ -15,9 +15,9 @@ pub use sums::{
     write_sums, write_sums_of, SumsError, Verified,
 };
 
-use crate::geometry::Cell;
+use crate::engine::geometry::Cell;
+use crate::engine::scene::Scene;
 use crate::math::Real;
-use crate::scene::Scene;
 use sha2::{Digest, Sha256};
 use std::io;
 
@@ -75,7 +75,7 @@ impl Recorder for FrameHasher {
     }
     fn finish(&mut self) -> io::Result<()> {
         let h = std::mem::take(&mut self.hasher);
-        self.digest = Some(crate::scene::hex(&h.finalize()));
+        self.digest = Some(crate::engine::scene::hex(&h.finalize()));
         Ok(())
     }
 }

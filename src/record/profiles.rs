@@ -1,9 +1,9 @@
 //! Velocity profiles (SPEC §7): mean |v_z| and |v_x| per x bin in horizontal slices.
 
 use super::{Frame, Recorder};
-use crate::geometry::Cell;
+use crate::engine::geometry::Cell;
+use crate::engine::scene::Scene;
 use crate::math::Real;
-use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
 use std::io;
 

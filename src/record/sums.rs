@@ -35,7 +35,7 @@ pub fn file_sha256(path: &Path) -> io::Result<String> {
 
 /// The SHA-256 of bytes, as lowercase hex.
 pub fn bytes_sha256(bytes: &[u8]) -> String {
-    crate::scene::hex(&Sha256::digest(bytes))
+    crate::engine::scene::hex(&Sha256::digest(bytes))
 }
 
 /// Writes `dir/SHA256SUMS` from `(path, hash)` pairs (paths relative to `dir`, hashes

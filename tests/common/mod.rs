@@ -1,11 +1,11 @@
 //! Helpers shared by the integration tests: small scenes built by hand.
 #![allow(dead_code)]
 
-use silo::geometry::{Cell, Container, Wall};
-use silo::material::Material;
+use silo::engine::geometry::{Cell, Container, Wall};
+use silo::engine::material::Material;
+use silo::engine::particles::Particles;
+use silo::engine::scene::{Params, Scene};
 use silo::math::{Real, Vec3};
-use silo::particles::Particles;
-use silo::scene::{Params, Scene};
 
 /// Grain diameter and radius (m).
 pub const D: Real = 1e-3;
@@ -63,7 +63,7 @@ pub fn floor(cell: &Cell, closed: bool) -> Wall {
 /// Static overlap of a grain of mass `m` pressed with force `f` on a wall:
 /// f = (4/3) Y* √R δ^{3/2}.
 pub fn equilibrium_overlap(m: &Material, f: Real) -> Real {
-    let c = silo::material::ContactParams::new(m);
+    let c = silo::engine::material::ContactParams::new(m);
     silo::math::pow(f / (c.kn * R.sqrt()), 2.0 / 3.0)
 }
 

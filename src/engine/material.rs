@@ -50,7 +50,7 @@ impl Material {
     /// Rayleigh time T_R = πR√(ρ/G) / (0.1631ν + 0.8766) of a grain of radius `r`.
     ///
     /// ```
-    /// # use silo::material::Material;
+    /// # use silo::engine::material::Material;
     /// let t = Material::PAPER.rayleigh_time(0.5e-3);
     /// assert!((t - 1.4198e-5).abs() < 1e-9); // SPEC §3: 1.42e-5 s
     /// ```
@@ -116,7 +116,7 @@ impl ContactParams {
     /// Derives the constants from a material shared by both bodies.
     ///
     /// ```
-    /// # use silo::material::{ContactParams, Material};
+    /// # use silo::engine::material::{ContactParams, Material};
     /// let c = ContactParams::new(&Material::PAPER);
     /// assert!((c.y_eff - 6.6667e7).abs() < 1e3);   // SPEC §3
     /// assert!((c.g_eff - 1.1111e7).abs() < 1e3);

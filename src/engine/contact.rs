@@ -15,7 +15,7 @@
 //! two, and the caller's 1/|d| for the normal, are [`crate::math::rsqrt`] (four basic
 //! operations only, so the same bits everywhere, and cheaper than √ and a division).
 
-use crate::material::ContactParams;
+use crate::engine::material::ContactParams;
 use crate::math::{rsqrt, Real, Vec3};
 
 /// Kinematics of one contact at the current time level.
@@ -59,7 +59,7 @@ pub struct ContactForce {
 ///   it is scaled back to μ|F_n| (ξ untouched), so |F_t| ≤ μ|F_n| always holds.
 ///
 /// ```
-/// # use silo::{contact::*, material::*, math::Vec3};
+/// # use silo::{engine::{contact::*, material::*}, math::Vec3};
 /// // Two 1 mm grains at rest, 1 µm overlap: F_n = (4/3) Y* √(R*δ) δ.
 /// let c = ContactParams::new(&Material::PAPER);
 /// let m = Material::PAPER.sphere_mass(0.5e-3);
@@ -73,7 +73,7 @@ pub struct ContactForce {
 #[inline(always)]
 pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) -> ContactForce {
     // Branch-free: each `if` of the law is a select between two values that are both
-    // computed, so that the batched kernel ([`crate::kernel`]), which calls this
+    // computed, so that the batched kernel ([`crate::engine::kernel`]), which calls this
     // function for every lane, runs in vector registers. The values not selected may be
     // infinite or NaN (a zero spring's 0·∞); they are never used.
     let n = k.normal;
@@ -145,10 +145,54 @@ pub fn torque(r: Real, n: Vec3, ft: Vec3) -> Vec3 {
     (-r * n).cross(ft)
 }
 
+/// The tangential spring of a grain–wall contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallSpring {
+    /// Grain slot.
+    pub slot: u32,
+    /// Wall index in [`Scene::walls`](crate::engine::scene::Scene::walls).
+    pub wall: u32,
+    /// Spring ξ (m).
+    pub spring: Vec3,
+}
+
+/// The largest overlap seen while computing forces, and with what.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Worst {
+    /// The largest overlap (m).
+    pub overlap: Real,
+    /// The grain's slot.
+    pub(crate) slot: usize,
+    /// What it overlaps: (is a wall, wall index or grain slot).
+    pub(crate) other: Option<(bool, usize)>,
+}
+
+impl Worst {
+    /// Keeps `other` if its overlap is strictly larger: merging the worsts of
+    /// consecutive ranges front to back gives the first largest of the whole.
+    #[inline]
+    pub(crate) fn merge(&mut self, other: Worst) {
+        if other.overlap > self.overlap {
+            *self = other;
+        }
+    }
+
+    #[inline]
+    pub(crate) fn see(&mut self, overlap: Real, slot: usize, wall: bool, other: usize) {
+        if overlap > self.overlap {
+            *self = Worst {
+                overlap,
+                slot,
+                other: Some((wall, other)),
+            };
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Material;
+    use crate::engine::material::Material;
 
     #[test]
     fn coulomb_cap_holds_for_random_contacts() {

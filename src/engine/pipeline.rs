@@ -1,41 +1,13 @@
 //! One time step, in one place.
 
-use crate::contact::{hertz_mindlin, torque, Kinematics};
-use crate::grid::wrap_dx;
+use crate::engine::contact::{hertz_mindlin, torque, Kinematics, WallSpring, Worst};
+use crate::engine::integrate::{self, kick_drift, kick_each};
+use crate::engine::parts::Forces;
+use crate::engine::periodic::wrap_dx;
+use crate::engine::scene::Scene;
+use crate::engine::timers::StageTimes;
 use crate::math::{rsqrt, Real, Vec3};
-use crate::particles::Particles;
-use crate::parts::Forces;
-use crate::scene::{wrap_x, Scene, WallSpring};
 use std::time::Instant;
-
-/// The stages [`StageTimes`] times, in step order.
-pub const STAGES: [&str; 6] = [
-    "1-2 kick and drift",
-    "3 removal",
-    "renumbering",
-    "4 neighbour list",
-    "5 (and 7) contact forces",
-    "6 overlap guard",
-];
-
-/// Wall time spent in each of [`STAGES`] (and the closing kick, when it is not fused
-/// into the contact stage), for `silo peer-run --profile`: where the next speed-up
-/// should start. Timing reads the clock between stages only, so the bits do not change.
-#[derive(Clone, Debug, Default)]
-pub struct StageTimes {
-    /// Seconds per stage, in [`STAGES`] order, then the separate closing kick.
-    pub seconds: [f64; 7],
-    at: Option<Instant>,
-}
-
-impl StageTimes {
-    /// Names of the seven entries of [`StageTimes::seconds`].
-    pub fn names() -> [&'static str; 7] {
-        let mut n = ["7 closing kick"; 7];
-        n[..6].copy_from_slice(&STAGES);
-        n
-    }
-}
 
 impl Scene {
     /// Turns the per-stage timers on (with zeroed times) or off.
@@ -108,37 +80,6 @@ pub enum StepError {
     },
 }
 
-/// The largest overlap seen while computing forces, and with what.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Worst {
-    /// The largest overlap (m).
-    pub overlap: Real,
-    slot: usize,
-    other: Option<(bool, usize)>, // (is_wall, index)
-}
-
-impl Worst {
-    /// Keeps `other` if its overlap is strictly larger: merging the worsts of
-    /// consecutive ranges front to back gives the first largest of the whole.
-    #[inline]
-    pub(crate) fn merge(&mut self, other: Worst) {
-        if other.overlap > self.overlap {
-            *self = other;
-        }
-    }
-
-    #[inline]
-    pub(crate) fn see(&mut self, overlap: Real, slot: usize, wall: bool, other: usize) {
-        if overlap > self.overlap {
-            *self = Worst {
-                overlap,
-                slot,
-                other: Some((wall, other)),
-            };
-        }
-    }
-}
-
 /// Steps between renumberings of the grains into spatial order (see [`Scene::step`]).
 /// **(choice)**: grains move well under a diameter in this many steps at this study's
 /// speeds and time steps (200 × 1.42e-6 s at 0.5 m/s is 0.14 d), and the renumbering's
@@ -161,11 +102,14 @@ impl Scene {
     /// 6. guard: an overlap above `max_overlap` stops the run with [`StepError::Overlap`];
     /// 7. half kick: v(t+Δt) = v(t+Δt/2) + (Δt/2)·F(t+Δt)/m, and the same for ω.
     ///
-    /// The stages of grains of one size run in [`crate::parts`], compiled also for
-    /// AVX-512 and picked at run time (see [`crate::kernel`] for why the bits do not
+    /// `step` is `run_steps(1)`; the order above is that of one function, `advance`. The
+    /// stages themselves are [`crate::engine::integrate`] (1, 2, 7), [`crate::engine::grid`] (4) and the
+    /// contact law ([`crate::engine::contact`], batched by [`crate::engine::staging`]).
+    /// The stages of grains of one size run in [`crate::engine::parts`], compiled also for
+    /// AVX-512 and picked at run time (see [`crate::engine::kernel`] for why the bits do not
     /// change).
     pub fn step(&mut self) -> Result<(), StepError> {
-        self.advance(None, false).map(|_| ())
+        self.run_steps(1)
     }
 
     /// [`Scene::step`], where `pending` is the last step's closing half kick if it was
@@ -205,10 +149,8 @@ impl Scene {
             None => {
                 // Not batched any more (no grains left): the last step's kick first.
                 if let Some((km, ki)) = pending {
-                    for i in 0..p.len() {
-                        p.vel[i] += km * p.force[i];
-                        p.omega[i] += ki * p.torque[i];
-                    }
+                    integrate::kick(&mut p.vel, km, &p.force);
+                    integrate::kick(&mut p.omega, ki, &p.torque);
                 }
                 kick_drift(p, half, dt, periodic, below).map(|b| (b, true))
             }
@@ -252,19 +194,13 @@ impl Scene {
 
         // 7. v(t+Δt) = v(t+Δt/2) + Δt/2·F(t+Δt)/m;  ω likewise with T/I
         let p = &mut self.particles;
-        let n = p.len();
-        let (inv_m, inv_i) = (&p.inv_mass[..n], &p.inv_inertia[..n]);
-        let (vel, omega) = (&mut p.vel[..n], &mut p.omega[..n]);
-        let (force, torq) = (&p.force[..n], &p.torque[..n]);
-        for i in 0..n {
-            vel[i] += half * inv_m[i] * force[i];
-            omega[i] += half * inv_i[i] * torq[i];
-        }
+        kick_each(&mut p.vel, half, &p.inv_mass, &p.force);
+        kick_each(&mut p.omega, half, &p.inv_inertia, &p.torque);
         self.lap(6);
         Ok(None)
     }
 
-    /// Whether the step takes the batched path ([`crate::parts`]): grains of one size.
+    /// Whether the step takes the batched path ([`crate::engine::parts`]): grains of one size.
     fn batched(&self) -> bool {
         self.particles.uniform().is_some() && !self.one_by_one && !self.particles.is_empty()
     }
@@ -366,7 +302,7 @@ impl Scene {
     }
 
     /// Makes the scene's wall springs the last force evaluation's, if its parts kept
-    /// them (see [`Parts::settle_walls`](crate::parts::Parts::settle_walls)).
+    /// them (see [`Parts::settle_walls`](crate::engine::parts::Parts::settle_walls)).
     pub(crate) fn settle_walls(&mut self) {
         self.parts.settle_walls(&mut self.wall_springs);
     }
@@ -524,7 +460,7 @@ impl Scene {
                 continue;
             }
             // 1/|d| once: n = d · (1/|d|), |d| = |d|² · (1/|d|) (the batched law's
-            // operations, see crate::kernel).
+            // operations, see crate::engine::kernel).
             let inv = rsqrt(r2);
             let dist = r2 * inv;
             let overlap = sum - dist;
@@ -641,41 +577,13 @@ impl Scene {
     }
 }
 
-/// Stages 1–2 for grains of any sizes: half kick, drift, wrap. Returns whether a grain
-/// is below `below`, or the slot of the first grain whose state is not finite.
-fn kick_drift(
-    p: &mut Particles,
-    half: Real,
-    dt: Real,
-    periodic: Option<Real>,
-    below: Real,
-) -> Result<bool, usize> {
-    let mut any_below = false;
-    for i in 0..p.len() {
-        let inv_m = p.inv_mass[i];
-        let inv_i = p.inv_inertia[i];
-        p.vel[i] += half * inv_m * p.force[i];
-        p.omega[i] += half * inv_i * p.torque[i];
-        let mut x = p.pos[i] + dt * p.vel[i];
-        if let Some(w) = periodic {
-            x.x = wrap_x(x.x, w);
-        }
-        p.pos[i] = x;
-        any_below |= x.z < below;
-        if !(x.is_finite() && p.vel[i].is_finite() && p.omega[i].is_finite()) {
-            return Err(i);
-        }
-    }
-    Ok(any_below)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::{Cell, Container};
-    use crate::material::Material;
+    use crate::engine::geometry::{Cell, Container};
+    use crate::engine::material::Material;
+    use crate::engine::scene::Params;
     use crate::pour::pour;
-    use crate::scene::Params;
 
     const D: Real = 1e-3;
 

@@ -1,11 +1,14 @@
 //! The scene: grains, walls, material and parameters — the state that is hashed.
 
-use crate::geometry::Wall;
-use crate::grid::{wrap_dx, Neighbours};
-use crate::material::{ContactParams, Material};
+use crate::engine::contact::WallSpring;
+use crate::engine::geometry::Wall;
+use crate::engine::grid::Neighbours;
+use crate::engine::material::{ContactParams, Material};
+use crate::engine::particles::Particles;
+use crate::engine::parts::Parts;
+use crate::engine::periodic::{wrap_dx, wrap_x};
+use crate::engine::timers::StageTimes;
 use crate::math::{Real, Vec3};
-use crate::particles::Particles;
-use crate::parts::Parts;
 use sha2::{Digest, Sha256};
 
 /// Numerical parameters of a run.
@@ -35,17 +38,6 @@ impl Params {
             remove_below: None,
         }
     }
-}
-
-/// The tangential spring of a grain–wall contact.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WallSpring {
-    /// Grain slot.
-    pub slot: u32,
-    /// Wall index in [`Scene::walls`].
-    pub wall: u32,
-    /// Spring ξ (m).
-    pub spring: Vec3,
 }
 
 /// Everything a step needs and changes.
@@ -81,7 +73,7 @@ pub struct Scene {
     pub(crate) keys: Vec<(i64, i64, u32)>,
     pub(crate) order: Vec<u32>,
     pub(crate) boxes: Vec<u32>,
-    pub(crate) scratch: crate::particles::Scratch,
+    pub(crate) scratch: crate::engine::particles::Scratch,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
     /// The batched step's parts and threads.
@@ -89,7 +81,7 @@ pub struct Scene {
     /// Use the one-contact law for every contact (see [`Scene::set_one_by_one`]).
     pub(crate) one_by_one: bool,
     /// Wall time per stage of the step, when profiling (`set_profile`); never hashed.
-    pub(crate) profile: Option<Box<crate::pipeline::StageTimes>>,
+    pub(crate) profile: Option<Box<StageTimes>>,
 }
 
 impl Scene {
@@ -134,7 +126,7 @@ impl Scene {
     }
 
     /// Runs the step of grains of one size on `threads` threads (1: the calling one).
-    /// The bits do not depend on it (see [`crate::parts`]). Fails if the threads
+    /// The bits do not depend on it (see [`crate::engine::parts`]). Fails if the threads
     /// cannot be started.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
         self.parts = Parts::new(threads)?;
@@ -285,19 +277,6 @@ impl Scene {
             v3(&mut h, xi);
         }
         hex(&h.finalize())
-    }
-}
-
-/// Wraps `x` into [−w/2, w/2).
-#[inline]
-pub fn wrap_x(x: Real, w: Real) -> Real {
-    let h = 0.5 * w;
-    if x >= h {
-        x - w
-    } else if x < -h {
-        x + w
-    } else {
-        x
     }
 }
 

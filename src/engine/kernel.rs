@@ -1,6 +1,6 @@
 //! The contact law over a batch of contacts, in a loop the compiler vectorises.
 //!
-//! [`crate::contact::hertz_mindlin`] is the law, written once, branch-free. For grains
+//! [`crate::engine::contact::hertz_mindlin`] is the law, written once, branch-free. For grains
 //! of one size (the study's), the step gathers the touching contacts into a [`Batch`]
 //! of up to [`CHUNK`] contacts, struct-of-arrays, evaluates the law for all of them at
 //! once with [`law`], and only then adds the forces to the grains, in the same order as
@@ -25,8 +25,9 @@
 //!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
 
-use crate::contact::{hertz_mindlin, torque, Kinematics};
-use crate::material::ContactParams;
+use crate::engine::contact::{hertz_mindlin, torque, Kinematics};
+use crate::engine::isa::Isa;
+use crate::engine::material::ContactParams;
 use crate::math::{rsqrt, Real, Vec3};
 
 /// Contacts per batch: 20 arrays of 128 values, 20 KiB, stay in the L1 cache.
@@ -146,80 +147,6 @@ fn get(a: &[[Real; CHUNK]; 3], k: usize) -> Vec3 {
     Vec3::new(a[0][k], a[1][k], a[2][k])
 }
 
-/// The instruction sets [`law`] can run on, widest first.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Isa {
-    /// 8 lanes of f64 (x86-64 AVX-512F).
-    Avx512,
-    /// 4 lanes of f64 (x86-64 AVX2).
-    Avx2,
-    /// What the build targets (2 lanes with x86-64's SSE2).
-    Baseline,
-}
-
-/// Every feature that a path compiled for [`Isa::Avx512`] may enable (the
-/// `#[target_feature(enable = …)]` of `kernel.rs` and `parts.rs`): [`Isa::detect`]
-/// reports AVX-512 only when the processor has every one of them, so no such path runs
-/// where one is missing. A test checks each attribute's list against this one.
-pub const AVX512_FEATURES: [&str; 11] = [
-    "avx512f", "avx512vl", "avx512dq", "avx512bw", "avx512cd", "avx2", "fma", "bmi1", "bmi2",
-    "lzcnt", "popcnt",
-];
-
-/// Every feature that a path compiled for [`Isa::Avx2`] may enable.
-pub const AVX2_FEATURES: [&str; 1] = ["avx2"];
-
-/// Whether this processor has `feature` (one of [`AVX512_FEATURES`] or
-/// [`AVX2_FEATURES`]; any other name is false).
-pub fn has_feature(feature: &str) -> bool {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::is_x86_feature_detected as has;
-        match feature {
-            "avx512f" => has!("avx512f"),
-            "avx512vl" => has!("avx512vl"),
-            "avx512dq" => has!("avx512dq"),
-            "avx512bw" => has!("avx512bw"),
-            "avx512cd" => has!("avx512cd"),
-            "avx2" => has!("avx2"),
-            "fma" => has!("fma"),
-            "bmi1" => has!("bmi1"),
-            "bmi2" => has!("bmi2"),
-            "lzcnt" => has!("lzcnt"),
-            "popcnt" => has!("popcnt"),
-            _ => false,
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let _ = feature;
-        false
-    }
-}
-
-impl Isa {
-    /// The widest instruction set this processor has all the features of.
-    pub fn detect() -> Isa {
-        static DETECTED: std::sync::OnceLock<Isa> = std::sync::OnceLock::new();
-        *DETECTED.get_or_init(|| {
-            if AVX512_FEATURES.iter().all(|f| has_feature(f)) {
-                Isa::Avx512
-            } else if AVX2_FEATURES.iter().all(|f| has_feature(f)) {
-                Isa::Avx2
-            } else {
-                Isa::Baseline
-            }
-        })
-    }
-
-    /// Every instruction set this processor can run, widest first.
-    pub fn available() -> Vec<Isa> {
-        let all = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
-        let top = all.iter().position(|&i| i == Isa::detect()).unwrap_or(2);
-        all[top..].to_vec()
-    }
-}
-
 /// Evaluates the Hertz–Mindlin law for the first `b.len` contacts of `b` (up to 7
 /// entries after them are computed too and ignored), writing `force`, `torque` and `spring`,
 /// on the widest instruction set this processor has. Same bits on every one.
@@ -269,7 +196,7 @@ fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
     }
 }
 
-/// [`crate::contact::hertz_mindlin`] (the law, written once and branch-free) for every
+/// [`crate::engine::contact::hertz_mindlin`] (the law, written once and branch-free) for every
 /// lane: the batch's arrays are loaded into the law's vectors and stored back.
 #[inline(always)]
 fn lanes<const PAIRS: bool>(
@@ -321,7 +248,7 @@ fn lanes<const PAIRS: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::Material;
+    use crate::engine::material::Material;
 
     /// Random contacts, half of them with a zero spring, some sliding, some stuck,
     /// some with a spring along the normal, some with a zero spin part.

@@ -6,26 +6,17 @@
 //! (i, j). Forces are summed by walking this list once, front to back; the result does
 //! not depend on the cell size, the number of cells or how grains fall into them. (The
 //! scene renumbers its grains into a spatial order every so many steps, see
-//! [`crate::scene::Scene::step`]; the list follows with [`Neighbours::renumber`].)
+//! [`crate::engine::scene::Scene::step`]; the list follows with [`Neighbours::renumber`].)
 //!
 //! Each pair carries its tangential spring ξ (zero while the grains do not touch). A
 //! rebuild merges the old list into the new one (both sorted), so springs survive
 //! without a hash map. The list is rebuilt when some grain has moved more than skin/2
 //! since the last build, which guarantees that no touching pair is missing.
 
+use crate::engine::periodic::wrap_dx;
+use crate::engine::team::Team;
 use crate::math::{Real, Vec3};
-use crate::team::Team;
 use std::sync::Mutex;
-
-/// Minimum-image x separation in a cell periodic with length `w`, or `dx` itself.
-#[inline]
-pub fn wrap_dx(dx: Real, periodic: Option<Real>) -> Real {
-    match periodic {
-        Some(w) if dx > 0.5 * w => dx - w,
-        Some(w) if dx < -0.5 * w => dx + w,
-        _ => dx,
-    }
-}
 
 /// Whether some `pos[k]` is farther than √`lim` from `reference[k]` (minimum image in
 /// x): the staleness test of [`Neighbours::stale`], on any range of grains.
@@ -327,7 +318,7 @@ impl Neighbours {
     }
 
     /// Follows a compaction of the grains (`new_slot[old]`, see
-    /// [`crate::particles::Particles::compact`]): drops pairs with a removed grain and
+    /// [`crate::engine::particles::Particles::compact`]): drops pairs with a removed grain and
     /// renumbers the rest. Slot renumbering is monotone, so the order is kept.
     pub fn compact(&mut self, new_slot: &[Option<u32>]) {
         self.version += 1;

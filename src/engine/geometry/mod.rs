@@ -88,3 +88,36 @@ impl Wall {
         }
     }
 }
+
+/// Walls that are two planes (the plates) and profiles (the floor): the planes, by
+/// wall index, unit normal and offset, and the highest point of any profile, above
+/// which a grain farther than its radius touches none of them
+/// ([`Profile::contact`]'s first test).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TwoPlanes {
+    /// The two planes: wall index, unit normal, offset.
+    pub(crate) planes: [(usize, Vec3, Real); 2],
+    /// The highest point of any profile (m).
+    pub(crate) z_max: Real,
+}
+
+impl TwoPlanes {
+    /// The planes of `walls` if they are two planes and profiles.
+    pub(crate) fn of(walls: &[Wall]) -> Option<TwoPlanes> {
+        let mut planes = [(0, Vec3::ZERO, 0.0); 2];
+        let (mut found, mut z_max) = (0, Real::NEG_INFINITY);
+        for (w, wall) in walls.iter().enumerate() {
+            match wall {
+                Wall::Plane { normal, offset } => {
+                    if found == 2 {
+                        return None;
+                    }
+                    planes[found] = (w, *normal, *offset);
+                    found += 1;
+                }
+                Wall::Profile(p) => z_max = z_max.max(p.z_max),
+            }
+        }
+        (found == 2).then_some(TwoPlanes { planes, z_max })
+    }
+}

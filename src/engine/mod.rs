@@ -1,0 +1,38 @@
+//! The physics: the state, the contact law, the walls, the neighbour list and the
+//! step. Nothing here reads a manifest or writes a file.
+//!
+//! | file | owns | must not |
+//! |---|---|---|
+//! | [`scene`] | the state a step changes, exactly what [`scene::Scene::state_hash`] hashes, and its setters | run a stage itself |
+//! | [`particles`] | the grains, struct-of-arrays; compaction and permutation | know about contacts |
+//! | [`material`] | material constants and the law's constants derived once | |
+//! | [`contact`] | the Hertz–Mindlin law (written once), wall springs, the worst overlap | loop over contacts |
+//! | [`kernel`] | the law over a batch of contacts, in vector registers | change an operation of the law |
+//! | [`geometry`] | walls as exact planes and profiles, the cell | |
+//! | [`grid`] | the Verlet pair list and its springs | compute forces |
+//! | [`periodic`] | the periodic wrap of positions and separations | |
+//! | [`integrate`] | velocity Verlet's kick and drift, each written once | compute forces |
+//! | [`pipeline`] | the stage order of a step, in one function | hold state of its own |
+//! | [`parts`] | the step of equal grains cut into parts for threads | decide the stage order |
+//! | [`staging`] | batching contacts into the kernel and adding its results to the grains | |
+//! | [`simd`] | the AVX-512 staging intrinsics (the same operations as [`staging`]) | run where [`isa`] does not report AVX-512 |
+//! | [`isa`] | which instruction sets this processor has; compiling a loop for each | |
+//! | [`team`] | the thread team | know about grains |
+//! | [`timers`] | per-stage wall time for `silo peer-run --profile` | change a bit |
+
+pub mod contact;
+pub mod geometry;
+pub mod grid;
+pub mod integrate;
+pub mod isa;
+pub mod kernel;
+pub mod material;
+pub mod particles;
+pub mod parts;
+pub mod periodic;
+pub mod pipeline;
+pub mod scene;
+pub mod simd;
+pub mod staging;
+pub mod team;
+pub mod timers;

@@ -1,0 +1,386 @@
+//! The step for grains of one size, split into parts that threads can take, with the
+//! same bits for any number of parts.
+//!
+//! Each part owns a range of grain slots and the pairs whose grain i is in it (the pair
+//! list is sorted by i, so these are a range of it too); the cuts share out pairs and
+//! grains together. A step is three parallel stages:
+//! - **drift** (each part its range of grains): half kick, drift, wrap, checks;
+//! - **contacts** (each part its grains, and the pairs that reach them): gravity into
+//!   its grains' force; then the pairs whose grain i is an earlier part's and whose
+//!   grain j is its own ("incoming": the earlier part computes them too, for its grain
+//!   i), added to grain j only; then its own pairs, added to grain i and, where grain
+//!   j is its own too, to grain j; then its grains' wall contacts. All through the
+//!   batched law ([`crate::engine::kernel`]). The springs are read from this step's list and
+//!   written to a second one (another part may be reading a spring that its owner is
+//!   advancing); each pair's new spring and each grain's wall springs are written by
+//!   one part, the owner of grain i. Between the steps of one
+//!   [`Scene::run_steps`](crate::engine::scene::Scene::run_steps) each part keeps its new
+//!   wall springs and walks them at the next step, while the cuts stay the same (the
+//!   list stays in that thread's cache); the scene's list is made from them whenever
+//!   something else needs it (see [`Parts::settle_walls`]);
+//! - **kick** (each part its grains): the closing half kick, once the guard has
+//!   passed; between the steps of one `run_steps`, the next drift takes it instead.
+//!
+//! Only a grain's part writes its force, so no cache line goes back and forth between
+//! threads. A grain g's pairs in pair-list order are (i, g) for i < g, by i, then
+//! (g, j), by j: those with i in earlier parts come first, then its own part's. So each
+//! grain's force is summed in the order of the one-contact loop (gravity, its pairs in
+//! pair-list order, its walls in wall order) whatever the number of parts; an incoming
+//! pair, computed from the same inputs by the same operations, gives the same bits in
+//! both parts. The largest overlap is the first largest in list order (each part keeps
+//! the first of its own pairs and walls, the parts are merged front to back with a
+//! strict comparison). A part count of one runs every stage on the calling thread.
+//!
+//! This file is the executor: the cuts, the threads, and what each stage hands to its
+//! parts. The contact stage of one part is [`crate::engine::staging`]'s, the kicks and
+//! the drift [`crate::engine::integrate`]'s.
+
+use crate::engine::contact::{WallSpring, Worst};
+use crate::engine::geometry::{TwoPlanes, Wall};
+use crate::engine::integrate::{drift_part, half_kick, Moves};
+use crate::engine::kernel::Shape;
+use crate::engine::material::ContactParams;
+use crate::engine::particles::Particles;
+use crate::engine::simd;
+use crate::engine::staging::{contacts, Ctx, Part};
+use crate::engine::team::Team;
+use crate::math::{Real, Vec3};
+use std::sync::Mutex;
+
+/// The parts of a scene's step and the threads that run them.
+#[derive(Debug)]
+pub struct Parts {
+    parts: Vec<Part>,
+    team: Option<Team>,
+    /// The grain count and list version the cuts were made for (`None`: grains only).
+    cut_for: Option<(usize, u64)>,
+    /// Each part's new wall springs of the last force evaluation, when the scene's
+    /// list has not been made from them yet (`walls_pending`): each part then walks
+    /// its own, in its own thread's cache, as long as the cuts stay the same.
+    wall_prev: Vec<Vec<WallSpring>>,
+    walls_pending: bool,
+}
+
+impl Default for Parts {
+    fn default() -> Self {
+        Parts {
+            parts: vec![Part::new(0)],
+            team: None,
+            cut_for: None,
+            wall_prev: vec![vec![]],
+            walls_pending: false,
+        }
+    }
+}
+
+impl Clone for Parts {
+    /// A copy with threads of its own (scratch is not copied: it is rebuilt each step).
+    fn clone(&self) -> Self {
+        Parts::new(self.threads()).expect("cannot start the step's threads")
+    }
+}
+
+impl Parts {
+    /// `threads` parts, each run on its own thread (one: on the caller's thread).
+    pub fn new(threads: usize) -> Result<Parts, String> {
+        let threads = threads.max(1);
+        let team = if threads > 1 {
+            Some(Team::new(threads).map_err(|e| format!("cannot start {threads} threads: {e}"))?)
+        } else {
+            None
+        };
+        Ok(Parts {
+            parts: (0..threads).map(Part::new).collect(),
+            team,
+            cut_for: None,
+            wall_prev: vec![vec![]; threads],
+            walls_pending: false,
+        })
+    }
+
+    /// Number of parts (threads).
+    pub fn threads(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// The threads, if more than one.
+    pub(crate) fn team(&self) -> Option<&Team> {
+        self.team.as_ref()
+    }
+
+    /// Cuts `n` grains into ranges, one per part, and the pair list (sorted by grain i)
+    /// at their starts, so that each part's pairs have their grain i in it. Low slots
+    /// are grain i of more pairs than high ones (i < j), so the cuts share out pairs
+    /// and grains together (a grain's walls and sums cost about one pair), not grains.
+    fn cut(&mut self, n: usize, pairs: &[[u32; 2]]) {
+        let t = self.parts.len();
+        let before = |g: usize| pairs.partition_point(|p| (p[0] as usize) < g);
+        let total = pairs.len() + n;
+        let mut start = (0, 0);
+        for (k, part) in self.parts.iter_mut().enumerate() {
+            let end = if k + 1 == t {
+                (n, pairs.len())
+            } else {
+                let target = total * (k + 1) / t;
+                // The first grain whose pairs and grains before it reach the target.
+                let (mut lo, mut hi) = (start.0, n);
+                while lo < hi {
+                    let mid = (lo + hi) / 2;
+                    if before(mid) + mid < target {
+                        lo = mid + 1;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                (lo, before(lo))
+            };
+            part.grains = (start.0, end.0);
+            part.pairs = (start.1, end.1);
+            start = end;
+        }
+    }
+
+    /// Runs `f` on every part with its own slices of the grain arrays (`grain`, cut at
+    /// the parts' grain ranges) and of the pair springs (cut at its pair range; a
+    /// stage without springs passes none), each part on its own thread.
+    fn run<const G: usize, F>(&mut self, grain: [&mut [Vec3]; G], springs: &mut [Vec3], f: &F)
+    where
+        F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
+    {
+        run_parts(&mut self.parts, self.team.as_ref(), grain, springs, f)
+    }
+}
+
+/// [`Parts::run`] on the parts and team borrowed apart from the rest of [`Parts`].
+fn run_parts<const G: usize, F>(
+    parts: &mut [Part],
+    team: Option<&Team>,
+    grain: [&mut [Vec3]; G],
+    springs: &mut [Vec3],
+    f: &F,
+) where
+    F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
+{
+    let Some(team) = team else {
+        // One part: it owns everything.
+        return f(&mut parts[0], grain, springs);
+    };
+    let mut rest = grain;
+    let mut rest_springs = springs;
+    let with_springs = !rest_springs.is_empty();
+    let mut jobs = Vec::with_capacity(parts.len());
+    for part in parts.iter_mut() {
+        let g = part.grains.1 - part.grains.0;
+        let mine: [&mut [Vec3]; G] = std::array::from_fn(|k| take_front(&mut rest[k], g));
+        let p = if with_springs {
+            part.pairs.1 - part.pairs.0
+        } else {
+            0
+        };
+        let sp = take_front(&mut rest_springs, p);
+        jobs.push(Mutex::new(Some((part, mine, sp))));
+    }
+    team.run(&|k| {
+        let job = jobs[k].lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some((part, g, sp)) = job {
+            f(part, g, sp);
+        }
+    });
+}
+
+/// The first `n` values of `s`, leaving the rest in `s`.
+fn take_front<'a>(s: &mut &'a mut [Vec3], n: usize) -> &'a mut [Vec3] {
+    let (front, back) = std::mem::take(s).split_at_mut(n);
+    *s = back;
+    front
+}
+
+/// The scene's pieces a force evaluation needs, borrowed apart.
+pub(crate) struct Forces<'a> {
+    pub c: ContactParams,
+    pub dt: Real,
+    pub periodic: Option<Real>,
+    pub gravity: Vec3,
+    /// The one radius and mass of every grain.
+    pub r: Real,
+    pub m: Real,
+    pub pos: &'a [Vec3],
+    pub vel: &'a mut [Vec3],
+    pub omega: &'a mut [Vec3],
+    pub force: &'a mut [Vec3],
+    pub torque: &'a mut [Vec3],
+    pub pairs: &'a [[u32; 2]],
+    /// An upper bound of j − i over `pairs`.
+    pub span: usize,
+    /// The list's version ([`crate::engine::grid::Neighbours`]): the cuts are kept while it
+    /// and the grain count stay the same.
+    pub version: u64,
+    /// This step's pair springs, and where the advanced ones go (same length).
+    pub springs: &'a [Vec3],
+    pub springs_next: &'a mut [Vec3],
+    pub walls: &'a [Wall],
+    pub wall_springs: &'a mut Vec<WallSpring>,
+}
+
+impl Parts {
+    /// Stages 5–7 of the step for grains of one size: F, T at the current state, the
+    /// springs advanced, and, if `kick` = Δt/2 · (1/m, 1/I) and no overlap exceeds
+    /// `max_overlap` (the guard will pass), the closing half kick, unless `defer` leaves
+    /// it to the caller. Returns the largest overlap and whether it kicked (or would
+    /// have).
+    pub(crate) fn forces(
+        &mut self,
+        s: Forces<'_>,
+        kick: Option<(Real, Real)>,
+        defer: bool,
+        max_overlap: Real,
+    ) -> (Worst, bool) {
+        let n = s.pos.len();
+        if self.cut_for != Some((n, s.version)) {
+            // The parts' wall springs were made for the old cuts.
+            self.settle_walls(s.wall_springs);
+            self.cut(n, s.pairs);
+            self.cut_for = Some((n, s.version));
+        }
+        let ctx = Ctx {
+            c: s.c,
+            dt: s.dt,
+            periodic: s.periodic,
+            r: s.r,
+            weight: s.m * s.gravity,
+            // R* = RR/(R+R), m* = mm/(m+m): the one-contact loop's expressions.
+            pair_shape: Shape {
+                r_eff: s.r * s.r / (s.r + s.r),
+                m_eff: s.m * s.m / (s.m + s.m),
+                w_scale: 1.0,
+                r_torque: s.r,
+                reach: Some(s.r + s.r),
+            },
+            wall_shape: Shape {
+                r_eff: s.r,
+                m_eff: s.m,
+                w_scale: s.r,
+                r_torque: s.r,
+                reach: None,
+            },
+            pos: s.pos,
+            vel: &*s.vel,
+            omega: &*s.omega,
+            pairs: s.pairs,
+            springs: s.springs,
+            span: s.span,
+            avx512: simd::available(),
+            two_planes: TwoPlanes::of(s.walls),
+            walls: s.walls,
+            wall_springs: &s.wall_springs[..],
+            wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
+        };
+        run_parts(
+            &mut self.parts,
+            self.team.as_ref(),
+            [&mut *s.force, &mut *s.torque],
+            s.springs_next,
+            &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),
+        );
+        // The new wall springs stay with the parts (the old lists become their
+        // buffers); the scene's list is made from them when it is next needed.
+        for (part, prev) in self.parts.iter_mut().zip(self.wall_prev.iter_mut()) {
+            std::mem::swap(&mut part.wall_next, prev);
+        }
+        self.walls_pending = true;
+        if !defer {
+            self.settle_walls(s.wall_springs);
+        }
+        let mut pairs = Worst::default();
+        let mut walls = Worst::default();
+        for part in &self.parts {
+            pairs.merge(part.worst_pairs);
+            walls.merge(part.worst_walls);
+        }
+        let worst = if walls.overlap > pairs.overlap {
+            walls
+        } else {
+            pairs
+        };
+        // A step the guard stops is left unkicked, as the one-contact step leaves it.
+        let kick = kick.filter(|_| worst.overlap <= max_overlap);
+        if let Some(kick) = kick.filter(|_| !defer) {
+            self.run(
+                [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
+                &mut [],
+                &|_, [f, t, v, w], _| half_kick(v, w, f, t, kick),
+            );
+        }
+        (worst, kick.is_some())
+    }
+
+    /// Makes `scene`'s wall springs, sorted by (slot, wall), the parts' new ones if
+    /// these are pending (the first part's list becomes the scene's, the others' are
+    /// appended); else leaves it.
+    pub(crate) fn settle_walls(&mut self, scene: &mut Vec<WallSpring>) {
+        if !std::mem::take(&mut self.walls_pending) {
+            return;
+        }
+        std::mem::swap(scene, &mut self.wall_prev[0]);
+        for prev in &self.wall_prev[1..] {
+            scene.extend_from_slice(prev);
+        }
+    }
+
+    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T
+    /// (`twice`: two such additions, the last step's closing kick and this one's),
+    /// x += Δt v, x wrapped. Returns whether a grain is below `below` and whether a
+    /// grain moved farther than the pair list allows (`reference`: the positions at the
+    /// list's build and the squared limit, see [`crate::engine::grid::Neighbours::stale`];
+    /// `None`: stale), or the slot of the first grain whose state is not finite.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn drift(
+        &mut self,
+        p: &mut Particles,
+        kick: (Real, Real),
+        twice: bool,
+        dt: Real,
+        periodic: Option<Real>,
+        below: Real,
+        reference: Option<(&[Vec3], Real)>,
+    ) -> Result<(bool, bool), usize> {
+        // The last force evaluation's cuts (it was of these grains), or even ones.
+        if self.parts.last().map(|p| p.grains.1) != Some(p.len()) {
+            self.cut(p.len(), &[]);
+            self.cut_for = None;
+        }
+        self.run(
+            [
+                &mut p.pos[..],
+                &mut p.vel[..],
+                &mut p.omega[..],
+                &mut p.force[..],
+                &mut p.torque[..],
+            ],
+            &mut [],
+            &|part, [x, v, w, f, t], _| {
+                let reference = reference.map(|(r, lim)| (&r[part.grains.0..part.grains.1], lim));
+                let moves = Moves {
+                    kick,
+                    twice,
+                    dt,
+                    periodic,
+                    below,
+                };
+                let (below, bad, moved) = drift_part(x, v, w, f, t, &moves, reference);
+                part.below = below;
+                part.bad = bad.map(|k| part.grains.0 + k);
+                part.moved = moved;
+            },
+        );
+        let (mut below, mut stale) = (false, false);
+        for part in &self.parts {
+            if let Some(bad) = part.bad {
+                return Err(bad);
+            }
+            below |= part.below;
+            stale |= part.moved;
+        }
+        Ok((below, stale))
+    }
+}

@@ -19,6 +19,7 @@
 //! | [`isa`] | which instruction sets this processor has; compiling a loop for each | |
 //! | [`team`] | the thread team | know about grains |
 //! | [`timers`] | per-stage wall time for `silo peer-run --profile` | change a bit |
+//! | [`workspace`] | what a step uses but does not hash: scratch, the parts and their threads | hold state that is hashed |
 
 pub mod contact;
 pub mod geometry;
@@ -36,3 +37,4 @@ pub mod simd;
 pub mod staging;
 pub mod team;
 pub mod timers;
+pub mod workspace;

@@ -46,12 +46,14 @@ use crate::engine::staging::{contacts, Ctx, Part};
 use crate::engine::team::Team;
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
+use std::sync::OnceLock;
 
 /// The parts of a scene's step and the threads that run them.
 #[derive(Debug)]
 pub struct Parts {
     parts: Vec<Part>,
-    team: Option<Team>,
+    /// The threads, started at the first stage that needs them (more than one part).
+    team: OnceLock<Team>,
     /// The grain count and list version the cuts were made for (`None`: grains only).
     cut_for: Option<(usize, u64)>,
     /// Each part's new wall springs of the last force evaluation, when the scene's
@@ -65,7 +67,7 @@ impl Default for Parts {
     fn default() -> Self {
         Parts {
             parts: vec![Part::new(0)],
-            team: None,
+            team: OnceLock::new(),
             cut_for: None,
             wall_prev: vec![vec![]],
             walls_pending: false,
@@ -74,9 +76,17 @@ impl Default for Parts {
 }
 
 impl Clone for Parts {
-    /// A copy with threads of its own (scratch is not copied: it is rebuilt each step).
+    /// A copy with as many parts, whose threads start when it first steps (scratch is
+    /// not copied: it is rebuilt each step). Cloning a scene starts no thread.
     fn clone(&self) -> Self {
-        Parts::new(self.threads()).expect("cannot start the step's threads")
+        let threads = self.threads();
+        Parts {
+            parts: (0..threads).map(Part::new).collect(),
+            team: OnceLock::new(),
+            cut_for: None,
+            wall_prev: vec![vec![]; threads],
+            walls_pending: false,
+        }
     }
 }
 
@@ -84,11 +94,12 @@ impl Parts {
     /// `threads` parts, each run on its own thread (one: on the caller's thread).
     pub fn new(threads: usize) -> Result<Parts, String> {
         let threads = threads.max(1);
-        let team = if threads > 1 {
-            Some(Team::new(threads).map_err(|e| format!("cannot start {threads} threads: {e}"))?)
-        } else {
-            None
-        };
+        let team = OnceLock::new();
+        if threads > 1 {
+            let t =
+                Team::new(threads).map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+            let _ = team.set(t);
+        }
         Ok(Parts {
             parts: (0..threads).map(Part::new).collect(),
             team,
@@ -105,7 +116,7 @@ impl Parts {
 
     /// The threads, if more than one.
     pub(crate) fn team(&self) -> Option<&Team> {
-        self.team.as_ref()
+        team_of(&self.team, self.parts.len())
     }
 
     /// Cuts `n` grains into ranges, one per part, and the pair list (sorted by grain i)
@@ -147,8 +158,20 @@ impl Parts {
     where
         F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
     {
-        run_parts(&mut self.parts, self.team.as_ref(), grain, springs, f)
+        let team = team_of(&self.team, self.parts.len());
+        run_parts(&mut self.parts, team, grain, springs, f)
     }
+}
+
+/// The team of `threads` parts: none for one, else started on first use (a clone's
+/// threads start here; a failure to start them is fatal, as it would be at the clone).
+fn team_of(team: &OnceLock<Team>, threads: usize) -> Option<&Team> {
+    (threads > 1).then(|| {
+        team.get_or_init(|| {
+            Team::new(threads)
+                .unwrap_or_else(|e| panic!("cannot start the step's {threads} threads: {e}"))
+        })
+    })
 }
 
 /// [`Parts::run`] on the parts and team borrowed apart from the rest of [`Parts`].
@@ -275,9 +298,10 @@ impl Parts {
             wall_springs: &s.wall_springs[..],
             wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
         };
+        let team = team_of(&self.team, self.parts.len());
         run_parts(
             &mut self.parts,
-            self.team.as_ref(),
+            team,
             [&mut *s.force, &mut *s.torque],
             s.springs_next,
             &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),

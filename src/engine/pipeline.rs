@@ -12,18 +12,18 @@ use std::time::Instant;
 impl Scene {
     /// Turns the per-stage timers on (with zeroed times) or off.
     pub fn set_profile(&mut self, on: bool) {
-        self.profile = on.then(Box::default);
+        self.work.profile = on.then(Box::default);
     }
 
     /// The per-stage times, when profiling.
     pub fn profile(&self) -> Option<&StageTimes> {
-        self.profile.as_deref()
+        self.work.profile.as_deref()
     }
 
     /// Starts the clock of the next stage (when profiling).
     #[inline]
     fn lap_start(&mut self) {
-        if let Some(p) = self.profile.as_mut() {
+        if let Some(p) = self.work.profile.as_mut() {
             p.at = Some(Instant::now());
         }
     }
@@ -31,7 +31,7 @@ impl Scene {
     /// Adds the time since the last lap to `stage` and restarts the clock.
     #[inline]
     fn lap(&mut self, stage: usize) {
-        if let Some(p) = self.profile.as_mut() {
+        if let Some(p) = self.work.profile.as_mut() {
             let now = Instant::now();
             if let Some(at) = p.at {
                 p.seconds[stage] += (now - at).as_secs_f64();
@@ -143,7 +143,8 @@ impl Scene {
         let drifted = match kick {
             Some(kick) => {
                 let twice = pending.is_some();
-                self.parts
+                self.work
+                    .parts
                     .drift(p, kick, twice, dt, periodic, below, reference)
             }
             None => {
@@ -202,7 +203,7 @@ impl Scene {
 
     /// Whether the step takes the batched path ([`crate::engine::parts`]): grains of one size.
     fn batched(&self) -> bool {
-        self.particles.uniform().is_some() && !self.one_by_one && !self.particles.is_empty()
+        self.particles.uniform().is_some() && !self.work.one_by_one && !self.particles.is_empty()
     }
 
     /// Takes `n` steps, stopping at the first error.
@@ -231,7 +232,7 @@ impl Scene {
         if p.len() < 2 || h.is_nan() || h <= 0.0 {
             return;
         }
-        let keys = &mut self.keys;
+        let keys = &mut self.work.keys;
         keys.clear();
         keys.extend(
             p.pos
@@ -239,7 +240,7 @@ impl Scene {
                 .enumerate()
                 .map(|(k, x)| ((x.z / h).floor() as i64, (x.x / h).floor() as i64, k as u32)),
         );
-        let mut order = std::mem::take(&mut self.order);
+        let mut order = std::mem::take(&mut self.work.order);
         order.clear();
         // Sorted by (row, cell, slot): a counting sort over the (row, cell) boxes, slots
         // in increasing order within each (a stable pass), where the boxes are not
@@ -257,7 +258,7 @@ impl Scene {
             let at = |&(row, cell, _): &(i64, i64, u32)| {
                 (row.abs_diff(lo.0) * cells + cell.abs_diff(lo.1)) as usize
             };
-            let count = &mut self.boxes;
+            let count = &mut self.work.boxes;
             count.clear();
             count.resize(boxes as usize + 1, 0);
             for key in keys.iter() {
@@ -281,18 +282,18 @@ impl Scene {
             .enumerate()
             .all(|(k, &slot)| slot as usize == k)
         {
-            self.order = order;
+            self.work.order = order;
             return;
         }
         self.apply_order(&order);
-        self.order = order;
+        self.work.order = order;
     }
 
     /// Stores grain `order[k]` in slot k (a permutation of the slots), with the pair
     /// list, its springs and the wall springs following the grains.
     pub(crate) fn apply_order(&mut self, order: &[u32]) {
         self.settle_walls();
-        self.particles.permute(order, &mut self.scratch);
+        self.particles.permute(order, &mut self.work.scratch);
         let new_slot = self.neighbours.renumber(order);
         // Wall springs: in (slot, wall) order again, in the new slots.
         for w in &mut self.wall_springs {
@@ -304,12 +305,12 @@ impl Scene {
     /// Makes the scene's wall springs the last force evaluation's, if its parts kept
     /// them (see [`Parts::settle_walls`](crate::engine::parts::Parts::settle_walls)).
     pub(crate) fn settle_walls(&mut self) {
-        self.parts.settle_walls(&mut self.wall_springs);
+        self.work.parts.settle_walls(&mut self.wall_springs);
     }
 
     fn remove_below(&mut self, below: Real) {
         self.settle_walls();
-        let mut map = std::mem::take(&mut self.new_slot);
+        let mut map = std::mem::take(&mut self.work.new_slot);
         let n = self.particles.compact(|_, x| x.z < below, &mut map);
         self.removed += n;
         self.neighbours.compact(&map);
@@ -321,7 +322,7 @@ impl Scene {
                 }
                 None => false,
             });
-        self.new_slot = map;
+        self.work.new_slot = map;
     }
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
@@ -403,6 +404,7 @@ impl Scene {
             wall_springs: &mut self.wall_springs,
         };
         let out = self
+            .work
             .parts
             .forces(forces, kick, defer, self.params.max_overlap);
         self.neighbours.advance_springs();
@@ -423,7 +425,7 @@ impl Scene {
     /// Rebuilds the pair list now, whether or not it is stale (for benchmarks).
     pub fn rebuild_neighbours(&mut self) {
         let p = &self.particles;
-        let team = self.parts.team();
+        let team = self.work.parts.team();
         self.neighbours
             .build_on(&p.pos, &p.radius, self.periodic_x, team);
     }
@@ -508,7 +510,7 @@ impl Scene {
         let p = &mut self.particles;
         let mut worst = Worst::default();
         let old = &self.wall_springs;
-        let next = &mut self.wall_springs_next;
+        let next = &mut self.work.wall_springs_next;
         next.clear();
         let mut cursor = 0;
         for i in 0..p.len() {
@@ -544,14 +546,14 @@ impl Scene {
                 });
             }
         }
-        std::mem::swap(&mut self.wall_springs, &mut self.wall_springs_next);
+        std::mem::swap(&mut self.wall_springs, &mut self.work.wall_springs_next);
         worst
     }
 
     /// Uses the one-contact law even for grains of one size (`true`), or the batched
     /// one (`false`, the default): for tests that the two agree bit for bit.
     pub fn set_one_by_one(&mut self, on: bool) {
-        self.one_by_one = on;
+        self.work.one_by_one = on;
     }
 
     /// Stage 6: the overlap guard.

@@ -7,7 +7,7 @@ use crate::engine::material::{ContactParams, Material};
 use crate::engine::particles::Particles;
 use crate::engine::parts::Parts;
 use crate::engine::periodic::{wrap_dx, wrap_x};
-use crate::engine::timers::StageTimes;
+use crate::engine::workspace::Workspace;
 use crate::math::{Real, Vec3};
 use sha2::{Digest, Sha256};
 
@@ -40,7 +40,8 @@ impl Params {
     }
 }
 
-/// Everything a step needs and changes.
+/// Everything a step needs and changes: the state [`Scene::state_hash`] hashes, the
+/// constants it is computed with, and a [`Workspace`] that is never hashed.
 #[derive(Clone, Debug)]
 pub struct Scene {
     /// Grain state.
@@ -66,22 +67,10 @@ pub struct Scene {
     pub(crate) neighbours: Neighbours,
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
-    pub(crate) wall_springs_next: Vec<WallSpring>,
-    pub(crate) new_slot: Vec<Option<u32>>,
-    /// Scratch for the renumbering into spatial order: (row, cell, slot) keys, new slot
-    /// → old slot, grains per (row, cell) box, the arrays' buffers.
-    pub(crate) keys: Vec<(i64, i64, u32)>,
-    pub(crate) order: Vec<u32>,
-    pub(crate) boxes: Vec<u32>,
-    pub(crate) scratch: crate::engine::particles::Scratch,
     /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
     pub(crate) forces_current: bool,
-    /// The batched step's parts and threads.
-    pub(crate) parts: Parts,
-    /// Use the one-contact law for every contact (see [`Scene::set_one_by_one`]).
-    pub(crate) one_by_one: bool,
-    /// Wall time per stage of the step, when profiling (`set_profile`); never hashed.
-    pub(crate) profile: Option<Box<StageTimes>>,
+    /// What the step uses but does not hash: scratch, the parts and their threads.
+    pub(crate) work: Workspace,
 }
 
 impl Scene {
@@ -106,16 +95,8 @@ impl Scene {
             removed: 0,
             grain_steps: 0,
             wall_springs: vec![],
-            wall_springs_next: vec![],
-            new_slot: vec![],
-            keys: vec![],
-            order: vec![],
-            boxes: vec![],
-            scratch: Default::default(),
             forces_current: false,
-            parts: Parts::default(),
-            one_by_one: false,
-            profile: None,
+            work: Workspace::default(),
         };
         if let Some(w) = periodic_x {
             for p in &mut s.particles.pos {
@@ -129,13 +110,13 @@ impl Scene {
     /// The bits do not depend on it (see [`crate::engine::parts`]). Fails if the threads
     /// cannot be started.
     pub fn set_threads(&mut self, threads: usize) -> Result<(), String> {
-        self.parts = Parts::new(threads)?;
+        self.work.parts = Parts::new(threads)?;
         Ok(())
     }
 
     /// Threads the step runs on.
     pub fn threads(&self) -> usize {
-        self.parts.threads()
+        self.work.parts.threads()
     }
 
     /// Changes the neighbour skin (m). The pair list is rebuilt at the next step; the

@@ -1,0 +1,44 @@
+//! What a step uses but does not hash: scratch buffers, the parts and their threads,
+//! the choice of the one-contact path and the stage timers. Nothing here changes a bit
+//! of the state; a scene's clone gets a workspace of its own (empty buffers, the same
+//! number of parts, threads started when it first steps).
+
+use crate::engine::contact::WallSpring;
+use crate::engine::particles::Scratch;
+use crate::engine::parts::Parts;
+use crate::engine::timers::StageTimes;
+
+/// The step's working memory (see the module docs).
+#[derive(Debug, Default)]
+pub struct Workspace {
+    /// The one-contact path's new wall springs, swapped with the scene's.
+    pub(crate) wall_springs_next: Vec<WallSpring>,
+    /// Removal: each old slot's new one.
+    pub(crate) new_slot: Vec<Option<u32>>,
+    /// Scratch for the renumbering into spatial order: (row, cell, slot) keys, new slot
+    /// → old slot, grains per (row, cell) box, the arrays' buffers.
+    pub(crate) keys: Vec<(i64, i64, u32)>,
+    pub(crate) order: Vec<u32>,
+    pub(crate) boxes: Vec<u32>,
+    pub(crate) scratch: Scratch,
+    /// The batched step's parts and threads.
+    pub(crate) parts: Parts,
+    /// Use the one-contact law for every contact (see
+    /// [`Scene::set_one_by_one`](crate::engine::scene::Scene::set_one_by_one)).
+    pub(crate) one_by_one: bool,
+    /// Wall time per stage of the step, when profiling; never hashed.
+    pub(crate) profile: Option<Box<StageTimes>>,
+}
+
+impl Clone for Workspace {
+    /// Empty buffers (they are scratch), as many parts (threads started when the clone
+    /// first steps), the same path and timers.
+    fn clone(&self) -> Self {
+        Workspace {
+            parts: self.parts.clone(),
+            one_by_one: self.one_by_one,
+            profile: self.profile.clone(),
+            ..Workspace::default()
+        }
+    }
+}

@@ -75,6 +75,7 @@ speed-accuracy: build
 ## runs' ledgers). `make scale JOBS=1` leaves a core free.
 scale: build
 	nice $(SILO) run experiments/scale.ron --tier paper --out results/scale/runs --jobs $(JOBS)
+	$(SILO) analyse results/scale
 	$(SILO) verify results/scale
 
 analyse: build

@@ -118,3 +118,90 @@ fn beverloo_errors_cover_c_k_and_dk_at_their_rates() {
     assert!(covers(k68, trials, 0.68), "k(70°) 68%: {k68} of {trials}");
     assert!(covers(c68, trials, 0.68), "C̃(0°) 68%: {c68} of {trials}");
 }
+
+/// The scale study's comparisons (`analysis::scale`): the relative difference of W
+/// between two scenes and the difference of W(α)/W(0) between them, each from pooled
+/// errors with Welch degrees of freedom, cover the truth at their rates, with the
+/// designs of `experiments/scale.ron` (4 full-scale and 8 reduced runs per system),
+/// and a scene whose W is 5% off is called different, never equivalent, often enough.
+#[test]
+fn scale_differences_and_ratios_cover_at_their_rates() {
+    use silo::analysis::scale::{difference, ratio, Equivalence, Estimate};
+    let est = |s: &SystemRates| Estimate {
+        value: s.mean,
+        se: s.se,
+        df: s.df as f64,
+    };
+    let mut rng = Stream::new(16);
+    // Seven systems; the first is the flat silo the others' ratios are taken against.
+    let systems: Vec<(System, f64)> = (0..7)
+        .map(|k| {
+            let s = System::of_parts(Container::Silo, 5.5, 10.0 * k as f64);
+            (s, 3.3e-7 * (1.0 + 0.07 * k as f64))
+        })
+        .collect();
+    let (mut w90, mut w95, mut r90, mut r95, mut n, mut nr) = (0, 0, 0, 0, 0, 0);
+    let (mut called_equal, mut called_different, mut m) = (0, 0, 0);
+    for round in 0..300 {
+        // The reduced scene's W is the paper's × (1 + bias): 0 in half the rounds.
+        let bias = if round % 2 == 0 { 0.0 } else { 0.05 };
+        let paper = draw(
+            &mut rng,
+            &systems.iter().map(|&(s, w)| (s, w, 4)).collect::<Vec<_>>(),
+        );
+        let reduced = draw(
+            &mut rng,
+            &systems
+                .iter()
+                .map(|&(s, w)| (s, w * (1.0 + bias), 8))
+                .collect::<Vec<_>>(),
+        );
+        for k in 0..systems.len() {
+            let (p, q) = (est(&paper[k]), est(&reduced[k]));
+            let rel = ratio(q, p);
+            let d = Estimate {
+                value: rel.value - 1.0,
+                ..rel
+            };
+            let err = (d.value - bias).abs();
+            w90 += (err <= d.half_width(0.90)) as usize;
+            w95 += (err <= d.half_width(0.95)) as usize;
+            n += 1;
+            if bias > 0.0 {
+                m += 1;
+                match d.equivalence(0.03) {
+                    Equivalence::Equivalent => called_equal += 1,
+                    Equivalence::Different => called_different += 1,
+                    _ => {}
+                }
+            }
+            if k > 0 {
+                // Ratios within each scene: the bias cancels, so the truth is 0.
+                let rp = ratio(p, est(&paper[0]));
+                let rq = ratio(q, est(&reduced[0]));
+                let dr = difference(rq, rp);
+                r90 += (dr.value.abs() <= dr.half_width(0.90)) as usize;
+                r95 += (dr.value.abs() <= dr.half_width(0.95)) as usize;
+                nr += 1;
+            }
+        }
+    }
+    // The delta method and Welch df are approximations: at least the nominal rate
+    // within the binomial error (over-coverage is conservative, not a defect).
+    let at_least = |hits: usize, trials: usize, p: f64| {
+        hits as f64 / trials as f64 >= p - 3.0 * (p * (1.0 - p) / trials as f64).sqrt()
+    };
+    assert!(at_least(w90, n, 0.90), "W 90%: {w90} of {n}");
+    assert!(at_least(w95, n, 0.95), "W 95%: {w95} of {n}");
+    assert!(at_least(r90, nr, 0.90), "ratio 90%: {r90} of {nr}");
+    assert!(at_least(r95, nr, 0.95), "ratio 95%: {r95} of {nr}");
+    // Ratios share the flat silo's W within a scene, so they cover above nominal; but
+    // not so far above that the intervals are useless.
+    assert!((r95 as f64 / nr as f64) < 0.999, "ratio 95%: {r95} of {nr}");
+    // A 5% bias against a 3% margin: never called equivalent beyond the test's 5%.
+    assert!(
+        (called_equal as f64) < 0.05 * m as f64 + 3.0 * (0.05 * 0.95 * m as f64).sqrt(),
+        "5% off called equivalent {called_equal} of {m}"
+    );
+    println!("5% off: different {called_different} of {m}; W 90% {w90}/{n}, ratio 95% {r95}/{nr}");
+}

@@ -6,6 +6,7 @@ pub mod figures;
 pub mod profiles;
 pub mod rate;
 pub mod report;
+pub mod scale;
 pub mod speed;
 pub mod stability;
 pub mod stats;

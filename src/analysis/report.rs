@@ -34,6 +34,9 @@ struct Findings<'a> {
 /// `results/quick`) and writes `figures/`, `tables/`, `REPORT.md` and `SHA256SUMS`.
 /// Returns the files written, relative to `root`.
 pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    if crate::analysis::scale::is_scale(root) {
+        return crate::analysis::scale::analyse(root);
+    }
     let sets = load_runs(root)?;
     for set in &sets {
         for p in &set.ignored {

@@ -419,3 +419,45 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
     );
     assert_eq!(v["layout"]["first"], "3D!silo");
 }
+
+/// The scale study's analysis (`silo analyse` on a folder holding only the scale runs):
+/// the smoke tier's paper and quick scenes on all seven systems give a REPORT section,
+/// `tables/scale.csv` with a row per scene and system, a figure, and the same bytes on a
+/// second analysis.
+#[test]
+fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
+    let out = tempfile::tempdir().unwrap();
+    let r = smoke("scale", &out.path().join("runs"), 2, None);
+    assert!(r.finalised && r.failed.is_empty());
+    let files = silo::analysis::report::analyse(out.path()).unwrap();
+    for f in [
+        "tables/scale.csv",
+        "figures/scale.svg",
+        "REPORT.md",
+        "SHA256SUMS",
+    ] {
+        assert!(
+            files.iter().any(|p| p.to_str() == Some(f)),
+            "{f} not written"
+        );
+    }
+    let first = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
+    silo::analysis::report::analyse(out.path()).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap(),
+        first
+    );
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    assert!(report.contains("## Scale: the reduced scenes against the paper's scene"));
+    assert!(report.contains("(all 14 planned)"), "{report}");
+    let csv = std::fs::read_to_string(out.path().join("tables/scale.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 14, "{csv}");
+    assert_eq!(rows.iter().filter(|l| l.starts_with("paper,")).count(), 7);
+    assert_eq!(rows.iter().filter(|l| l.starts_with("quick,")).count(), 7);
+    // One run per system and scene: no scatter estimate, so no verdict but "not testable".
+    for l in rows.iter().filter(|l| l.starts_with("quick,")) {
+        let verdict = l.split(',').nth(15).unwrap();
+        assert!(verdict.is_empty() || verdict == "not testable", "{l}");
+    }
+}

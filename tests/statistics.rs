@@ -205,3 +205,42 @@ fn scale_differences_and_ratios_cover_at_their_rates() {
     );
     println!("5% off: different {called_different} of {m}; W 90% {w90}/{n}, ratio 95% {r95}/{nr}");
 }
+
+/// The jam model (`analysis::jams`): discharges of 500 grains drawn with a start-up
+/// probability p₀ and a rate λ per grain; the 97.5% intervals of p₀ and λ cover the
+/// truth at least at that rate, and the prediction for the paper's 5000 grains at 95%.
+#[test]
+fn jam_start_up_probability_and_rate_cover_at_their_rates() {
+    use silo::analysis::jams::JamFit;
+    let (p0, lambda, grains) = (0.08, 3e-4, 500u32);
+    let truth5000 = 1.0 - (1.0 - p0) * (-lambda * 5000.0f64).exp();
+    let mut rng = Stream::new(4);
+    let (mut hp, mut hl, mut hq, trials) = (0, 0, 0, 400);
+    for _ in 0..trials {
+        let runs: Vec<(bool, u32)> = (0..60)
+            .map(|_| {
+                if rng.range(0.0..1.0) < p0 {
+                    return (true, 5);
+                }
+                // The grain at which an arch forms: exponential in grains discharged.
+                let at = -(-rng.range(0.0..1.0f64)).ln_1p() / lambda;
+                if at < grains as f64 {
+                    (true, (at as u32).max(silo::analysis::jams::STARTUP_GRAINS))
+                } else {
+                    (false, grains)
+                }
+            })
+            .collect();
+        let fit = JamFit::of_counts(runs);
+        hp += (fit.p0.1 <= p0 && p0 <= fit.p0.2) as usize;
+        hl += (fit.lambda.1 <= lambda && lambda <= fit.lambda.2) as usize;
+        let (_, lo, hi) = fit.predict(5000.0);
+        hq += (lo <= truth5000 && truth5000 <= hi) as usize;
+    }
+    let at_least = |hits: usize, p: f64| {
+        hits as f64 / trials as f64 >= p - 3.0 * (p * (1.0 - p) / trials as f64).sqrt()
+    };
+    assert!(at_least(hp, 0.975), "p0: {hp} of {trials}");
+    assert!(at_least(hl, 0.975), "lambda: {hl} of {trials}");
+    assert!(at_least(hq, 0.95), "P(jam, 5000 grains): {hq} of {trials}");
+}

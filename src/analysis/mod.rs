@@ -3,6 +3,7 @@
 
 pub mod beverloo;
 pub mod figures;
+pub mod jams;
 pub mod profiles;
 pub mod rate;
 pub mod report;

@@ -751,24 +751,39 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         }
     }
     by_d.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let small: (usize, usize) = by_d
-        .iter()
-        .filter(|x| x.0 <= 6.0)
-        .fold((0, 0), |a, x| (a.0 + x.1, a.1 + x.2));
+    // The jam model over D ≤ 6 d, predicted for the paper's discharge.
+    let fit = crate::analysis::jams::JamFit::of(
+        f.sets
+            .iter()
+            .flat_map(|s| &s.records)
+            .filter(|rec| rec.variant.is_none() && rec.outlet_d <= 6.0),
+    );
+    let (p, lo, hi) = fit.predict(crate::analysis::jams::PAPER_GRAINS);
+    let paper = crate::analysis::jams::PAPER_FRACTION;
+    let verdict = if !(lo.is_finite() && hi.is_finite()) {
+        crate::analysis::stats::Verdict::NotTestable
+    } else if paper < lo || paper > hi {
+        crate::analysis::stats::Verdict::Contradicted
+    } else {
+        // Inside an interval this wide: no power to confirm ≈ 25%.
+        crate::analysis::stats::Verdict::Consistent
+    };
     let _ = writeln!(
         r,
-        "| jam fraction, D ≤ 6 d | ≈ 25% of 5000-grain discharges | {} ({}) | — | — | not \
-         testable as a fraction: these discharges are far shorter than the paper's; the rate \
-         per grain discharged is compared in the jam section |",
-        if small.1 > 0 {
-            format!("{}%", fmt_f(100.0 * small.0 as Real / small.1 as Real, 0))
-        } else {
-            "—".into()
-        },
+        "| jam fraction, D ≤ 6 d | ≈ 25% of 5000-grain discharges | {}% [{}, {}] predicted for \
+         5000 grains by P = 1 − (1 − p₀)e^(−λN) fitted to {} runs ({}) | p₀ and λ by maximum \
+         likelihood, exact intervals at 97.5% each | low: the interval spans {} points | {} |",
+        fmt_f(p * 100.0, 0),
+        fmt_f(lo * 100.0, 0),
+        fmt_f(hi * 100.0, 0),
+        fit.runs(),
         by_d.iter()
-            .map(|x| format!("D = {}: {}/{}", x.0, x.1, x.2))
+            .filter(|x| x.0 <= 6.0)
+            .map(|x| format!("D = {}: {}/{} jammed", x.0, x.1, x.2))
             .collect::<Vec<_>>()
             .join(", "),
+        fmt_f((hi - lo) * 100.0, 0),
+        verdict.word()
     );
     let _ = writeln!(
         r,
@@ -820,6 +835,71 @@ pub(crate) fn jams_by_outlet(sets: &[RunSet]) -> Vec<(Real, usize, usize, u64)> 
     by_d
 }
 
+/// The jam model per outlet size ([`crate::analysis::jams`]): start-up probability p₀,
+/// rate λ per grain and the predicted jam fraction of the paper's 5000-grain discharge.
+fn jam_model_table(sets: &[RunSet]) -> String {
+    use crate::analysis::jams::{JamFit, PAPER_FRACTION, PAPER_GRAINS, STARTUP_GRAINS};
+    let mut r = String::new();
+    let mut outlets: Vec<Real> = vec![];
+    for rec in sets.iter().flat_map(|s| &s.records) {
+        if rec.variant.is_none() && !outlets.contains(&rec.outlet_d) {
+            outlets.push(rec.outlet_d);
+        }
+    }
+    outlets.sort_by(|a, b| a.total_cmp(b));
+    let _ = writeln!(
+        r,
+        "\nThe same runs fitted with P(jam) = 1 − (1 − p₀)·exp(−λN) \
+         (`analysis::jams`: p₀ a start-up jam, before {STARTUP_GRAINS} grains have left; λ \
+         per grain discharged after that; maximum likelihood, Clopper–Pearson and Garwood \
+         intervals at 97.5% each, so the prediction from the pair holds at ≥ 95%), and the \
+         jam fraction they predict for the paper's discharge of {PAPER_GRAINS} grains \
+         against its ≈ {:.0}% for D ≤ 6 d:\n",
+        PAPER_FRACTION * 100.0
+    );
+    let _ = writeln!(
+        r,
+        "| D (d) | runs | start-up jams | later jams | grains exposed | p₀ | λ (per 10⁴ grains) | P(jam), 5000 grains | paper |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for d in outlets {
+        let fit = JamFit::of(
+            sets.iter()
+                .flat_map(|s| &s.records)
+                .filter(|rec| rec.variant.is_none() && rec.outlet_d == d),
+        );
+        let (p, lo, hi) = fit.predict(PAPER_GRAINS);
+        let paper = if d <= 6.0 {
+            let verdict = if PAPER_FRACTION < lo || PAPER_FRACTION > hi {
+                "outside our interval"
+            } else {
+                "inside our interval"
+            };
+            format!("≈ {:.0}%: {verdict}", PAPER_FRACTION * 100.0)
+        } else {
+            "no jams".into()
+        };
+        let _ = writeln!(
+            r,
+            "| {d} | {} | {} | {} | {} | {} [{}, {}] | {} [{}, {}] | {}% [{}, {}] | {paper} |",
+            fit.runs(),
+            fit.startup,
+            fit.later,
+            fit.exposure,
+            fmt_f(fit.p0.0, 3),
+            fmt_f(fit.p0.1, 3),
+            fmt_f(fit.p0.2, 3),
+            fmt_f(fit.lambda.0 * 1e4, 2),
+            fmt_f(fit.lambda.1 * 1e4, 2),
+            fmt_f(fit.lambda.2 * 1e4, 2),
+            fmt_f(p * 100.0, 0),
+            fmt_f(lo * 100.0, 0),
+            fmt_f(hi * 100.0, 0),
+        );
+    }
+    r
+}
+
 fn jams_section(sets: &[RunSet]) -> String {
     let mut r = String::new();
     let by_d = jams_by_outlet(sets);
@@ -857,6 +937,7 @@ fn jams_section(sets: &[RunSet]) -> String {
         .iter()
         .filter(|x| x.0 <= 6.0)
         .fold((0, 0, 0), |a, x| (a.0 + x.1, a.1 + x.2, a.2 + x.3));
+    r.push_str(&jam_model_table(sets));
     if n > 0 {
         let expected = PAPER_JAMS_PER_GRAIN * out as Real;
         // Poisson probability of seeing at most j jams when `expected` are due.

@@ -194,6 +194,8 @@ pub struct Scene {
     pub discharged: u64,
     /// Grain-steps of all of them.
     pub grain_steps: u64,
+    /// The jam model fitted to its records.
+    pub jam_fit: crate::analysis::jams::JamFit,
 }
 
 impl Scene {
@@ -274,6 +276,7 @@ pub fn scenes(records: &[Record]) -> Vec<Scene> {
                 realisations: mine.len() as u64,
                 discharged: mine.iter().map(|r| discharged(r) as u64).sum(),
                 grain_steps: mine.iter().map(|r| r.grain_steps).sum(),
+                jam_fit: crate::analysis::jams::JamFit::of(mine.iter().copied()),
                 variant: v,
             }
         })
@@ -474,6 +477,39 @@ pub fn report(scenes: &[Scene], planned: Option<usize>) -> String {
             sc.grain_steps as Real,
         );
     }
+    let _ = writeln!(
+        md,
+        "\nThe jam model P(jam) = 1 − (1 − p₀)·exp(−λN) per scene (`analysis::jams`: p₀ a \
+         start-up jam, λ per grain after it; 97.5% intervals each) and the jam fraction it \
+         predicts for the paper's 5000-grain discharge, against the paper's ≈ 25% for \
+         D ≤ 6 d (our systems mix D = 5–6 d and bevelled outlets, which jam less):\n"
+    );
+    let _ = writeln!(
+        md,
+        "| scene | runs | start-up jams | later jams | p₀ | λ (per 10⁴ grains) | P(jam), 5000 grains |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|");
+    for sc in scenes {
+        let f = &sc.jam_fit;
+        let (p, lo, hi) = f.predict(crate::analysis::jams::PAPER_GRAINS);
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} [{}, {}] | {} [{}, {}] | {}% [{}, {}] |",
+            sc.name(),
+            f.runs(),
+            f.startup,
+            f.later,
+            fmt_f(f.p0.0, 3),
+            fmt_f(f.p0.1, 3),
+            fmt_f(f.p0.2, 3),
+            fmt_f(f.lambda.0 * 1e4, 2),
+            fmt_f(f.lambda.1 * 1e4, 2),
+            fmt_f(f.lambda.2 * 1e4, 2),
+            fmt_f(p * 100.0, 0),
+            fmt_f(lo * 100.0, 0),
+            fmt_f(hi * 100.0, 0),
+        );
+    }
     let _ = writeln!(md, "\n{}", findings(scenes));
     md
 }
@@ -595,10 +631,18 @@ fn record_folders(root: &Path) -> Vec<PathBuf> {
     found
 }
 
-/// Whether `root` holds the scale study's runs (`runs/scale/…`): then `silo analyse`
-/// runs [`analyse`] instead of the figure analysis.
+/// Whether `root` holds the scale study's runs alone (`runs/scale/…` and no other
+/// experiment): then `silo analyse` runs [`analyse`] instead of the figure analysis.
 pub fn is_scale(root: &Path) -> bool {
-    root.join("runs").join("scale").is_dir()
+    let Ok(entries) = std::fs::read_dir(root.join("runs")) else {
+        return false;
+    };
+    let names: Vec<String> = entries
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names == ["scale"]
 }
 
 /// `silo analyse` on the scale study: reads every record of `root/runs/scale/<tier>/`

@@ -231,10 +231,16 @@ fn profile_series(
     }
 }
 
-/// The value of a profile at the bin containing |x| = `x`.
+/// The value of a profile at |x| = `x`, approached from the inside: the bin
+/// [b·w, (b+1)·w) with b = ⌈x/w⌉ − 1 (bin 0 for x = 0), which contains x or, where x
+/// falls on a bin edge (x = D/2 for D = 5, 6, 7 d with bins of 0.5 d), is the last bin
+/// inside it: the outlet's edge bin, not the first one beyond the outlet (issue #15).
 pub(crate) fn at(p: &Profile, slice: usize, vz: bool, x: Real) -> Real {
     let w = p.x.get(1).map_or(1.0, |x1| x1 - p.x[0]);
-    let b = ((x / w).floor() as usize).min(p.x.len() - 1);
+    // A relative 1e-9 below, so that an edge computed a rounding above stays an edge.
+    let b = ((x / w * (1.0 - 1e-9)).ceil() as usize)
+        .saturating_sub(1)
+        .min(p.x.len() - 1);
     if vz {
         p.vz[slice][b]
     } else {
@@ -317,7 +323,7 @@ pub(crate) fn figures678(
             ..Default::default()
         },
         Panel {
-            title: "(b) |v_z| at x = D/2, L1".into(),
+            title: "(b) |v_z| at x = D/2 (bin just inside), L1".into(),
             x_label: "α (degrees)".into(),
             y_label: "|v_z| (m/s)".into(),
             ..Default::default()
@@ -329,7 +335,7 @@ pub(crate) fn figures678(
             ..Default::default()
         },
         Panel {
-            title: "(d) |v_x| at x = D/2, L1".into(),
+            title: "(d) |v_x| at x = D/2 (bin just inside), L1".into(),
             x_label: "α (degrees)".into(),
             y_label: "|v_x| (m/s)".into(),
             ..Default::default()
@@ -439,4 +445,36 @@ pub(crate) fn figures678(
         render(&f8, 2, 520, 380)?,
         notes,
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::System;
+    use crate::engine::geometry::Container;
+
+    #[test]
+    fn the_edge_value_is_the_bin_just_inside_the_outlet() {
+        let d = 1e-3;
+        let w = 0.5 * d;
+        let bins = 20;
+        let p = Profile {
+            system: System::of_parts(Container::Silo, 5.0, 0.0),
+            realisations: 1,
+            x: (0..bins).map(|b| (b as Real + 0.5) * w).collect(),
+            slices: vec![0.0, 2.0 * d],
+            vz: vec![(0..bins).map(|b| b as Real).collect()],
+            vx: vec![(0..bins).map(|b| -(b as Real)).collect()],
+        };
+        // D = 5 d: x = D/2 = 2.5 d is the edge between bins 4 and 5: bin 4 (inside).
+        assert_eq!(at(&p, 0, true, 0.5 * 5.0 * d), 4.0);
+        // D = 5.5 d: 2.75 d lies inside bin 5.
+        assert_eq!(at(&p, 0, true, 0.5 * 5.5 * d), 5.0);
+        // D = 6 and 7 d: edges, bins 5 and 6.
+        assert_eq!(at(&p, 0, false, 0.5 * 6.0 * d), -5.0);
+        assert_eq!(at(&p, 0, true, 0.5 * 7.0 * d), 6.0);
+        assert_eq!(at(&p, 0, true, 0.0), 0.0);
+        // Beyond the last bin: the last bin.
+        assert_eq!(at(&p, 0, true, 50.0 * d), 19.0);
+    }
 }

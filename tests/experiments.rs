@@ -312,8 +312,13 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
         report.contains("- grains poured: 6000 → 150"),
         "reductions are printed"
     );
-    // The smoke tier has two sizes: the fit refuses, with the reason.
-    assert!(report.contains("the Beverloo fit needs at least 3 outlet sizes, got 2 ([5.0, 6.0] d)"));
+    // Figs. 4–5 run two sizes in the smoke tier; the fit takes D = 5.5 d from the runs
+    // of the same scene (Figs. 3 and 6–8) and so has three, with C̃ per angle.
+    assert!(
+        report.contains("(fig3_discharge, fig4_5_rates, fig6_8_profiles: the same grains"),
+        "{report}"
+    );
+    assert!(report.contains("- silo: common C̃ = ") && report.contains("free fit per angle"));
     let svg = std::fs::read_to_string(out.path().join("figures/fig4_rates.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("W (cm³/s)"));
 }

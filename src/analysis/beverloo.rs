@@ -142,6 +142,8 @@ pub struct Beverloo {
     pub dk: Vec<(Real, Real)>,
     /// Why there is no fit, if there is none.
     pub error: Option<String>,
+    /// Angles left out for having rates at fewer than 3 sizes, with those sizes (d).
+    pub skipped: Vec<(Real, Vec<Real>)>,
     /// Degrees of freedom of the pooled scatter the errors come from: the t quantile
     /// of an interval is taken with these.
     pub df: usize,
@@ -157,7 +159,8 @@ struct Point {
 /// One Beverloo estimate: free (C̃, k) per angle, the common C̃, k(α) with it.
 type Estimate = (Vec<(Real, Real)>, Real, Vec<Real>);
 
-/// Fits every angle with ≥ 3 sizes. Errors by a parametric bootstrap: each system's
+/// Fits every angle with rates at ≥ 3 sizes (the others are listed in
+/// [`Beverloo::skipped`]). Errors by a parametric bootstrap: each system's
 /// mean W is drawn again from N(W̄, (W̄ s_p)²/n) with the pooled relative scatter s_p
 /// of the run ([`super::stats::pooled_relative_sd`]), and every fit repeated; the
 /// error is the standard deviation of the refitted values. (A bootstrap over two or
@@ -171,6 +174,39 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
         .collect();
     angles.sort_by(|a, b| a.total_cmp(b));
     angles.dedup();
+    // Only the angles with rates at 3 or more sizes can be fitted (2 parameters); the
+    // others are named in `skipped`.
+    let sizes = |a: Real| {
+        let mut d: Vec<Real> = rates
+            .iter()
+            .filter(|s| s.system.container == container && s.system.angle_deg == a)
+            .filter(|s| !s.rates.is_empty())
+            .map(|s| s.system.outlet_d)
+            .collect();
+        d.sort_by(|x, y| x.total_cmp(y));
+        d.dedup();
+        d
+    };
+    let skipped: Vec<(Real, Vec<Real>)> = angles
+        .iter()
+        .map(|&a| (a, sizes(a)))
+        .filter(|(_, d)| d.len() < 3)
+        .collect();
+    angles.retain(|&a| sizes(a).len() >= 3);
+    if angles.is_empty() && !skipped.is_empty() {
+        return Beverloo {
+            error: Some(format!(
+                "{container:?}: no angle has rates at 3 or more outlet sizes ({})",
+                skipped
+                    .iter()
+                    .map(|(a, d)| format!("α = {a}°: {d:?} d"))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )),
+            skipped,
+            ..Default::default()
+        };
+    }
     let data: Vec<Vec<Point>> = angles
         .iter()
         .map(|&a| {
@@ -266,6 +302,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             None => vec![],
         },
         error: None,
+        skipped,
         df: rates
             .iter()
             .find(|s| s.system.container == container)

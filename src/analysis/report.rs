@@ -24,6 +24,8 @@ struct Findings<'a> {
     rates: Vec<(String, SystemRates)>,
     silo: Beverloo,
     hopper: Beverloo,
+    /// The runs whose records entered the Beverloo fit.
+    fit_runs: Vec<String>,
     /// (ours, verdict) for the minimum of v_z(x = 0) near 30°.
     minimum: (String, String),
     /// (ours, verdict) for equal effective openings.
@@ -107,8 +109,10 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             .collect()
     };
     let fig45 = rates_of("fig4_5_rates");
-    let silo = beverloo(&fig45, Container::Silo, d);
-    let hopper = beverloo(&fig45, Container::Hopper, d);
+    // Beverloo on every outlet size of the Figs. 4–5 run's scene (#15 item 2).
+    let (fit_rates, fit_runs) = same_scene_rates(&sets, "fig4_5_rates");
+    let silo = beverloo(&fit_rates, Container::Silo, d);
+    let hopper = beverloo(&fit_rates, Container::Hopper, d);
     let mut csv = String::from("container,angle_deg,c_m,c_err_m,k_free_d,k_free_err_d,c_common_m,c_common_err_m,k_d,k_err_d,dk_d,dk_err_d\n");
     for (c, b) in [(Container::Silo, &silo), (Container::Hopper, &hopper)] {
         for i in 0..b.angles.len() {
@@ -146,7 +150,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     if !fig45.is_empty() {
         let svg = figure4(&fig45).map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
         put(root, &mut written, "figures/fig4_rates.svg", svg.as_bytes())?;
-        let svg = figure5(&fig45, &silo, d)
+        let svg = figure5(&fit_rates, &silo, d)
             .map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
         put(
             root,
@@ -249,6 +253,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         rates,
         silo,
         hopper,
+        fit_runs,
         minimum,
         equivalence,
     };
@@ -271,6 +276,53 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     write_sums(root, &files).map_err(io(root))?;
     written.push("SHA256SUMS".into());
     Ok(written)
+}
+
+/// What makes two runs' W comparable: the records' grains, end count, time step and
+/// grain volume, and the tier's reductions other than frames and the systems chosen.
+fn scene_key(set: &RunSet) -> Option<(Vec<String>, u32, u32, u64, u64)> {
+    let r = set.records.first()?;
+    let reductions = set
+        .reductions
+        .iter()
+        .filter(|x| !x.starts_with("frames") && !x.starts_with("systems["))
+        .cloned()
+        .collect();
+    Some((
+        reductions,
+        r.grains,
+        r.end_count,
+        r.dt.to_bits(),
+        r.grain_volume.to_bits(),
+    ))
+}
+
+/// Rates per system over every run (variants left out) in the same scene as `experiment`'s,
+/// each realisation once (by system and seed), and the runs that entered.
+fn same_scene_rates(sets: &[RunSet], experiment: &str) -> (Vec<SystemRates>, Vec<String>) {
+    let Some(key) = sets
+        .iter()
+        .find(|s| s.experiment == experiment)
+        .and_then(scene_key)
+    else {
+        return (vec![], vec![]);
+    };
+    let mut records: Vec<crate::runner::Record> = vec![];
+    let mut runs = vec![];
+    for set in sets.iter().filter(|s| scene_key(s).as_ref() == Some(&key)) {
+        runs.push(set.experiment.clone());
+        for r in set.records.iter().filter(|r| r.variant.is_none()) {
+            let dup = records.iter().any(|o| {
+                crate::analysis::System::of(o) == crate::analysis::System::of(r)
+                    && o.seed == r.seed
+                    && o.replica == r.replica
+            });
+            if !dup {
+                records.push(r.clone());
+            }
+        }
+    }
+    (system_rates(&records), runs)
 }
 
 /// Where v_z(x = 0) in L1 is smallest over α, per D; a minimum near 30° needs angles
@@ -485,18 +537,55 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     }
 
     // Beverloo.
-    let _ = writeln!(r, "\n## Beverloo fit (Figs. 4–5 run)\n");
+    let _ = writeln!(
+        r,
+        "\n## Beverloo fit (every outlet size of the Figs. 4–5 scene)\n\nFitted on the \
+         per-system means over the runs of that scene ({}: the same grains, end count, \
+         width, thresholds and time step), each realisation once, so that an angle gets every \
+         size any of them ran (D = 5.5 d from Figs. 3 and 6–8).\n",
+        f.fit_runs.join(", ")
+    );
     for (name, b) in [("silo", &f.silo), ("hopper", &f.hopper)] {
         match &b.error {
             Some(e) => {
                 let _ = writeln!(r, "- {name}: no fit: {e}");
             }
             None => {
+                if !b.skipped.is_empty() {
+                    let _ = writeln!(
+                        r,
+                        "- {name}: left out (rates at fewer than 3 outlet sizes): {}",
+                        b.skipped
+                            .iter()
+                            .map(|(a, d)| format!("α = {a}°: {d:?} d"))
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    );
+                }
                 let _ = writeln!(
                     r,
-                    "- {name}: common C̃ = {} ± {} m; per angle (α: k, δk): {}",
+                    "- {name}: common C̃ = {} ± {} m; free fit per angle (α: C̃, 95% interval): \
+                     {}; with the common C̃ (α: k, δk): {}",
                     fmt_e(b.c_common.0),
                     fmt_e(b.c_common.1),
+                    b.angles
+                        .iter()
+                        .enumerate()
+                        .map(|(i, a)| {
+                            let h = if b.df == 0 {
+                                Real::NAN
+                            } else {
+                                crate::analysis::stats::t_quantile(0.975, b.df as Real) * b.c[i].1
+                            };
+                            format!(
+                                "{a}°: {} ({} – {})",
+                                fmt_e(b.c[i].0),
+                                fmt_e(b.c[i].0 - h),
+                                fmt_e(b.c[i].0 + h)
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; "),
                     b.angles
                         .iter()
                         .enumerate()
@@ -520,7 +609,7 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         r,
         "\nErrors: standard deviation over {BOOTSTRAP} draws of a parametric bootstrap (seed \
          {BOOTSTRAP_SEED}): each system's mean W drawn again from a normal distribution with the \
-         pooled scatter of the run (SE = W̄ s_p / √n, above) and every fit repeated; a 95% \
+         pooled scatter of those runs (SE = W̄ s_p / √n, above) and every fit repeated; a 95% \
          interval is ± t(0.975, df) times the error, df = {} (silo), {} (hopper); coverage \
          checked on synthetic data (`tests/statistics.rs`). Fits are unweighted least squares on \
          the per-system means. δk(α) = k(0) − k(α), the widening of the effective opening \

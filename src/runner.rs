@@ -394,6 +394,71 @@ pub fn run_one(
     run_one_from(loaded, plan, spec, dir, None, progress)
 }
 
+/// Reruns realisation `stem` of the finished tier folder `run_dir` (its own
+/// `manifest.ron` and `run.json`) and writes its discharge as VTK into `out`
+/// ([`crate::record::VtkRecorder`]). The rerun is checked against the folder's record:
+/// its trajectory hash (every frame's full state) must equal the record's
+/// `frames_sha256`, so the files show the very realisation the record describes.
+/// Returns the frames written.
+pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, String> {
+    let manifest = run_dir.join("manifest.ron");
+    let run_json = run_dir.join("run.json");
+    let text = std::fs::read_to_string(&run_json).map_err(|e| {
+        format!(
+            "{}: {e} (a finished tier folder has one)",
+            run_json.display()
+        )
+    })?;
+    let run: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", run_json.display()))?;
+    let tier = run["tier"]
+        .as_str()
+        .ok_or_else(|| format!("{}: no tier", run_json.display()))?;
+    let loaded = crate::manifest::load(&manifest).map_err(|e| e.to_string())?;
+    let plan = loaded.plan(tier).map_err(|e| e.to_string())?;
+    let Some(spec) = plan.realisations.iter().find(|s| s.stem() == stem) else {
+        return Err(format!(
+            "{}: no realisation {stem:?} in tier {tier} (its records are realisations/<stem>.json)",
+            run_dir.display()
+        ));
+    };
+    let rec_path = run_dir.join("realisations").join(format!("{stem}.json"));
+    let rec: Record = std::fs::read_to_string(&rec_path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        .map_err(|e| format!("{}: {e}", rec_path.display()))?;
+    let frames = FrameSchedule {
+        interval: plan.frames.interval,
+        count: plan.frames.count as u32,
+    };
+    let mut hasher = FrameHasher::default();
+    let mut vtk = crate::record::VtkRecorder::new(out);
+    let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher, &mut vtk];
+    let pr = &spec.protocol;
+    let settled =
+        settle(&spec.cell, &spec.material, pr, &mut |_, _| {}).map_err(|e| e.to_string())?;
+    discharge(
+        settled,
+        &spec.cell,
+        pr,
+        frames,
+        &mut recorders,
+        &mut |_, _| {},
+    )
+    .map_err(|e| format!("{}: {e}", out.display()))?;
+    drop(recorders);
+    if hasher.digest() != rec.frames_sha256.as_deref() {
+        return Err(format!(
+            "{}: the rerun's frames (hash {:?}) are not the record's ({:?}): a different \
+             engine or a damaged folder",
+            rec_path.display(),
+            hasher.digest(),
+            rec.frames_sha256
+        ));
+    }
+    Ok(vtk.frames().len())
+}
+
 /// [`run_one`], from a settled scene of the same packing key when given (its
 /// settling error, if settling failed): the record is the same bits either way.
 fn run_one_from(

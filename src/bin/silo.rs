@@ -63,6 +63,11 @@ enum Command {
         #[command(subcommand)]
         what: CampaignCommand,
     },
+    /// Export a realisation for other tools: `silo export vtk RUN_DIR STEM --out DIR`.
+    Export {
+        #[command(subcommand)]
+        what: ExportCommand,
+    },
     /// Recompute every hash listed in the SHA256SUMS files under DIR.
     Verify {
         /// A tier folder, or any folder above tier folders.
@@ -145,6 +150,24 @@ enum Command {
         /// Instead: open the outlet of the settled fixture FILE and let it flow 0.2 s.
         #[arg(long)]
         flowing_from: Option<PathBuf>,
+    },
+}
+
+/// What `silo export` writes.
+#[derive(Subcommand)]
+enum ExportCommand {
+    /// Rerun one realisation of a finished tier folder (checked against its record's
+    /// trajectory hash) and write its discharge as VTK XML PolyData: a .vtp per frame
+    /// (id, radius, velocity, speed of every grain), walls.vtp and discharge.pvd, the time
+    /// series ParaView opens.
+    Vtk {
+        /// A finished tier folder (e.g. results/quick/runs/fig3_discharge/quick).
+        run_dir: PathBuf,
+        /// The realisation's stem (its record is realisations/STEM.json).
+        stem: String,
+        /// The folder to write.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -310,6 +333,21 @@ fn main() -> ExitCode {
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
         Command::Campaign { what } => campaign(what),
+        Command::Export {
+            what: ExportCommand::Vtk { run_dir, stem, out },
+        } => match silo::runner::export_vtk(&run_dir, &stem, &out) {
+            Ok(n) => {
+                out!(
+                    "{}: {n} frames (grains_*.vtp), walls.vtp; open discharge.pvd in ParaView",
+                    out.display()
+                );
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                silo::say!("silo export vtk: {e}");
+                ExitCode::FAILURE
+            }
+        },
         Command::PeerData { fixture, out } => finish("peer-data", peer_data(&fixture, &out)),
         Command::PeerRun {
             fixture,

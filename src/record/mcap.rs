@@ -11,8 +11,9 @@
 //! single-threaded zstd chunks, and log times derived from the simulated time, so the
 //! same realisation always writes the same file.
 
+use super::WallOutline;
 use super::{Frame, Recorder};
-use crate::engine::geometry::{Cell, Container};
+use crate::engine::geometry::Cell;
 use crate::engine::scene::Scene;
 use crate::math::{Real, Vec3};
 use std::collections::BTreeMap;
@@ -152,9 +153,12 @@ impl McapRecorder {
         let out = &mut self.buf;
         out.clear();
         entity_open(out, 0, "walls");
-        let w = cell.width;
-        let (half_d, tau, zeta) = (0.5 * cell.outlet, cell.bevel_run, cell.depth());
-        let height = 0.25 * w.max(0.06);
+        let WallOutline {
+            width: w,
+            height,
+            strips,
+            ..
+        } = WallOutline::of(cell);
         // The plates, as thin translucent boxes just outside the gap.
         out.push_str(r#","spheres":[],"cubes":["#);
         for (k, s) in [-1.0, 1.0].iter().enumerate() {
@@ -171,31 +175,6 @@ impl McapRecorder {
             out.push_str(r#","color":{"r":0.6,"g":0.7,"b":0.9,"a":0.15}}"#);
         }
         out.push_str(r#"],"lines":["#);
-        // The floor's cross-section, drawn in the mid-plane, left and right of the outlet.
-        let p = |x: Real, z: Real| Vec3::new(x, 0.0, z);
-        let strips: Vec<Vec<Vec3>> = match cell.container {
-            Container::Silo => vec![
-                vec![
-                    p(-0.5 * w, 0.0),
-                    p(-half_d - tau, 0.0),
-                    p(-half_d, -zeta),
-                    p(-0.5 * w, -zeta),
-                ],
-                vec![
-                    p(0.5 * w, 0.0),
-                    p(half_d + tau, 0.0),
-                    p(half_d, -zeta),
-                    p(0.5 * w, -zeta),
-                ],
-            ],
-            Container::Hopper => {
-                let h = (0.5 * w - half_d) * crate::math::tan(crate::math::radians(cell.angle_deg));
-                vec![
-                    vec![p(-0.5 * w, height.max(h)), p(-0.5 * w, h), p(-half_d, 0.0)],
-                    vec![p(0.5 * w, height.max(h)), p(0.5 * w, h), p(half_d, 0.0)],
-                ]
-            }
-        };
         for (k, strip) in strips.iter().enumerate() {
             if k > 0 {
                 out.push(',');

@@ -1,11 +1,12 @@
 //! Outputs of a realisation during its discharge: one recorder interface (`setup`,
 //! `write`, `finish`) that the trajectory hasher, the velocity-profile accumulator and
-//! the MCAP writer implement; and the SHA256SUMS of a run folder.
+//! the MCAP and VTK writers implement; and the SHA256SUMS of a run folder.
 
 mod lock;
 mod mcap;
 mod profiles;
 mod sums;
+mod vtk;
 
 pub use self::mcap::{McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, WALLS_TOPIC};
 pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
@@ -14,10 +15,11 @@ pub use sums::{
     bytes_sha256, file_sha256, is_inside, read_sums, verify_sums, verify_sums_with, write_atomic,
     write_sums, write_sums_of, SumsError, Verified,
 };
+pub use vtk::VtkRecorder;
 
-use crate::engine::geometry::Cell;
+use crate::engine::geometry::{Cell, Container};
 use crate::engine::scene::Scene;
-use crate::math::Real;
+use crate::math::{Real, Vec3};
 use sha2::{Digest, Sha256};
 use std::io;
 
@@ -31,6 +33,61 @@ pub struct Frame<'a> {
     pub remaining: u32,
     /// Height of the lip (m).
     pub lip_z: Real,
+}
+
+/// The walls as a viewer draws them (one definition for the MCAP and VTK writers): the
+/// cell's width, a drawing height for the plates, the gap, and the floor's (or the
+/// hopper's walls') cross-section as polylines in the mid-plane (x, 0, z), left and right
+/// of the outlet.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallOutline {
+    /// Width in x (m).
+    pub width: Real,
+    /// Height the plates are drawn to (m).
+    pub height: Real,
+    /// Gap between the plates (m).
+    pub gap: Real,
+    /// The floor's cross-section, as polylines.
+    pub strips: Vec<Vec<Vec3>>,
+}
+
+impl WallOutline {
+    /// The outline of `cell`.
+    pub fn of(cell: &Cell) -> WallOutline {
+        let w = cell.width;
+        let (half_d, tau, zeta) = (0.5 * cell.outlet, cell.bevel_run, cell.depth());
+        let height = 0.25 * w.max(0.06);
+        let p = |x: Real, z: Real| Vec3::new(x, 0.0, z);
+        let strips = match cell.container {
+            Container::Silo => vec![
+                vec![
+                    p(-0.5 * w, 0.0),
+                    p(-half_d - tau, 0.0),
+                    p(-half_d, -zeta),
+                    p(-0.5 * w, -zeta),
+                ],
+                vec![
+                    p(0.5 * w, 0.0),
+                    p(half_d + tau, 0.0),
+                    p(half_d, -zeta),
+                    p(0.5 * w, -zeta),
+                ],
+            ],
+            Container::Hopper => {
+                let h = (0.5 * w - half_d) * crate::math::tan(crate::math::radians(cell.angle_deg));
+                vec![
+                    vec![p(-0.5 * w, height.max(h)), p(-0.5 * w, h), p(-half_d, 0.0)],
+                    vec![p(0.5 * w, height.max(h)), p(0.5 * w, h), p(half_d, 0.0)],
+                ]
+            }
+        };
+        WallOutline {
+            width: w,
+            height,
+            gap: cell.gap,
+            strips,
+        }
+    }
 }
 
 /// Something that consumes the frames of a discharge.

@@ -1,0 +1,90 @@
+//! `silo export vtk`: a realisation of a finished smoke folder rerun and written as VTK
+//! XML PolyData; the files read back against the record (issue #19 item 2).
+
+use silo::manifest::load;
+use silo::runner::{run, Record, RunOptions};
+use std::path::Path;
+
+/// The numbers of a data array `name` in a .vtp file.
+fn array(text: &str, name: &str) -> Vec<f64> {
+    let tag = format!("Name=\"{name}\"");
+    let at = text.find(&tag).unwrap_or_else(|| panic!("no array {name}"));
+    let start = at + text[at..].find('>').unwrap() + 1;
+    let end = start + text[start..].find("</DataArray>").unwrap();
+    text[start..end]
+        .split_whitespace()
+        .map(|x| x.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_smoke_realisation_exports_to_vtk_frames_that_match_its_record() {
+    let tmp = tempfile::tempdir().unwrap();
+    let loaded = load(Path::new("experiments/fig3_discharge.ron")).unwrap();
+    let opts = RunOptions {
+        tier: "smoke".into(),
+        out: tmp.path().join("runs"),
+        jobs: 1,
+        only: Some(0..1),
+        progress: false,
+    };
+    let r = run(&loaded, &opts).unwrap();
+    let stem = {
+        let plan = loaded.plan("smoke").unwrap();
+        plan.realisations[0].stem()
+    };
+    let rec: Record = serde_json::from_str(
+        &std::fs::read_to_string(r.dir.join("realisations").join(format!("{stem}.json"))).unwrap(),
+    )
+    .unwrap();
+    // An unfinished folder (no run.json) is refused, by name.
+    let out = tmp.path().join("vtk");
+    let err = silo::runner::export_vtk(&r.dir, &stem, &out).unwrap_err();
+    assert!(err.contains("run.json"), "{err}");
+    // The whole tier, then the export.
+    let opts = RunOptions { only: None, ..opts };
+    let r = run(&loaded, &opts).unwrap();
+    assert!(r.finalised);
+    let n = silo::runner::export_vtk(&r.dir, &stem, &out).unwrap();
+    assert_eq!(n as u32, rec.frames);
+    // The time series: every frame and the walls.
+    let pvd = std::fs::read_to_string(out.join("discharge.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet ").count(), n + 1);
+    assert!(pvd.contains("file=\"walls.vtp\""));
+    // The first frame: every grain, ids 0..N once each, speed = |velocity|.
+    let first = std::fs::read_to_string(out.join("grains_00000.vtp")).unwrap();
+    let ids = array(&first, "id");
+    assert_eq!(ids.len() as u32, rec.grains);
+    let mut sorted: Vec<u32> = ids.iter().map(|&x| x as u32).collect();
+    sorted.sort_unstable();
+    assert_eq!(sorted, (0..rec.grains).collect::<Vec<_>>());
+    let (pos, vel, speed, radius) = (
+        array(&first, "Points"),
+        array(&first, "velocity"),
+        array(&first, "speed"),
+        array(&first, "radius"),
+    );
+    assert_eq!(pos.len(), 3 * ids.len());
+    assert_eq!(vel.len(), 3 * ids.len());
+    for k in 0..ids.len() {
+        let v = (vel[3 * k].powi(2) + vel[3 * k + 1].powi(2) + vel[3 * k + 2].powi(2)).sqrt();
+        assert!(
+            (v - speed[k]).abs() <= 1e-12 * v.max(1e-30),
+            "{v} vs {}",
+            speed[k]
+        );
+        assert_eq!(radius[k], 0.5e-3);
+    }
+    // The last frame has the remaining count the record ends with, or fewer grains
+    // above the lip than in the box (those below it are removed later).
+    let last = std::fs::read_to_string(out.join(format!("grains_{:05}.vtp", n - 1))).unwrap();
+    let remaining = array(&last, "remaining")[0] as u32;
+    assert!(remaining <= rec.grains && array(&last, "id").len() as u32 >= remaining);
+    // A record whose trajectory hash is not the rerun's is refused.
+    let p = r.dir.join("realisations").join(format!("{stem}.json"));
+    let text = std::fs::read_to_string(&p).unwrap();
+    let bad = text.replace(rec.frames_sha256.as_deref().unwrap(), &"0".repeat(64));
+    std::fs::write(&p, bad).unwrap();
+    let err = silo::runner::export_vtk(&r.dir, &stem, &tmp.path().join("vtk2")).unwrap_err();
+    assert!(err.contains("not the record's"), "{err}");
+}

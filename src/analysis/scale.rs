@@ -18,6 +18,7 @@
 //! The run folder may be unfinished (the full-scale runs take days of one core): the
 //! records present are analysed and the report says how many of the plan are in.
 
+use crate::analysis::profiles::{average, Profile};
 use crate::analysis::stats::t_quantile;
 use crate::analysis::{
     container_name, fmt_e, fmt_f, system_rates_of, AnalysisError, System, SystemRates,
@@ -514,6 +515,113 @@ pub fn report(scenes: &[Scene], planned: Option<usize>) -> String {
     md
 }
 
+/// Bins of |x| compared in the profile table: centres within this many d of the axis.
+pub const PROFILE_HALF_WIDTH_D: Real = 5.0;
+
+/// Relative L1 distance between two mean |v_z| profiles in one layer: Σ|a − b| / Σ b over
+/// the |x| bins both have with centres inside [`PROFILE_HALF_WIDTH_D`] (NaN if none).
+pub fn profile_distance(a: &Profile, b: &Profile, layer: usize, d: Real) -> Real {
+    let (mut num, mut den) = (0.0, 0.0);
+    for (k, &x) in b.x.iter().enumerate() {
+        if x > PROFILE_HALF_WIDTH_D * d || k >= a.x.len() {
+            break;
+        }
+        let (va, vb) = (a.vz[layer][k], b.vz[layer][k]);
+        if va.is_finite() && vb.is_finite() {
+            num += (va - vb).abs();
+            den += vb;
+        }
+    }
+    if den > 0.0 {
+        num / den
+    } else {
+        Real::NAN
+    }
+}
+
+/// The profile comparison: per system and layer (L1: 0–2 d, L2: 2–4 d above the lip),
+/// each reduced scene's mean |v_z| profile against the paper scene's, as a relative L1
+/// distance, beside the same distance between two halves of the paper scene's own
+/// profiled realisations (the noise at that n). Descriptive: no test.
+pub fn profile_section(records: &[Record], scenes: &[Scene], d: Real) -> String {
+    let mut md = String::new();
+    let of = |v: &Option<String>| -> Vec<Record> {
+        records
+            .iter()
+            .filter(|r| &r.variant == v)
+            .cloned()
+            .collect()
+    };
+    let paper = of(&None);
+    let mut rows = vec![];
+    for s0 in &scenes[0].systems {
+        let sys = s0.rates.system;
+        let Some(p) = average(&paper, sys, usize::MAX) else {
+            continue;
+        };
+        // The noise at this n: replicas split by parity, each half averaged.
+        let (even, odd): (Vec<Record>, Vec<Record>) = paper
+            .iter()
+            .filter(|r| System::of(r) == sys && r.profiles.is_some())
+            .cloned()
+            .partition(|r| r.replica % 2 == 0);
+        let halves = match (
+            average(&even, sys, usize::MAX),
+            average(&odd, sys, usize::MAX),
+        ) {
+            (Some(a), Some(b)) => Some((a, b)),
+            _ => None,
+        };
+        for sc in &scenes[1..] {
+            let mine = of(&sc.variant);
+            let Some(q) = average(&mine, sys, usize::MAX) else {
+                continue;
+            };
+            let cell = |layer: usize| {
+                let noise = halves
+                    .as_ref()
+                    .map_or(Real::NAN, |(a, b)| profile_distance(a, b, layer, d));
+                format!(
+                    "{}% (noise {})",
+                    fmt_f(100.0 * profile_distance(&q, &p, layer, d), 1),
+                    if noise.is_finite() {
+                        format!("{}%", fmt_f(100.0 * noise, 1))
+                    } else {
+                        "—".into()
+                    }
+                )
+            };
+            rows.push(format!(
+                "| {} | {} | {} / {} | {} | {} |",
+                system_name(&sys),
+                sc.name(),
+                q.realisations,
+                p.realisations,
+                cell(0),
+                cell(1)
+            ));
+        }
+    }
+    if rows.is_empty() {
+        return md;
+    }
+    let _ = writeln!(
+        md,
+        "\nVelocity profiles: mean |v_z| per |x| bin of 0.5 d within {PROFILE_HALF_WIDTH_D} d \
+         of the axis, in the layers L1 (0–2 d above the lip) and L2 (2–4 d), of every \
+         profiled finished run; each reduced scene against the paper scene as Σ|Δv_z| / \
+         Σ v_z, beside the same distance between the paper scene's even and odd replicas \
+         (the noise at this n; — with fewer than two). Descriptive, no test: a distance \
+         well above the noise says the reduced scene's profile differs.\n"
+    );
+    let _ = writeln!(md, "| system | scene | runs (scene / paper) | L1 | L2 |");
+    let _ = writeln!(md, "|---|---|---|---|---|");
+    for r in rows {
+        let _ = writeln!(md, "{r}");
+    }
+    md
+}
+
 /// The findings in words: per reduced scene, how many comparisons are equivalent,
 /// different, unresolved or not testable.
 pub fn findings(scenes: &[Scene]) -> String {
@@ -681,6 +789,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         let rel = dir.strip_prefix(root).unwrap_or(dir);
         let _ = writeln!(md, "Folder `{}`.\n", rel.display());
         md.push_str(&report(&scenes, planned));
+        md.push_str(&profile_section(&records, &scenes, diameter(&records)));
         let t = table(&scenes);
         if csv.is_empty() {
             csv = t;
@@ -709,6 +818,13 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     write_sums(root, &written).map_err(io(root.to_path_buf()))?;
     written.push("SHA256SUMS".into());
     Ok(written)
+}
+
+/// The grain diameter of the records (from the grain volume π d³/6).
+fn diameter(records: &[Record]) -> Real {
+    records.first().map_or(1e-3, |r| {
+        crate::math::pow(6.0 * r.grain_volume / std::f64::consts::PI, 1.0 / 3.0)
+    })
 }
 
 /// Realisations the tier folder plans: from its `manifest.ron` and `run.json` when
@@ -860,6 +976,25 @@ mod tests {
             e(0.025, 0.01, 20.0).equivalence(0.03),
             Equivalence::Different
         );
+    }
+
+    #[test]
+    fn profile_distance_is_relative_and_limited_to_the_centre() {
+        let d = 1e-3;
+        let prof = |v: Vec<Real>| Profile {
+            system: System::of_parts(Container::Silo, 5.5, 0.0),
+            realisations: 1,
+            x: (0..v.len()).map(|b| (b as Real + 0.5) * 0.5 * d).collect(),
+            slices: vec![0.0, 2.0 * d],
+            vz: vec![v.clone()],
+            vx: vec![v],
+        };
+        let a = prof(vec![1.0; 20]);
+        assert_eq!(profile_distance(&a, &a, 0, d), 0.0);
+        // 10% higher everywhere: 0.1; a change beyond 5 d does not count.
+        let mut b = vec![1.1; 20];
+        b[15] = 100.0;
+        assert!((profile_distance(&prof(b), &a, 0, d) - 0.1).abs() < 1e-12);
     }
 
     #[test]

@@ -97,6 +97,28 @@ impl JamFit {
         self.startup + self.later + self.finished
     }
 
+    /// Its Markdown table cells: runs | start-up jams | later jams | p₀ [interval] |
+    /// λ per 10⁴ grains [interval] | P(jam) for `grains` grains, % [interval].
+    pub fn cells(&self, grains: Real) -> String {
+        let f = crate::analysis::fmt_f;
+        let (p, lo, hi) = self.predict(grains);
+        format!(
+            "{} | {} | {} | {} [{}, {}] | {} [{}, {}] | {}% [{}, {}]",
+            self.runs(),
+            self.startup,
+            self.later,
+            f(self.p0.0, 3),
+            f(self.p0.1, 3),
+            f(self.p0.2, 3),
+            f(self.lambda.0 * 1e4, 2),
+            f(self.lambda.1 * 1e4, 2),
+            f(self.lambda.2 * 1e4, 2),
+            f(p * 100.0, 0),
+            f(lo * 100.0, 0),
+            f(hi * 100.0, 0),
+        )
+    }
+
     /// P(jam) in a discharge of `grains` grains, with its (≥ 95%) interval.
     pub fn predict(&self, grains: Real) -> (Real, Real, Real) {
         let p = |p0: Real, l: Real| 1.0 - (1.0 - p0) * (-l * grains).exp();

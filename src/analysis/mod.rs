@@ -54,23 +54,7 @@ pub enum AnalysisError {
 /// own `manifest.ron` and `run.json`): a record left over from an earlier plan is not
 /// analysed, and is named in [`RunSet::ignored`].
 pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
-    let mut dirs = vec![];
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        if d.join("run.json").is_file() {
-            dirs.push(d.clone());
-            continue;
-        }
-        if let Ok(entries) = std::fs::read_dir(&d) {
-            stack.extend(
-                entries
-                    .flatten()
-                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
-                    .map(|e| e.path()),
-            );
-        }
-    }
-    dirs.sort();
+    let dirs = find_folders(root, |d| d.join("run.json").is_file());
     if dirs.is_empty() {
         return Err(AnalysisError::Empty(root.to_path_buf()));
     }
@@ -135,6 +119,29 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
         });
     }
     Ok(sets)
+}
+
+/// The folders under `root` (itself included) for which `is_leaf` holds, not looking
+/// inside them, in path order, without following symbolic links.
+pub(crate) fn find_folders(root: &Path, is_leaf: impl Fn(&Path) -> bool) -> Vec<PathBuf> {
+    let mut found = vec![];
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if is_leaf(&d) {
+            found.push(d);
+            continue;
+        }
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            stack.extend(
+                entries
+                    .flatten()
+                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+                    .map(|e| e.path()),
+            );
+        }
+    }
+    found.sort();
+    found
 }
 
 /// A system: container, outlet width D (d), angle α (degrees).

@@ -948,7 +948,7 @@ fn jam_model_table(sets: &[RunSet]) -> String {
     );
     let _ = writeln!(
         r,
-        "| D (d) | runs | start-up jams | later jams | grains exposed | p₀ | λ (per 10⁴ grains) | P(jam), 5000 grains | paper |"
+        "| D (d) | runs | start-up jams | later jams | p₀ | λ (per 10⁴ grains) | P(jam), 5000 grains | grains exposed | paper |"
     );
     let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for d in outlets {
@@ -957,7 +957,7 @@ fn jam_model_table(sets: &[RunSet]) -> String {
                 .flat_map(|s| &s.records)
                 .filter(|rec| rec.variant.is_none() && rec.outlet_d == d),
         );
-        let (p, lo, hi) = fit.predict(PAPER_GRAINS);
+        let (_, lo, hi) = fit.predict(PAPER_GRAINS);
         let paper = if d <= 6.0 {
             let verdict = if PAPER_FRACTION < lo || PAPER_FRACTION > hi {
                 "outside our interval"
@@ -970,20 +970,9 @@ fn jam_model_table(sets: &[RunSet]) -> String {
         };
         let _ = writeln!(
             r,
-            "| {d} | {} | {} | {} | {} | {} [{}, {}] | {} [{}, {}] | {}% [{}, {}] | {paper} |",
-            fit.runs(),
-            fit.startup,
-            fit.later,
+            "| {d} | {} | {} | {paper} |",
+            fit.cells(PAPER_GRAINS),
             fit.exposure,
-            fmt_f(fit.p0.0, 3),
-            fmt_f(fit.p0.1, 3),
-            fmt_f(fit.p0.2, 3),
-            fmt_f(fit.lambda.0 * 1e4, 2),
-            fmt_f(fit.lambda.1 * 1e4, 2),
-            fmt_f(fit.lambda.2 * 1e4, 2),
-            fmt_f(p * 100.0, 0),
-            fmt_f(lo * 100.0, 0),
-            fmt_f(hi * 100.0, 0),
         );
     }
     r

@@ -492,23 +492,11 @@ pub fn report(scenes: &[Scene], planned: Option<usize>) -> String {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|");
     for sc in scenes {
         let f = &sc.jam_fit;
-        let (p, lo, hi) = f.predict(crate::analysis::jams::PAPER_GRAINS);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} [{}, {}] | {} [{}, {}] | {}% [{}, {}] |",
+            "| {} | {} |",
             sc.name(),
-            f.runs(),
-            f.startup,
-            f.later,
-            fmt_f(f.p0.0, 3),
-            fmt_f(f.p0.1, 3),
-            fmt_f(f.p0.2, 3),
-            fmt_f(f.lambda.0 * 1e4, 2),
-            fmt_f(f.lambda.1 * 1e4, 2),
-            fmt_f(f.lambda.2 * 1e4, 2),
-            fmt_f(p * 100.0, 0),
-            fmt_f(lo * 100.0, 0),
-            fmt_f(hi * 100.0, 0),
+            f.cells(crate::analysis::jams::PAPER_GRAINS)
         );
     }
     let _ = writeln!(md, "\n{}", findings(scenes));
@@ -716,29 +704,6 @@ pub fn findings(scenes: &[Scene]) -> String {
     md
 }
 
-/// The tier folders under `root` that hold records (`realisations/`), finished or not,
-/// in path order, without following symbolic links.
-fn record_folders(root: &Path) -> Vec<PathBuf> {
-    let mut found = vec![];
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        if d.join("realisations").is_dir() {
-            found.push(d);
-            continue;
-        }
-        if let Ok(entries) = std::fs::read_dir(&d) {
-            stack.extend(
-                entries
-                    .flatten()
-                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
-                    .map(|e| e.path()),
-            );
-        }
-    }
-    found.sort();
-    found
-}
-
 /// Whether `root` holds the scale study's runs alone (`runs/scale/…` and no other
 /// experiment): then `silo analyse` runs [`analyse`] instead of the figure analysis.
 pub fn is_scale(root: &Path) -> bool {
@@ -758,7 +723,10 @@ pub fn is_scale(root: &Path) -> bool {
 /// run's ledgers), writes `tables/scale.csv`, `figures/scale.svg`, `REPORT.md` and a
 /// `SHA256SUMS` over them into `root`, and returns their paths.
 pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
-    let folders = record_folders(&root.join("runs").join("scale"));
+    // The tier folders that hold records, finished or not.
+    let folders = crate::analysis::find_folders(&root.join("runs").join("scale"), |d| {
+        d.join("realisations").is_dir()
+    });
     if folders.is_empty() {
         return Err(AnalysisError::Empty(root.to_path_buf()));
     }

@@ -16,6 +16,9 @@ use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+mod overrides;
+pub use overrides::{Overrides, Tier, Variant};
+
 /// The manifest version this engine reads.
 pub const VERSION: u32 = 1;
 
@@ -55,60 +58,6 @@ pub struct Manifest {
     /// [`Variant::shared_packings`]); a variant that does not set it inherits it.
     #[serde(default)]
     pub shared_packings: bool,
-}
-
-/// One knob turned away from the reference (the manifest's values after the tier's
-/// overrides). Every value field is optional; a variant sets one knob, sometimes two
-/// that belong together (the settling criteria). Factors apply to the tier's values,
-/// so a variant means the same thing in every tier.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Variant {
-    /// Short name, the prefix of its file names: letters, digits, '_', '-' and '.'.
-    pub name: String,
-    /// The knob it turns: the chart's series (`"time step"`).
-    pub knob: String,
-    /// The knob's value in words, for tables (`"0.2 T_R"`).
-    pub value: String,
-    /// Only these systems (indices into `systems`); every system when absent.
-    #[serde(default)]
-    pub systems: Option<Vec<usize>>,
-    /// At most this many realisations per system (and at most the tier's).
-    #[serde(default)]
-    pub realisations: Option<i64>,
-    /// Time step as a fraction of the Rayleigh time.
-    #[serde(default)]
-    pub dt_fraction: Option<Real>,
-    /// Young's modulus times this; the time step follows, as a fixed fraction of the
-    /// (longer) Rayleigh time.
-    #[serde(default)]
-    pub young_factor: Option<Real>,
-    /// Grains poured and end count times this (rounded), at the same width.
-    #[serde(default)]
-    pub grains_factor: Option<Real>,
-    /// Width times this, with grains and end count scaled alike: the same column height.
-    #[serde(default)]
-    pub width_factor: Option<Real>,
-    /// Grains are removed this far below the lip (d).
-    #[serde(default)]
-    pub removal_depth_d: Option<Real>,
-    /// Neighbour skin (d).
-    #[serde(default)]
-    pub skin_d: Option<Real>,
-    /// Kinetic-energy threshold of settling and jamming (J).
-    #[serde(default)]
-    pub kinetic_energy: Option<Real>,
-    /// Longest settling (s).
-    #[serde(default)]
-    pub settle_time_max: Option<Real>,
-    /// 99th-percentile grain speed allowed when settled, after landing (m/s).
-    #[serde(default)]
-    pub settle_speed: Option<Real>,
-    /// Common random numbers: the pour's seed depends on the container and the replica
-    /// only, not on D or α, so every silo system of one replica starts from the very
-    /// same settled packing (the closed silo is the same flat box for every D and α).
-    #[serde(default)]
-    pub shared_packings: Option<bool>,
 }
 
 /// Sizes of the cell, in grain diameters.
@@ -153,6 +102,29 @@ pub struct ProtocolSpec {
     pub removal_depth_d: Real,
 }
 
+impl ProtocolSpec {
+    /// The protocol of one realisation in SI units: these values with `grains`
+    /// poured, end count `end`, grain diameter `d` (m) and the pour's `seed`.
+    pub fn in_si(&self, grains: usize, end: usize, d: Real, seed: u64) -> Protocol {
+        Protocol {
+            grains,
+            diameter: d,
+            seed,
+            dt_fraction: self.dt_fraction,
+            skin: self.skin_d * d,
+            max_overlap: self.max_overlap_d * d,
+            settle_energy: self.kinetic_energy,
+            settle_speed: self.settle_speed,
+            settle_time_max: self.settle_time_max,
+            record_interval: self.record_interval,
+            jam_interval: self.jam_interval,
+            end_count: end,
+            discharge_time_max: self.discharge_time_max,
+            removal_depth: self.removal_depth_d * d,
+        }
+    }
+}
+
 /// One container with its outlets and angles; every (outlet, angle) is a system.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -181,57 +153,6 @@ pub struct FrameSpec {
     pub profile_realisations: i64,
     /// The first this many replicas of each system write an MCAP trajectory.
     pub mcap_realisations: i64,
-}
-
-/// A tier: overrides of the paper values. Every field is optional.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Tier {
-    /// What the tier is for.
-    #[serde(default)]
-    pub description: String,
-    /// At most this many realisations per system.
-    #[serde(default)]
-    pub realisations: Option<i64>,
-    /// Only these outlet widths (d), a subset of the systems'.
-    #[serde(default)]
-    pub outlets_d: Option<Vec<Real>>,
-    /// Only these angles (degrees), a subset of the systems'.
-    #[serde(default)]
-    pub angles_deg: Option<Vec<Real>>,
-    /// Grains poured.
-    #[serde(default)]
-    pub grains: Option<i64>,
-    /// End count.
-    #[serde(default)]
-    pub end_count: Option<i64>,
-    /// Cell width (d).
-    #[serde(default)]
-    pub width_d: Option<Real>,
-    /// Kinetic-energy threshold (J).
-    #[serde(default)]
-    pub kinetic_energy: Option<Real>,
-    /// Longest settling (s).
-    #[serde(default)]
-    pub settle_time_max: Option<Real>,
-    /// Longest discharge (s).
-    #[serde(default)]
-    pub discharge_time_max: Option<Real>,
-    /// Frames recorded.
-    #[serde(default)]
-    pub frames: Option<i64>,
-    /// Frames skipped at the start of the profiles.
-    #[serde(default)]
-    pub frames_skip: Option<i64>,
-    /// Replicas per system with profiles.
-    #[serde(default)]
-    pub profile_realisations: Option<i64>,
-    /// Replicas per system with MCAP files.
-    #[serde(default)]
-    pub mcap_realisations: Option<i64>,
-    /// Only these variants (by name); every variant when absent.
-    #[serde(default)]
-    pub variants: Option<Vec<String>>,
 }
 
 /// A manifest that cannot be used; the message names the file, the place and the
@@ -718,7 +639,7 @@ fn check_systems(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
             for (f, w) in [("cell.width_d", c.width_d)].into_iter().chain(
                 m.tiers
                     .iter()
-                    .filter_map(|(n, t)| t.width_d.map(|w| (n.as_str(), w))),
+                    .filter_map(|(n, t)| t.set.width_d.map(|w| (n.as_str(), w))),
             ) {
                 if !(w >= min_w && w.is_finite()) {
                     let field = if f == "cell.width_d" {
@@ -757,7 +678,6 @@ fn check_frames(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
 
 /// The tiers: the paper tier overrides nothing; each override in range; subsets of the systems' values; variants by name.
 fn check_tiers(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
-    let p = &m.protocol;
     let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     match m.tiers.get("paper") {
         None => {
@@ -786,8 +706,6 @@ fn check_tiers(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
         let f = |x: &str| format!("tiers.{name}.{x}");
         for (x, v, min, max) in [
             ("realisations", t.realisations, 1, 100_000),
-            ("grains", t.grains, 1, MAX_GRAINS),
-            ("end_count", t.end_count, 1, MAX_GRAINS),
             ("frames", t.frames, 0, 100_000),
             ("frames_skip", t.frames_skip, 0, 100_000),
             ("profile_realisations", t.profile_realisations, 0, 100_000),
@@ -799,20 +717,14 @@ fn check_tiers(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
                 }
             }
         }
-        let grains = t.grains.unwrap_or(p.grains);
-        let end = t.end_count.unwrap_or(p.end_count);
-        if end >= grains {
-            return ck.bad(&f("end_count"), &end, &format!("< grains = {grains}"));
-        }
-        for (x, v) in [
-            ("kinetic_energy", t.kinetic_energy),
-            ("settle_time_max", t.settle_time_max),
-            ("discharge_time_max", t.discharge_time_max),
-            ("width_d", t.width_d),
-        ] {
-            if let Some(v) = v {
-                ck.range(&f(x), v)?;
-            }
+        check_overrides(&t.set, &format!("tiers.{name}"), ck)?;
+        let (tp, _) = m.values(t, None);
+        if tp.end_count >= tp.grains {
+            return ck.bad(
+                &f("end_count"),
+                &tp.end_count,
+                &format!("< grains = {}", tp.grains),
+            );
         }
         let all_outlets: Vec<Real> = m.systems.iter().flat_map(|s| s.outlets_d.clone()).collect();
         let all_angles: Vec<Real> = m
@@ -874,7 +786,6 @@ fn check_tiers(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
 /// The variants: names, systems, overrides and factors that leave a usable scene in every tier.
 fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     let c = &m.cell;
-    let p = &m.protocol;
     let names: Vec<&str> = m.variants.iter().map(|v| v.name.as_str()).collect();
     for (i, v) in m.variants.iter().enumerate() {
         let f = |x: &str| format!("variants[{i}].{x}");
@@ -914,18 +825,7 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
                 );
             }
         }
-        for (x, val) in [
-            ("dt_fraction", v.dt_fraction),
-            ("removal_depth_d", v.removal_depth_d),
-            ("skin_d", v.skin_d),
-            ("kinetic_energy", v.kinetic_energy),
-            ("settle_time_max", v.settle_time_max),
-            ("settle_speed", v.settle_speed),
-        ] {
-            if let Some(val) = val {
-                ck.range(&f(x), val)?;
-            }
-        }
+        check_overrides(&v.set, &format!("variants[{i}]"), ck)?;
         for (x, val) in [
             ("young_factor", v.young_factor),
             ("grains_factor", v.grains_factor),
@@ -945,7 +845,7 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
                 .fold(0.0, Real::max);
             let min_w = widest + 2.0 * c.bevel_run_d + 4.0;
             for (name, t) in &m.tiers {
-                let w = t.width_d.unwrap_or(c.width_d) * wf;
+                let w = m.values(t, Some(v)).1.width_d * wf;
                 if w < min_w {
                     return ck.bad(
                         &f("width_factor"),
@@ -960,8 +860,20 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
         }
         for (name, t) in &m.tiers {
             let scale = v.grains_factor.unwrap_or(1.0) * v.width_factor.unwrap_or(1.0);
-            let grains = (t.grains.unwrap_or(p.grains) as Real * scale).round();
-            let end = (t.end_count.unwrap_or(p.end_count) as Real * scale).round();
+            let (vp, _) = m.values(t, Some(v));
+            let grains = (vp.grains as Real * scale).round();
+            let end = (vp.end_count as Real * scale).round();
+            if (v.grains_factor, v.width_factor) == (None, None) && end >= grains {
+                return ck.bad(
+                    &f(if v.set.grains.is_some() {
+                        "grains"
+                    } else {
+                        "end_count"
+                    }),
+                    &format!("{grains} grains, end count {end}"),
+                    &format!("an end count below the grains in tier `{name}`"),
+                );
+            }
             if grains < 1.0 || end >= grains || end < 1.0 {
                 let field = match (v.grains_factor, v.width_factor) {
                     (Some(_), None) => f("grains_factor"),
@@ -978,6 +890,24 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
                 );
             }
         }
+    }
+    Ok(())
+}
+
+/// The values `set` gives, each in its range: counts in [1, [`MAX_GRAINS`]], reals in
+/// [`RANGES`]; `at` names the section (`tiers.quick`, `variants[2]`).
+fn check_overrides(set: &Overrides, at: &str, ck: &Check<'_>) -> Result<(), ManifestError> {
+    for (x, v) in set.integers() {
+        if !(1..=MAX_GRAINS).contains(&v) {
+            return ck.bad(
+                &format!("{at}.{x}"),
+                &v,
+                &format!("an integer in [1, {MAX_GRAINS}]"),
+            );
+        }
+    }
+    for (x, v) in set.reals() {
+        ck.range(&format!("{at}.{x}"), v)?;
     }
     Ok(())
 }
@@ -1016,36 +946,60 @@ fn check_plans(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
 
 /// How many realisations tier `t` plans, counted without building them.
 fn planned_count(m: &Manifest, t: &Tier) -> u128 {
-    let variants = std::iter::once(None).chain(
-        m.variants
-            .iter()
-            .filter(|v| t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name)))
-            .map(Some),
-    );
     let mut n: u128 = 0;
-    for v in variants {
+    for v in variants_of(m, t) {
         for (k, s) in m.systems.iter().enumerate() {
-            if v.is_some_and(|v| v.systems.as_ref().is_some_and(|only| !only.contains(&k))) {
-                continue;
+            if let Some((outlets, angles, reps)) = selection(t, v, k, s) {
+                n += outlets.len() as u128 * angles.len() as u128 * reps.max(0) as u128;
             }
-            let keep =
-                |x: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|s| s.contains(x));
-            let outlets = s.outlets_d.iter().filter(|x| keep(x, &t.outlets_d)).count() as u128;
-            let angles = s
-                .angles_deg
-                .iter()
-                .filter(|x| keep(x, &t.angles_deg))
-                .count() as u128;
-            let mut reps = t
-                .realisations
-                .map_or(s.realisations, |r| r.min(s.realisations));
-            if let Some(r) = v.and_then(|v| v.realisations) {
-                reps = reps.min(r);
-            }
-            n += outlets * angles * reps.max(0) as u128;
         }
     }
     n
+}
+
+/// The reference (`None`) and the variants tier `t` runs, in manifest order.
+fn variants_of<'a>(m: &'a Manifest, t: &Tier) -> Vec<Option<&'a Variant>> {
+    std::iter::once(None)
+        .chain(
+            m.variants
+                .iter()
+                .filter(|v| t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name)))
+                .map(Some),
+        )
+        .collect()
+}
+
+/// What tier `t` with variant `v` runs of system `s` (index `k`): its outlets, angles
+/// and realisations per system; `None` when the variant leaves the system out.
+fn selection(
+    t: &Tier,
+    v: Option<&Variant>,
+    k: usize,
+    s: &SystemSpec,
+) -> Option<(Vec<Real>, Vec<Real>, i64)> {
+    if v.is_some_and(|v| v.systems.as_ref().is_some_and(|only| !only.contains(&k))) {
+        return None;
+    }
+    let keep = |x: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|sub| sub.contains(x));
+    let outlets = s
+        .outlets_d
+        .iter()
+        .copied()
+        .filter(|x| keep(x, &t.outlets_d))
+        .collect();
+    let angles = s
+        .angles_deg
+        .iter()
+        .copied()
+        .filter(|x| keep(x, &t.angles_deg))
+        .collect();
+    let mut reps = t
+        .realisations
+        .map_or(s.realisations, |r| r.min(s.realisations));
+    if let Some(r) = v.and_then(|v| v.realisations) {
+        reps = reps.min(r);
+    }
+    Some((outlets, angles, reps))
 }
 
 /// Checks a realisation's derived values (after the tier's and variant's changes):
@@ -1131,6 +1085,34 @@ pub fn shared_seed(seed: u64, container: Container, replica: u32) -> u64 {
     u64::from_le_bytes(h.finalize()[..8].try_into().unwrap())
 }
 
+impl Tier {
+    /// The manifest's frames with this tier's changes.
+    pub fn frames_of(&self, paper: &FrameSpec) -> FrameSpec {
+        FrameSpec {
+            interval: paper.interval,
+            count: self.frames.unwrap_or(paper.count),
+            skip: self.frames_skip.unwrap_or(paper.skip),
+            profile_realisations: self
+                .profile_realisations
+                .unwrap_or(paper.profile_realisations),
+            mcap_realisations: self.mcap_realisations.unwrap_or(paper.mcap_realisations),
+        }
+    }
+}
+
+impl Manifest {
+    /// The protocol and cell after tier `t`'s overrides and then variant `v`'s (before
+    /// the variant's factors).
+    pub fn values(&self, t: &Tier, v: Option<&Variant>) -> (ProtocolSpec, CellSpec) {
+        let (mut p, mut c) = (self.protocol.clone(), self.cell.clone());
+        t.set.apply(&mut p, &mut c);
+        if let Some(v) = v {
+            v.set.apply(&mut p, &mut c);
+        }
+        (p, c)
+    }
+}
+
 impl Loaded {
     /// Expands tier `tier` into its realisations, in index order: systems in manifest
     /// order, then outlets, then angles, then replicas.
@@ -1143,107 +1125,42 @@ impl Loaded {
         })?;
         let p = &m.protocol;
         let d = m.grain_diameter;
-        let mut reductions = vec![];
+        let (tp, tc) = m.values(t, None);
+        let mut reductions = Overrides::changes((p, &m.cell), (&tp, &tc));
         let mut note = |field: &str, paper: String, tier: String| {
             if paper != tier {
                 reductions.push(format!("{field}: {paper} → {tier}"));
             }
         };
-        let grains = t.grains.unwrap_or(p.grains);
-        note("grains poured", p.grains.to_string(), grains.to_string());
-        let end = t.end_count.unwrap_or(p.end_count);
-        note("end count", p.end_count.to_string(), end.to_string());
-        let width = t.width_d.unwrap_or(m.cell.width_d);
-        note(
-            "cell width (d)",
-            m.cell.width_d.to_string(),
-            width.to_string(),
-        );
-        let ke = t.kinetic_energy.unwrap_or(p.kinetic_energy);
-        note(
-            "kinetic-energy threshold (J)",
-            p.kinetic_energy.to_string(),
-            ke.to_string(),
-        );
-        let settle_max = t.settle_time_max.unwrap_or(p.settle_time_max);
-        note(
-            "longest settling (s)",
-            p.settle_time_max.to_string(),
-            settle_max.to_string(),
-        );
-        let dis_max = t.discharge_time_max.unwrap_or(p.discharge_time_max);
-        note(
-            "longest discharge (s)",
-            p.discharge_time_max.to_string(),
-            dis_max.to_string(),
-        );
-        let mut frames = m.frames.clone();
-        frames.count = t.frames.unwrap_or(frames.count);
-        note(
-            "frames",
-            m.frames.count.to_string(),
-            frames.count.to_string(),
-        );
-        frames.skip = t.frames_skip.unwrap_or(frames.skip);
-        note(
-            "frames skipped",
-            m.frames.skip.to_string(),
-            frames.skip.to_string(),
-        );
-        frames.profile_realisations = t
-            .profile_realisations
-            .unwrap_or(frames.profile_realisations);
-        note(
-            "realisations with profiles",
-            m.frames.profile_realisations.to_string(),
-            frames.profile_realisations.to_string(),
-        );
-        frames.mcap_realisations = t.mcap_realisations.unwrap_or(frames.mcap_realisations);
+        let frames = t.frames_of(&m.frames);
+        for (what, paper, tier) in [
+            ("frames", m.frames.count, frames.count),
+            ("frames skipped", m.frames.skip, frames.skip),
+            (
+                "realisations with profiles",
+                m.frames.profile_realisations,
+                frames.profile_realisations,
+            ),
+        ] {
+            note(what, paper.to_string(), tier.to_string());
+        }
 
         let mut realisations = vec![];
-        let variants: Vec<Option<&Variant>> = std::iter::once(None)
-            .chain(
-                m.variants
-                    .iter()
-                    .filter(|v| t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name)))
-                    .map(Some),
-            )
-            .collect();
-        for variant in variants {
+        for variant in variants_of(m, t) {
             let v = variant.cloned().unwrap_or_default();
+            let (vp, vc) = m.values(t, variant);
             let scale = v.grains_factor.unwrap_or(1.0) * v.width_factor.unwrap_or(1.0);
-            let grains = (grains as Real * scale).round() as usize;
-            let end = (end as Real * scale).round() as usize;
-            let width = width * v.width_factor.unwrap_or(1.0);
+            let grains = (vp.grains as Real * scale).round() as usize;
+            let end = (vp.end_count as Real * scale).round() as usize;
+            let width = vc.width_d * v.width_factor.unwrap_or(1.0);
             let mut material = m.material;
             material.young *= v.young_factor.unwrap_or(1.0);
             let shared = v.shared_packings.unwrap_or(m.shared_packings);
             for (k, s) in m.systems.iter().enumerate() {
-                if variant.is_some() && v.systems.as_ref().is_some_and(|only| !only.contains(&k)) {
+                let Some((outlets, angles, reps)) = selection(t, variant, k, s) else {
                     continue;
-                }
-                let keep = |v: &Real, sub: &Option<Vec<Real>>| {
-                    sub.as_ref().is_none_or(|sub| sub.contains(v))
                 };
-                let outlets: Vec<Real> = s
-                    .outlets_d
-                    .iter()
-                    .copied()
-                    .filter(|v| keep(v, &t.outlets_d))
-                    .collect();
-                let angles: Vec<Real> = s
-                    .angles_deg
-                    .iter()
-                    .copied()
-                    .filter(|v| keep(v, &t.angles_deg))
-                    .collect();
-                let mut reps = t
-                    .realisations
-                    .map_or(s.realisations, |r| r.min(s.realisations))
-                    as u32;
-                if let Some(r) = v.realisations {
-                    reps = reps.min(r as u32);
-                }
+                let reps = reps as u32;
                 if variant.is_none() {
                     let fmt = |v: &[Real]| format!("{v:?}");
                     note(
@@ -1288,22 +1205,7 @@ impl Loaded {
                             } else {
                                 realisation_seed(m.seed, s.container, outlet, angle, replica)
                             };
-                            let protocol = Protocol {
-                                grains,
-                                diameter: d,
-                                seed,
-                                dt_fraction: v.dt_fraction.unwrap_or(p.dt_fraction),
-                                skin: v.skin_d.unwrap_or(p.skin_d) * d,
-                                max_overlap: p.max_overlap_d * d,
-                                settle_energy: v.kinetic_energy.unwrap_or(ke),
-                                settle_speed: v.settle_speed.unwrap_or(p.settle_speed),
-                                settle_time_max: v.settle_time_max.unwrap_or(settle_max),
-                                record_interval: p.record_interval,
-                                jam_interval: p.jam_interval,
-                                end_count: end,
-                                discharge_time_max: dis_max,
-                                removal_depth: v.removal_depth_d.unwrap_or(p.removal_depth_d) * d,
-                            };
+                            let protocol = vp.in_si(grains, end, d, seed);
                             if replica == 0 {
                                 check_derived(&protocol, &material, width).map_err(
                                     |(what, value, range)| ManifestError::Value {

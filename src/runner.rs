@@ -662,168 +662,25 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     }
     let skipped = range.len() - todo.len();
 
-    let tty = opts.progress && std::io::stderr().is_terminal();
-    // The bar counts expected grain-steps (simulated time × grains / Δt), so that its
-    // ETA moves from the first seconds on, not only when a realisation ends.
-    // Per realisation: expected grain-steps, grain-steps per simulated second, and
-    // the expected settling time (the discharge's clock starts at the opening).
-    let expected: BTreeMap<usize, (Real, Real, Real)> = todo
-        .iter()
-        .map(|(s, _)| {
-            let per_second = s.protocol.grains as Real / s.protocol.params(&s.material).dt;
-            let (settle, discharge) = crate::campaign::expected_times(s);
-            (
-                s.index,
-                ((settle + discharge) * per_second, per_second, settle),
-            )
-        })
-        .collect();
-    let expected_total: Real = expected.values().map(|e| e.0).sum();
-    let bar = if tty {
-        let b = indicatif::ProgressBar::new(expected_total.max(1.0) as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{bar:30} {percent}% of the expected grain-steps, {elapsed} elapsed, ETA {eta} | {msg}",
-            )
-            .expect("template"),
-        );
-        b
-    } else {
-        indicatif::ProgressBar::hidden()
+    let groups = packing_groups(&todo);
+    let work = Work {
+        loaded,
+        plan: &plan,
+        dir: &dir,
+        progress: Progress::new(&todo, opts.progress),
+        next: AtomicUsize::new(0),
+        failed: Mutex::new(vec![]),
+        not_reproduced: Mutex::new(vec![]),
+        first_error: Mutex::new(None),
     };
-    let finished_steps = Mutex::new(0.0);
-    let position = |running: &BTreeMap<usize, (Phase, Real)>| {
-        let now: Real = running
-            .iter()
-            .map(|(i, (ph, t))| {
-                let (cost, per_second, settle) = expected[i];
-                let sim = match ph {
-                    Phase::Settling => *t,
-                    _ => settle + t,
-                };
-                (sim * per_second).min(cost)
-            })
-            .sum();
-        (*finished_steps.lock().unwrap() + now) as u64
-    };
-    let running: Mutex<BTreeMap<usize, (Phase, Real)>> = Mutex::new(BTreeMap::new());
-    let show = |running: &BTreeMap<usize, (Phase, Real)>| {
-        running
-            .iter()
-            .map(|(i, (ph, t))| match ph {
-                Phase::Settling => format!("#{i} settling {t:.2} s"),
-                _ => format!("#{i} discharge {t:.2} s"),
-            })
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    // Realisations that settle to the same packing (common random numbers) run as a
-    // group: settled once, cloned into each. Groups keep index order.
-    let mut groups: Vec<Vec<&Todo>> = vec![];
-    let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
-    for item in &todo {
-        match packing_key(item.0) {
-            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(item),
-            Some(k) => {
-                by_key.insert(k, groups.len());
-                groups.push(vec![item]);
-            }
-            None => groups.push(vec![item]),
-        }
-    }
-    // What a running realisation reports to the progress bar.
-    let progress_of = |index: usize| {
-        let (running, bar, show, position) = (&running, &bar, &show, &position);
-        move |ph: Phase, t: Real| {
-            let mut r = running.lock().unwrap();
-            r.insert(index, (ph, t));
-            bar.set_message(show(&r));
-            bar.set_position(position(&r));
-        }
-    };
-    let next = AtomicUsize::new(0);
-    let failed = Mutex::new(vec![]);
-    let not_reproduced = Mutex::new(vec![]);
-    let first_error: Mutex<Option<RunnerError>> = Mutex::new(None);
     let jobs = opts.jobs.max(1).min(groups.len().max(1));
     std::thread::scope(|scope| {
         for _ in 0..jobs {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::SeqCst);
-                let Some(group) = groups.get(k) else { break };
-                let mut start = Instant::now();
-                let shared = (group.len() > 1).then(|| {
-                    let first = group[0].0;
-                    settle(
-                        &first.cell,
-                        &first.material,
-                        &first.protocol,
-                        &mut progress_of(first.index),
-                    )
-                    .map_err(|e| e.to_string())
-                });
-                for &(spec, expect) in group {
-                    if first_error.lock().unwrap().is_some() {
-                        return;
-                    }
-                    let mut progress = progress_of(spec.index);
-                    let result =
-                        run_one_from(loaded, &plan, spec, &dir, shared.as_ref(), &mut progress);
-                    running.lock().unwrap().remove(&spec.index);
-                    // A group's settling is timed with its first realisation.
-                    let wall = start.elapsed().as_secs_f64();
-                    start = Instant::now();
-                    let written = result.and_then(|rec| {
-                        let json = write_realisation(&dir, spec, &rec, wall)?;
-                        Ok((rec, json))
-                    });
-                    match written {
-                        Ok((rec, json)) => {
-                            if rec.outcome == Outcome::Failed {
-                                failed.lock().unwrap().push(spec.index);
-                            }
-                            let mut line = format!(
-                                "#{} {}: {}{} ({wall:.1} s)",
-                                spec.index,
-                                spec.stem(),
-                                rec.outcome,
-                                rec.rate.map_or(String::new(), |r| format!(
-                                    ", W = {:.4e} m³/s",
-                                    r.rate
-                                )),
-                            );
-                            match expect {
-                                Some(old) if *old == json => {
-                                    line.push_str("; record byte-identical to the one on disk")
-                                }
-                                Some(_) => {
-                                    line.push_str("; record DIFFERS from the one on disk");
-                                    not_reproduced.lock().unwrap().push(format!(
-                                        "{}/realisations/{}.json",
-                                        dir.display(),
-                                        spec.stem()
-                                    ));
-                                }
-                                None => {}
-                            }
-                            if tty {
-                                bar.println(line);
-                            } else {
-                                say(&line);
-                            }
-                            *finished_steps.lock().unwrap() += expected[&spec.index].0;
-                            bar.set_position(position(&running.lock().unwrap()));
-                        }
-                        Err(e) => {
-                            *first_error.lock().unwrap() = Some(RunnerError::Output(e));
-                        }
-                    }
-                }
-            });
+            scope.spawn(|| work.groups(&groups));
         }
     });
-    bar.finish_and_clear();
-    if let Some(e) = first_error.into_inner().unwrap() {
+    work.progress.bar.finish_and_clear();
+    if let Some(e) = work.first_error.into_inner().unwrap() {
         return Err(e);
     }
     let mut missing = vec![];
@@ -839,11 +696,11 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         finalise(loaded, &plan, &dir, &checked)?;
     }
     drop(lock);
-    let not_reproduced = not_reproduced.into_inner().unwrap();
+    let not_reproduced = work.not_reproduced.into_inner().unwrap();
     if !not_reproduced.is_empty() {
         return Err(RunnerError::NotReproduced(not_reproduced));
     }
-    let mut failed = failed.into_inner().unwrap();
+    let mut failed = work.failed.into_inner().unwrap();
     failed.sort();
     Ok(RunResult {
         dir,
@@ -855,6 +712,222 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         failed,
         redone,
     })
+}
+
+/// Realisations that settle to the same packing (common random numbers) run as a
+/// group: settled once, cloned into each. Groups keep index order.
+fn packing_groups<'a, 'b>(todo: &'b [Todo<'a>]) -> Vec<Vec<&'b Todo<'a>>> {
+    let mut groups: Vec<Vec<&Todo>> = vec![];
+    let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
+    for item in todo {
+        match packing_key(item.0) {
+            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(item),
+            Some(k) => {
+                by_key.insert(k, groups.len());
+                groups.push(vec![item]);
+            }
+            None => groups.push(vec![item]),
+        }
+    }
+    groups
+}
+
+/// A run's progress bar. It counts expected grain-steps (simulated time × grains /
+/// Δt), so that its ETA moves from the first seconds on, not only when a realisation
+/// ends; on a pipe it is hidden and each finished realisation is a line.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    /// Whether lines are printed at all (`RunOptions::progress`).
+    say: bool,
+    /// Per realisation: expected grain-steps, grain-steps per simulated second, and
+    /// the expected settling time (the discharge's clock starts at the opening).
+    expected: BTreeMap<usize, (Real, Real, Real)>,
+    /// Expected grain-steps of the realisations finished.
+    finished_steps: Mutex<Real>,
+    /// Where each running realisation is: phase and simulated time.
+    running: Mutex<BTreeMap<usize, (Phase, Real)>>,
+}
+
+impl Progress {
+    fn new(todo: &[Todo], say: bool) -> Progress {
+        let expected: BTreeMap<usize, (Real, Real, Real)> = todo
+            .iter()
+            .map(|(s, _)| {
+                let per_second = s.protocol.grains as Real / s.protocol.params(&s.material).dt;
+                let (settle, discharge) = crate::campaign::expected_times(s);
+                (
+                    s.index,
+                    ((settle + discharge) * per_second, per_second, settle),
+                )
+            })
+            .collect();
+        let expected_total: Real = expected.values().map(|e| e.0).sum();
+        let bar = if say && std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(expected_total.max(1.0) as u64);
+            b.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30} {percent}% of the expected grain-steps, {elapsed} elapsed, ETA {eta} | {msg}",
+                )
+                .expect("template"),
+            );
+            b
+        } else {
+            indicatif::ProgressBar::hidden()
+        };
+        Progress {
+            bar,
+            say,
+            expected,
+            finished_steps: Mutex::new(0.0),
+            running: Mutex::new(BTreeMap::new()),
+        }
+    }
+
+    /// Expected grain-steps done: the finished realisations' and the running ones' so far.
+    fn position(&self, running: &BTreeMap<usize, (Phase, Real)>) -> u64 {
+        let now: Real = running
+            .iter()
+            .map(|(i, (ph, t))| {
+                let (cost, per_second, settle) = self.expected[i];
+                let sim = match ph {
+                    Phase::Settling => *t,
+                    _ => settle + t,
+                };
+                (sim * per_second).min(cost)
+            })
+            .sum();
+        (*self.finished_steps.lock().unwrap() + now) as u64
+    }
+
+    /// Realisation `index` is at phase `ph`, simulated time `t`.
+    fn update(&self, index: usize, ph: Phase, t: Real) {
+        let mut r = self.running.lock().unwrap();
+        r.insert(index, (ph, t));
+        let show = r
+            .iter()
+            .map(|(i, (ph, t))| match ph {
+                Phase::Settling => format!("#{i} settling {t:.2} s"),
+                _ => format!("#{i} discharge {t:.2} s"),
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        self.bar.set_message(show);
+        self.bar.set_position(self.position(&r));
+    }
+
+    /// Realisation `index` stopped running.
+    fn stopped(&self, index: usize) {
+        self.running.lock().unwrap().remove(&index);
+    }
+
+    /// Realisation `index` is written: its line, and its share of the bar.
+    fn finished(&self, index: usize, line: String) {
+        if !self.bar.is_hidden() {
+            self.bar.println(line);
+        } else if self.say {
+            crate::say(&line);
+        }
+        *self.finished_steps.lock().unwrap() += self.expected[&index].0;
+        self.bar
+            .set_position(self.position(&self.running.lock().unwrap()));
+    }
+}
+
+/// What a run's workers share: the plan, its folder, the progress bar, the next group
+/// to take, and what they found.
+struct Work<'a> {
+    loaded: &'a Loaded,
+    plan: &'a Plan,
+    dir: &'a Path,
+    progress: Progress,
+    next: AtomicUsize,
+    failed: Mutex<Vec<usize>>,
+    not_reproduced: Mutex<Vec<String>>,
+    first_error: Mutex<Option<RunnerError>>,
+}
+
+impl Work<'_> {
+    /// One worker: takes the next group until none is left.
+    fn groups(&self, groups: &[Vec<&Todo>]) {
+        loop {
+            let k = self.next.fetch_add(1, Ordering::SeqCst);
+            let Some(group) = groups.get(k) else { break };
+            if !self.group(group) {
+                return;
+            }
+        }
+    }
+
+    /// Runs one group: settles once when it shares a packing, then each realisation,
+    /// writing its record. False once any worker has met an error.
+    fn group(&self, group: &[&Todo]) -> bool {
+        let mut start = Instant::now();
+        let shared = (group.len() > 1).then(|| {
+            let first = group[0].0;
+            settle(
+                &first.cell,
+                &first.material,
+                &first.protocol,
+                &mut |ph, t| self.progress.update(first.index, ph, t),
+            )
+            .map_err(|e| e.to_string())
+        });
+        for &(spec, expect) in group {
+            if self.first_error.lock().unwrap().is_some() {
+                return false;
+            }
+            let result = run_one_from(
+                self.loaded,
+                self.plan,
+                spec,
+                self.dir,
+                shared.as_ref(),
+                &mut |ph, t| self.progress.update(spec.index, ph, t),
+            );
+            self.progress.stopped(spec.index);
+            // A group's settling is timed with its first realisation.
+            let wall = start.elapsed().as_secs_f64();
+            start = Instant::now();
+            let written = result.and_then(|rec| {
+                let json = write_realisation(self.dir, spec, &rec, wall)?;
+                Ok((rec, json))
+            });
+            match written {
+                Ok((rec, json)) => {
+                    if rec.outcome == Outcome::Failed {
+                        self.failed.lock().unwrap().push(spec.index);
+                    }
+                    let mut line = format!(
+                        "#{} {}: {}{} ({wall:.1} s)",
+                        spec.index,
+                        spec.stem(),
+                        rec.outcome,
+                        rec.rate
+                            .map_or(String::new(), |r| format!(", W = {:.4e} m³/s", r.rate)),
+                    );
+                    match expect {
+                        Some(old) if *old == json => {
+                            line.push_str("; record byte-identical to the one on disk")
+                        }
+                        Some(_) => {
+                            line.push_str("; record DIFFERS from the one on disk");
+                            self.not_reproduced.lock().unwrap().push(format!(
+                                "{}/realisations/{}.json",
+                                self.dir.display(),
+                                spec.stem()
+                            ));
+                        }
+                        None => {}
+                    }
+                    self.progress.finished(spec.index, line);
+                }
+                Err(e) => {
+                    *self.first_error.lock().unwrap() = Some(RunnerError::Output(e));
+                }
+            }
+        }
+        true
+    }
 }
 
 /// Writes a realisation's record and its ledger (`timings/<stem>.json`: wall time,

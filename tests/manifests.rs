@@ -180,3 +180,50 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         );
     }
 }
+
+#[test]
+fn tiers_and_variants_set_the_same_values_variants_last() {
+    // Tier and Variant share one overrides type: a tier may set what only a variant
+    // could (the time step), a variant what only a tier could (grains), and the
+    // variant's value wins where both set one.
+    let path = Path::new("experiments/speed_accuracy.ron");
+    let text = std::fs::read_to_string(path).unwrap();
+    let tier_dt = "\"smoke\": (\n            dt_fraction: 0.07,";
+    let text = text.replacen("\"smoke\": (", tier_dt, 1);
+    let text = text.replacen(
+        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", dt_fraction: 0.2",
+        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", dt_fraction: 0.2, grains: 140, end_count: 50",
+        1,
+    );
+    assert!(
+        text.contains("grains: 140"),
+        "the manifest's dt0.2 variant moved"
+    );
+    let m = silo::manifest::parse(&text, path).unwrap();
+    let l = silo::manifest::Loaded {
+        manifest: m,
+        path: path.into(),
+        sha256: String::new(),
+    };
+    let plan = l.plan("smoke").unwrap();
+    assert!(
+        plan.reductions
+            .iter()
+            .any(|r| r == "time step (Rayleigh times): 0.05 → 0.07"),
+        "{:?}",
+        plan.reductions
+    );
+    let of = |v: Option<&str>| {
+        plan.realisations
+            .iter()
+            .find(|r| r.variant.as_deref() == v)
+            .unwrap()
+            .protocol
+            .clone()
+    };
+    let (reference, dt02) = (of(None), of(Some("dt0.2")));
+    assert_eq!(reference.dt_fraction, 0.07);
+    assert_eq!(dt02.dt_fraction, 0.2);
+    assert_eq!(dt02.grains, 140);
+    assert_eq!(reference.grains, 150);
+}

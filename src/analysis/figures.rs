@@ -258,12 +258,27 @@ pub(crate) fn figures678(
     let mut angles: Vec<Real> = profiles.iter().map(|p| p.system.angle_deg).collect();
     angles.sort_by(|a, b| a.total_cmp(b));
     angles.dedup();
-    let panel = |title: &str, y: &str| Panel {
+    Ok((
+        render(&fig6(profiles, &outlets, &angles, d), 2, 520, 380)?,
+        render(&fig7(profiles, &outlets, &angles, d), 2, 520, 380)?,
+        render(&fig8(profiles, d), 2, 520, 380)?,
+        equal_openings_notes(profiles, d),
+    ))
+}
+
+/// A profile panel: |x| (d) across, `y` up.
+fn profile_panel(title: &str, y: &str) -> Panel {
+    Panel {
         title: title.into(),
         x_label: "|x| (d)".into(),
         y_label: y.into(),
         ..Default::default()
-    };
+    }
+}
+
+/// Fig. 6's panels: (a, b) α = 0 for every D; (c, d) D = 5.5 d for every α; slice L1.
+fn fig6(profiles: &[Profile], outlets: &[Real], angles: &[Real], d: Real) -> Vec<Panel> {
+    let panel = profile_panel;
     // Fig. 6: (a, b) α = 0 for every D; (c, d) D = 5.5 d for every α; slice L1.
     let mut f6 = vec![
         panel("(a) α = 0, L1: mean |v_z|", "|v_z| (m/s)"),
@@ -314,6 +329,11 @@ pub(crate) fn figures678(
     for p in &mut f6[2..] {
         p.guides = vec![(2.75, 0), (3.25, 7)];
     }
+    f6
+}
+
+/// Fig. 7's panels: v_z and v_x at x = 0 and x = D/2 against α, per D.
+fn fig7(profiles: &[Profile], outlets: &[Real], angles: &[Real], d: Real) -> Vec<Panel> {
     // Fig. 7: v_z and v_x at x = 0 and x = D/2 against α, per D.
     let mut f7 = vec![
         Panel {
@@ -368,6 +388,12 @@ pub(crate) fn figures678(
             });
         }
     }
+    f7
+}
+
+/// Fig. 8's panels: equal effective openings, D = 5.5 d at 45° against D = 6 d at 0°.
+fn fig8(profiles: &[Profile], d: Real) -> Vec<Panel> {
+    let panel = profile_panel;
     // Fig. 8: equal effective openings: D = 5.5 d at 45° against D = 6 d at 0°.
     let mut f8 = vec![
         panel("(a) L1 (0-2 d): mean |v_z|", "|v_z| (m/s)"),
@@ -401,6 +427,12 @@ pub(crate) fn figures678(
     for p in &mut f8 {
         p.guides = vec![(2.75, 0), (3.0, 5), (3.25, 4)];
     }
+    f8
+}
+
+/// How far apart the equivalent openings are, per layer: mean |Δv_z| / mean v_z
+/// inside and outside D/2 (a Markdown table; empty without both profiles).
+fn equal_openings_notes(profiles: &[Profile], d: Real) -> String {
     // How far apart the equivalent openings are, per layer: mean |Δv_z| / mean v_z.
     let mut notes = String::new();
     if let (Some(p), Some(q)) = (find(profiles, 5.5, 45.0), find(profiles, 6.0, 0.0)) {
@@ -439,12 +471,7 @@ pub(crate) fn figures678(
             );
         }
     }
-    Ok((
-        render(&f6, 2, 520, 380)?,
-        render(&f7, 2, 520, 380)?,
-        render(&f8, 2, 520, 380)?,
-        notes,
-    ))
+    notes
 }
 
 #[cfg(test)]

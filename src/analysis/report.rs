@@ -49,31 +49,114 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             );
         }
     }
-    let io = |p: &Path| {
-        let p = p.to_path_buf();
-        move |e| AnalysisError::Io(p, e)
-    };
     for sub in ["figures", "tables"] {
-        std::fs::create_dir_all(root.join(sub)).map_err(io(&root.join(sub)))?;
+        std::fs::create_dir_all(root.join(sub))
+            .map_err(|e| AnalysisError::Io(root.join(sub), e))?;
     }
-    let mut written: Vec<PathBuf> = vec![];
-    fn put(
-        root: &Path,
-        written: &mut Vec<PathBuf>,
-        rel: &str,
-        bytes: &[u8],
-    ) -> Result<(), AnalysisError> {
-        let p = root.join(rel);
+    let mut out = Outputs {
+        root,
+        written: vec![],
+    };
+    let d = 1e-3;
+    let rates = rate_tables(&mut out, &sets)?;
+    let fig45: Vec<SystemRates> = rates
+        .iter()
+        .filter(|(e, _)| e == "fig4_5_rates")
+        .map(|(_, r)| r.clone())
+        .collect();
+    // Beverloo on every outlet size of the Figs. 4–5 run's scene (#15 item 2).
+    let (fit_rates, fit_runs) = same_scene_rates(&sets, "fig4_5_rates");
+    let silo = beverloo(&fit_rates, Container::Silo, d);
+    let hopper = beverloo(&fit_rates, Container::Hopper, d);
+    beverloo_table(&mut out, &silo, &hopper)?;
+    if let Some(set) = sets.iter().find(|s| s.experiment == "fig3_discharge") {
+        out.svg("figures/fig3_discharge.svg", figure3(set))?;
+    }
+    if !fig45.is_empty() {
+        out.svg("figures/fig4_rates.svg", figure4(&fig45))?;
+        out.svg("figures/fig5_beverloo.svg", figure5(&fit_rates, &silo, d))?;
+    }
+    let (profile_notes, minimum, equivalence) =
+        match sets.iter().find(|s| s.experiment == "fig6_8_profiles") {
+            Some(set) => profile_outputs(&mut out, set, d)?,
+            None => (
+                String::new(),
+                ("—".to_string(), "not tested in this tier".to_string()),
+                ("—".to_string(), "not tested in this tier".to_string()),
+            ),
+        };
+    let speed_section = match sets
+        .iter()
+        .find(|s| s.experiment == super::speed::EXPERIMENT)
+    {
+        Some(set) => speed_outputs(&mut out, set)?,
+        None => String::new(),
+    };
+    let findings = Findings {
+        root,
+        sets: &sets,
+        rates,
+        silo,
+        hopper,
+        fit_runs,
+        minimum,
+        equivalence,
+    };
+    let mut report = report(&findings, &profile_notes, &out.written);
+    if !speed_section.is_empty() {
+        report.push('\n');
+        report.push_str(&speed_section);
+    }
+    out.put("REPORT.md", report.as_bytes())?;
+
+    // SHA256SUMS over the analysis outputs and every run folder's SHA256SUMS.
+    let mut written = out.written;
+    let mut files = written.clone();
+    for s in &sets {
+        if let Ok(rel) = s.dir.join("SHA256SUMS").strip_prefix(root) {
+            if s.dir.join("SHA256SUMS").is_file() {
+                files.push(rel.to_path_buf());
+            }
+        }
+    }
+    write_sums(root, &files).map_err(|e| AnalysisError::Io(root.to_path_buf(), e))?;
+    written.push("SHA256SUMS".into());
+    Ok(written)
+}
+
+/// The files an analysis writes under its root, in the order written (the ones
+/// `SHA256SUMS` lists).
+struct Outputs<'a> {
+    root: &'a Path,
+    written: Vec<PathBuf>,
+}
+
+impl Outputs<'_> {
+    /// Writes `bytes` to `rel` under the root, atomically, and lists it.
+    fn put(&mut self, rel: &str, bytes: &[u8]) -> Result<(), AnalysisError> {
+        let p = self.root.join(rel);
         write_atomic(&p, bytes).map_err(|e| AnalysisError::Io(p.clone(), e))?;
-        written.push(rel.into());
+        self.written.push(rel.into());
         Ok(())
     }
-    let d = 1e-3;
 
+    /// Writes a figure, or the error that drawing it gave.
+    fn svg(&mut self, rel: &str, svg: Result<String, String>) -> Result<(), AnalysisError> {
+        let svg = svg.map_err(|e| AnalysisError::Format(self.root.join("figures"), e))?;
+        self.put(rel, svg.as_bytes())
+    }
+}
+
+/// `tables/rates.csv` (every run set's systems) and `tables/jams.csv`; the rates, by
+/// experiment.
+fn rate_tables(
+    out: &mut Outputs<'_>,
+    sets: &[RunSet],
+) -> Result<Vec<(String, SystemRates)>, AnalysisError> {
     // Rates of every run set.
     let mut rates = vec![];
     let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s\n");
-    for s in &sets {
+    for s in sets {
         for r in system_rates(&s.records) {
             let _ = writeln!(
                 csv,
@@ -94,27 +177,24 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             rates.push((s.experiment.clone(), r));
         }
     }
-    put(root, &mut written, "tables/rates.csv", csv.as_bytes())?;
+    out.put("tables/rates.csv", csv.as_bytes())?;
     let mut csv = String::from("outlet_d,realisations,jammed,grains_discharged\n");
-    for (d, n, j, out) in jams_by_outlet(&sets) {
+    for (d, n, j, out) in jams_by_outlet(sets) {
         let _ = writeln!(csv, "{d},{n},{j},{out}");
     }
-    put(root, &mut written, "tables/jams.csv", csv.as_bytes())?;
+    out.put("tables/jams.csv", csv.as_bytes())?;
 
-    let rates_of = |exp: &str| -> Vec<SystemRates> {
-        rates
-            .iter()
-            .filter(|(e, _)| e == exp)
-            .map(|(_, r)| r.clone())
-            .collect()
-    };
-    let fig45 = rates_of("fig4_5_rates");
-    // Beverloo on every outlet size of the Figs. 4–5 run's scene (#15 item 2).
-    let (fit_rates, fit_runs) = same_scene_rates(&sets, "fig4_5_rates");
-    let silo = beverloo(&fit_rates, Container::Silo, d);
-    let hopper = beverloo(&fit_rates, Container::Hopper, d);
+    Ok(rates)
+}
+
+/// `tables/beverloo.csv`: both containers' fits, angle by angle.
+fn beverloo_table(
+    out: &mut Outputs<'_>,
+    silo: &Beverloo,
+    hopper: &Beverloo,
+) -> Result<(), AnalysisError> {
     let mut csv = String::from("container,angle_deg,c_m,c_err_m,k_free_d,k_free_err_d,c_common_m,c_common_err_m,k_d,k_err_d,dk_d,dk_err_d\n");
-    for (c, b) in [(Container::Silo, &silo), (Container::Hopper, &hopper)] {
+    for (c, b) in [(Container::Silo, silo), (Container::Hopper, hopper)] {
         for i in 0..b.angles.len() {
             let dk = b.dk.get(i).copied().unwrap_or((Real::NAN, Real::NAN));
             let _ = writeln!(
@@ -135,147 +215,77 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             );
         }
     }
-    put(root, &mut written, "tables/beverloo.csv", csv.as_bytes())?;
+    out.put("tables/beverloo.csv", csv.as_bytes())?;
 
-    // Figure 3.
-    if let Some(set) = sets.iter().find(|s| s.experiment == "fig3_discharge") {
-        let svg = figure3(set).map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
-        put(
-            root,
-            &mut written,
-            "figures/fig3_discharge.svg",
-            svg.as_bytes(),
-        )?;
-    }
-    if !fig45.is_empty() {
-        let svg = figure4(&fig45).map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
-        put(root, &mut written, "figures/fig4_rates.svg", svg.as_bytes())?;
-        let svg = figure5(&fit_rates, &silo, d)
-            .map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
-        put(
-            root,
-            &mut written,
-            "figures/fig5_beverloo.svg",
-            svg.as_bytes(),
-        )?;
-    }
-    let mut profile_notes = String::new();
-    let mut minimum = ("—".to_string(), "not tested in this tier".to_string());
-    let mut equivalence = ("—".to_string(), "not tested in this tier".to_string());
-    if let Some(set) = sets.iter().find(|s| s.experiment == "fig6_8_profiles") {
-        let profiles: Vec<Profile> = system_rates(&set.records)
-            .iter()
-            .filter_map(|r| average(&set.records, r.system, PROFILE_REALISATIONS))
-            .collect();
-        let mut csv = String::from(
-            "container,outlet_d,angle_deg,realisations,slice_lo_d,slice_hi_d,x_d,vz_m_s,vx_m_s\n",
-        );
-        for p in &profiles {
-            for s in 0..p.vz.len() {
-                for b in 0..p.x.len() {
-                    let _ = writeln!(
-                        csv,
-                        "{},{},{},{},{},{},{},{},{}",
-                        container_name(p.system.container),
-                        p.system.outlet_d,
-                        p.system.angle_deg,
-                        p.realisations,
-                        p.slices[s] / d,
-                        p.slices[s + 1] / d,
-                        p.x[b] / d,
-                        fmt_e(p.vz[s][b]),
-                        fmt_e(p.vx[s][b])
-                    );
-                }
-            }
-        }
-        put(root, &mut written, "tables/profiles.csv", csv.as_bytes())?;
-        let (f6, f7, f8, notes) =
-            figures678(&profiles, d).map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
-        minimum = minimum_near_30(&profiles);
-        equivalence = equivalent_openings(&profiles, d);
-        put(
-            root,
-            &mut written,
-            "figures/fig6_profiles.svg",
-            f6.as_bytes(),
-        )?;
-        put(
-            root,
-            &mut written,
-            "figures/fig7_centre_edge.svg",
-            f7.as_bytes(),
-        )?;
-        put(
-            root,
-            &mut written,
-            "figures/fig8_equivalent_openings.svg",
-            f8.as_bytes(),
-        )?;
-        profile_notes = notes;
-    }
+    Ok(())
+}
 
-    let mut speed_section = String::new();
-    if let Some(set) = sets
+/// The average profile per system of the Figs. 6–8 run, `tables/profiles.csv` and
+/// Figs. 6–8; (the notes on equal openings, the 30° minimum, equal openings).
+#[allow(clippy::type_complexity)]
+fn profile_outputs(
+    out: &mut Outputs<'_>,
+    set: &RunSet,
+    d: Real,
+) -> Result<(String, (String, String), (String, String)), AnalysisError> {
+    let profiles: Vec<Profile> = system_rates(&set.records)
         .iter()
-        .find(|s| s.experiment == super::speed::EXPERIMENT)
-    {
-        let path = set.dir.join("manifest.ron");
-        let text = std::fs::read_to_string(&path).map_err(io(&path))?;
-        let manifest = crate::manifest::parse(&text, &path)
-            .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
-        let study = super::speed::study(set, &manifest);
-        put(
-            root,
-            &mut written,
-            "tables/speed_accuracy.csv",
-            super::speed::table(&study).as_bytes(),
-        )?;
-        let svg = super::speed::chart(&study)
-            .map_err(|e| AnalysisError::Format(root.join("figures"), e))?;
-        put(
-            root,
-            &mut written,
-            "figures/speed_accuracy.svg",
-            svg.as_bytes(),
-        )?;
-        if let Some(wall) = super::speed::wall_table(&study) {
-            // Measured, so not hashed and not in `written`.
-            let p = root.join("tables/speed_accuracy_wall.csv");
-            write_atomic(&p, wall.as_bytes()).map_err(io(&p))?;
-        }
-        speed_section = super::speed::report_section(&study, set);
-    }
-
-    let findings = Findings {
-        root,
-        sets: &sets,
-        rates,
-        silo,
-        hopper,
-        fit_runs,
-        minimum,
-        equivalence,
-    };
-    let mut report = report(&findings, &profile_notes, &written);
-    if !speed_section.is_empty() {
-        report.push('\n');
-        report.push_str(&speed_section);
-    }
-    put(root, &mut written, "REPORT.md", report.as_bytes())?;
-
-    // SHA256SUMS over the analysis outputs and every run folder's SHA256SUMS.
-    let mut files = written.clone();
-    for s in &sets {
-        if let Ok(rel) = s.dir.join("SHA256SUMS").strip_prefix(root) {
-            if s.dir.join("SHA256SUMS").is_file() {
-                files.push(rel.to_path_buf());
+        .filter_map(|r| average(&set.records, r.system, PROFILE_REALISATIONS))
+        .collect();
+    let mut csv = String::from(
+        "container,outlet_d,angle_deg,realisations,slice_lo_d,slice_hi_d,x_d,vz_m_s,vx_m_s\n",
+    );
+    for p in &profiles {
+        for s in 0..p.vz.len() {
+            for b in 0..p.x.len() {
+                let _ = writeln!(
+                    csv,
+                    "{},{},{},{},{},{},{},{},{}",
+                    container_name(p.system.container),
+                    p.system.outlet_d,
+                    p.system.angle_deg,
+                    p.realisations,
+                    p.slices[s] / d,
+                    p.slices[s + 1] / d,
+                    p.x[b] / d,
+                    fmt_e(p.vz[s][b]),
+                    fmt_e(p.vx[s][b])
+                );
             }
         }
     }
-    write_sums(root, &files).map_err(io(root))?;
-    written.push("SHA256SUMS".into());
-    Ok(written)
+    out.put("tables/profiles.csv", csv.as_bytes())?;
+    let (f6, f7, f8, notes) =
+        figures678(&profiles, d).map_err(|e| AnalysisError::Format(out.root.join("figures"), e))?;
+    out.put("figures/fig6_profiles.svg", f6.as_bytes())?;
+    out.put("figures/fig7_centre_edge.svg", f7.as_bytes())?;
+    out.put("figures/fig8_equivalent_openings.svg", f8.as_bytes())?;
+    Ok((
+        notes,
+        minimum_near_30(&profiles),
+        equivalent_openings(&profiles, d),
+    ))
+}
+
+/// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
+/// REPORT section.
+fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+    let path = set.dir.join("manifest.ron");
+    let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
+    let manifest = crate::manifest::parse(&text, &path)
+        .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
+    let study = super::speed::study(set, &manifest);
+    out.put(
+        "tables/speed_accuracy.csv",
+        super::speed::table(&study).as_bytes(),
+    )?;
+    out.svg("figures/speed_accuracy.svg", super::speed::chart(&study))?;
+    if let Some(wall) = super::speed::wall_table(&study) {
+        // Measured, so not hashed and not in `written`.
+        let p = out.root.join("tables/speed_accuracy_wall.csv");
+        write_atomic(&p, wall.as_bytes()).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+    }
+    Ok(super::speed::report_section(&study, set))
 }
 
 /// What makes two runs' W comparable: the records' grains, end count, time step and
@@ -416,6 +426,17 @@ fn verdict(ok: Option<bool>) -> &'static str {
 
 fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let mut r = String::new();
+    header(&mut r, f);
+    figure_links(&mut r, written);
+    rates_section(&mut r, f);
+    beverloo_section(&mut r, f);
+    findings_section(&mut r, f, profile_notes);
+    r.push_str(&jams_section(f.sets));
+    r
+}
+
+/// The title, what made the report, and each run with its reductions.
+fn header(r: &mut String, f: &Findings) {
     let tiers: Vec<String> = f
         .sets
         .iter()
@@ -459,6 +480,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             r.push('\n');
         }
     }
+}
+
+/// The figures written, each under its title.
+fn figure_links(r: &mut String, written: &[PathBuf]) {
     let fig = |name: &str| {
         written
             .iter()
@@ -491,7 +516,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             let _ = writeln!(r, "### {title}\n\n![{title}](figures/{name})\n");
         }
     }
+}
 
+/// W per system with its SE and 95% interval, and the pooled scatter per run.
+fn rates_section(r: &mut String, f: &Findings) {
     // Rates table.
     let _ = writeln!(r, "## Rates per system\n");
     let _ = writeln!(
@@ -535,7 +563,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             }
         );
     }
+}
 
+/// The Beverloo fits: common C̃, free C̃ per angle, k and δk, and how the errors are made.
+fn beverloo_section(r: &mut String, f: &Findings) {
     // Beverloo.
     let _ = writeln!(
         r,
@@ -617,7 +648,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
          d, which is this sign.\n",
         f.silo.df, f.hopper.df
     );
+}
 
+/// The paper's findings beside ours: one row per finding, each a test with its verdict.
+fn findings_section(r: &mut String, f: &Findings, profile_notes: &str) {
     // Claims, each as a test with its interval (pooled errors, t quantiles).
     let _ = writeln!(r, "## The paper's findings beside ours\n");
     let _ = writeln!(
@@ -634,7 +668,34 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         "| finding | paper | ours (95% interval) | test | power | verdict |"
     );
     let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
-    let b = &f.silo;
+    beverloo_findings(r, &f.silo);
+    let fig45: Vec<&SystemRates> = f
+        .rates
+        .iter()
+        .filter(|(e, _)| e == "fig4_5_rates")
+        .map(|(_, s)| s)
+        .collect();
+    rate_findings(r, &fig45);
+    jam_finding(r, f);
+    let _ = writeln!(
+        r,
+        "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes | {} | — | — | {} |",
+        f.minimum.0,
+        not_testable(&f.minimum.1)
+    );
+    let _ = writeln!(
+        r,
+        "| equal effective openings differ inside x < D/2, agree above 4 d | yes | {} | — | — | {} |",
+        f.equivalence.0,
+        not_testable(&f.equivalence.1)
+    );
+    if !profile_notes.is_empty() {
+        let _ = writeln!(r, "\nEqual effective openings, D = 5.5 d at 45° against D = 6 d at 0° (mean over bins of |Δv_z|):\n\n{profile_notes}");
+    }
+}
+
+/// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
+fn beverloo_findings(r: &mut String, b: &Beverloo) {
     let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
     // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
     // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
@@ -685,12 +746,12 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         };
         let _ = writeln!(r, "| δk({a}°), silo | ≈ {paper} d | {row} |");
     }
-    let fig45: Vec<&SystemRates> = f
-        .rates
-        .iter()
-        .filter(|(e, _)| e == "fig4_5_rates")
-        .map(|(_, s)| s)
-        .collect();
+}
+
+/// The findings on W: monotone in α, hopper above silo beyond 50°, the relative rise
+/// larger for smaller D; each a set of one-sided steps.
+fn rate_findings(r: &mut String, fig45: &[&SystemRates]) {
+    let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
     use super::stats::{all_up, step};
     let claim = |steps: &[Option<i8>]| -> String {
         match all_up(steps) {
@@ -828,6 +889,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
             claim(&steps)
         );
     }
+}
+
+/// The jam fraction for D ≤ 6 d predicted for the paper's discharge by the jam model.
+fn jam_finding(r: &mut String, f: &Findings) {
     // Jam fractions.
     let mut by_d: Vec<(Real, usize, usize)> = vec![];
     for (_, s) in &f.rates {
@@ -874,23 +939,6 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
         fmt_f((hi - lo) * 100.0, 0),
         verdict.word()
     );
-    let _ = writeln!(
-        r,
-        "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes | {} | — | — | {} |",
-        f.minimum.0,
-        not_testable(&f.minimum.1)
-    );
-    let _ = writeln!(
-        r,
-        "| equal effective openings differ inside x < D/2, agree above 4 d | yes | {} | — | — | {} |",
-        f.equivalence.0,
-        not_testable(&f.equivalence.1)
-    );
-    if !profile_notes.is_empty() {
-        let _ = writeln!(r, "\nEqual effective openings, D = 5.5 d at 45° against D = 6 d at 0° (mean over bins of |Δv_z|):\n\n{profile_notes}");
-    }
-    r.push_str(&jams_section(f.sets));
-    r
 }
 
 /// The paper's jams as a rate per grain discharged: about 25% of discharges of

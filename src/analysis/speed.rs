@@ -540,7 +540,6 @@ fn verdict(p: &Point) -> &'static str {
 
 /// The REPORT.md section: the chart, the table in words and the conclusion.
 pub fn report_section(study: &Study, set: &RunSet) -> String {
-    use super::{container_name, fmt_e, fmt_f};
     use std::fmt::Write as _;
     let mut r = String::new();
     let _ = writeln!(
@@ -561,6 +560,15 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
          times are in `tables/speed_accuracy_wall.csv` (not hashed). Table: \
          `tables/speed_accuracy.csv`.\n"
     );
+    points_table(&mut r, study);
+    conclusion(&mut r, study);
+    r
+}
+
+/// One row per system and variant: W, ΔW/W, jams, verdict, cost.
+fn points_table(r: &mut String, study: &Study) {
+    use super::{container_name, fmt_e, fmt_f};
+    use std::fmt::Write as _;
     let _ = writeln!(
         r,
         "| system | variant | value | runs: finished, jammed, failed | W (m³/s) | ΔW/W | ± SE | jams: p | verdict | cost (10⁹ grain-steps) | × reference | Pareto |"
@@ -601,6 +609,12 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
             if p.pareto { "yes" } else { "" }
         );
     }
+}
+
+/// What the chart shows, variant by variant, and what it says of the `quick` tier.
+fn conclusion(r: &mut String, study: &Study) {
+    use super::fmt_f;
+    use std::fmt::Write as _;
     let _ = writeln!(r, "\n### Conclusion\n");
     let variants: Vec<&Point> = study
         .points
@@ -687,29 +701,44 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
         )
     );
     if let Some(c) = &study.shared {
-        let var = (c.shared.1 / c.independent.1).powi(2);
-        let _ = writeln!(
-            r,
-            "- Common random numbers: W({a}°)/W(0) = {} ± {} with independent packings \
-             (the reference), {} ± {} with one packing per replica ({} pairs; {} of them \
-             identical packings bit for bit): the variance of the ratio is × {}. Pour and \
-             settling are {}% of a reference discharge's grain-steps; shared, they are paid \
-             once per replica instead of once per system (the runner settles one packing and \
-             clones it into every realisation that shares it): {}% saved here (two silo \
-             systems), {}% for the 75 silo systems (15 angles × 5 sizes) of Figs. 4–5.",
-            fmt_f(c.independent.0, 3),
-            fmt_f(c.independent.1, 3),
-            fmt_f(c.shared.0, 3),
-            fmt_f(c.shared.1, 3),
-            c.pairs,
-            c.identical_packings,
-            fmt_f(var, 2),
-            fmt_f(100.0 * c.settle_share, 0),
-            fmt_f(100.0 * c.settle_share * 0.5, 0),
-            fmt_f(100.0 * c.settle_share * (1.0 - 1.0 / 75.0), 0),
-            a = c.angle_deg,
-        );
+        common_random_numbers(r, c);
     }
+    quick_uses(r, &variants);
+}
+
+/// What common random numbers did to the variance of W(α)/W(0), and what they save.
+fn common_random_numbers(r: &mut String, c: &SharedPackings) {
+    use super::fmt_f;
+    use std::fmt::Write as _;
+    let var = (c.shared.1 / c.independent.1).powi(2);
+    let _ = writeln!(
+        r,
+        "- Common random numbers: W({a}°)/W(0) = {} ± {} with independent packings \
+         (the reference), {} ± {} with one packing per replica ({} pairs; {} of them \
+         identical packings bit for bit): the variance of the ratio is × {}. Pour and \
+         settling are {}% of a reference discharge's grain-steps; shared, they are paid \
+         once per replica instead of once per system (the runner settles one packing and \
+         clones it into every realisation that shares it): {}% saved here (two silo \
+         systems), {}% for the 75 silo systems (15 angles × 5 sizes) of Figs. 4–5.",
+        fmt_f(c.independent.0, 3),
+        fmt_f(c.independent.1, 3),
+        fmt_f(c.shared.0, 3),
+        fmt_f(c.shared.1, 3),
+        c.pairs,
+        c.identical_packings,
+        fmt_f(var, 2),
+        fmt_f(100.0 * c.settle_share, 0),
+        fmt_f(100.0 * c.settle_share * 0.5, 0),
+        fmt_f(100.0 * c.settle_share * (1.0 - 1.0 / 75.0), 0),
+        a = c.angle_deg,
+    );
+}
+
+/// Whether the chart justifies each reduction the `quick` tier of the figure
+/// manifests uses.
+fn quick_uses(r: &mut String, variants: &[&Point]) {
+    use super::fmt_f;
+    use std::fmt::Write as _;
     let _ = writeln!(r, "- The `quick` tier of the figure manifests uses:");
     for (name, what) in QUICK_USES {
         let verdict = match variants.iter().find(|p| p.variant == name) {
@@ -744,5 +773,4 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
             "This chart does not justify every reduction of the `quick` tier (see above)."
         }
     );
-    r
 }

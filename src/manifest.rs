@@ -84,7 +84,8 @@ pub struct ProtocolSpec {
     pub skin_d: Real,
     /// Overlap guard (d).
     pub max_overlap_d: Real,
-    /// Kinetic-energy threshold of settling and jamming (J).
+    /// Kinetic-energy threshold of settling and jamming (J) for these grains; a tier or
+    /// variant that changes the grains without setting it scales it alike (per grain).
     pub kinetic_energy: Real,
     /// 99th-percentile grain speed allowed when settled, after landing (m/s).
     pub settle_speed: Real,
@@ -1153,6 +1154,12 @@ impl Loaded {
             let grains = (vp.grains as Real * scale).round() as usize;
             let end = (vp.end_count as Real * scale).round() as usize;
             let width = vc.width_d * v.width_factor.unwrap_or(1.0);
+            let mut vp = vp;
+            if v.set.kinetic_energy.is_none() {
+                // Per grain, as the factors scale the grains.
+                vp.kinetic_energy =
+                    overrides::per_grain(vp.kinetic_energy, vp.grains, grains as Real);
+            }
             let mut material = m.material;
             material.young *= v.young_factor.unwrap_or(1.0);
             let shared = v.shared_packings.unwrap_or(m.shared_packings);

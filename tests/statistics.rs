@@ -126,7 +126,7 @@ fn beverloo_errors_cover_c_k_and_dk_at_their_rates() {
 /// and a scene whose W is 5% off is called different, never equivalent, often enough.
 #[test]
 fn scale_differences_and_ratios_cover_at_their_rates() {
-    use silo::analysis::scale::{difference, ratio, Equivalence, Estimate};
+    use silo::analysis::stats::{difference, ratio, Equivalence, Estimate};
     let est = |s: &SystemRates| Estimate {
         value: s.mean,
         se: s.se,
@@ -243,4 +243,19 @@ fn jam_start_up_probability_and_rate_cover_at_their_rates() {
     assert!(at_least(hp, 0.975), "p0: {hp} of {trials}");
     assert!(at_least(hl, 0.975), "lambda: {hl} of {trials}");
     assert!(at_least(hq, 0.95), "P(jam, 5000 grains): {hq} of {trials}");
+}
+
+#[test]
+fn fisher_exact_matches_published_values() {
+    use silo::analysis::speed::fisher_exact;
+    // Fisher's lady tasting tea: 3 of 4 cups right against 1 of 4, two-sided
+    // p = 34/70 = 0.4857 (R: fisher.test(matrix(c(3, 1, 1, 3), 2))).
+    assert!((fisher_exact(3, 4, 1, 4) - 34.0 / 70.0).abs() < 1e-12);
+    // Wikipedia's dieting example: 1 of 12 men against 9 of 12 women, two-sided
+    // p = 0.002759 (R gives 0.002759).
+    let p = fisher_exact(1, 12, 9, 12);
+    assert!((p - 0.002759).abs() < 5e-7, "{p}");
+    // Symmetric in the two groups, 1 for equal fractions.
+    assert_eq!(fisher_exact(9, 12, 1, 12), p);
+    assert!((fisher_exact(2, 10, 2, 10) - 1.0).abs() < 1e-12);
 }

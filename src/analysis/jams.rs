@@ -11,8 +11,9 @@
 //! given E), each at 97.5% so that the prediction for N grains, taken from the pair of
 //! bounds, holds at 95% or more (Bonferroni).
 
-use crate::analysis::scale::{discharged, poisson_interval};
+use crate::analysis::scale::discharged;
 use crate::analysis::stats::inc_beta;
+use crate::analysis::stats::poisson_interval;
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::runner::Record;

@@ -325,3 +325,25 @@ pub(crate) fn container_name(c: Container) -> &'static str {
         Container::Hopper => "hopper",
     }
 }
+
+/// Grain-steps of a record's pour and settling: its settling time in steps × grains.
+pub(crate) fn settle_steps(r: &Record) -> Real {
+    r.settling
+        .as_ref()
+        .map_or(0.0, |s| (s.time / r.dt).round() * r.grains as Real)
+}
+
+/// The wall time of a record (s), from `timings/<stem>.json` of its tier folder `dir`,
+/// if present (measured, so outside the hashes).
+pub(crate) fn wall_time(dir: &Path, r: &Record) -> Option<Real> {
+    let stem = crate::manifest::stem(
+        r.variant.as_deref(),
+        r.container,
+        r.outlet_d,
+        r.angle_deg,
+        r.replica,
+    );
+    let p = dir.join("timings").join(format!("{stem}.json"));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
+    v["wall_time_s"].as_f64()
+}

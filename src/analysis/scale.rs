@@ -5,8 +5,9 @@
 //! [`crate::analysis::SystemRates`], pooled over the systems of that scene only, since
 //! the scatter between realisations depends on the scene's size); W(α)/W(0) against the
 //! flat silo of the same D and scene; and, for each reduced scene, its difference from
-//! the paper scene with an equivalence verdict ([`Equivalence`]: two one-sided tests at
-//! 5%, margins ±3% on W and ±0.03 on the ratios). Jams are counted per scene with the
+//! the paper scene with an equivalence verdict
+//! ([`crate::analysis::stats::Equivalence`]: two one-sided tests at 5%, margins ±3% on
+//! W and ±0.03 on the ratios). Jams are counted per scene with the
 //! grains discharged, and a rate per discharged grain with its exact (Garwood) interval.
 //!
 //! Intervals of differences and ratios combine independent errors (different scenes do
@@ -19,7 +20,7 @@
 //! records present are analysed and the report says how many of the plan are in.
 
 use crate::analysis::profiles::{average, Profile};
-use crate::analysis::stats::t_quantile;
+use crate::analysis::stats::{difference, poisson_interval, ratio, Estimate};
 use crate::analysis::{
     container_name, fmt_e, fmt_f, system_rates_of, AnalysisError, System, SystemRates,
 };
@@ -32,151 +33,9 @@ use crate::runner::Record;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
-/// Margin of the equivalence test on W, relative to the paper scene's W.
-pub const W_MARGIN: Real = 0.03;
+pub use crate::analysis::stats::W_MARGIN;
 /// Margin of the equivalence test on W(α)/W(0).
 pub const RATIO_MARGIN: Real = 0.03;
-
-/// What a comparison with the paper scene can say.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Equivalence {
-    /// The 90% interval of the difference lies inside ±margin (two one-sided tests at
-    /// 5% each reject a difference of the margin or more).
-    Equivalent,
-    /// The 95% interval of the difference excludes 0, and the scene is not equivalent.
-    Different,
-    /// Neither: the interval is too wide at this n to tell.
-    Unresolved,
-    /// No interval: a side has no finished run or no scatter estimate.
-    NotTestable,
-}
-
-impl Equivalence {
-    /// Its words in the report.
-    pub fn word(self) -> &'static str {
-        match self {
-            Equivalence::Equivalent => "equivalent",
-            Equivalence::Different => "different",
-            Equivalence::Unresolved => "not resolved at this n",
-            Equivalence::NotTestable => "not testable",
-        }
-    }
-}
-
-/// An estimate with its standard error and degrees of freedom.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimate {
-    /// The value.
-    pub value: Real,
-    /// Its standard error (NaN: none).
-    pub se: Real,
-    /// Degrees of freedom of `se` (Welch–Satterthwaite, may be fractional).
-    pub df: Real,
-}
-
-impl Estimate {
-    /// Half-width of the two-sided `level` interval (NaN without an error).
-    pub fn half_width(&self, level: Real) -> Real {
-        if self.se.is_finite() && self.df > 0.0 {
-            t_quantile(0.5 * (1.0 + level), self.df) * self.se
-        } else {
-            Real::NAN
-        }
-    }
-
-    /// The equivalence verdict on this estimate as a difference with margin `m`.
-    pub fn equivalence(&self, m: Real) -> Equivalence {
-        let (h90, h95) = (self.half_width(0.90), self.half_width(0.95));
-        if !(h90.is_finite() && self.value.is_finite()) {
-            Equivalence::NotTestable
-        } else if self.value.abs() + h90 < m {
-            Equivalence::Equivalent
-        } else if self.value.abs() > h95 {
-            Equivalence::Different
-        } else {
-            Equivalence::Unresolved
-        }
-    }
-}
-
-/// Welch–Satterthwaite degrees of freedom of a sum of independent variances `v_i` with
-/// `df_i` degrees of freedom each (NaN if any has none).
-pub fn welch_df(parts: &[(Real, Real)]) -> Real {
-    let total: Real = parts.iter().map(|p| p.0).sum();
-    let mut denom = 0.0;
-    for &(v, df) in parts {
-        if !(df > 0.0 && v.is_finite()) {
-            return Real::NAN;
-        }
-        denom += v * v / df;
-    }
-    if denom > 0.0 {
-        total * total / denom
-    } else {
-        Real::NAN
-    }
-}
-
-/// The ratio a/b of two independent estimates, its error by the delta method.
-pub fn ratio(a: Estimate, b: Estimate) -> Estimate {
-    let r = a.value / b.value;
-    let (ra, rb) = (a.se / a.value, b.se / b.value);
-    Estimate {
-        value: r,
-        se: r.abs() * (ra * ra + rb * rb).sqrt(),
-        df: welch_df(&[(ra * ra, a.df), (rb * rb, b.df)]),
-    }
-}
-
-/// The difference a − b of two independent estimates.
-pub fn difference(a: Estimate, b: Estimate) -> Estimate {
-    Estimate {
-        value: a.value - b.value,
-        se: (a.se * a.se + b.se * b.se).sqrt(),
-        df: welch_df(&[(a.se * a.se, a.df), (b.se * b.se, b.df)]),
-    }
-}
-
-/// The exact (Garwood) two-sided `level` interval of a Poisson mean from a count `k`.
-pub fn poisson_interval(k: u64, level: Real) -> (Real, Real) {
-    let alpha = 0.5 * (1.0 - level);
-    // P(X ≤ k; μ), summed in a stable way.
-    let cdf = |k: u64, mu: Real| -> Real {
-        let (mut term, mut sum) = ((-mu).exp(), 0.0);
-        for j in 0..=k {
-            if j > 0 {
-                term *= mu / j as Real;
-            }
-            sum += term;
-        }
-        sum
-    };
-    let solve = |f: &dyn Fn(Real) -> Real, target: Real| {
-        // f decreasing in μ from 1 to 0: bisection on [0, hi].
-        let mut hi = 10.0 + 10.0 * k as Real;
-        while f(hi) > target {
-            hi *= 2.0;
-        }
-        let mut lo = 0.0;
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) > target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
-    };
-    // Lower: P(X ≥ k; μ) = α/2, i.e. P(X ≤ k − 1; μ) = 1 − α/2. Upper: P(X ≤ k; μ) = α/2.
-    let lower = if k == 0 {
-        0.0
-    } else {
-        solve(&|mu| cdf(k - 1, mu), 1.0 - alpha)
-    };
-    let upper = solve(&|mu| cdf(k, mu), alpha);
-    (lower, upper)
-}
 
 /// One scene of the study: its records' variant and size.
 #[derive(Clone, Debug, PartialEq)]
@@ -758,6 +617,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         let _ = writeln!(md, "Folder `{}`.\n", rel.display());
         md.push_str(&report(&scenes, planned));
         md.push_str(&profile_section(&records, &scenes, diameter(&records)));
+        md.push_str(&cost_section(dir, &records, &scenes));
         let t = table(&scenes);
         if csv.is_empty() {
             csv = t;
@@ -786,6 +646,53 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     write_sums(root, &written).map_err(io(root.to_path_buf()))?;
     written.push("SHA256SUMS".into());
     Ok(written)
+}
+
+/// What the runs cost, per scene: grain-steps as the records count them (each counts
+/// its pour and settling, which a shared packing computes once per replica), and the
+/// wall time where `timings/` has it (measured on the machine that ran them, so the
+/// core-hours of the whole are estimated from those records' rate).
+pub fn cost_section(dir: &Path, records: &[Record], scenes: &[Scene]) -> String {
+    let mut md = String::from(
+        "\nCost per scene: grain-steps as each record counts them (pour, settling and \
+         discharge; a packing shared by the silo systems of one replica is settled once, \
+         so the settling is counted once per system here but computed once per replica), \
+         and the wall time of one core where the folder's `timings/` has it (measured where \
+         they ran, beside other work; not every record's timing was kept). Core-hours of \
+         the whole scene are its grain-steps at the timed records' rate.\n\n\
+         | scene | realisations | grain-steps | of which settling | timed | their wall (h) | their rate (M grain-steps/s) | core-hours, all (estimated) |\n\
+         |---|---|---|---|---|---|---|---|\n",
+    );
+    for sc in scenes {
+        let mine: Vec<&Record> = records.iter().filter(|r| r.variant == sc.variant).collect();
+        let steps: Real = mine.iter().map(|r| r.grain_steps as Real).sum();
+        let settle: Real = mine.iter().map(|r| super::settle_steps(r)).sum();
+        let timed: Vec<(Real, Real)> = mine
+            .iter()
+            .filter_map(|r| super::wall_time(dir, r).map(|w| (w, r.grain_steps as Real)))
+            .collect();
+        let wall: Real = timed.iter().map(|t| t.0).sum();
+        let rate = timed.iter().map(|t| t.1).sum::<Real>() / wall;
+        let (h, r, est) = if timed.is_empty() {
+            ("—".to_string(), "—".to_string(), "—".to_string())
+        } else {
+            (
+                fmt_f(wall / 3600.0, 2),
+                fmt_f(rate * 1e-6, 1),
+                fmt_f(steps / rate / 3600.0, 1),
+            )
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {h} | {r} | {est} |",
+            sc.name(),
+            mine.len(),
+            fmt_e(steps),
+            fmt_e(settle),
+            timed.len(),
+        );
+    }
+    md
 }
 
 /// The grain diameter of the records (from the grain volume π d³/6).
@@ -896,6 +803,7 @@ fn figure(scenes: &[Scene]) -> Vec<Panel> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::stats::{welch_df, Equivalence};
 
     #[test]
     fn garwood_interval_matches_known_values() {

@@ -7,7 +7,7 @@
 //! rate converts one into the other); measured wall times go to a separate table that
 //! is not hashed (`speed_accuracy_wall.csv`), because they differ from run to run.
 
-use super::{mean_se, system_rates_of, RunSet, System, SystemRates};
+use super::{mean_se, settle_steps, system_rates_of, wall_time, RunSet, System, SystemRates};
 use crate::engine::geometry::Container;
 use crate::manifest::{Manifest, Variant};
 use crate::math::Real;
@@ -17,9 +17,8 @@ use crate::runner::Record;
 /// The experiment whose run folders this module reads.
 pub const EXPERIMENT: &str = "speed_accuracy";
 
-/// A variant's deviation counts as within the statistical error when
-/// |ΔW|/W ≤ `Z` standard errors of the difference.
-pub const Z: Real = 2.0;
+pub use super::stats::W_MARGIN;
+use super::stats::{Equivalence, Estimate};
 
 /// One variant (or the reference) on one system.
 #[derive(Clone, Debug)]
@@ -34,6 +33,11 @@ pub struct Point {
     pub rates: SystemRates,
     /// (W − W_ref)/W_ref and its standard error (both means independent).
     pub deviation: (Real, Real),
+    /// The deviation as an estimate with its Welch degrees of freedom, and its
+    /// equivalence verdict against ±[`W_MARGIN`] (two one-sided tests at 5%).
+    pub equivalence: Equivalence,
+    /// Half-width of the deviation's 90% interval (NaN without one).
+    pub deviation_h90: Real,
     /// Median grain-steps per discharge, pour to end, over the finished realisations
     /// (all, when none finished).
     pub cost: Real,
@@ -57,15 +61,16 @@ pub struct Point {
 }
 
 impl Point {
-    /// Whether |ΔW|/W is within [`Z`] standard errors (false without a rate).
-    pub fn within_error(&self) -> bool {
-        self.deviation.0.abs() <= Z * self.deviation.1
+    /// Whether W is shown equivalent to the reference's within ±[`W_MARGIN`].
+    pub fn within_margin(&self) -> bool {
+        self.equivalence == Equivalence::Equivalent
     }
 
-    /// Whether the variant may replace the reference on this evidence: W within the
-    /// error and jams not significantly more (or less) frequent (p ≥ 0.05).
+    /// Whether the variant may replace the reference on this evidence: identical, or
+    /// W equivalent within the margin and jams not significantly more (or less)
+    /// frequent (Fisher p ≥ 0.05, a weak check at these counts).
     pub fn usable(&self) -> bool {
-        self.identical || (self.within_error() && self.jam_p >= 0.05)
+        self.identical || (self.within_margin() && self.jam_p >= 0.05)
     }
 }
 
@@ -102,10 +107,10 @@ pub struct SharedPackings {
     pub independent: (Real, Real),
     /// Mean of the per-replica ratios and its standard error, shared packings.
     pub shared: (Real, Real),
-    /// Pairs used.
+    /// Pairs used: replicas where both angles give a rate.
     pub pairs: usize,
-    /// Pairs whose settled packings were identical (same settling time, energy and
-    /// fastest speed, bit for bit).
+    /// Replicas (with or without a rate) whose two settled packings were identical
+    /// (same settling time, energy and fastest speed, bit for bit).
     pub identical_packings: usize,
     /// Share of a reference discharge's grain-steps spent in pour and settling.
     pub settle_share: Real,
@@ -132,29 +137,6 @@ fn median(mut v: Vec<Real>) -> Real {
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
     }
-}
-
-fn settle_steps(r: &Record) -> Real {
-    r.settling
-        .as_ref()
-        .map_or(0.0, |s| (s.time / r.dt).round() * r.grains as Real)
-}
-
-fn stem(r: &Record) -> String {
-    crate::manifest::stem(
-        r.variant.as_deref(),
-        r.container,
-        r.outlet_d,
-        r.angle_deg,
-        r.replica,
-    )
-}
-
-/// Reads the wall time of a record from `timings/<stem>.json`, if present.
-fn wall_time(set: &RunSet, r: &Record) -> Option<Real> {
-    let p = set.dir.join("timings").join(format!("{}.json", stem(r)));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
-    v["wall_time_s"].as_f64()
 }
 
 /// The study of a `speed_accuracy` run folder; `manifest` is its `manifest.ron`.
@@ -200,16 +182,22 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                             && q.remaining == r.remaining
                     })
                 });
-            let deviation = if name.is_none() {
-                (0.0, se0 / w0)
+            let (deviation, equivalence, deviation_h90) = if name.is_none() {
+                ((0.0, se0 / w0), Equivalence::NotTestable, Real::NAN)
             } else if identical {
                 // The same n(t) replica by replica: no deviation at all.
-                (0.0, 0.0)
+                ((0.0, 0.0), Equivalence::Equivalent, 0.0)
             } else {
-                (
-                    w / w0 - 1.0,
-                    ((se / w0).powi(2) + (w * se0 / (w0 * w0)).powi(2)).sqrt(),
-                )
+                let parts = [
+                    ((se / w0).powi(2), rates.df as Real),
+                    ((w * se0 / (w0 * w0)).powi(2), base.df as Real),
+                ];
+                let e = Estimate {
+                    value: w / w0 - 1.0,
+                    se: (parts[0].0 + parts[1].0).sqrt(),
+                    df: super::stats::welch_df(&parts),
+                };
+                ((e.value, e.se), e.equivalence(W_MARGIN), e.half_width(0.90))
             };
             let jam_p = fisher_exact(
                 rates.jammed,
@@ -243,7 +231,7 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             let run_cost = median(full.iter().map(|r| r.grain_steps as Real).collect());
             let cost = median(full.iter().map(|r| amortised(r)).collect());
             let settle_cost = median(full.iter().map(|r| settle_steps(r)).collect());
-            let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(set, r)).collect();
+            let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(&set.dir, r)).collect();
             let cost_ratio = if name.is_none() {
                 1.0
             } else {
@@ -265,6 +253,8 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 value: v.value.clone(),
                 rates,
                 deviation,
+                equivalence,
+                deviation_h90,
                 cost,
                 settle_cost,
                 run_cost,
@@ -443,14 +433,14 @@ pub fn table(study: &Study) -> String {
     use std::fmt::Write as _;
     let mut csv = String::from(
         "variant,knob,value,container,outlet_d,angle_deg,realisations,finished,jammed,other,\
-         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,within_2se,jam_p,cost_grain_steps,\
+         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,deviation_h90,equivalence,jam_p,cost_grain_steps,\
          settle_grain_steps,cost_ratio,identical_to_reference,verdict,pareto\n",
     );
     for p in &study.points {
         let s = &p.rates;
         let _ = writeln!(
             csv,
-            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.variant,
             p.knob,
             p.value,
@@ -465,7 +455,8 @@ pub fn table(study: &Study) -> String {
             fmt_e(s.se),
             fmt_e(p.deviation.0),
             fmt_e(p.deviation.1),
-            p.within_error(),
+            fmt_e(p.deviation_h90),
+            p.equivalence.word(),
             super::fmt_f(p.jam_p, 4),
             p.cost,
             p.settle_cost,
@@ -526,15 +517,17 @@ fn verdict(p: &Point) -> &'static str {
         "identical"
     } else if p.rates.rates.is_empty() {
         "failed"
-    } else if !p.deviation.1.is_finite() {
+    } else if !p.deviation.1.is_finite() || p.equivalence == Equivalence::NotTestable {
         // One realisation in every system of the point: no scatter to compare with.
         "not testable at this n"
     } else if p.usable() {
-        "within"
-    } else if !p.within_error() {
-        "W differs"
+        "equivalent"
     } else {
-        "jams differ"
+        match p.equivalence {
+            Equivalence::Different => "W differs",
+            Equivalence::Unresolved => "not resolved at this n",
+            _ => "jams differ",
+        }
     }
 }
 
@@ -553,12 +546,16 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
          The reference is the manifest's scene at 0.05 T_R (reduced by the tier as listed \
          under its run above); each variant turns one knob and runs on the silo at α = 0 \
          (common random numbers: on both silo angles). ΔW/W is against the reference on the \
-         same system, ± the standard error of the difference of two independent means; \
-         *within* means |ΔW|/W ≤ {Z} SE. Cost is the median number of grain-steps per \
+         same system, ± the standard error of the difference of two independent means \
+         (Welch degrees of freedom). *Equivalent* means the 90% interval of ΔW/W lies inside \
+         ±{m}% (two one-sided tests at 5%) and the jams are not significantly more or less \
+         frequent (two-sided Fisher exact test, p ≥ 0.05); *W differs* means the 95% \
+         interval excludes 0; *not resolved at this n* means neither. Cost is the median number of grain-steps per \
          discharge (pour, settling and discharge), counted, so these bytes are the same on \
          every run: divide by the benchmark's rate (README) for seconds; measured wall \
          times are in `tables/speed_accuracy_wall.csv` (not hashed). Table: \
-         `tables/speed_accuracy.csv`.\n"
+         `tables/speed_accuracy.csv`.\n",
+        m = 100.0 * W_MARGIN
     );
     points_table(&mut r, study);
     conclusion(&mut r, study);
@@ -661,14 +658,19 @@ fn conclusion(r: &mut String, study: &Study) {
     );
     let _ = writeln!(
         r,
-        "- Keep W within its statistical error ({Z} SE), jams as frequent (p ≥ 0.05), and \
-         cost less: {}.",
+        "- Keep W equivalent (within ±{}%), jams as frequent (p ≥ 0.05), and cost less: {}.",
+        fmt_f(100.0 * W_MARGIN, 0),
         list(&|p| !p.identical && p.usable() && p.cost_ratio < 1.0)
     );
     let _ = writeln!(
         r,
-        "- Change W beyond its statistical error: {}.",
-        list(&|p| !p.identical && !p.rates.rates.is_empty() && !p.within_error())
+        "- Change W (its 95% interval excludes 0): {}.",
+        list(&|p| p.equivalence == Equivalence::Different)
+    );
+    let _ = writeln!(
+        r,
+        "- Not resolved at this n (neither equivalent nor shown to differ): {}.",
+        list(&|p| p.equivalence == Equivalence::Unresolved)
     );
     let _ = writeln!(
         r,
@@ -683,7 +685,8 @@ fn conclusion(r: &mut String, study: &Study) {
     let _ = writeln!(
         r,
         "- The statistical error itself is the limit of this tier: with {} reference \
-         realisations a deviation below about {}% cannot be seen; a larger tier narrows it.",
+         realisations the narrowest 90% interval of a deviation is ± {}%, against the ±{}% \
+         that equivalence needs; a larger tier narrows it.",
         study
             .points
             .iter()
@@ -691,14 +694,14 @@ fn conclusion(r: &mut String, study: &Study) {
             .map_or(0, |p| p.rates.rates.len()),
         fmt_f(
             100.0
-                * Z
                 * variants
                     .iter()
-                    .map(|p| p.deviation.1)
+                    .map(|p| p.deviation_h90)
                     .filter(|&e| e > 0.0)
                     .fold(Real::INFINITY, Real::min),
-            0
-        )
+            1
+        ),
+        fmt_f(100.0 * W_MARGIN, 0)
     );
     if let Some(c) = &study.shared {
         common_random_numbers(r, c);
@@ -714,8 +717,8 @@ fn common_random_numbers(r: &mut String, c: &SharedPackings) {
     let _ = writeln!(
         r,
         "- Common random numbers: W({a}°)/W(0) = {} ± {} with independent packings \
-         (the reference), {} ± {} with one packing per replica ({} pairs; {} of them \
-         identical packings bit for bit): the variance of the ratio is × {}. Pour and \
+         (the reference), {} ± {} with one packing per replica ({} pairs where both \
+         angles give a rate; the two angles' packings identical bit for bit in {} replicas): the variance of the ratio is × {}. Pour and \
          settling are {}% of a reference discharge's grain-steps; shared, they are paid \
          once per replica instead of once per system (the runner settles one packing and \
          clones it into every realisation that shares it): {}% saved here (two silo \

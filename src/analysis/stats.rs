@@ -225,6 +225,152 @@ pub fn value(
     (verdict, lo, hi)
 }
 
+/// The equivalence margin on W, relative to the reference's W: ±3%, a fifth of the
+/// paper's smallest effect (the 15% rise of W from α = 0 to 45°).
+pub const W_MARGIN: Real = 0.03;
+
+/// What a comparison with a reference can say: an equivalence test (two one-sided
+/// tests) against a stated margin.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Equivalence {
+    /// The 90% interval of the difference lies inside ±margin (two one-sided tests at
+    /// 5% each reject a difference of the margin or more).
+    Equivalent,
+    /// The 95% interval of the difference excludes 0, and the scene is not equivalent.
+    Different,
+    /// Neither: the interval is too wide at this n to tell.
+    Unresolved,
+    /// No interval: a side has no finished run or no scatter estimate.
+    NotTestable,
+}
+
+impl Equivalence {
+    /// Its words in the report.
+    pub fn word(self) -> &'static str {
+        match self {
+            Equivalence::Equivalent => "equivalent",
+            Equivalence::Different => "different",
+            Equivalence::Unresolved => "not resolved at this n",
+            Equivalence::NotTestable => "not testable",
+        }
+    }
+}
+
+/// An estimate with its standard error and degrees of freedom.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimate {
+    /// The value.
+    pub value: Real,
+    /// Its standard error (NaN: none).
+    pub se: Real,
+    /// Degrees of freedom of `se` (Welch–Satterthwaite, may be fractional).
+    pub df: Real,
+}
+
+impl Estimate {
+    /// Half-width of the two-sided `level` interval (NaN without an error).
+    pub fn half_width(&self, level: Real) -> Real {
+        if self.se.is_finite() && self.df > 0.0 {
+            t_quantile(0.5 * (1.0 + level), self.df) * self.se
+        } else {
+            Real::NAN
+        }
+    }
+
+    /// The equivalence verdict on this estimate as a difference with margin `m`.
+    pub fn equivalence(&self, m: Real) -> Equivalence {
+        let (h90, h95) = (self.half_width(0.90), self.half_width(0.95));
+        if !(h90.is_finite() && self.value.is_finite()) {
+            Equivalence::NotTestable
+        } else if self.value.abs() + h90 < m {
+            Equivalence::Equivalent
+        } else if self.value.abs() > h95 {
+            Equivalence::Different
+        } else {
+            Equivalence::Unresolved
+        }
+    }
+}
+
+/// Welch–Satterthwaite degrees of freedom of a sum of independent variances `v_i` with
+/// `df_i` degrees of freedom each (NaN if any has none).
+pub fn welch_df(parts: &[(Real, Real)]) -> Real {
+    let total: Real = parts.iter().map(|p| p.0).sum();
+    let mut denom = 0.0;
+    for &(v, df) in parts {
+        if !(df > 0.0 && v.is_finite()) {
+            return Real::NAN;
+        }
+        denom += v * v / df;
+    }
+    if denom > 0.0 {
+        total * total / denom
+    } else {
+        Real::NAN
+    }
+}
+
+/// The ratio a/b of two independent estimates, its error by the delta method.
+pub fn ratio(a: Estimate, b: Estimate) -> Estimate {
+    let r = a.value / b.value;
+    let (ra, rb) = (a.se / a.value, b.se / b.value);
+    Estimate {
+        value: r,
+        se: r.abs() * (ra * ra + rb * rb).sqrt(),
+        df: welch_df(&[(ra * ra, a.df), (rb * rb, b.df)]),
+    }
+}
+
+/// The difference a − b of two independent estimates.
+pub fn difference(a: Estimate, b: Estimate) -> Estimate {
+    Estimate {
+        value: a.value - b.value,
+        se: (a.se * a.se + b.se * b.se).sqrt(),
+        df: welch_df(&[(a.se * a.se, a.df), (b.se * b.se, b.df)]),
+    }
+}
+
+/// The exact (Garwood) two-sided `level` interval of a Poisson mean from a count `k`.
+pub fn poisson_interval(k: u64, level: Real) -> (Real, Real) {
+    let alpha = 0.5 * (1.0 - level);
+    // P(X ≤ k; μ), summed in a stable way.
+    let cdf = |k: u64, mu: Real| -> Real {
+        let (mut term, mut sum) = ((-mu).exp(), 0.0);
+        for j in 0..=k {
+            if j > 0 {
+                term *= mu / j as Real;
+            }
+            sum += term;
+        }
+        sum
+    };
+    let solve = |f: &dyn Fn(Real) -> Real, target: Real| {
+        // f decreasing in μ from 1 to 0: bisection on [0, hi].
+        let mut hi = 10.0 + 10.0 * k as Real;
+        while f(hi) > target {
+            hi *= 2.0;
+        }
+        let mut lo = 0.0;
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    // Lower: P(X ≥ k; μ) = α/2, i.e. P(X ≤ k − 1; μ) = 1 − α/2. Upper: P(X ≤ k; μ) = α/2.
+    let lower = if k == 0 {
+        0.0
+    } else {
+        solve(&|mu| cdf(k - 1, mu), 1.0 - alpha)
+    };
+    let upper = solve(&|mu| cdf(k, mu), alpha);
+    (lower, upper)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -35,6 +35,30 @@ impl<'de> Deserialize<'de> for Key {
     }
 }
 
+/// The kinetic-energy threshold `energy` (J) meant for `grains` grains, for `to` grains.
+pub fn per_grain(energy: Real, grains: i64, to: Real) -> Real {
+    energy * to / grains as Real
+}
+
+/// A value as the reductions show it: a real to 12 significant digits (a threshold
+/// scaled per grain, 1e-3 × 900 / 6000, reads 0.00015), an integer as it is.
+trait Shown {
+    fn shown(&self) -> String;
+}
+
+impl Shown for i64 {
+    fn shown(&self) -> String {
+        self.to_string()
+    }
+}
+
+impl Shown for Real {
+    fn shown(&self) -> String {
+        let rounded: Real = format!("{self:.11e}").parse().unwrap_or(*self);
+        rounded.to_string()
+    }
+}
+
 /// Declares [`Overrides`]: each line is `field: type => section "words"`, where
 /// `section` (`protocol` or `cell`) is the manifest section whose same-named field it
 /// replaces.
@@ -70,12 +94,18 @@ macro_rules! overrides {
                 Ok(true)
             }
 
-            /// Writes every value set into `protocol` and `cell`.
+            /// Writes every value set into `protocol` and `cell`. The kinetic-energy
+            /// threshold is per grain (SPEC's 1e-3 J is for 6000 grains): when the
+            /// grains change and the threshold is not set here, it follows them.
             pub fn apply(&self, protocol: &mut ProtocolSpec, cell: &mut CellSpec) {
+                let (grains, energy) = (protocol.grains, protocol.kinetic_energy);
                 let to = (protocol, cell);
                 $(if let Some(v) = self.$field {
                     overrides!(@section to $section).$field = v;
                 })*
+                if self.kinetic_energy.is_none() && to.0.grains != grains {
+                    to.0.kinetic_energy = per_grain(energy, grains, to.0.grains as Real);
+                }
             }
 
             /// `words: before → after` for every value that differs between two
@@ -91,7 +121,7 @@ macro_rules! overrides {
                         overrides!(@section after $section).$field,
                     );
                     if b != a {
-                        out.push(format!("{}: {b} → {a}", $words));
+                        out.push(format!("{}: {} → {}", $words, b.shown(), a.shown()));
                     }
                 })*
                 out
@@ -137,7 +167,8 @@ overrides! {
     skin_d: Real => protocol "neighbour skin (d)",
     /// Grains are removed this far below the lip (d).
     removal_depth_d: Real => protocol "removal depth (d)",
-    /// Kinetic-energy threshold of settling and jamming (J).
+    /// Kinetic-energy threshold of settling and jamming (J), for these grains; left
+    /// out, it follows the grains (per grain the same).
     kinetic_energy: Real => protocol "kinetic-energy threshold (J)",
     /// 99th-percentile grain speed allowed when settled, after landing (m/s).
     settle_speed: Real => protocol "settling speed (m/s)",

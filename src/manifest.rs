@@ -981,19 +981,17 @@ fn selection(
     if v.is_some_and(|v| v.systems.as_ref().is_some_and(|only| !only.contains(&k))) {
         return None;
     }
-    let keep = |x: &Real, sub: &Option<Vec<Real>>| sub.as_ref().is_none_or(|sub| sub.contains(x));
-    let outlets = s
-        .outlets_d
-        .iter()
-        .copied()
-        .filter(|x| keep(x, &t.outlets_d))
-        .collect();
-    let angles = s
-        .angles_deg
-        .iter()
-        .copied()
-        .filter(|x| keep(x, &t.angles_deg))
-        .collect();
+    // The system's values that the tier's subset keeps (all, without one).
+    let pick = |all: &[Real], sub: &Option<Vec<Real>>| -> Vec<Real> {
+        all.iter()
+            .copied()
+            .filter(|x| sub.as_ref().is_none_or(|sub| sub.contains(x)))
+            .collect()
+    };
+    let (outlets, angles) = (
+        pick(&s.outlets_d, &t.outlets_d),
+        pick(&s.angles_deg, &t.angles_deg),
+    );
     let mut reps = t
         .realisations
         .map_or(s.realisations, |r| r.min(s.realisations));

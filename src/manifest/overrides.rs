@@ -37,7 +37,11 @@ impl<'de> Deserialize<'de> for Key {
 
 /// The kinetic-energy threshold `energy` (J) meant for `grains` grains, for `to` grains.
 pub fn per_grain(energy: Real, grains: i64, to: Real) -> Real {
-    energy * to / grains as Real
+    if to == grains as Real {
+        energy
+    } else {
+        energy * to / grains as Real
+    }
 }
 
 /// A value as the reductions show it: a real to 12 significant digits (a threshold

@@ -12,8 +12,7 @@
 //! bounds, holds at 95% or more (Bonferroni).
 
 use crate::analysis::scale::discharged;
-use crate::analysis::stats::inc_beta;
-use crate::analysis::stats::poisson_interval;
+use crate::analysis::stats::{bisect, inc_beta, poisson_interval};
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::runner::Record;
@@ -137,18 +136,7 @@ pub fn clopper_pearson(k: u64, n: u64, level: Real) -> (Real, Real) {
     let alpha = 0.5 * (1.0 - level);
     let (k, n) = (k as Real, n as Real);
     // The p at which I_p(a, b) = target, by bisection (increasing in p).
-    let inverse = |a: Real, b: Real, target: Real| {
-        let (mut lo, mut hi) = (0.0, 1.0);
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if inc_beta(a, b, mid) < target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
-    };
+    let inverse = |a: Real, b: Real, target: Real| bisect(0.0, 1.0, |p| inc_beta(a, b, p) < target);
     let lower = if k == 0.0 {
         0.0
     } else {

@@ -330,6 +330,20 @@ pub fn difference(a: Estimate, b: Estimate) -> Estimate {
     }
 }
 
+/// The point where `above` turns false on [lo, hi], by 200 halvings: `above(x)` says
+/// the point lies above x. The midpoint of the last interval.
+pub fn bisect(mut lo: Real, mut hi: Real, above: impl Fn(Real) -> bool) -> Real {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if above(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The exact (Garwood) two-sided `level` interval of a Poisson mean from a count `k`.
 pub fn poisson_interval(k: u64, level: Real) -> (Real, Real) {
     let alpha = 0.5 * (1.0 - level);
@@ -350,16 +364,7 @@ pub fn poisson_interval(k: u64, level: Real) -> (Real, Real) {
         while f(hi) > target {
             hi *= 2.0;
         }
-        let mut lo = 0.0;
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if f(mid) > target {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
+        bisect(0.0, hi, |mu| f(mu) > target)
     };
     // Lower: P(X ≥ k; μ) = α/2, i.e. P(X ≤ k − 1; μ) = 1 − α/2. Upper: P(X ≤ k; μ) = α/2.
     let lower = if k == 0 {

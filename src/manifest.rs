@@ -154,6 +154,12 @@ pub struct FrameSpec {
     pub profile_realisations: i64,
     /// The first this many replicas of each system write an MCAP trajectory.
     pub mcap_realisations: i64,
+    /// Where in the discharge the velocity profiles are taken, as fractions of the
+    /// grains that leave before the end count: `(0.2, 0.8)` takes the frames between the
+    /// 20% and 80% points, the window of the rate fit (while the column is tall and the
+    /// flow steady). Absent: every frame after `skip`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile_window: Option<(Real, Real)>,
 }
 
 /// A manifest that cannot be used; the message names the file, the place and the
@@ -578,6 +584,15 @@ fn check_protocol(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
         }
     }
     ck.range("protocol.dt_fraction", p.dt_fraction)?;
+    if let Some((lo, hi)) = m.frames.profile_window {
+        if !((0.0..1.0).contains(&lo) && lo < hi && hi <= 1.0) {
+            return ck.bad(
+                "frames.profile_window",
+                &format!("({lo}, {hi})"),
+                "(lo, hi) with 0 <= lo < hi <= 1 (fractions of the discharge)",
+            );
+        }
+    }
     for (f, v) in [
         ("protocol.skin_d", p.skin_d),
         ("protocol.max_overlap_d", p.max_overlap_d),
@@ -1095,6 +1110,7 @@ impl Tier {
                 .profile_realisations
                 .unwrap_or(paper.profile_realisations),
             mcap_realisations: self.mcap_realisations.unwrap_or(paper.mcap_realisations),
+            profile_window: paper.profile_window,
         }
     }
 }

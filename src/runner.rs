@@ -194,6 +194,10 @@ struct FramesKey {
     interval: Real,
     count: i64,
     skip: i64,
+    /// Only where profiles are taken and a window is set, so that every other key (and
+    /// every record made before windows existed) is unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    profile_window: Option<(Real, Real)>,
 }
 
 /// SHA-256 of everything that defines a realisation, as canonical JSON (keys sorted at
@@ -213,6 +217,7 @@ pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
             interval: plan.frames.interval,
             count: plan.frames.count,
             skip: plan.frames.skip,
+            profile_window: plan.frames.profile_window.filter(|_| spec.profiles),
         },
         profiles: spec.profiles,
         mcap: spec.mcap,
@@ -480,7 +485,11 @@ fn run_one_from(
     let mut hasher = FrameHasher::default();
     let mut profiles = spec
         .profiles
-        .then(|| Profiles::new(&spec.cell, d, 0.5 * d, plan.frames.skip as u32));
+        .then(|| Profiles::new(&spec.cell, d, 0.5 * d, plan.frames.skip as u32))
+        .map(|p| match plan.frames.profile_window {
+            Some(w) => p.in_window(w, spec.protocol.end_count as u32, grain_volume),
+            None => p,
+        });
     let trajectory = spec
         .mcap
         .then(|| format!("trajectories/{}.mcap", spec.stem()));
@@ -565,7 +574,8 @@ fn run_one_from(
         Ok(Ok(rep)) => {
             rec.outcome = rep.outcome;
             if rep.outcome == Outcome::Finished {
-                rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, 0.2, 0.8);
+                let (lo, hi) = crate::analysis::rate::RATE_WINDOW;
+                rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, lo, hi);
             }
             rec.settling = Some(rep.settling);
             rec.steps = rep.steps;

@@ -211,6 +211,7 @@ fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
     let bytes = std::fs::read(&path).unwrap();
     let mut topics = std::collections::BTreeMap::<String, u32>::new();
     let mut first_grains: Option<serde_json::Value> = None;
+    let mut first_state: Option<serde_json::Value> = None;
     for msg in mcap::MessageStream::new(&bytes).unwrap() {
         let msg = msg.unwrap();
         let schema = msg.channel.schema.as_ref().unwrap();
@@ -219,25 +220,51 @@ fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
         match msg.channel.topic.as_str() {
             "/grains" | "/walls" => assert_eq!(schema.name, "foxglove.SceneUpdate"),
             "/remaining" => assert_eq!(schema.name, "silo.Remaining"),
+            "/grains/state" => {
+                assert_eq!(schema.name, "silo.Grains");
+                assert_eq!(schema.data.as_ref(), silo::record::STATE_SCHEMA.as_bytes());
+            }
             t => panic!("unexpected topic {t}"),
         }
         if msg.channel.topic == "/grains" && first_grains.is_none() {
             first_grains = Some(serde_json::from_slice(&msg.data).unwrap());
+        }
+        if msg.channel.topic == "/grains/state" && first_state.is_none() {
+            first_state = Some(serde_json::from_slice(&msg.data).unwrap());
         }
         *topics.entry(msg.channel.topic.clone()).or_default() += 1;
     }
     assert_eq!(topics["/walls"], 1);
     assert_eq!(topics["/grains"], rec.frames);
     assert_eq!(topics["/remaining"], rec.frames);
+    assert_eq!(topics["/grains/state"], rec.frames);
     assert_eq!(rec.frames, 20);
     let scene = first_grains.unwrap();
     let spheres = scene["entities"][0]["spheres"].as_array().unwrap();
     assert_eq!(spheres.len(), 150, "every grain is a sphere at t = 0");
     assert!(spheres[0]["pose"]["position"]["z"].is_number());
     assert!(spheres[0]["color"]["r"].is_number());
+    // The state columns: one entry per grain, ids 0..150 once each, in the spheres'
+    // order (id order), at the same positions.
+    let state = first_state.unwrap();
+    let ids: Vec<u64> = state["id"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, (0..150).collect::<Vec<u64>>());
+    for col in ["x", "y", "z", "vx", "vy", "vz"] {
+        assert_eq!(state[col].as_array().unwrap().len(), 150, "{col}");
+    }
+    for (k, s) in spheres.iter().enumerate() {
+        assert_eq!(state["z"][k], s["pose"]["position"]["z"], "grain {k}");
+        assert_eq!(state["x"][k], s["pose"]["position"]["x"], "grain {k}");
+    }
+    assert_eq!(state["t"].as_f64(), Some(0.0));
     // The header names the library, fixed so that the bytes are stable.
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-    assert_eq!(summary.channels.len(), 3);
+    assert_eq!(summary.channels.len(), 4);
     // The metadata record says which realisation the file is.
     assert_eq!(summary.metadata_indexes.len(), 1);
     let meta = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();

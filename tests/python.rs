@@ -1,7 +1,11 @@
 //! The Python path (issue #19): every record of the smoke tiers validates against
 //! `schemas/realisation.schema.json` and loads with `python/silo_records.py` (pandas);
-//! a damaged record fails. The test installs its Python dependencies (jsonschema,
-//! pandas) into a virtual environment under `target/` the first time.
+//! a damaged record fails; every message of the smoke tier's MCAP trajectories validates
+//! against Foxglove's official JSON schemas (`python/check_mcap.py`, which fetches the npm
+//! package @foxglove/schemas once and checks its registry checksum) or, for silo's own
+//! channels, against the schema the file carries. The test installs its Python
+//! dependencies (jsonschema, pandas, mcap) into a virtual environment under `target/`
+//! the first time.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -27,29 +31,38 @@ fn python() -> PathBuf {
             "--disable-pip-version-check",
             "jsonschema",
             "pandas",
+            "mcap",
         ])
         .status()
         .unwrap()
         .success();
-    assert!(ok, "pip install jsonschema pandas failed");
+    assert!(ok, "pip install jsonschema pandas mcap failed");
     py
 }
 
-#[test]
-fn records_validate_against_the_schema_and_load_in_pandas() {
-    let out = tempfile::tempdir().unwrap();
-    for name in ["fig3_discharge", "fig6_8_profiles", "speed_accuracy"] {
+/// Runs the smoke tier of each named manifest into `out`.
+fn smoke(out: &Path, names: &[&str]) {
+    for name in names {
         let loaded =
             silo::manifest::load(&Path::new("experiments").join(format!("{name}.ron"))).unwrap();
         let opts = silo::runner::RunOptions {
             tier: "smoke".into(),
-            out: out.path().to_path_buf(),
+            out: out.to_path_buf(),
             jobs: 2,
             only: None,
             progress: false,
         };
         silo::runner::run(&loaded, &opts).unwrap();
     }
+}
+
+#[test]
+fn records_validate_against_the_schema_and_load_in_pandas() {
+    let out = tempfile::tempdir().unwrap();
+    smoke(
+        out.path(),
+        &["fig3_discharge", "fig6_8_profiles", "speed_accuracy"],
+    );
     let py = python();
     let check = |dir: &Path| {
         Command::new(&py)
@@ -81,4 +94,40 @@ fn records_validate_against_the_schema_and_load_in_pandas() {
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
+}
+
+#[test]
+fn mcap_messages_validate_against_foxglove_official_schemas() {
+    let out = tempfile::tempdir().unwrap();
+    smoke(out.path(), &["fig3_discharge"]);
+    let dir = out.path().join("fig3_discharge/smoke/trajectories");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), 4, "one trajectory per system");
+    let py = python();
+    let cache = Path::new(env!("CARGO_TARGET_TMPDIR")).join("foxglove-schemas");
+    let o = Command::new(&py)
+        .arg("python/check_mcap.py")
+        .arg(&cache)
+        .args(&files)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    for line in [
+        "/grains: foxglove.SceneUpdate",
+        "/walls: foxglove.SceneUpdate",
+        "/grains/state: silo.Grains",
+        "/remaining: silo.Remaining",
+    ] {
+        assert!(text.contains(line), "{line} missing: {text}");
+    }
+    assert!(text.contains(" messages valid, 0 failed"), "{text}");
 }

@@ -259,3 +259,130 @@ fn fisher_exact_matches_published_values() {
     assert_eq!(fisher_exact(9, 12, 1, 12), p);
     assert!((fisher_exact(2, 10, 2, 10) - 1.0).abs() < 1e-12);
 }
+
+/// The fitted minimum of v_z(x = 0) against α (Fig. 7a): on synthetic profiles with a
+/// known parabola and a known error per angle, the 95% bootstrap interval of where it
+/// is lowest covers the truth at that rate, at the quick tier's six angles.
+#[test]
+fn the_fitted_minimums_interval_covers_the_true_minimum_at_95() {
+    use silo::analysis::profiles::fitted_minimum;
+    let angles = [0.0, 15.0, 30.0, 45.0, 60.0, 70.0];
+    let mut rng = Stream::new(77);
+    let trials = 300usize;
+    let mut hits = 0;
+    for k in 0..trials as u64 {
+        let se = 0.002;
+        let pts: Vec<(f64, f64, f64)> = angles
+            .iter()
+            .map(|&a: &f64| {
+                let v = 0.10 + 2e-5 * (a - 30.0).powi(2);
+                (a, v + se * rng.normal(), se)
+            })
+            .collect();
+        let m = fitted_minimum(&pts, k).unwrap();
+        if m.interval.0 <= 30.0 && 30.0 <= m.interval.1 {
+            hits += 1;
+        }
+    }
+    assert!(
+        covers(hits, trials, 0.95),
+        "95% interval covered {hits} of {trials}"
+    );
+}
+
+/// The minimum's verdicts: a clear minimum at 30° is reproduced, a rate that only rises
+/// with α (lowest at 0°) contradicts it, a flat curve buried in noise is consistent.
+#[test]
+fn the_minimums_verdicts_follow_from_the_data() {
+    use silo::analysis::profiles::fitted_minimum;
+    use silo::analysis::stats::Verdict;
+    let angles = [0.0, 15.0, 30.0, 45.0, 60.0, 70.0];
+    let curve = |f: &dyn Fn(f64) -> f64, se: f64| -> Vec<(f64, f64, f64)> {
+        angles.iter().map(|&a| (a, f(a), se)).collect()
+    };
+    let clear = curve(&|a| 0.10 + 2e-5 * (a - 30.0).powi(2), 5e-4);
+    assert_eq!(
+        fitted_minimum(&clear, 1).unwrap().verdict,
+        Verdict::Reproduced
+    );
+    let rising = curve(&|a| 0.10 + 4e-4 * a, 5e-4);
+    assert_eq!(
+        fitted_minimum(&rising, 1).unwrap().verdict,
+        Verdict::Contradicted
+    );
+    let flat = curve(&|a| 0.10 + 1e-6 * (a - 30.0).powi(2), 0.01);
+    assert_eq!(
+        fitted_minimum(&flat, 1).unwrap().verdict,
+        Verdict::Consistent
+    );
+    // Too few angles, or none above 30°: no test.
+    assert!(fitted_minimum(&clear[..3], 1).is_none());
+    assert!(fitted_minimum(
+        &clear[..3]
+            .iter()
+            .chain(&clear[..1])
+            .copied()
+            .collect::<Vec<_>>(),
+        1
+    )
+    .is_none());
+}
+
+/// Equal effective openings: profiles that differ inside D/2 in L1 and agree above 4 d
+/// are reproduced; identical ones contradict "differ inside"; ones that differ above
+/// 4 d contradict "agree above"; a single realisation is not testable.
+#[test]
+fn equal_openings_verdicts_follow_from_the_data() {
+    use silo::analysis::profiles::{equal_openings, Profile};
+    use silo::analysis::stats::Verdict;
+    let d = 1e-3;
+    let x: Vec<f64> = (0..20).map(|b| (b as f64 + 0.5) * 0.5 * d).collect();
+    let mut rng = Stream::new(8);
+    // Six realisations; L1 inside |x| < D/2 scaled by `inner`, the layers above 4 d by
+    // `upper`, 1% noise per realisation.
+    let mut make = |outlet: f64, angle: f64, inner: f64, upper: f64, n: usize| {
+        let each: Vec<Vec<Vec<f64>>> = (0..n)
+            .map(|_| {
+                (0..5)
+                    .map(|s| {
+                        let f = 1.0 + 0.01 * rng.normal();
+                        x.iter()
+                            .map(|&xx| {
+                                let base = 0.1 * f;
+                                if s == 0 && xx < 0.5 * 5.5 * d {
+                                    base * inner
+                                } else if s >= 2 {
+                                    base * upper
+                                } else {
+                                    base
+                                }
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Profile {
+            system: System::of_parts(Container::Silo, outlet, angle),
+            realisations: n,
+            x: x.clone(),
+            slices: (0..6).map(|s| 2.0 * s as f64 * d).collect(),
+            vz: each[0].clone(),
+            vx: each[0].clone(),
+            vz_se: each[0].clone(),
+            vx_se: each[0].clone(),
+            each_vz: each,
+            window: Some((0.2, 0.8)),
+        }
+    };
+    let q = make(6.0, 0.0, 1.0, 1.0, 6);
+    let differ_inside = make(5.5, 45.0, 0.85, 1.0, 6);
+    let same = make(5.5, 45.0, 1.0, 1.0, 6);
+    let differ_above = make(5.5, 45.0, 0.85, 1.2, 6);
+    let one = make(5.5, 45.0, 0.85, 1.0, 1);
+    let v = |p: &Profile| equal_openings(p, &q, d).unwrap().verdict;
+    assert_eq!(v(&differ_inside), Verdict::Reproduced);
+    assert_eq!(v(&same), Verdict::Contradicted);
+    assert_eq!(v(&differ_above), Verdict::Contradicted);
+    assert_eq!(v(&one), Verdict::NotTestable);
+}

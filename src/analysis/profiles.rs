@@ -1,5 +1,7 @@
-//! Velocity profiles averaged over realisations, folded about x = 0.
+//! Velocity profiles averaged over realisations, folded about x = 0, with their
+//! between-realisation errors.
 
+use super::stats::Estimate;
 use super::System;
 use crate::math::Real;
 use crate::runner::Record;
@@ -20,6 +22,78 @@ pub struct Profile {
     pub vz: Vec<Vec<Real>>,
     /// Mean |v_x| (m/s) per slice, per bin.
     pub vx: Vec<Vec<Real>>,
+    /// Standard error of `vz` between realisations: the standard deviation of the
+    /// realisations' own bin means over √n (NaN with fewer than 2 of them in the bin).
+    pub vz_se: Vec<Vec<Real>>,
+    /// The same for `vx`.
+    pub vx_se: Vec<Vec<Real>>,
+    /// Each realisation's own mean |v_z| per slice, per bin (NaN where no grain passed).
+    pub each_vz: Vec<Vec<Vec<Real>>>,
+    /// Where in the discharge the frames come from (the records' window; None: every
+    /// frame after the skipped ones).
+    pub window: Option<(Real, Real)>,
+}
+
+impl Profile {
+    /// The mean |v_z| over the bins of `slices` whose centre satisfies `keep`, per
+    /// realisation, then averaged over realisations: the estimate with its standard
+    /// error (sd/√n, n − 1 degrees of freedom; NaN error for one realisation).
+    pub fn region_vz(
+        &self,
+        slices: std::ops::Range<usize>,
+        keep: impl Fn(Real) -> bool,
+    ) -> Option<Estimate> {
+        let per: Vec<Real> = self
+            .each_vz
+            .iter()
+            .filter_map(|r| {
+                let v: Vec<Real> = slices
+                    .clone()
+                    .flat_map(|s| {
+                        self.x
+                            .iter()
+                            .zip(&r[s])
+                            .filter(|(x, v)| keep(**x) && v.is_finite())
+                            .map(|(_, v)| *v)
+                    })
+                    .collect();
+                (!v.is_empty()).then(|| v.iter().sum::<Real>() / v.len() as Real)
+            })
+            .collect();
+        if per.is_empty() {
+            return None;
+        }
+        let (m, se) = between(&per);
+        Some(Estimate {
+            value: m,
+            se,
+            df: per.len() as Real - 1.0,
+        })
+    }
+}
+
+/// Sums over counts, per slice and bin; NaN where the count is 0.
+fn means(sum: &[Vec<Real>], count: &[Vec<u64>]) -> Vec<Vec<Real>> {
+    sum.iter()
+        .zip(count)
+        .map(|(s, c)| {
+            s.iter()
+                .zip(c)
+                .map(|(&v, &k)| if k > 0 { v / k as Real } else { Real::NAN })
+                .collect()
+        })
+        .collect()
+}
+
+/// Mean and standard error (sd/√n) of realisation values; NaN error below 2.
+fn between(v: &[Real]) -> (Real, Real) {
+    let n = v.len() as Real;
+    let m = v.iter().sum::<Real>() / n;
+    if v.len() < 2 {
+        return (m, Real::NAN);
+    }
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<Real>() / (n - 1.0);
+    (m, (var / n).sqrt())
 }
 
 /// Averages the profiles of the first `max_realisations` finished realisations (in
@@ -41,27 +115,47 @@ pub fn average(records: &[Record], system: System, max_realisations: usize) -> O
     let mut sz = vec![vec![0.0; half]; ns];
     let mut sx = vec![vec![0.0; half]; ns];
     let mut n = vec![vec![0u64; half]; ns];
+    // Each realisation's folded means, for the errors between realisations.
+    let mut each_z = vec![];
+    let mut each_x = vec![];
     for r in &chosen {
         let p = r.profiles.as_ref()?;
+        let mut rz = vec![vec![0.0; half]; ns];
+        let mut rx = vec![vec![0.0; half]; ns];
+        let mut rn = vec![vec![0u64; half]; ns];
         for s in 0..ns {
             for b in 0..bins {
                 // Bin b covers [x0 + b w, x0 + (b+1) w) with x0 = −bins w / 2: fold to |x|.
                 let f = if b >= half { b - half } else { half - 1 - b };
-                sz[s][f] += p.sum_vz[s][b];
-                sx[s][f] += p.sum_vx[s][b];
-                n[s][f] += p.count[s][b];
+                rz[s][f] += p.sum_vz[s][b];
+                rx[s][f] += p.sum_vx[s][b];
+                rn[s][f] += p.count[s][b];
             }
         }
+        for s in 0..ns {
+            for f in 0..half {
+                sz[s][f] += rz[s][f];
+                sx[s][f] += rx[s][f];
+                n[s][f] += rn[s][f];
+            }
+        }
+        each_z.push(means(&rz, &rn));
+        each_x.push(means(&rx, &rn));
     }
-    let mean = |sum: &Vec<Vec<Real>>| -> Vec<Vec<Real>> {
+    let se = |each: &Vec<Vec<Vec<Real>>>| -> Vec<Vec<Real>> {
         (0..ns)
             .map(|s| {
                 (0..half)
-                    .map(|b| {
-                        if n[s][b] > 0 {
-                            sum[s][b] / n[s][b] as Real
-                        } else {
+                    .map(|f| {
+                        let v: Vec<Real> = each
+                            .iter()
+                            .map(|r| r[s][f])
+                            .filter(|v| v.is_finite())
+                            .collect();
+                        if v.is_empty() {
                             Real::NAN
+                        } else {
+                            between(&v).1
                         }
                     })
                     .collect()
@@ -75,8 +169,202 @@ pub fn average(records: &[Record], system: System, max_realisations: usize) -> O
             .map(|b| (b as Real + 0.5) * first.bin_width)
             .collect(),
         slices: first.slices.clone(),
-        vz: mean(&sz),
-        vx: mean(&sx),
+        vz: means(&sz, &n),
+        vx: means(&sx, &n),
+        vz_se: se(&each_z),
+        vx_se: se(&each_x),
+        each_vz: each_z,
+        window: first.window,
+    })
+}
+
+/// Margin of the equal-openings equivalence test: the mean |v_z| over the layers above
+/// 4 d of the two systems agree when the 90% interval of their relative difference lies
+/// inside ±5% (two one-sided tests at 5%).
+pub const PROFILE_MARGIN: Real = 0.05;
+
+/// Draws of the parametric bootstrap for the fitted minimum.
+pub const MINIMUM_DRAWS: usize = 2000;
+
+/// The minimum of v_z(x = 0) against α for one outlet, from a weighted quadratic fit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Minimum {
+    /// Angles fitted.
+    pub angles: usize,
+    /// Where the fitted quadratic is lowest on the fitted range of α (degrees).
+    pub at: Real,
+    /// 2.5% and 97.5% points of `at` over the bootstrap draws (degrees).
+    pub interval: (Real, Real),
+    /// Share of draws whose quadratic curves upward (c > 0).
+    pub upward: Real,
+    /// The verdict on "a minimum near 30°".
+    pub verdict: super::stats::Verdict,
+}
+
+/// Weighted least-squares quadratic v = a + b u + c u² (u = α − centre), weights 1/se².
+fn quadratic(points: &[(Real, Real, Real)], centre: Real) -> Option<[Real; 3]> {
+    let mut m = [[0.0; 3]; 3];
+    let mut r = [0.0; 3];
+    for &(a, v, se) in points {
+        let u = a - centre;
+        let w = 1.0 / (se * se);
+        let basis = [1.0, u, u * u];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += w * basis[i] * basis[j];
+            }
+            r[i] += w * basis[i] * v;
+        }
+    }
+    // Cramer's rule on the 3 × 3 normal equations.
+    let det = |m: &[[Real; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(&m);
+    if !(d.abs() > 0.0 && d.is_finite()) {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut mk = m;
+        for i in 0..3 {
+            mk[i][k] = r[i];
+        }
+        *o = det(&mk) / d;
+    }
+    Some(out)
+}
+
+/// The lowest point of a + b u + c u² on [lo, hi] (u = α − centre), in α.
+fn lowest(q: [Real; 3], centre: Real, lo: Real, hi: Real) -> Real {
+    let f = |a: Real| {
+        let u = a - centre;
+        q[0] + q[1] * u + q[2] * u * u
+    };
+    let mut best = if f(lo) <= f(hi) { lo } else { hi };
+    if q[2] > 0.0 {
+        let a = (centre - q[1] / (2.0 * q[2])).clamp(lo, hi);
+        if f(a) < f(best) {
+            best = a;
+        }
+    }
+    best
+}
+
+/// Fits a quadratic to (α, v, se) points and finds where it is lowest, with a 95%
+/// interval from a parametric bootstrap (each v drawn again from a normal distribution
+/// with its se, `MINIMUM_DRAWS` times, seeded by `seed`). Needs 4 or more angles with
+/// finite, positive errors, some below and some above 30°.
+///
+/// Verdict on "a minimum near 30°": *reproduced* when the interval lies inside
+/// [15°, 45°] and 95% of the draws curve upward; *contradicted* when the interval misses
+/// [20°, 40°] altogether (the lowest point is elsewhere, an end included); otherwise
+/// *consistent*.
+pub fn fitted_minimum(points: &[(Real, Real, Real)], seed: u64) -> Option<Minimum> {
+    use super::stats::Verdict;
+    let pts: Vec<(Real, Real, Real)> = points
+        .iter()
+        .copied()
+        .filter(|p| p.1.is_finite() && p.2.is_finite() && p.2 > 0.0)
+        .collect();
+    let lo = pts.iter().map(|p| p.0).fold(Real::INFINITY, Real::min);
+    let hi = pts.iter().map(|p| p.0).fold(Real::NEG_INFINITY, Real::max);
+    if pts.len() < 4 || lo >= 30.0 || hi <= 30.0 {
+        return None;
+    }
+    let centre = 0.5 * (lo + hi);
+    let q = quadratic(&pts, centre)?;
+    let at = lowest(q, centre, lo, hi);
+    let mut rng = crate::rng::Stream::new(seed);
+    let mut ats = Vec::with_capacity(MINIMUM_DRAWS);
+    let mut up = 0usize;
+    for _ in 0..MINIMUM_DRAWS {
+        let draw: Vec<(Real, Real, Real)> = pts
+            .iter()
+            .map(|&(a, v, se)| (a, v + se * rng.normal(), se))
+            .collect();
+        let Some(qd) = quadratic(&draw, centre) else {
+            continue;
+        };
+        if qd[2] > 0.0 {
+            up += 1;
+        }
+        ats.push(lowest(qd, centre, lo, hi));
+    }
+    if ats.is_empty() {
+        return None;
+    }
+    ats.sort_by(|a, b| a.total_cmp(b));
+    let pick = |p: Real| ats[((p * (ats.len() - 1) as Real).round() as usize).min(ats.len() - 1)];
+    let interval = (pick(0.025), pick(0.975));
+    let upward = up as Real / ats.len() as Real;
+    let verdict = if interval.0 >= 15.0 && interval.1 <= 45.0 && upward >= 0.95 {
+        Verdict::Reproduced
+    } else if interval.1 < 20.0 || interval.0 > 40.0 {
+        Verdict::Contradicted
+    } else {
+        Verdict::Consistent
+    };
+    Some(Minimum {
+        angles: pts.len(),
+        at,
+        interval,
+        upward,
+        verdict,
+    })
+}
+
+/// The equal-openings comparison of (D₁ at 45°) `p` with (D₂ at 0°) `q`: the mean |v_z|
+/// in L1 inside |x| < D₁/2 (the paper: they differ there) and over the layers above 4 d
+/// to |x| = 10 d (the paper: they agree there), each per realisation, then averaged.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EqualOpenings {
+    /// (D₁, D₂) in d.
+    pub pair: (Real, Real),
+    /// p − q in L1 inside D₁/2 (m/s).
+    pub inside: Estimate,
+    /// p/q − 1 above 4 d.
+    pub above: Estimate,
+    /// The verdict: *reproduced* when the inside difference excludes 0 (95%) and the
+    /// layers above are equivalent within ±[`PROFILE_MARGIN`]; *contradicted* when the
+    /// inside is equivalent within the margin (relative to q) or the layers above differ
+    /// (95% excludes 0); otherwise *consistent*; *not testable* without errors.
+    pub verdict: super::stats::Verdict,
+}
+
+/// See [`EqualOpenings`]; `d` is the grain diameter (m). None without both profiles.
+pub fn equal_openings(p: &Profile, q: &Profile, d: Real) -> Option<EqualOpenings> {
+    use super::stats::{difference, ratio, Equivalence, Verdict};
+    let d1 = p.system.outlet_d;
+    let ns = p.vz.len();
+    let inner = |x: Real| x < 0.5 * d1 * d;
+    let upper = |x: Real| x <= 10.0 * d;
+    let (pi, qi) = (p.region_vz(0..1, inner)?, q.region_vz(0..1, inner)?);
+    let (pa, qa) = (p.region_vz(2..ns, upper)?, q.region_vz(2..ns, upper)?);
+    let inside = difference(pi, qi);
+    let mut above = ratio(pa, qa);
+    above.value -= 1.0;
+    let inside_rel = Estimate {
+        value: inside.value / qi.value,
+        se: inside.se / qi.value,
+        df: inside.df,
+    };
+    let verdict = match (inside.equivalence(0.0), above.equivalence(PROFILE_MARGIN)) {
+        (Equivalence::NotTestable, _) | (_, Equivalence::NotTestable) => Verdict::NotTestable,
+        (Equivalence::Different, Equivalence::Equivalent) => Verdict::Reproduced,
+        _ if inside_rel.equivalence(PROFILE_MARGIN) == Equivalence::Equivalent => {
+            Verdict::Contradicted
+        }
+        (_, Equivalence::Different) => Verdict::Contradicted,
+        _ => Verdict::Consistent,
+    };
+    Some(EqualOpenings {
+        pair: (d1, q.system.outlet_d),
+        inside,
+        above,
+        verdict,
     })
 }
 

@@ -18,6 +18,19 @@ pub struct RateFit {
     pub points: u32,
 }
 
+/// The window of the rate fit, as fractions of the grains that leave before the end
+/// count (SPEC §7): from the 20% point to the 80% point.
+pub const RATE_WINDOW: (Real, Real) = (0.2, 0.8);
+
+/// Whether a count `n` lies in the window `(lo, hi)` of a discharge that started with
+/// `n0` grains and ends below `end_count`: the discharged volume between `lo` and `hi`
+/// of the volume that leaves (the test [`fit_rate`] applies to each count).
+pub fn in_window(n0: u32, n: u32, end_count: u32, grain_volume: Real, lo: Real, hi: Real) -> bool {
+    let total = n0.saturating_sub(end_count) as Real * grain_volume;
+    let v = n0.saturating_sub(n) as Real * grain_volume;
+    v >= lo * total && v <= hi * total
+}
+
 /// Least-squares slope of V(t) = (n₀ − n(t))·`grain_volume`, using the points whose
 /// discharged volume lies between `lo` and `hi` (fractions, SPEC §7: 0.2 and 0.8) of
 /// the volume that leaves before the end count, (n₀ − `end_count`)·`grain_volume`.
@@ -38,11 +51,10 @@ pub fn fit_rate(
     hi: Real,
 ) -> Option<RateFit> {
     let n0 = remaining.first()?.1;
-    let total = n0.saturating_sub(end_count) as Real * grain_volume;
     let window: Vec<(Real, Real)> = remaining
         .iter()
+        .filter(|&&(_, n)| in_window(n0, n, end_count, grain_volume, lo, hi))
         .map(|&(t, n)| (t, n0.saturating_sub(n) as Real * grain_volume))
-        .filter(|&(_, v)| v >= lo * total && v <= hi * total)
         .collect();
     if window.len() < 3 {
         return None;

@@ -26,10 +26,8 @@ struct Findings<'a> {
     hopper: Beverloo,
     /// The runs whose records entered the Beverloo fit.
     fit_runs: Vec<String>,
-    /// (ours, verdict) for the minimum of v_z(x = 0) near 30°.
-    minimum: (String, String),
-    /// (ours, verdict) for equal effective openings.
-    equivalence: (String, String),
+    /// The findings table's rows on the profiles: the 30° minimum, equal openings.
+    profile_rows: String,
 }
 
 /// Runs the whole analysis on `root` (a folder holding run folders, e.g.
@@ -76,14 +74,10 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         out.svg("figures/fig4_rates.svg", figure4(&fig45))?;
         out.svg("figures/fig5_beverloo.svg", figure5(&fit_rates, &silo, d))?;
     }
-    let (profile_notes, minimum, equivalence) =
+    let (profile_notes, profile_rows) =
         match sets.iter().find(|s| s.experiment == "fig6_8_profiles") {
             Some(set) => profile_outputs(&mut out, set, d)?,
-            None => (
-                String::new(),
-                ("—".to_string(), "not tested in this tier".to_string()),
-                ("—".to_string(), "not tested in this tier".to_string()),
-            ),
+            None => (String::new(), profile_rows(&[], d)),
         };
     let speed_section = match sets
         .iter()
@@ -99,8 +93,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         silo,
         hopper,
         fit_runs,
-        minimum,
-        equivalence,
+        profile_rows,
     };
     let mut report = report(&findings, &profile_notes, &out.written);
     if !speed_section.is_empty() {
@@ -221,26 +214,25 @@ fn beverloo_table(
 }
 
 /// The average profile per system of the Figs. 6–8 run, `tables/profiles.csv` and
-/// Figs. 6–8; (the notes on equal openings, the 30° minimum, equal openings).
-#[allow(clippy::type_complexity)]
+/// Figs. 6–8; (the notes on equal openings, the findings rows on the profiles).
 fn profile_outputs(
     out: &mut Outputs<'_>,
     set: &RunSet,
     d: Real,
-) -> Result<(String, (String, String), (String, String)), AnalysisError> {
+) -> Result<(String, String), AnalysisError> {
     let profiles: Vec<Profile> = system_rates(&set.records)
         .iter()
         .filter_map(|r| average(&set.records, r.system, PROFILE_REALISATIONS))
         .collect();
     let mut csv = String::from(
-        "container,outlet_d,angle_deg,realisations,slice_lo_d,slice_hi_d,x_d,vz_m_s,vx_m_s\n",
+        "container,outlet_d,angle_deg,realisations,slice_lo_d,slice_hi_d,x_d,vz_m_s,vz_se_m_s,vx_m_s,vx_se_m_s\n",
     );
     for p in &profiles {
         for s in 0..p.vz.len() {
             for b in 0..p.x.len() {
                 let _ = writeln!(
                     csv,
-                    "{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{}",
                     container_name(p.system.container),
                     p.system.outlet_d,
                     p.system.angle_deg,
@@ -249,22 +241,107 @@ fn profile_outputs(
                     p.slices[s + 1] / d,
                     p.x[b] / d,
                     fmt_e(p.vz[s][b]),
-                    fmt_e(p.vx[s][b])
+                    fmt_e(p.vz_se[s][b]),
+                    fmt_e(p.vx[s][b]),
+                    fmt_e(p.vx_se[s][b])
                 );
             }
         }
     }
     out.put("tables/profiles.csv", csv.as_bytes())?;
-    let (f6, f7, f8, notes) =
-        figures678(&profiles, d).map_err(|e| AnalysisError::Format(out.root.join("figures"), e))?;
+    let (f6, f7, [f8, f8_text], notes) = figures678(&profiles, &set.records, d)
+        .map_err(|e| AnalysisError::Format(out.root.join("figures"), e))?;
     out.put("figures/fig6_profiles.svg", f6.as_bytes())?;
     out.put("figures/fig7_centre_edge.svg", f7.as_bytes())?;
     out.put("figures/fig8_equivalent_openings.svg", f8.as_bytes())?;
-    Ok((
-        notes,
-        minimum_near_30(&profiles),
-        equivalent_openings(&profiles, d),
-    ))
+    out.put("figures/fig8_text_pair.svg", f8_text.as_bytes())?;
+    let window = match profiles.first().and_then(|p| p.window) {
+        Some((lo, hi)) => format!(
+            "the frames between the {}% and {}% points of each discharge (`frames.profile_window`: while the column is tall and the flow steady; the rate fit's window is 20–80%)",
+            fmt_f(100.0 * lo, 0),
+            fmt_f(100.0 * hi, 0)
+        ),
+        None => "every frame after the skipped ones, to the end count".into(),
+    };
+    let notes = format!(
+        "Profiles (Figs. 6–8, `tables/profiles.csv`) average {window}, over up to {PROFILE_REALISATIONS} finished realisations per system; their error bars are ± 1 standard error between realisations (the standard deviation of the realisations' own bin means over √n).\n\n{notes}"
+    );
+    Ok((notes, profile_rows(&profiles, d)))
+}
+
+/// Seed of the fitted minimum's bootstrap.
+const MINIMUM_SEED: u64 = 30;
+
+/// The findings rows on the profiles: a fitted minimum of v_z(x = 0) in L1 against α
+/// per outlet with 4 or more angles around 30°, and each pair of equal effective
+/// openings the paper names.
+fn profile_rows(profiles: &[Profile], d: Real) -> String {
+    use super::profiles::{equal_openings, fitted_minimum, MINIMUM_DRAWS, PROFILE_MARGIN};
+    let mut rows = String::new();
+    let mut outlets: Vec<Real> = profiles.iter().map(|p| p.system.outlet_d).collect();
+    outlets.sort_by(|a, b| a.total_cmp(b));
+    outlets.dedup();
+    let mut tested = 0;
+    for o in outlets {
+        let pts: Vec<(Real, Real, Real)> = profiles
+            .iter()
+            .filter(|p| p.system.outlet_d == o && p.system.container == Container::Silo)
+            .map(|p| {
+                let (v, se) = super::figures::at_se(p, 0, true, 0.0);
+                (p.system.angle_deg, v, se)
+            })
+            .collect();
+        let Some(m) = fitted_minimum(&pts, MINIMUM_SEED) else {
+            continue;
+        };
+        tested += 1;
+        let _ = writeln!(
+            rows,
+            "| minimum of v_z(x = 0) in L1 near α ≈ 30°, D = {o} d | yes (Fig. 7a) | lowest at {}° ({} – {}); {}% of draws curve upward; {} angles | weighted quadratic in α, parametric bootstrap ({MINIMUM_DRAWS} draws); inside [15°, 45°] and ≥ 95% upward | — (the paper gives no depth) | {} |",
+            fmt_f(m.at, 0),
+            fmt_f(m.interval.0, 0),
+            fmt_f(m.interval.1, 0),
+            fmt_f(100.0 * m.upward, 0),
+            m.angles,
+            m.verdict.word()
+        );
+    }
+    if tested == 0 {
+        let _ = writeln!(
+            rows,
+            "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes (Fig. 7a) | — | — | — | not testable: needs 4 or more angles around 30° with errors (2 or more realisations each) |"
+        );
+    }
+    for (d1, d2) in super::figures::EQUAL_PAIRS {
+        let claim = format!(
+            "equal effective openings (D = {d1} d, 45°) and ({d2} d, 0°): differ inside x < D/2 in L1, agree above 4 d"
+        );
+        let (Some(p), Some(q)) = (find(profiles, d1, 45.0), find(profiles, d2, 0.0)) else {
+            let _ = writeln!(
+                rows,
+                "| {claim} | yes | — | — | — | not testable: a system is not run in this tier |"
+            );
+            continue;
+        };
+        let Some(e) = equal_openings(p, q, d) else {
+            continue;
+        };
+        let i95 = e.inside.half_width(0.95);
+        let a90 = e.above.half_width(0.90);
+        let _ = writeln!(
+            rows,
+            "| {claim} | yes (Fig. 8) | inside: Δv_z = {} m/s ({} – {}); above 4 d: {}% (90%: {} – {}) | inside: 95% interval excludes 0; above: two one-sided tests, margin ±{}% | — | {} |",
+            fmt_f(e.inside.value, 4),
+            fmt_f(e.inside.value - i95, 4),
+            fmt_f(e.inside.value + i95, 4),
+            fmt_f(100.0 * e.above.value, 1),
+            fmt_f(100.0 * (e.above.value - a90), 1),
+            fmt_f(100.0 * (e.above.value + a90), 1),
+            fmt_f(100.0 * PROFILE_MARGIN, 0),
+            e.verdict.word()
+        );
+    }
+    rows
 }
 
 /// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
@@ -335,95 +412,6 @@ fn same_scene_rates(sets: &[RunSet], experiment: &str) -> (Vec<SystemRates>, Vec
     (system_rates(&records), runs)
 }
 
-/// Where v_z(x = 0) in L1 is smallest over α, per D; a minimum near 30° needs angles
-/// on both sides of it.
-fn minimum_near_30(profiles: &[Profile]) -> (String, String) {
-    let mut outlets: Vec<Real> = profiles.iter().map(|p| p.system.outlet_d).collect();
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    outlets.dedup();
-    let mut parts = vec![];
-    let mut tested = 0;
-    let mut hits = 0;
-    for o in outlets {
-        let mut ps: Vec<&Profile> = profiles.iter().filter(|p| p.system.outlet_d == o).collect();
-        ps.sort_by(|a, b| a.system.angle_deg.total_cmp(&b.system.angle_deg));
-        let below = ps.iter().any(|p| p.system.angle_deg < 30.0);
-        let above = ps.iter().any(|p| p.system.angle_deg > 30.0);
-        if !(below && above && ps.len() >= 3) {
-            continue;
-        }
-        tested += 1;
-        let best = ps
-            .iter()
-            .min_by(|a, b| a.vz[0][0].total_cmp(&b.vz[0][0]))
-            .unwrap();
-        let a = best.system.angle_deg;
-        let interior = a > ps[0].system.angle_deg && a < ps[ps.len() - 1].system.angle_deg;
-        if interior && (20.0..=40.0).contains(&a) {
-            hits += 1;
-        }
-        parts.push(format!("D = {o}: smallest at {a}°"));
-    }
-    if tested == 0 {
-        return (
-            "—".into(),
-            "not tested in this tier (needs 3 or more angles around 30°)".into(),
-        );
-    }
-    (parts.join("; "), verdict(Some(hits * 2 > tested)).into())
-}
-
-/// D = 5.5 d at 45° against D = 6 d at 0°: relative difference of v_z in L1 inside
-/// |x| < D/2, against that over the layers above 4 d (all |x| ≤ 10 d). Reproduced when
-/// the first is more than twice the second.
-fn equivalent_openings(profiles: &[Profile], d: Real) -> (String, String) {
-    let (Some(p), Some(q)) = (find(profiles, 5.5, 45.0), find(profiles, 6.0, 0.0)) else {
-        return ("—".into(), "not tested in this tier".into());
-    };
-    let rel = |slices: std::ops::Range<usize>, inner: Option<bool>| {
-        let (mut num, mut den) = (0.0, 0.0);
-        for s in slices {
-            for b in 0..p.x.len() {
-                let x = p.x[b];
-                let keep = x <= 10.0 * d && inner.is_none_or(|i| (x < 2.75 * d) == i);
-                if keep && p.vz[s][b].is_finite() && q.vz[s][b].is_finite() {
-                    num += (p.vz[s][b] - q.vz[s][b]).abs();
-                    den += 0.5 * (p.vz[s][b] + q.vz[s][b]);
-                }
-            }
-        }
-        num / den
-    };
-    let inside = rel(0..1, Some(true));
-    let above = rel(2..p.vz.len(), None);
-    (
-        format!(
-            "relative |Δv_z|: {}% in L1 inside x < D/2, {}% above 4 d",
-            fmt_f(100.0 * inside, 0),
-            fmt_f(100.0 * above, 0)
-        ),
-        verdict((inside.is_finite() && above.is_finite()).then_some(inside > 2.0 * above)).into(),
-    )
-}
-
-/// The profile findings have no between-realisation error yet (issue #15 item 5): what
-/// the old comparison found is shown, the verdict is *not testable*.
-fn not_testable(found: &str) -> String {
-    if found.starts_with("not tested") {
-        format!("not testable: {}", found.trim_start_matches("not tested "))
-    } else {
-        format!("not testable: the profiles have no error bars yet (a heuristic finds: {found})")
-    }
-}
-
-fn verdict(ok: Option<bool>) -> &'static str {
-    match ok {
-        Some(true) => "reproduced",
-        Some(false) => "not reproduced",
-        None => "not tested in this tier",
-    }
-}
-
 fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let mut r = String::new();
     header(&mut r, f);
@@ -431,6 +419,7 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     rates_section(&mut r, f);
     beverloo_section(&mut r, f);
     findings_section(&mut r, f, profile_notes);
+    power_section(&mut r, f);
     r.push_str(&jams_section(f.sets));
     r
 }
@@ -509,7 +498,11 @@ fn figure_links(r: &mut String, written: &[PathBuf]) {
         ),
         (
             "fig8_equivalent_openings.svg",
-            "Fig. 8: equal effective openings, D = 5.5 d at 45° against D = 6 d at 0°",
+            "Fig. 8: equal effective openings, D = 6 d at 45° against D = 6.5 d at 0° (the caption's pair; inset: discharged volume)",
+        ),
+        (
+            "fig8_text_pair.svg",
+            "Fig. 8 for the text's pair: D = 5.5 d at 45° against D = 6 d at 0°",
         ),
     ] {
         if fig(name) {
@@ -669,29 +662,150 @@ fn findings_section(r: &mut String, f: &Findings, profile_notes: &str) {
     );
     let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
     beverloo_findings(r, &f.silo);
-    let fig45: Vec<&SystemRates> = f
-        .rates
+    let fig45 = fig45_rates(f);
+    rate_findings(r, &fig45);
+    jam_finding(r, f);
+    r.push_str(&f.profile_rows);
+    if !profile_notes.is_empty() {
+        let _ = writeln!(r, "\n{profile_notes}");
+    }
+}
+
+/// The rates of the Figs. 4–5 run.
+fn fig45_rates<'a>(f: &'a Findings) -> Vec<&'a SystemRates> {
+    f.rates
         .iter()
         .filter(|(e, _)| e == "fig4_5_rates")
         .map(|(_, s)| s)
+        .collect()
+}
+
+/// Standard normal distribution function.
+fn phi(x: Real) -> Real {
+    0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2))
+}
+
+/// The smallest n per system (≤ 400) at which `power(n)` reaches 80%.
+fn n_for_80(power: impl Fn(Real) -> Real) -> String {
+    (1..=400)
+        .find(|&n| power(n as Real) >= 0.8)
+        .map_or("> 400".into(), |n| n.to_string())
+}
+
+/// How many realisations this tier needs: for each finding with an effect size in the
+/// paper, the power at this tier's n and the n per system for 80%, from the measured
+/// scatter (normal approximations; errors scale as 1/√n).
+fn power_section(r: &mut String, f: &Findings) {
+    let fig45 = fig45_rates(f);
+    let silo: Vec<&SystemRates> = fig45
+        .iter()
+        .copied()
+        .filter(|s| s.system.container == Container::Silo && !s.rates.is_empty())
         .collect();
-    rate_findings(r, &fig45);
-    jam_finding(r, f);
-    let _ = writeln!(
-        r,
-        "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes | {} | — | — | {} |",
-        f.minimum.0,
-        not_testable(&f.minimum.1)
-    );
-    let _ = writeln!(
-        r,
-        "| equal effective openings differ inside x < D/2, agree above 4 d | yes | {} | — | — | {} |",
-        f.equivalence.0,
-        not_testable(&f.equivalence.1)
-    );
-    if !profile_notes.is_empty() {
-        let _ = writeln!(r, "\nEqual effective openings, D = 5.5 d at 45° against D = 6 d at 0° (mean over bins of |Δv_z|):\n\n{profile_notes}");
+    let b = &f.silo;
+    let k0 = b.angles.iter().position(|&a| a == 0.0).map(|i| b.k[i].0);
+    let (Some(k0), Some(first)) = (k0, silo.first()) else {
+        return;
+    };
+    let (sp, df) = (first.rel_sd, first.df);
+    if !(sp.is_finite() && df > 0) {
+        return;
     }
+    let mut ns: Vec<usize> = silo.iter().map(|s| s.rates.len()).collect();
+    ns.sort_unstable();
+    let n_now = ns[ns.len() / 2] as Real;
+    let t95 = super::stats::t_quantile(0.95, df as Real);
+    let t975 = super::stats::t_quantile(0.975, df as Real);
+    let _ = writeln!(
+        r,
+        "## Power of this tier
+"
+    );
+    let _ = writeln!(
+        r,
+        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict at this tier's n (the median of finished realisations per silo system of fig4_5_rates, {}) if the paper's effect were true, and the n per system that gives 80%. Normal approximations with the measured scatter (s_p = {}% of W per realisation, df = {df}; errors scale as 1/√n); the paper's steps in W come from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5).\n",
+        n_now,
+        fmt_f(100.0 * sp, 1),
+        fmt_f(k0, 2)
+    );
+    let _ = writeln!(
+        r,
+        "| finding | paper's effect | power at n = {n_now} | n per system for 80% |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- |");
+    for (a, paper) in [(45.0, 0.5), (70.0, 0.9)] {
+        let Some(e) = b
+            .angles
+            .iter()
+            .position(|&x| x == a)
+            .map(|i| b.dk[i].1)
+            .filter(|e| e.is_finite() && *e > 0.0)
+        else {
+            continue;
+        };
+        let power = |n: Real| {
+            let e = e * (n_now / n).sqrt();
+            (phi(t975) - phi((t975 * e).max(paper - t975 * e) / e - paper / e)).max(0.0)
+        };
+        let _ = writeln!(
+            r,
+            "| δk({a}°), silo: interval contains {paper} and excludes 0 | {paper} d | {}% | {} |",
+            fmt_f(100.0 * power(n_now), 0),
+            n_for_80(power)
+        );
+    }
+    let w = |dd: Real, dk: Real| (dd - k0 + dk).max(0.0).powf(1.5);
+    let mut outlets: Vec<Real> = silo.iter().map(|s| s.system.outlet_d).collect();
+    outlets.sort_by(|a, b| a.total_cmp(b));
+    outlets.dedup();
+    // Each step 0° → 45° → 70° up at every D: the product of the steps' powers.
+    let steps: Vec<Real> = outlets
+        .iter()
+        .flat_map(|&dd| [w(dd, 0.5) / w(dd, 0.0) - 1.0, w(dd, 0.9) / w(dd, 0.5) - 1.0])
+        .collect();
+    let rise = |n: Real| {
+        steps
+            .iter()
+            .map(|&e| phi(e / (sp * (2.0 / n).sqrt()) - t95))
+            .product::<Real>()
+    };
+    let _ = writeln!(
+        r,
+        "| W rises with α, silo: every step 0° → 45° → 70° up at D = {} d | steps of {}% | {}% | {} |",
+        outlets.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", "),
+        steps.iter().map(|e| fmt_f(100.0 * e, 0)).collect::<Vec<_>>().join(", "),
+        fmt_f(100.0 * rise(n_now), 0),
+        n_for_80(rise)
+    );
+    // The relative rise W(70°)/W(0) larger for smaller D: each step between sizes.
+    let ratio = |dd: Real| w(dd, 0.9) / w(dd, 0.0);
+    let pairs: Vec<(Real, Real)> = outlets.windows(2).map(|p| (p[0], p[1])).collect();
+    let larger = |n: Real| {
+        pairs
+            .iter()
+            .map(|&(a, c)| {
+                let se = (ratio(a).powi(2) + ratio(c).powi(2)).sqrt() * sp * (2.0 / n).sqrt();
+                phi((ratio(a) - ratio(c)) / se - t95)
+            })
+            .product::<Real>()
+    };
+    if !pairs.is_empty() {
+        let _ = writeln!(
+            r,
+            "| the relative rise is larger for smaller D, silo: W(70°)/W(0) falls at each step in D | {} | {}% | {} |",
+            pairs
+                .iter()
+                .map(|&(a, c)| format!("{} − {} = {}", fmt_f(ratio(a), 3), fmt_f(ratio(c), 3), fmt_f(ratio(a) - ratio(c), 3)))
+                .collect::<Vec<_>>()
+                .join("; "),
+            fmt_f(100.0 * larger(n_now), 0),
+            n_for_80(larger)
+        );
+    }
+    let _ = writeln!(
+        r,
+        "\nNot in the table: the hopper's findings and the jam fraction (the paper gives no effect size for the hopper's steps; its ≈ 25% of 5000-grain discharges cannot be compared at this tier's 500 grains per discharge without the jam model, whose interval above is the measure), the minimum near 30° (the paper gives no depth) and equal openings (an equivalence margin of ±5%, not an effect: its power is the chance that the 90% interval falls inside the margin if the profiles above 4 d are equal, which needs their between-realisation error well under 3%). The quick tier runs 8 realisations per system for Figs. 4–5 and 6 for Figs. 6–8 (six angles, three outlets) so that `make reproduce` stays within an hour on a 2-core machine; the paper tier has the paper's counts.\n"
+    );
 }
 
 /// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
@@ -727,7 +841,7 @@ fn beverloo_findings(r: &mut String, b: &Beverloo) {
         let row = match ours {
             Some((v, e)) if e.is_finite() && e > 0.0 && b.df > 0 => {
                 let (verdict, lo, hi) = super::stats::value(v, e, b.df, paper, None);
-                let z = |x: Real| 0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2));
+                let z = phi;
                 // Reproduced needs the interval to contain the paper's value and to
                 // exclude 0: its probability if the paper is right, v ~ N(paper, e):
                 // v in [max(t e, paper − t e), paper + t e] (normal approximation).

@@ -767,6 +767,7 @@ fn figure(scenes: &[Scene]) -> Vec<Panel> {
                     line: true,
                     dashed: true,
                     markers: None,
+                    shape: Default::default(),
                 })
                 .collect()
         };
@@ -777,6 +778,7 @@ fn figure(scenes: &[Scene]) -> Vec<Panel> {
             line: true,
             dashed: false,
             markers: Some(sys.container == Container::Silo),
+            shape: Default::default(),
         });
         w.series.extend(band(Some(s0.w), 1e7));
         if s0.ratio.is_some()
@@ -793,6 +795,7 @@ fn figure(scenes: &[Scene]) -> Vec<Panel> {
                 line: true,
                 dashed: false,
                 markers: Some(sys.container == Container::Silo),
+                shape: Default::default(),
             });
             r.series.extend(band(s0.ratio, 1.0));
         }
@@ -863,7 +866,11 @@ mod tests {
             x: (0..v.len()).map(|b| (b as Real + 0.5) * 0.5 * d).collect(),
             slices: vec![0.0, 2.0 * d],
             vz: vec![v.clone()],
-            vx: vec![v],
+            vx: vec![v.clone()],
+            vz_se: vec![vec![Real::NAN; v.len()]],
+            vx_se: vec![vec![Real::NAN; v.len()]],
+            each_vz: vec![],
+            window: None,
         };
         let a = prof(vec![1.0; 20]);
         assert_eq!(profile_distance(&a, &a, 0, d), 0.0);

@@ -340,11 +340,12 @@ fn shared_packings(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Optio
     })
 }
 
-/// The chart: |ΔW|/W against the cost per discharge on the silo at α = 0 (where every
-/// knob is turned), one series per knob, the reference marked, the Pareto front joined.
+/// The chart: ΔW/W (signed, ± 1 SE) against the cost per discharge on the silo at α = 0
+/// (where every knob is turned), one series per knob (a colour each), the reference
+/// marked; the Pareto front (by |ΔW|) is in the table.
 pub fn chart(study: &Study) -> Result<String, String> {
     use super::fmt_f;
-    use crate::plot::{render, Panel, Series};
+    use crate::plot::{render, Panel, Series, Shape};
     let Some(base) = study.points.iter().find(|p| {
         p.variant == "reference"
             && p.rates.system.container == Container::Silo
@@ -358,13 +359,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
         .iter()
         .filter(|p| p.rates.system == system)
         .collect();
-    let xy = |p: &Point| {
-        (
-            p.cost_ratio,
-            100.0 * p.deviation.0.abs(),
-            100.0 * p.deviation.1,
-        )
-    };
+    let xy = |p: &Point| (p.cost_ratio, 100.0 * p.deviation.0, 100.0 * p.deviation.1);
     let mut panel = Panel {
         title: format!(
             "silo, D = {} d, α = 0: error in W against cost per discharge",
@@ -374,7 +369,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
             "cost per discharge / the reference's ({} × 10⁹ grain-steps)",
             fmt_f(base.cost * 1e-9, 2)
         ),
-        y_label: "|ΔW| / W (%), ± 1 SE".into(),
+        y_label: "ΔW / W (%), ± 1 SE".into(),
         ..Default::default()
     };
     let mut knobs: Vec<&str> = vec![];
@@ -383,23 +378,6 @@ pub fn chart(study: &Study) -> Result<String, String> {
             knobs.push(&p.knob);
         }
     }
-    let mut front: Vec<(Real, Real, Real)> = mine
-        .iter()
-        .filter(|p| p.pareto)
-        .map(|p| {
-            let (x, y, _) = xy(p);
-            (x, y, 0.0)
-        })
-        .collect();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
-    panel.series.push(Series {
-        label: "Pareto front".into(),
-        points: front,
-        colour: 0,
-        line: true,
-        dashed: true,
-        markers: None,
-    });
     panel.series.push(Series {
         label: "reference (0.05 T_R)".into(),
         points: vec![xy(base)],
@@ -407,6 +385,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
         line: false,
         dashed: false,
         markers: Some(true),
+        shape: Default::default(),
     });
     for (k, knob) in knobs.iter().enumerate() {
         let mut pts: Vec<(Real, Real, Real)> = mine
@@ -418,10 +397,11 @@ pub fn chart(study: &Study) -> Result<String, String> {
         panel.series.push(Series {
             label: knob.to_string(),
             points: pts,
-            colour: 1 + k % 7,
+            colour: 1 + k % (crate::plot::PALETTE.len() - 1),
             line: false,
             dashed: false,
-            markers: Some(k < 7),
+            markers: Some(k % 2 == 0),
+            shape: [Shape::Circle, Shape::Triangle, Shape::Square][k % 3],
         });
     }
     render(&[panel], 1, 900, 560)

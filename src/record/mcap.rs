@@ -1,6 +1,8 @@
 //! MCAP trajectories that open in Foxglove: grains as `foxglove.SceneUpdate` spheres
-//! coloured by speed, the walls, and the remaining count on its own channel; a
-//! metadata record (`silo.realisation`) says which realisation the file is.
+//! coloured by speed, the walls, the remaining count on its own channel, and every
+//! grain's id, position and velocity as columns (`/grains/state`, schema
+//! `silo.Grains`, for scripts and plot panels); a metadata record
+//! (`silo.realisation`) says which realisation the file is.
 //!
 //! Frame: every entity is in the fixed frame `silo` (no transforms are published, so
 //! Foxglove takes it as the root): metres, x across the cell, y across the gap between
@@ -30,6 +32,8 @@ pub const GRAINS_TOPIC: &str = "/grains";
 pub const WALLS_TOPIC: &str = "/walls";
 /// The remaining count, every frame.
 pub const REMAINING_TOPIC: &str = "/remaining";
+/// Every grain's id, position and velocity, every frame, as columns (`silo.Grains`).
+pub const STATE_TOPIC: &str = "/grains/state";
 
 /// Name of the metadata record that says which realisation a file is.
 pub const METADATA_NAME: &str = "silo.realisation";
@@ -41,6 +45,10 @@ const SCENE_UPDATE_SCHEMA: &str = r##"{"title":"foxglove.SceneUpdate","type":"ob
 
 const REMAINING_SCHEMA: &str = r#"{"title":"silo.Remaining","type":"object","properties":{"timestamp":{"type":"object","properties":{"sec":{"type":"integer"},"nsec":{"type":"integer"}}},"t":{"type":"number","description":"time since the opening (s)"},"remaining":{"type":"integer","description":"grains above the lip"}}}"#;
 
+/// Columns of equal length, one entry per grain in id order: what a script or a plot
+/// panel reads (`/grains/state.vz[12]`), where the spheres carry only what is drawn.
+pub const STATE_SCHEMA: &str = r#"{"title":"silo.Grains","type":"object","required":["timestamp","t","id","x","y","z","vx","vy","vz"],"additionalProperties":false,"properties":{"timestamp":{"type":"object","required":["sec","nsec"],"properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0}}},"t":{"type":"number","description":"time since the opening (s)"},"id":{"type":"array","items":{"type":"integer","minimum":0},"description":"grain id, fixed from the pour on"},"x":{"type":"array","items":{"type":"number"},"description":"position across the cell (m), 0 at the outlet's centre"},"y":{"type":"array","items":{"type":"number"},"description":"position between the plates (m)"},"z":{"type":"array","items":{"type":"number"},"description":"height above the floor (m)"},"vx":{"type":"array","items":{"type":"number"},"description":"velocity (m/s), to 10 µm/s"},"vy":{"type":"array","items":{"type":"number"},"description":"velocity (m/s), to 10 µm/s"},"vz":{"type":"array","items":{"type":"number"},"description":"velocity (m/s), to 10 µm/s"}}}"#;
+
 /// Writes one realisation's trajectory to an MCAP file.
 pub struct McapRecorder {
     path: PathBuf,
@@ -49,6 +57,7 @@ pub struct McapRecorder {
     grains: u16,
     walls: u16,
     remaining: u16,
+    state: u16,
     seq: u32,
     buf: String,
     metadata: BTreeMap<String, String>,
@@ -122,6 +131,7 @@ impl McapRecorder {
             grains: 0,
             walls: 0,
             remaining: 0,
+            state: 0,
             seq: 0,
             buf: String::new(),
             metadata: BTreeMap::new(),
@@ -194,6 +204,36 @@ impl McapRecorder {
         out.push_str("]}]}");
     }
 
+    /// The `silo.Grains` columns: positions to 1 µm, velocities to 10 µm/s (the sizes are
+    /// the spheres').
+    fn state_message(&mut self, f: &Frame, ns: u64) {
+        let out = &mut self.buf;
+        out.clear();
+        out.push_str(r#"{"timestamp":"#);
+        stamp(out, ns);
+        let _ = write!(out, r#","t":{:.6}"#, f.time);
+        let p = &f.scene.particles;
+        let order = p.by_id();
+        let column = |out: &mut String, name: &str, value: &dyn Fn(usize) -> String| {
+            let _ = write!(out, r#","{name}":["#);
+            for (k, &i) in order.iter().enumerate() {
+                if k > 0 {
+                    out.push(',');
+                }
+                out.push_str(&value(i as usize));
+            }
+            out.push(']');
+        };
+        column(out, "id", &|i| p.id[i].to_string());
+        column(out, "x", &|i| format!("{:.6}", p.pos[i].x));
+        column(out, "y", &|i| format!("{:.6}", p.pos[i].y));
+        column(out, "z", &|i| format!("{:.6}", p.pos[i].z));
+        column(out, "vx", &|i| format!("{:.5}", p.vel[i].x));
+        column(out, "vy", &|i| format!("{:.5}", p.vel[i].y));
+        column(out, "vz", &|i| format!("{:.5}", p.vel[i].z));
+        out.push('}');
+    }
+
     fn grains_message(&mut self, scene: &Scene, ns: u64) {
         let out = &mut self.buf;
         out.clear();
@@ -249,6 +289,9 @@ impl Recorder for McapRecorder {
         let rem_schema = w
             .add_schema("silo.Remaining", "jsonschema", REMAINING_SCHEMA.as_bytes())
             .map_err(mcap_err)?;
+        let state_schema = w
+            .add_schema("silo.Grains", "jsonschema", STATE_SCHEMA.as_bytes())
+            .map_err(mcap_err)?;
         let meta = BTreeMap::new();
         self.grains = w
             .add_channel(scene_schema, GRAINS_TOPIC, "json", &meta)
@@ -258,6 +301,9 @@ impl Recorder for McapRecorder {
             .map_err(mcap_err)?;
         self.remaining = w
             .add_channel(rem_schema, REMAINING_TOPIC, "json", &meta)
+            .map_err(mcap_err)?;
+        self.state = w
+            .add_channel(state_schema, STATE_TOPIC, "json", &meta)
             .map_err(mcap_err)?;
         self.writer = Some(w);
         self.walls_message(cell);
@@ -277,6 +323,8 @@ impl Recorder for McapRecorder {
             f.time, f.remaining
         );
         self.send(self.remaining, ns)?;
+        self.state_message(f, ns);
+        self.send(self.state, ns)?;
         self.frames += 1;
         Ok(())
     }

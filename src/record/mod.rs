@@ -8,7 +8,10 @@ mod profiles;
 mod sums;
 mod vtk;
 
-pub use self::mcap::{McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, WALLS_TOPIC};
+pub use self::mcap::{
+    McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, STATE_SCHEMA, STATE_TOPIC,
+    WALLS_TOPIC,
+};
 pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};
 pub use sums::{

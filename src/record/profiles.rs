@@ -33,8 +33,24 @@ pub struct Profiles {
     pub sum_vx: Vec<Vec<Real>>,
     /// Grain-frames per slice, per bin.
     pub count: Vec<Vec<u64>>,
+    /// The part of the discharge the frames come from, as fractions of the grains that
+    /// leave before the end count (`frames.profile_window`); absent: every frame after
+    /// `skip`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window: Option<(Real, Real)>,
     #[serde(skip)]
     seen: u32,
+    /// The end count and grain volume the window is measured with, and the count at
+    /// the opening (the first frame's).
+    #[serde(skip)]
+    gate: Option<Gate>,
+}
+
+#[derive(Clone, Debug, PartialEq, Default)]
+struct Gate {
+    end_count: u32,
+    grain_volume: Real,
+    n0: Option<u32>,
 }
 
 impl Profiles {
@@ -52,7 +68,43 @@ impl Profiles {
             sum_vz: vec![vec![0.0; bins]; ns],
             sum_vx: vec![vec![0.0; bins]; ns],
             count: vec![vec![0; bins]; ns],
+            window: None,
             seen: 0,
+            gate: None,
+        }
+    }
+
+    /// The same profiles, taking only the frames inside `window` (fractions of the
+    /// grains that leave before `end_count`, as [`crate::analysis::rate::in_window`]
+    /// counts them: the rate fit's test).
+    pub fn in_window(mut self, window: (Real, Real), end_count: u32, grain_volume: Real) -> Self {
+        self.window = Some(window);
+        self.gate = Some(Gate {
+            end_count,
+            grain_volume,
+            n0: None,
+        });
+        self
+    }
+
+    /// Whether frame `f` enters the profiles: past the skipped frames and, with a
+    /// window, inside it.
+    fn takes(&mut self, f: &Frame) -> bool {
+        let past_skip = self.seen >= self.skip;
+        match (self.window, self.gate.as_mut()) {
+            (Some((lo, hi)), Some(g)) => {
+                let n0 = *g.n0.get_or_insert(f.remaining);
+                past_skip
+                    && crate::analysis::rate::in_window(
+                        n0,
+                        f.remaining,
+                        g.end_count,
+                        g.grain_volume,
+                        lo,
+                        hi,
+                    )
+            }
+            _ => past_skip,
         }
     }
 
@@ -87,7 +139,7 @@ impl Recorder for Profiles {
         Ok(())
     }
     fn write(&mut self, f: &Frame) -> io::Result<()> {
-        if self.seen >= self.skip {
+        if self.takes(f) {
             self.add(f.scene);
         }
         self.seen += 1;

@@ -617,11 +617,12 @@ fn beverloo_section(r: &mut String, f: &Findings) {
                             "{a}°: {} ± {}, {}",
                             fmt_f(b.k[i].0, 2),
                             fmt_f(b.k[i].1, 2),
-                            b.dk.get(i).map_or("—".into(), |dk| format!(
-                                "{} ± {}",
-                                fmt_f(dk.0, 2),
-                                fmt_f(dk.1, 2)
-                            ))
+                            match b.dk.get(i) {
+                                // δk(0) = k(0) − k(0): zero by definition, not a measurement.
+                                Some(_) if *a == 0.0 => "0 by definition".to_string(),
+                                Some(dk) => format!("{} ± {}", fmt_f(dk.0, 2), fmt_f(dk.1, 2)),
+                                None => "—".into(),
+                            }
                         ))
                         .collect::<Vec<_>>()
                         .join("; ")

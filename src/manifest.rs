@@ -1007,12 +1007,10 @@ fn selection(
         pick(&s.outlets_d, &t.outlets_d),
         pick(&s.angles_deg, &t.angles_deg),
     );
-    let mut reps = t
-        .realisations
-        .map_or(s.realisations, |r| r.min(s.realisations));
-    if let Some(r) = v.and_then(|v| v.realisations) {
-        reps = reps.min(r);
-    }
+    // A variant's count replaces the system's (a reduced scene may need more runs
+    // than the reference to resolve the same difference); a tier's count caps both.
+    let own = v.and_then(|v| v.realisations).unwrap_or(s.realisations);
+    let reps = t.realisations.map_or(own, |r| r.min(own));
     Some((outlets, angles, reps))
 }
 

@@ -261,25 +261,30 @@ fn fisher_exact_matches_published_values() {
 }
 
 /// The fitted minimum of v_z(x = 0) against α (Fig. 7a): on synthetic profiles with a
-/// known parabola and a known error per angle, the 95% bootstrap interval of where it
-/// is lowest covers the truth at that rate, at the quick tier's six angles.
+/// known parabola, six realisations per angle at the quick tier's six angles, each
+/// angle's mean and standard error estimated from its own realisations (as the
+/// profiles' are), the 95% bootstrap interval of where the curve is lowest covers the
+/// truth at that rate.
 #[test]
 fn the_fitted_minimums_interval_covers_the_true_minimum_at_95() {
     use silo::analysis::profiles::fitted_minimum;
     let angles = [0.0, 15.0, 30.0, 45.0, 60.0, 70.0];
     let mut rng = Stream::new(77);
     let trials = 300usize;
+    let n = 6;
+    let sigma = 0.005;
     let mut hits = 0;
     for k in 0..trials as u64 {
-        let se = 0.002;
         let pts: Vec<(f64, f64, f64)> = angles
             .iter()
             .map(|&a: &f64| {
                 let v = 0.10 + 2e-5 * (a - 30.0).powi(2);
-                (a, v + se * rng.normal(), se)
+                let runs: Vec<f64> = (0..n).map(|_| v + sigma * rng.normal()).collect();
+                let (m, se) = mean_se(&runs);
+                (a, m, se)
             })
             .collect();
-        let m = fitted_minimum(&pts, k).unwrap();
+        let m = fitted_minimum(&pts, (n - 1) as f64, k).unwrap();
         if m.interval.0 <= 30.0 && 30.0 <= m.interval.1 {
             hits += 1;
         }
@@ -302,27 +307,28 @@ fn the_minimums_verdicts_follow_from_the_data() {
     };
     let clear = curve(&|a| 0.10 + 2e-5 * (a - 30.0).powi(2), 5e-4);
     assert_eq!(
-        fitted_minimum(&clear, 1).unwrap().verdict,
+        fitted_minimum(&clear, f64::INFINITY, 1).unwrap().verdict,
         Verdict::Reproduced
     );
     let rising = curve(&|a| 0.10 + 4e-4 * a, 5e-4);
     assert_eq!(
-        fitted_minimum(&rising, 1).unwrap().verdict,
+        fitted_minimum(&rising, f64::INFINITY, 1).unwrap().verdict,
         Verdict::Contradicted
     );
     let flat = curve(&|a| 0.10 + 1e-6 * (a - 30.0).powi(2), 0.01);
     assert_eq!(
-        fitted_minimum(&flat, 1).unwrap().verdict,
+        fitted_minimum(&flat, f64::INFINITY, 1).unwrap().verdict,
         Verdict::Consistent
     );
     // Too few angles, or none above 30°: no test.
-    assert!(fitted_minimum(&clear[..3], 1).is_none());
+    assert!(fitted_minimum(&clear[..3], f64::INFINITY, 1).is_none());
     assert!(fitted_minimum(
         &clear[..3]
             .iter()
             .chain(&clear[..1])
             .copied()
             .collect::<Vec<_>>(),
+        f64::INFINITY,
         1
     )
     .is_none());

@@ -201,6 +201,19 @@ pub struct Minimum {
     pub verdict: super::stats::Verdict,
 }
 
+/// A draw from Student's t with `df` degrees of freedom (normal for infinite df): a
+/// normal over the root of a chi-square (a sum of squared normals, `df` rounded down,
+/// at least 1) over its degrees of freedom.
+fn student(rng: &mut crate::rng::Stream, df: Real) -> Real {
+    let z = rng.normal();
+    if !df.is_finite() {
+        return z;
+    }
+    let k = (df.floor() as usize).max(1);
+    let chi2: Real = (0..k).map(|_| rng.normal().powi(2)).sum();
+    z / (chi2 / k as Real).sqrt()
+}
+
 /// Weighted least-squares quadratic v = a + b u + c u² (u = α − centre), weights 1/se².
 fn quadratic(points: &[(Real, Real, Real)], centre: Real) -> Option<[Real; 3]> {
     let mut m = [[0.0; 3]; 3];
@@ -254,15 +267,16 @@ fn lowest(q: [Real; 3], centre: Real, lo: Real, hi: Real) -> Real {
 }
 
 /// Fits a quadratic to (α, v, se) points and finds where it is lowest, with a 95%
-/// interval from a parametric bootstrap (each v drawn again from a normal distribution
-/// with its se, `MINIMUM_DRAWS` times, seeded by `seed`). Needs 4 or more angles with
-/// finite, positive errors, some below and some above 30°.
+/// interval from a parametric bootstrap (each v drawn again as v + se·T, T from
+/// Student's t with `df` degrees of freedom — the errors' own, n − 1 for n
+/// realisations; infinite for known errors — `MINIMUM_DRAWS` times, seeded by `seed`).
+/// Needs 4 or more angles with finite, positive errors, some below and some above 30°.
 ///
 /// Verdict on "a minimum near 30°": *reproduced* when the interval lies inside
 /// [15°, 45°] and 95% of the draws curve upward; *contradicted* when the interval misses
 /// [20°, 40°] altogether (the lowest point is elsewhere, an end included); otherwise
 /// *consistent*.
-pub fn fitted_minimum(points: &[(Real, Real, Real)], seed: u64) -> Option<Minimum> {
+pub fn fitted_minimum(points: &[(Real, Real, Real)], df: Real, seed: u64) -> Option<Minimum> {
     use super::stats::Verdict;
     let pts: Vec<(Real, Real, Real)> = points
         .iter()
@@ -283,7 +297,7 @@ pub fn fitted_minimum(points: &[(Real, Real, Real)], seed: u64) -> Option<Minimu
     for _ in 0..MINIMUM_DRAWS {
         let draw: Vec<(Real, Real, Real)> = pts
             .iter()
-            .map(|&(a, v, se)| (a, v + se * rng.normal(), se))
+            .map(|&(a, v, se)| (a, v + se * student(&mut rng, df), se))
             .collect();
         let Some(qd) = quadratic(&draw, centre) else {
             continue;

@@ -283,26 +283,33 @@ fn profile_rows(profiles: &[Profile], d: Real) -> String {
     outlets.dedup();
     let mut tested = 0;
     for o in outlets {
-        let pts: Vec<(Real, Real, Real)> = profiles
+        let of_o: Vec<&Profile> = profiles
             .iter()
             .filter(|p| p.system.outlet_d == o && p.system.container == Container::Silo)
+            .collect();
+        let pts: Vec<(Real, Real, Real)> = of_o
+            .iter()
             .map(|p| {
                 let (v, se) = super::figures::at_se(p, 0, true, 0.0);
                 (p.system.angle_deg, v, se)
             })
             .collect();
-        let Some(m) = fitted_minimum(&pts, MINIMUM_SEED) else {
+        // The errors' degrees of freedom: the fewest realisations of an angle, less one.
+        let n_min = of_o.iter().map(|p| p.realisations).min().unwrap_or(0);
+        let df = n_min.saturating_sub(1) as Real;
+        let Some(m) = fitted_minimum(&pts, df, MINIMUM_SEED) else {
             continue;
         };
         tested += 1;
         let _ = writeln!(
             rows,
-            "| minimum of v_z(x = 0) in L1 near α ≈ 30°, D = {o} d | yes (Fig. 7a) | lowest at {}° ({} – {}); {}% of draws curve upward; {} angles | weighted quadratic in α, parametric bootstrap ({MINIMUM_DRAWS} draws); inside [15°, 45°] and ≥ 95% upward | — (the paper gives no depth) | {} |",
+            "| minimum of v_z(x = 0) in L1 near α ≈ 30°, D = {o} d | yes (Fig. 7a) | lowest at {}° ({} – {}); {}% of draws curve upward; {} angles | weighted quadratic in α, parametric bootstrap ({MINIMUM_DRAWS} draws, t errors with {} df); inside [15°, 45°] and ≥ 95% upward | — (the paper gives no depth) | {} |",
             fmt_f(m.at, 0),
             fmt_f(m.interval.0, 0),
             fmt_f(m.interval.1, 0),
             fmt_f(100.0 * m.upward, 0),
             m.angles,
+            df,
             m.verdict.word()
         );
     }

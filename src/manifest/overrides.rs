@@ -286,7 +286,8 @@ sections! {
         value: String,
         /// Only these systems (indices into `systems`); every system when absent.
         systems: Option<Vec<usize>> = None,
-        /// At most this many realisations per system (and at most the tier's).
+        /// This many realisations per system instead of the system's (more or fewer),
+        /// at most the tier's where the tier sets a count.
         realisations: Option<i64> = None,
         /// Young's modulus times this; the time step follows, as a fixed fraction of
         /// the (longer) Rayleigh time.

@@ -523,15 +523,24 @@ pub fn findings(scenes: &[Scene]) -> String {
         // Planning values (normal quantile, the measured relative scatters).
         let h = |np: Real, nq: Real| 1.645 * (sp * sp / np + sq * sq / nq).sqrt();
         let need = (1..=400).find(|&n| h(n as Real, 8.0 * n as Real) < W_MARGIN);
+        // The finished runs per system now (medians), for the half-width at this n.
+        let median = |sc: &Scene| {
+            let mut n: Vec<usize> = sc.systems.iter().map(|s| s.rates.rates.len()).collect();
+            n.sort_unstable();
+            n.get(n.len() / 2).copied().unwrap_or(0).max(1) as Real
+        };
+        let (np, nq) = (median(&scenes[0]), median(sc));
         let _ = writeln!(
             md,
             "- Resolution of **{}**: relative scatter of one run {:.1}% in the paper scene \
              ({dfp} df), {:.1}% in this one ({dfq} df); the 90% half-width of a W \
-             difference is about {:.1}% at 4 + 4 runs per system, {:.1}% at 4 + 32; \
-             resolving ±{:.0}% needs {}{}.",
+             difference is about {:.1}% at the finished runs now ({np} + {nq} per system, \
+             medians), {:.1}% at 4 + 4, {:.1}% at 4 + 32 (equivalence then needs the \
+             difference itself within ±3% less that); resolving ±{:.0}% needs {}{}.",
             sc.name(),
             sp * 100.0,
             sq * 100.0,
+            h(np, nq) * 100.0,
             h(4.0, 4.0) * 100.0,
             h(4.0, 32.0) * 100.0,
             W_MARGIN * 100.0,

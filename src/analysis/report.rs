@@ -671,7 +671,7 @@ fn findings_section(r: &mut String, f: &Findings, profile_notes: &str) {
     let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
     beverloo_findings(r, &f.silo);
     let fig45 = fig45_rates(f);
-    rate_findings(r, &fig45);
+    rate_findings(r, &fig45, RateModel::of(f).as_ref());
     jam_finding(r, f);
     r.push_str(&f.profile_rows);
     if !profile_notes.is_empty() {
@@ -700,41 +700,125 @@ fn n_for_80(power: impl Fn(Real) -> Real) -> String {
         .map_or("> 400".into(), |n| n.to_string())
 }
 
+/// The probability that δk's 95% interval (error `e`, `df` degrees of freedom) contains
+/// the paper's value and excludes 0 if the paper is right, v ~ N(paper, e): v in
+/// [max(t e, paper − t e), paper + t e] (normal approximation).
+fn dk_power(e: Real, paper: Real, df: Real) -> Real {
+    let t = super::stats::t_quantile(0.975, df);
+    (phi(t) - phi((t * e).max(paper - t * e) / e - paper / e)).max(0.0)
+}
+
+/// The paper's effects on W through Beverloo's law with our k(0) (W ∝ (D − k d)^1.5,
+/// δk(45°) = 0.5 d, δk(70°) = 0.9 d), and the power of the one-sided steps that test
+/// them at n realisations per system, from the measured scatter (normal
+/// approximations; errors scale as 1/√n).
+struct RateModel {
+    /// Pooled relative scatter of one realisation's W, and its df.
+    sp: Real,
+    df: usize,
+    /// The median of finished realisations per silo system.
+    n_now: Real,
+    k0: Real,
+    /// Silo outlet sizes (d).
+    outlets: Vec<Real>,
+    /// Whether the silo's angles are exactly 0°, 45° and 70° (the steps whose effects
+    /// the paper's δk give); the rise's power is only stated then.
+    paper_steps: bool,
+}
+
+impl RateModel {
+    fn of(f: &Findings) -> Option<RateModel> {
+        let silo: Vec<&SystemRates> = fig45_rates(f)
+            .into_iter()
+            .filter(|s| s.system.container == Container::Silo && !s.rates.is_empty())
+            .collect();
+        let b = &f.silo;
+        let k0 = b.angles.iter().position(|&a| a == 0.0).map(|i| b.k[i].0)?;
+        let first = silo.first()?;
+        if !(first.rel_sd.is_finite() && first.df > 0) {
+            return None;
+        }
+        let mut ns: Vec<usize> = silo.iter().map(|s| s.rates.len()).collect();
+        ns.sort_unstable();
+        let mut outlets: Vec<Real> = silo.iter().map(|s| s.system.outlet_d).collect();
+        outlets.sort_by(|a, b| a.total_cmp(b));
+        outlets.dedup();
+        let mut angles: Vec<Real> = silo.iter().map(|s| s.system.angle_deg).collect();
+        angles.sort_by(|a, b| a.total_cmp(b));
+        angles.dedup();
+        if !(angles.contains(&0.0) && angles.contains(&70.0)) {
+            return None;
+        }
+        Some(RateModel {
+            paper_steps: angles == [0.0, 45.0, 70.0],
+            sp: first.rel_sd,
+            df: first.df,
+            n_now: ns[ns.len() / 2] as Real,
+            k0,
+            outlets,
+        })
+    }
+    fn w(&self, dd: Real, dk: Real) -> Real {
+        (dd - self.k0 + dk).max(0.0).powf(1.5)
+    }
+    fn t95(&self) -> Real {
+        super::stats::t_quantile(0.95, self.df as Real)
+    }
+    /// The relative steps 0° → 45° → 70° at every outlet.
+    fn steps(&self) -> Vec<Real> {
+        self.outlets
+            .iter()
+            .flat_map(|&dd| {
+                [
+                    self.w(dd, 0.5) / self.w(dd, 0.0) - 1.0,
+                    self.w(dd, 0.9) / self.w(dd, 0.5) - 1.0,
+                ]
+            })
+            .collect()
+    }
+    /// Every step up at 95% one-sided: the product of the steps' powers.
+    fn rise(&self, n: Real) -> Real {
+        self.steps()
+            .iter()
+            .map(|&e| phi(e / (self.sp * (2.0 / n).sqrt()) - self.t95()))
+            .product()
+    }
+    /// W(70°)/W(0) at outlet `dd`.
+    fn ratio(&self, dd: Real) -> Real {
+        self.w(dd, 0.9) / self.w(dd, 0.0)
+    }
+    fn pairs(&self) -> Vec<(Real, Real)> {
+        self.outlets.windows(2).map(|p| (p[0], p[1])).collect()
+    }
+    /// The ratio falling at each step in D, 95% one-sided each.
+    fn larger(&self, n: Real) -> Real {
+        self.pairs()
+            .iter()
+            .map(|&(a, c)| {
+                let (ra, rc) = (self.ratio(a), self.ratio(c));
+                let se = (ra * ra + rc * rc).sqrt() * self.sp * (2.0 / n).sqrt();
+                phi((ra - rc) / se - self.t95())
+            })
+            .product()
+    }
+}
+
 /// How many realisations this tier needs: for each finding with an effect size in the
-/// paper, the power at this tier's n and the n per system for 80%, from the measured
-/// scatter (normal approximations; errors scale as 1/√n).
+/// paper, the power at this tier's n and the n per system for 80%.
 fn power_section(r: &mut String, f: &Findings) {
-    let fig45 = fig45_rates(f);
-    let silo: Vec<&SystemRates> = fig45
-        .iter()
-        .copied()
-        .filter(|s| s.system.container == Container::Silo && !s.rates.is_empty())
-        .collect();
-    let b = &f.silo;
-    let k0 = b.angles.iter().position(|&a| a == 0.0).map(|i| b.k[i].0);
-    let (Some(k0), Some(first)) = (k0, silo.first()) else {
+    let Some(m) = RateModel::of(f) else {
         return;
     };
-    let (sp, df) = (first.rel_sd, first.df);
-    if !(sp.is_finite() && df > 0) {
-        return;
-    }
-    let mut ns: Vec<usize> = silo.iter().map(|s| s.rates.len()).collect();
-    ns.sort_unstable();
-    let n_now = ns[ns.len() / 2] as Real;
-    let t95 = super::stats::t_quantile(0.95, df as Real);
-    let t975 = super::stats::t_quantile(0.975, df as Real);
+    let b = &f.silo;
+    let n_now = m.n_now;
+    let _ = writeln!(r, "## Power of this tier\n");
     let _ = writeln!(
         r,
-        "## Power of this tier
-"
-    );
-    let _ = writeln!(
-        r,
-        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict at this tier's n (the median of finished realisations per silo system of fig4_5_rates, {}) if the paper's effect were true, and the n per system that gives 80%. Normal approximations with the measured scatter (s_p = {}% of W per realisation, df = {df}; errors scale as 1/√n); the paper's steps in W come from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5).\n",
+        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict at this tier's n (the median of finished realisations per silo system of fig4_5_rates, {}) if the paper's effect were true, and the n per system that gives 80%. Normal approximations with the measured scatter (s_p = {}% of W per realisation, df = {}; errors scale as 1/√n); the paper's steps in W come from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5). The findings table's power column gives the same numbers at this n.\n",
         n_now,
-        fmt_f(100.0 * sp, 1),
-        fmt_f(k0, 2)
+        fmt_f(100.0 * m.sp, 1),
+        m.df,
+        fmt_f(m.k0, 2)
     );
     let _ = writeln!(
         r,
@@ -747,14 +831,11 @@ fn power_section(r: &mut String, f: &Findings) {
             .iter()
             .position(|&x| x == a)
             .map(|i| b.dk[i].1)
-            .filter(|e| e.is_finite() && *e > 0.0)
+            .filter(|e| e.is_finite() && *e > 0.0 && b.df > 0)
         else {
             continue;
         };
-        let power = |n: Real| {
-            let e = e * (n_now / n).sqrt();
-            (phi(t975) - phi((t975 * e).max(paper - t975 * e) / e - paper / e)).max(0.0)
-        };
+        let power = |n: Real| dk_power(e * (n_now / n).sqrt(), paper, b.df as Real);
         let _ = writeln!(
             r,
             "| δk({a}°), silo: interval contains {paper} and excludes 0 | {paper} d | {}% | {} |",
@@ -762,63 +843,42 @@ fn power_section(r: &mut String, f: &Findings) {
             n_for_80(power)
         );
     }
-    let w = |dd: Real, dk: Real| (dd - k0 + dk).max(0.0).powf(1.5);
-    let mut outlets: Vec<Real> = silo.iter().map(|s| s.system.outlet_d).collect();
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    outlets.dedup();
-    // Each step 0° → 45° → 70° up at every D: the product of the steps' powers.
-    let steps: Vec<Real> = outlets
-        .iter()
-        .flat_map(|&dd| [w(dd, 0.5) / w(dd, 0.0) - 1.0, w(dd, 0.9) / w(dd, 0.5) - 1.0])
-        .collect();
-    let rise = |n: Real| {
-        steps
-            .iter()
-            .map(|&e| phi(e / (sp * (2.0 / n).sqrt()) - t95))
-            .product::<Real>()
-    };
-    let _ = writeln!(
-        r,
-        "| W rises with α, silo: every step 0° → 45° → 70° up at D = {} d | steps of {}% | {}% | {} |",
-        outlets.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", "),
-        steps.iter().map(|e| fmt_f(100.0 * e, 0)).collect::<Vec<_>>().join(", "),
-        fmt_f(100.0 * rise(n_now), 0),
-        n_for_80(rise)
-    );
-    // The relative rise W(70°)/W(0) larger for smaller D: each step between sizes.
-    let ratio = |dd: Real| w(dd, 0.9) / w(dd, 0.0);
-    let pairs: Vec<(Real, Real)> = outlets.windows(2).map(|p| (p[0], p[1])).collect();
-    let larger = |n: Real| {
-        pairs
-            .iter()
-            .map(|&(a, c)| {
-                let se = (ratio(a).powi(2) + ratio(c).powi(2)).sqrt() * sp * (2.0 / n).sqrt();
-                phi((ratio(a) - ratio(c)) / se - t95)
-            })
-            .product::<Real>()
-    };
-    if !pairs.is_empty() {
+    if m.paper_steps {
+        let _ = writeln!(
+            r,
+            "| W rises with α, silo: every step 0° → 45° → 70° up at D = {} d | steps of {}% | {}% | {} |",
+            m.outlets.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", "),
+            m.steps().iter().map(|e| fmt_f(100.0 * e, 0)).collect::<Vec<_>>().join(", "),
+            fmt_f(100.0 * m.rise(n_now), 0),
+            n_for_80(|n| m.rise(n))
+        );
+    }
+    if !m.pairs().is_empty() {
         let _ = writeln!(
             r,
             "| the relative rise is larger for smaller D, silo: W(70°)/W(0) falls at each step in D | {} | {}% | {} |",
-            pairs
+            m.pairs()
                 .iter()
-                .map(|&(a, c)| format!("{} − {} = {}", fmt_f(ratio(a), 3), fmt_f(ratio(c), 3), fmt_f(ratio(a) - ratio(c), 3)))
+                .map(|&(a, c)| format!(
+                    "{} − {} = {}",
+                    fmt_f(m.ratio(a), 3),
+                    fmt_f(m.ratio(c), 3),
+                    fmt_f(m.ratio(a) - m.ratio(c), 3)
+                ))
                 .collect::<Vec<_>>()
                 .join("; "),
-            fmt_f(100.0 * larger(n_now), 0),
-            n_for_80(larger)
+            fmt_f(100.0 * m.larger(n_now), 0),
+            n_for_80(|n| m.larger(n))
         );
     }
     let _ = writeln!(
         r,
-        "\nNot in the table: the hopper's findings and the jam fraction (the paper gives no effect size for the hopper's steps; its ≈ 25% of 5000-grain discharges cannot be compared at this tier's 500 grains per discharge without the jam model, whose interval above is the measure), the minimum near 30° (the paper gives no depth) and equal openings (an equivalence margin of ±5%, not an effect: its power is the chance that the 90% interval falls inside the margin if the profiles above 4 d are equal, which needs their between-realisation error well under 3%). The quick tier runs 8 realisations per system for Figs. 4–5 and 6 for Figs. 6–8 (six angles, three outlets) so that `make reproduce` stays within an hour on a 2-core machine; the paper tier has the paper's counts.\n"
+        "\nNot in the table: the hopper's findings and the jam fraction (the paper gives no effect size for the hopper's steps; its ≈ 25% of 5000-grain discharges is compared through the jam model, whose interval above is the measure), the minimum near 30° (the paper gives no depth) and equal openings (an equivalence margin of ±5%, not an effect: its power is the chance that the 90% interval falls inside the margin if the profiles above 4 d are equal, which needs their between-realisation error well under 3%). Each tier's realisations per system are in its manifest (`experiments/*.ron`, the tier's `realisations`).\n"
     );
 }
 
 /// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
 fn beverloo_findings(r: &mut String, b: &Beverloo) {
-    let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
     // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
     // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
     let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
@@ -849,12 +909,9 @@ fn beverloo_findings(r: &mut String, b: &Beverloo) {
         let row = match ours {
             Some((v, e)) if e.is_finite() && e > 0.0 && b.df > 0 => {
                 let (verdict, lo, hi) = super::stats::value(v, e, b.df, paper, None);
-                let z = phi;
                 // Reproduced needs the interval to contain the paper's value and to
-                // exclude 0: its probability if the paper is right, v ~ N(paper, e):
-                // v in [max(t e, paper − t e), paper + t e] (normal approximation).
-                let t = tq(0.975, b.df);
-                let power = (z(t) - z((t * e).max(paper - t * e) / e - paper / e)).max(0.0);
+                // exclude 0: its probability if the paper is right.
+                let power = dk_power(e, paper, b.df as Real);
                 format!(
                     "{} d ({} – {}) | interval contains {paper} and excludes 0 | {}% | {}",
                     fmt_f(v, 2),
@@ -872,7 +929,11 @@ fn beverloo_findings(r: &mut String, b: &Beverloo) {
 
 /// The findings on W: monotone in α, hopper above silo beyond 50°, the relative rise
 /// larger for smaller D; each a set of one-sided steps.
-fn rate_findings(r: &mut String, fig45: &[&SystemRates]) {
+fn rate_findings(r: &mut String, fig45: &[&SystemRates], model: Option<&RateModel>) {
+    let power = |c: Container, p: &dyn Fn(&RateModel) -> Real| match model {
+        Some(m) if c == Container::Silo => format!("{}%", fmt_f(100.0 * p(m), 0)),
+        _ => "—".to_string(),
+    };
     let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
     use super::stats::{all_up, step};
     let claim = |steps: &[Option<i8>]| -> String {
@@ -919,9 +980,13 @@ fn rate_findings(r: &mut String, fig45: &[&SystemRates]) {
         let _ =
             writeln!(
             r,
-            "| W rises monotonically with α, {} | yes | {} | each step up, one-sided | — | {} |",
+            "| W rises monotonically with α, {} | yes | {} | each step up, one-sided | {} | {} |",
             container_name(c),
             if parts.is_empty() { "—".into() } else { parts.join("; ") },
+            match model {
+                Some(m) if m.paper_steps => power(c, &|m| m.rise(m.n_now)),
+                _ => "—".into(),
+            },
             claim(&steps)
         );
     }
@@ -1005,9 +1070,10 @@ fn rate_findings(r: &mut String, fig45: &[&SystemRates]) {
             .join("; ");
         let _ = writeln!(
             r,
-            "| the relative rise is larger for smaller D, {} | yes | {} | ratio(smaller D) − ratio(larger D) > 0, one-sided, each step | — | {} |",
+            "| the relative rise is larger for smaller D, {} | yes | {} | ratio(smaller D) − ratio(larger D) > 0, one-sided, each step | {} | {} |",
             container_name(c),
             if ours.is_empty() { "—".into() } else { ours },
+            power(c, &|m| m.larger(m.n_now)),
             claim(&steps)
         );
     }

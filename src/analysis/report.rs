@@ -1278,3 +1278,40 @@ fn jams_section(sets: &[RunSet]) -> String {
     }
     r
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The power table's normal approximation for a one-sided step (RateModel::rise,
+    /// ::larger) against a simulation of the test the findings table runs: two systems
+    /// of n realisations with the pooled relative scatter, their SEs as
+    /// `system_rates` sets them, `stats::step` at 95%.
+    #[test]
+    fn the_step_power_approximation_matches_a_simulation() {
+        let (sp, df) = (0.041, 96usize);
+        let t95 = crate::analysis::stats::t_quantile(0.95, df as Real);
+        let mut rng = crate::rng::Stream::new(11);
+        for (n, effect) in [(4usize, 0.06), (8, 0.05), (8, 0.10), (24, 0.03)] {
+            let trials = 4000;
+            let mut up = 0;
+            for _ in 0..trials {
+                let mean = |w: Real, rng: &mut crate::rng::Stream| {
+                    (0..n).map(|_| w * (1.0 + sp * rng.normal())).sum::<Real>() / n as Real
+                };
+                let (a, b) = (mean(1.0, &mut rng), mean(1.0 + effect, &mut rng));
+                let se = |w: Real| w * sp / (n as Real).sqrt();
+                if crate::analysis::stats::step(b - a, se(a).hypot(se(b)), df) == Some(1) {
+                    up += 1;
+                }
+            }
+            let simulated = up as Real / trials as Real;
+            let predicted = phi(effect / (sp * (2.0 / n as Real).sqrt()) - t95);
+            // Binomial error of the simulation (≤ 0.008) plus the approximation's.
+            assert!(
+                (simulated - predicted).abs() < 0.03,
+                "n = {n}, effect {effect}: simulated {simulated}, predicted {predicted}"
+            );
+        }
+    }
+}

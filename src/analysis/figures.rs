@@ -1,6 +1,7 @@
 //! The figures of the paper (Figs. 3–8) as SVG, from rates, fits and profiles.
 
 use super::beverloo::{Beverloo, G};
+use super::distinct;
 use super::profiles::Profile;
 use super::{container_name, fmt_f, mean_se, system_rates, RunSet, System, SystemRates};
 use crate::engine::geometry::Container;
@@ -83,9 +84,7 @@ fn mean_discharge(recs: &[&Record], bar_every: usize) -> Vec<(Real, Real, Real)>
 }
 
 pub(crate) fn figure4(rates: &[SystemRates]) -> Result<String, String> {
-    let mut outlets: Vec<Real> = rates.iter().map(|r| r.system.outlet_d).collect();
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    outlets.dedup();
+    let outlets = distinct(rates.iter().map(|r| r.system.outlet_d));
     let mut a = Panel {
         title: "(a) rate against angle".into(),
         x_label: "α (degrees)".into(),
@@ -294,12 +293,8 @@ pub(crate) fn figures678(
     records: &[Record],
     d: Real,
 ) -> Result<(String, String, [String; 2], String), String> {
-    let mut outlets: Vec<Real> = profiles.iter().map(|p| p.system.outlet_d).collect();
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    outlets.dedup();
-    let mut angles: Vec<Real> = profiles.iter().map(|p| p.system.angle_deg).collect();
-    angles.sort_by(|a, b| a.total_cmp(b));
-    angles.dedup();
+    let outlets = distinct(profiles.iter().map(|p| p.system.outlet_d));
+    let angles = distinct(profiles.iter().map(|p| p.system.angle_deg));
     Ok((
         render(&fig6(profiles, &outlets, &angles, d), 2, 520, 380)?,
         render(&fig7(profiles, &outlets, &angles, d), 2, 520, 380)?,

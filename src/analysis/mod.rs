@@ -224,6 +224,14 @@ impl SystemRates {
     }
 }
 
+/// The distinct values, sorted (outlet sizes, angles).
+pub fn distinct(values: impl Iterator<Item = Real>) -> Vec<Real> {
+    let mut v: Vec<Real> = values.collect();
+    v.sort_by(|a, b| a.total_cmp(b));
+    v.dedup();
+    v
+}
+
 /// Mean and standard error of a sample.
 pub fn mean_se(v: &[Real]) -> (Real, Real) {
     if v.is_empty() {

@@ -2,6 +2,7 @@
 //! folder, with a `SHA256SUMS` over everything it writes.
 
 use super::beverloo::{analyse_container as beverloo, Beverloo, BOOTSTRAP, BOOTSTRAP_SEED};
+use super::distinct;
 use super::figures::{figure3, figure4, figure5, figures678, find};
 use super::profiles::{average, Profile};
 use super::{
@@ -278,9 +279,7 @@ const MINIMUM_SEED: u64 = 30;
 fn profile_rows(profiles: &[Profile], d: Real) -> String {
     use super::profiles::{equal_openings, fitted_minimum, MINIMUM_DRAWS, PROFILE_MARGIN};
     let mut rows = String::new();
-    let mut outlets: Vec<Real> = profiles.iter().map(|p| p.system.outlet_d).collect();
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    outlets.dedup();
+    let outlets = distinct(profiles.iter().map(|p| p.system.outlet_d));
     let mut tested = 0;
     for o in outlets {
         let of_o: Vec<&Profile> = profiles
@@ -740,12 +739,8 @@ impl RateModel {
         }
         let mut ns: Vec<usize> = silo.iter().map(|s| s.rates.len()).collect();
         ns.sort_unstable();
-        let mut outlets: Vec<Real> = silo.iter().map(|s| s.system.outlet_d).collect();
-        outlets.sort_by(|a, b| a.total_cmp(b));
-        outlets.dedup();
-        let mut angles: Vec<Real> = silo.iter().map(|s| s.system.angle_deg).collect();
-        angles.sort_by(|a, b| a.total_cmp(b));
-        angles.dedup();
+        let outlets = distinct(silo.iter().map(|s| s.system.outlet_d));
+        let angles = distinct(silo.iter().map(|s| s.system.angle_deg));
         if !(angles.contains(&0.0) && angles.contains(&70.0)) {
             return None;
         }
@@ -947,13 +942,12 @@ fn rate_findings(r: &mut String, fig45: &[&SystemRates], model: Option<&RateMode
     for c in [Container::Silo, Container::Hopper] {
         let mut steps = vec![];
         let mut parts = vec![];
-        let mut outlets: Vec<Real> = fig45
-            .iter()
-            .filter(|s| s.system.container == c)
-            .map(|s| s.system.outlet_d)
-            .collect();
-        outlets.sort_by(|a, b| a.total_cmp(b));
-        outlets.dedup();
+        let outlets = distinct(
+            fig45
+                .iter()
+                .filter(|s| s.system.container == c)
+                .map(|s| s.system.outlet_d),
+        );
         for o in &outlets {
             let ws: Vec<&&SystemRates> = fig45
                 .iter()
@@ -1020,13 +1014,12 @@ fn rate_findings(r: &mut String, fig45: &[&SystemRates], model: Option<&RateMode
     // Relative rise larger for smaller D: the difference of the ratios, step by step.
     for c in [Container::Silo, Container::Hopper] {
         let mut rise = vec![];
-        let mut outlets: Vec<Real> = fig45
-            .iter()
-            .filter(|s| s.system.container == c)
-            .map(|s| s.system.outlet_d)
-            .collect();
-        outlets.sort_by(|a, b| a.total_cmp(b));
-        outlets.dedup();
+        let outlets = distinct(
+            fig45
+                .iter()
+                .filter(|s| s.system.container == c)
+                .map(|s| s.system.outlet_d),
+        );
         for o in outlets {
             let w = |a: Real| {
                 fig45.iter().find(|s| {

@@ -8,7 +8,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test test-slurm lint bench bench-peer scaling fixture reproduce runs analyse verify speed-accuracy scale drain clean
+.PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale drain clean
 
 all: build
 
@@ -33,11 +33,18 @@ lint:
 bench:
 	$(CARGO) bench --locked --bench silo_5k
 
-## LIGGGHTS 3.8 (installed from Debian if missing) against silo on the flowing scene.
+## LIGGGHTS 3.8 and LAMMPS (installed from Debian if missing) against silo on the
+## flowing scene, 1 and 2 cores (about 7 minutes).
 bench-peer: build
 	benches/peer/run.sh
 
-## Time per step against grain count, 1000 to 20000 grains.
+## One full-scale realisation (6000 grains, D = 5.5 d, α = 0) on one thread: wall time,
+## grain-steps and each phase's share, beside LIGGGHTS's estimated time (about 30 minutes).
+bench-discharge: build
+	benches/discharge/run.sh
+
+## Time and peak memory per grain against grain count, 1000 to 100000 grains (about a
+## minute; each size in its own process).
 scaling: build
 	$(SILO) scaling --steps 2000
 

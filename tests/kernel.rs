@@ -59,10 +59,12 @@ fn flowing_silo_is_the_same_bits_on_one_two_and_three_threads() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
     let base = silo_5k_flowing_scene(load(&path).expect("fixture"));
     let mut hashes = vec![];
+    // Cut into as many parts as threads whatever this machine's cores (`set_threads`
+    // would cut three threads on two cores into two parts).
     for threads in [1, 2, 3] {
         let mut s = base.clone();
-        s.set_threads(threads).expect("threads");
-        assert_eq!(s.threads(), threads);
+        s.set_threads_and_parts(threads, threads).expect("threads");
+        assert_eq!((s.threads(), s.parts()), (threads, threads));
         let mut trail = vec![];
         for _ in 0..4 {
             s.run_steps(400).expect("steps");

@@ -3,7 +3,7 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use silo::engine::geometry::{Cell, Container};
 use silo::engine::material::Material;
-use silo::protocol::{run_realisation, FrameSchedule, Protocol};
+use silo::protocol::{discharge, settle, FrameSchedule, Protocol};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -123,6 +123,10 @@ enum Command {
         /// Threads of the step (the bits do not depend on it).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
         threads: u32,
+        /// Parts the step is cut into (1 to 8 per thread; the bits do not depend on it).
+        /// Default: one per core the threads may use, at most one per thread.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=2048))]
+        parts: Option<u32>,
         /// Also print each stage's share of the wall time (timers between stages; the
         /// bits do not change).
         #[arg(long)]
@@ -137,6 +141,14 @@ enum Command {
         /// Steps timed per size (after 50 untimed).
         #[arg(long, default_value_t = 400)]
         steps: u64,
+        /// One size only (a row of the table, without its header); without it, each
+        /// size of the table runs in its own process, so that its memory is its own.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        grains: Option<u32>,
+        /// Also give the kick-and-drift and the contact stages' ns per grain-step
+        /// (timers between stages; the bits do not change).
+        #[arg(long)]
+        profile: bool,
     },
     /// Write the benchmarks' seeded fixture: 5000 grains settled in the paper's silo
     /// (D = 5.5 d, α = 0).
@@ -354,12 +366,27 @@ fn main() -> ExitCode {
             time,
             skin,
             threads,
+            parts,
             profile,
         } => finish(
             "peer-run",
-            peer_run(&fixture, time, skin, threads as usize, profile),
+            peer_run(
+                &fixture,
+                time,
+                skin,
+                (threads as usize, parts.map(|p| p as usize)),
+                profile,
+            ),
         ),
-        Command::Scaling { fixture, steps } => finish("scaling", scaling(&fixture, steps)),
+        Command::Scaling {
+            fixture,
+            steps,
+            grains,
+            profile,
+        } => finish(
+            "scaling",
+            scaling(&fixture, steps, grains.map(|n| n as usize), profile),
+        ),
         Command::Analyse { dir } => match silo::analysis::report::analyse(&dir) {
             Ok(files) => {
                 for f in files {
@@ -561,26 +588,37 @@ fn drain(
     // A few hundred grains carry far less energy than 6000: scale the paper's 1 mJ
     // threshold per grain.
     pr.settle_energy = 1e-3 * grains as f64 / 6000.0;
-    let start = Instant::now();
     let frames = FrameSchedule {
         interval: 0.01,
         count: 0,
     };
-    match run_realisation(
-        &cell,
-        &Material::PAPER,
-        &pr,
-        frames,
-        &mut [],
-        &mut |_, _| {},
-    ) {
-        Ok(out) => {
+    let material = Material::PAPER;
+    let dt = pr.params(&material).dt;
+    let start = Instant::now();
+    // (simulated time, wall time) at each settling check, to split the settling's
+    // wall time at the landing.
+    let mut marks: Vec<(f64, f64)> = vec![];
+    let run = settle(&cell, &material, &pr, &mut |_, t| {
+        marks.push((t, start.elapsed().as_secs_f64()))
+    })
+    .and_then(|settled| {
+        let settled_wall = start.elapsed().as_secs_f64();
+        let settled_steps = settled.scene.grain_steps;
+        discharge(settled, &cell, &pr, frames, &mut [], &mut |_, _| {})
+            .map(|out| (settled_wall, settled_steps, out))
+    });
+    match run {
+        Ok((settled_wall, settled_steps, out)) => {
             let wall = start.elapsed().as_secs_f64();
             let (t_end, left_in) = *out.remaining.last().expect("one count at least");
             let s = out.settling;
             out!(
-                "poured {grains}, settled after {:.3} s (kinetic energy {:.3e} J, fastest grain {:.3e} m/s)",
-                s.time, s.kinetic_energy, s.max_speed
+                "poured {grains}, settled after {:.3} s (landed at {}, kinetic energy {:.3e} J, 99th percentile speed {:.3e} m/s{})",
+                s.time,
+                s.landed_at.map_or("never".into(), |t| format!("{t:.3} s")),
+                s.kinetic_energy,
+                s.speed_p99,
+                if s.hit_time_limit { ", time limit" } else { "" }
             );
             out!(
                 "{:?}: {} of {grains} grains left in {t_end:.3} s of discharge; {} steps in {wall:.2} s wall time \
@@ -589,6 +627,51 @@ fn drain(
                 grains - left_in as usize,
                 out.steps,
                 out.grain_steps as f64 / wall / 1e6
+            );
+            // Phases: every grain is in the box until the opening, so the fall and the
+            // settling after it cost the grain count per step.
+            let landed = s.landed_at.unwrap_or(s.time);
+            let fall_steps = (landed / dt).round() as u64 * grains as u64;
+            let landed_wall = marks
+                .iter()
+                .find(|(t, _)| *t >= landed - 0.5 * dt)
+                .map_or(settled_wall, |m| m.1);
+            let phases = [
+                (
+                    "pour and fall (to the landing)",
+                    landed,
+                    landed_wall,
+                    fall_steps,
+                ),
+                (
+                    "settling (landing to the criteria)",
+                    s.time - landed,
+                    settled_wall - landed_wall,
+                    settled_steps - fall_steps.min(settled_steps),
+                ),
+                (
+                    "discharge",
+                    t_end,
+                    wall - settled_wall,
+                    out.grain_steps - settled_steps,
+                ),
+            ];
+            out!(
+                "| phase | simulated s | wall s | grain-steps | M grain-steps/s | share of wall |"
+            );
+            out!("| --- | --- | --- | --- | --- | --- |");
+            for (name, sim, w, gs) in phases {
+                out!(
+                    "| {name} | {sim:.3} | {w:.1} | {gs:.4e} | {:.2} | {:.1}% |",
+                    gs as f64 / w.max(1e-9) / 1e6,
+                    100.0 * w / wall.max(1e-9)
+                );
+            }
+            out!(
+                "| total | {:.3} | {wall:.1} | {:.4e} | {:.2} | 100% |",
+                s.time + t_end,
+                out.grain_steps as f64,
+                out.grain_steps as f64 / wall.max(1e-9) / 1e6
             );
             out!("state hash {}", out.final_hash);
             ExitCode::SUCCESS
@@ -659,14 +742,17 @@ fn peer_run(
     fixture: &std::path::Path,
     time: f64,
     skin: f64,
-    threads: usize,
+    (threads, parts): (usize, Option<usize>),
     profile: bool,
 ) -> Result<(), String> {
     let p = load_fixture(fixture)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
     s.set_skin(skin * 1e-3);
-    s.set_threads(threads)?;
+    match parts {
+        Some(parts) => s.set_threads_and_parts(threads, parts)?,
+        None => s.set_threads(threads)?,
+    }
     s.set_profile(profile);
     let steps = (time / s.params.dt).round() as u64;
     let start = Instant::now();
@@ -674,8 +760,9 @@ fn peer_run(
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
     out!(
-        "silo: {} thread(s), {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
+        "silo: {} thread(s) in {} part(s), {steps} steps, {n0} -> {} grains, {:.3} s wall, {:.3} M grain-steps/s, {:.1} grains/s deleted, state {}",
         s.threads(),
+        s.parts(),
         s.particles.len(),
         wall,
         s.grain_steps as f64 / wall / 1e6,
@@ -704,28 +791,83 @@ fn peer_run(
     Ok(())
 }
 
-fn scaling(fixture: &std::path::Path, steps: u64) -> Result<(), String> {
-    let settled = load_fixture(fixture)?;
-    out!("| grains | ms per step | ns per grain-step | M grain-steps/s |");
-    out!("| --- | --- | --- | --- |");
-    for n in [1000, 2500, 5000, 10000, 15000, 20000] {
-        let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
-            continue;
+/// The sizes of `silo scaling`'s table: up to 5000 cut from the settled fixture, above
+/// it copies of it side by side.
+const SCALING_SIZES: [usize; 8] = [1000, 2500, 5000, 10000, 20000, 40000, 70000, 100000];
+
+fn scaling(
+    fixture: &std::path::Path,
+    steps: u64,
+    grains: Option<usize>,
+    profile: bool,
+) -> Result<(), String> {
+    let Some(n) = grains else {
+        let (head, rule) = if profile {
+            (" kick and drift ns | contacts ns |", " --- | --- |")
+        } else {
+            ("", "")
         };
-        let fail = |e: silo::engine::pipeline::StepError| format!("{n} grains: {e}");
-        s.run_steps(50).map_err(fail)?;
-        let g0 = s.grain_steps;
-        let start = Instant::now();
-        s.run_steps(steps).map_err(fail)?;
-        let wall = start.elapsed().as_secs_f64();
-        let gs = (s.grain_steps - g0) as f64;
-        out!(
-            "| {} | {:.3} | {:.1} | {:.2} |",
-            s.particles.len(),
-            1e3 * wall / steps as f64,
-            1e9 * wall / gs,
-            gs / wall / 1e6
-        );
-    }
+        out!("| grains | ms per step | ns per grain-step | M grain-steps/s | peak memory per grain (bytes) |{head}");
+        out!("| --- | --- | --- | --- | --- |{rule}");
+        let me = std::env::current_exe().map_err(|e| format!("this program's path: {e}"))?;
+        for n in SCALING_SIZES {
+            let status = std::process::Command::new(&me)
+                .arg("scaling")
+                .arg("--fixture")
+                .arg(fixture)
+                .args(["--steps", &steps.to_string(), "--grains", &n.to_string()])
+                .args(profile.then_some("--profile"))
+                .status()
+                .map_err(|e| format!("{}: {e}", me.display()))?;
+            if !status.success() {
+                return Err(format!("the {n}-grain row failed ({status})"));
+            }
+        }
+        return Ok(());
+    };
+    let settled = load_fixture(fixture)?;
+    let base = peak_memory();
+    let Some(mut s) = silo::fixture::scaling_scene(&settled, n) else {
+        return Err(format!(
+            "--grains {n}: at most {} or a multiple of it",
+            settled.len()
+        ));
+    };
+    let fail = |e: silo::engine::pipeline::StepError| format!("{n} grains: {e}");
+    s.run_steps(50).map_err(fail)?;
+    s.set_profile(profile);
+    let g0 = s.grain_steps;
+    let start = Instant::now();
+    s.run_steps(steps).map_err(fail)?;
+    let wall = start.elapsed().as_secs_f64();
+    let gs = (s.grain_steps - g0) as f64;
+    let memory = match (base, peak_memory()) {
+        (Some(a), Some(b)) => format!("{:.0}", b.saturating_sub(a) as f64 / n as f64),
+        _ => "—".into(),
+    };
+    // The stages' timers: 0 is the kick and drift, 4 the contact forces.
+    let stages = s.profile().map_or(String::new(), |p| {
+        format!(
+            " {:.1} | {:.1} |",
+            1e9 * p.seconds[0] / gs,
+            1e9 * p.seconds[4] / gs
+        )
+    });
+    out!(
+        "| {} | {:.3} | {:.1} | {:.2} | {memory} |{stages}",
+        s.particles.len(),
+        1e3 * wall / steps as f64,
+        1e9 * wall / gs,
+        gs / wall / 1e6
+    );
     Ok(())
+}
+
+/// This process's peak resident memory (bytes), where the system reports it (Linux:
+/// `VmHWM` in /proc/self/status).
+fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }

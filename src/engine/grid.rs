@@ -180,7 +180,7 @@ impl Neighbours {
             old_pairs: &self.pairs,
             old_springs: &self.springs,
         };
-        match team.filter(|t| t.threads() > 1 && n >= 2 * t.threads()) {
+        match team.filter(|t| t.parts() > 1 && n >= 2 * t.parts()) {
             None => cells.rows(
                 0..n,
                 &mut self.row,
@@ -188,13 +188,13 @@ impl Neighbours {
                 &mut self.new_springs,
             ),
             Some(team) => {
-                // Each thread its range of grains i (even), into its own lists; then
+                // Each part its range of grains i (even), into its own lists; then
                 // each copies its lists to their place in the new list.
-                let t = team.threads();
+                let t = team.parts();
                 self.part_rows.resize_with(t, Default::default);
                 let outs: Vec<Mutex<&mut PartRows>> =
                     self.part_rows.iter_mut().map(Mutex::new).collect();
-                team.run(&|k| {
+                team.run(t, &|k| {
                     let mut out = outs[k].lock().unwrap_or_else(|e| e.into_inner());
                     let PartRows {
                         row,
@@ -219,7 +219,7 @@ impl Neighbours {
                     springs_rest = rest;
                     jobs.push(Mutex::new((p, s, o)));
                 }
-                team.run(&|k| {
+                team.run(t, &|k| {
                     let mut job = jobs[k].lock().unwrap_or_else(|e| e.into_inner());
                     let (p, s, o) = &mut *job;
                     p.copy_from_slice(&o.pairs);
@@ -495,7 +495,7 @@ mod tests {
             one.build(&moved, &radius, periodic);
             assert!(one.springs.iter().any(|s| *s != Vec3::ZERO));
             for threads in [2, 3] {
-                let team = Team::new(threads).unwrap();
+                let team = Team::with_parts(threads, threads).unwrap();
                 let mut many = nb.clone();
                 many.build_on(&moved, &radius, periodic, Some(&team));
                 assert_eq!((&many.pairs, &many.springs), (&one.pairs, &one.springs));

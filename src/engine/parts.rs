@@ -43,7 +43,7 @@ use crate::engine::material::ContactParams;
 use crate::engine::particles::Particles;
 use crate::engine::simd;
 use crate::engine::staging::{contacts, Ctx, Part};
-use crate::engine::team::Team;
+use crate::engine::team::{self, Team};
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
 use std::sync::OnceLock;
@@ -51,6 +51,9 @@ use std::sync::OnceLock;
 /// The parts of a scene's step and the threads that run them.
 #[derive(Debug)]
 pub struct Parts {
+    /// The threads asked for (the caller's included).
+    threads: usize,
+    /// As many as [`team::parts_for`] the threads: one per core they may use.
     parts: Vec<Part>,
     /// The threads, started at the first stage that needs them (more than one part).
     team: OnceLock<Team>,
@@ -66,6 +69,7 @@ pub struct Parts {
 impl Default for Parts {
     fn default() -> Self {
         Parts {
+            threads: 1,
             parts: vec![Part::new(0)],
             team: OnceLock::new(),
             cut_for: None,
@@ -79,44 +83,62 @@ impl Clone for Parts {
     /// A copy with as many parts, whose threads start when it first steps (scratch is
     /// not copied: it is rebuilt each step). Cloning a scene starts no thread.
     fn clone(&self) -> Self {
-        let threads = self.threads();
+        let parts = self.parts.len();
         Parts {
-            parts: (0..threads).map(Part::new).collect(),
+            threads: self.threads,
+            parts: (0..parts).map(Part::new).collect(),
             team: OnceLock::new(),
             cut_for: None,
-            wall_prev: vec![vec![]; threads],
+            wall_prev: vec![vec![]; parts],
             walls_pending: false,
         }
     }
 }
 
 impl Parts {
-    /// `threads` parts, each run on its own thread (one: on the caller's thread).
+    /// The step on `threads` threads (one: the caller's), cut into one part per core
+    /// they may use ([`team::parts_for`]); any thread takes any part.
     pub fn new(threads: usize) -> Result<Parts, String> {
+        Parts::with_parts(threads, team::parts_for(threads))
+    }
+
+    /// [`Parts::new`] cut into `parts` parts whatever the cores (1 to
+    /// [`team::PARTS_PER_THREAD`] per thread).
+    pub fn with_parts(threads: usize, parts: usize) -> Result<Parts, String> {
         let threads = threads.max(1);
+        let most = threads * team::PARTS_PER_THREAD;
+        if !(1..=most).contains(&parts) {
+            return Err(format!("{parts} parts for {threads} threads: 1 to {most}"));
+        }
         let team = OnceLock::new();
         if threads > 1 {
-            let t =
-                Team::new(threads).map_err(|e| format!("cannot start {threads} threads: {e}"))?;
+            let t = Team::with_parts(threads, parts)
+                .map_err(|e| format!("cannot start {threads} threads: {e}"))?;
             let _ = team.set(t);
         }
         Ok(Parts {
-            parts: (0..threads).map(Part::new).collect(),
+            threads,
+            parts: (0..parts).map(Part::new).collect(),
             team,
             cut_for: None,
-            wall_prev: vec![vec![]; threads],
+            wall_prev: vec![vec![]; parts],
             walls_pending: false,
         })
     }
 
-    /// Number of parts (threads).
+    /// Number of threads, the caller's included.
     pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Number of parts.
+    pub fn parts(&self) -> usize {
         self.parts.len()
     }
 
     /// The threads, if more than one.
     pub(crate) fn team(&self) -> Option<&Team> {
-        team_of(&self.team, self.parts.len())
+        team_of(&self.team, self.threads, self.parts.len())
     }
 
     /// Cuts `n` grains into ranges, one per part, and the pair list (sorted by grain i)
@@ -153,22 +175,22 @@ impl Parts {
 
     /// Runs `f` on every part with its own slices of the grain arrays (`grain`, cut at
     /// the parts' grain ranges) and of the pair springs (cut at its pair range; a
-    /// stage without springs passes none), each part on its own thread.
+    /// stage without springs passes none), on the team's threads (any part on any).
     fn run<const G: usize, F>(&mut self, grain: [&mut [Vec3]; G], springs: &mut [Vec3], f: &F)
     where
         F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
     {
-        let team = team_of(&self.team, self.parts.len());
+        let team = team_of(&self.team, self.threads, self.parts.len());
         run_parts(&mut self.parts, team, grain, springs, f)
     }
 }
 
-/// The team of `threads` parts: none for one, else started on first use (a clone's
+/// The team of `threads` threads: none for one, else started on first use (a clone's
 /// threads start here; a failure to start them is fatal, as it would be at the clone).
-fn team_of(team: &OnceLock<Team>, threads: usize) -> Option<&Team> {
+fn team_of(team: &OnceLock<Team>, threads: usize, parts: usize) -> Option<&Team> {
     (threads > 1).then(|| {
         team.get_or_init(|| {
-            Team::new(threads)
+            Team::with_parts(threads, parts)
                 .unwrap_or_else(|e| panic!("cannot start the step's {threads} threads: {e}"))
         })
     })
@@ -184,7 +206,7 @@ fn run_parts<const G: usize, F>(
 ) where
     F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
 {
-    let Some(team) = team else {
+    let Some(team) = team.filter(|_| parts.len() > 1) else {
         // One part: it owns everything.
         return f(&mut parts[0], grain, springs);
     };
@@ -203,7 +225,7 @@ fn run_parts<const G: usize, F>(
         let sp = take_front(&mut rest_springs, p);
         jobs.push(Mutex::new(Some((part, mine, sp))));
     }
-    team.run(&|k| {
+    team.run(jobs.len(), &|k| {
         let job = jobs[k].lock().unwrap_or_else(|e| e.into_inner()).take();
         if let Some((part, g, sp)) = job {
             f(part, g, sp);
@@ -298,7 +320,7 @@ impl Parts {
             wall_springs: &s.wall_springs[..],
             wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
         };
-        let team = team_of(&self.team, self.parts.len());
+        let team = team_of(&self.team, self.threads, self.parts.len());
         run_parts(
             &mut self.parts,
             team,

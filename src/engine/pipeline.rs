@@ -638,8 +638,8 @@ mod tests {
 
     /// `run_steps` leaves each closing half kick to the next step's drift; the state
     /// after it is the same bits as after as many single steps, on one thread and on
-    /// two (where each part also computes the pairs that reach into it from the one
-    /// before).
+    /// several, cut into as many parts or more (where each part also computes the pairs
+    /// that reach into it from the one before).
     #[test]
     fn deferred_kicks_and_parts_keep_the_bits() {
         let s = settling();
@@ -647,11 +647,15 @@ mod tests {
         for _ in 0..300 {
             one.step().unwrap();
         }
-        for threads in [1, 2] {
+        for (threads, parts) in [(1, 1), (2, 2), (2, 5), (3, 3)] {
             let mut t = s.clone();
-            t.set_threads(threads).unwrap();
+            t.set_threads_and_parts(threads, parts).unwrap();
             t.run_steps(300).unwrap();
-            assert_eq!(t.state_hash(), one.state_hash(), "{threads} threads");
+            assert_eq!(
+                t.state_hash(),
+                one.state_hash(),
+                "{threads} threads, {parts} parts"
+            );
         }
     }
 }

@@ -114,9 +114,22 @@ impl Scene {
         Ok(())
     }
 
+    /// [`Scene::set_threads`], with the step cut into `parts` parts whatever the cores
+    /// (1 to 8 per thread; `set_threads` cuts one per core the threads may use). The
+    /// bits depend on neither: tests cut more parts than the machine has cores.
+    pub fn set_threads_and_parts(&mut self, threads: usize, parts: usize) -> Result<(), String> {
+        self.work.parts = Parts::with_parts(threads, parts)?;
+        Ok(())
+    }
+
     /// Threads the step runs on.
     pub fn threads(&self) -> usize {
         self.work.parts.threads()
+    }
+
+    /// Parts the step is cut into.
+    pub fn parts(&self) -> usize {
+        self.work.parts.parts()
     }
 
     /// Changes the neighbour skin (m). The pair list is rebuilt at the next step; the

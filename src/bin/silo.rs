@@ -621,7 +621,7 @@ fn drain(
                 if s.hit_time_limit { ", time limit" } else { "" }
             );
             out!(
-                "{:?}: {} of {grains} grains left in {t_end:.3} s of discharge; {} steps in {wall:.2} s wall time \
+                "{:?}: {} of {grains} grains discharged in {t_end:.3} s ({left_in} left); {} steps in {wall:.2} s wall time \
                  ({:.2} M grain-steps/s)",
                 out.outcome,
                 grains - left_in as usize,

@@ -28,6 +28,7 @@ for root in sys.argv[1:]:
         df = silo_records.load(folder)
         assert len(df) == len(recs), folder
         assert df["seed"].map(type).eq(int).all(), "seeds stay exact ints"
+        assert (df["seed"].map(str) == df["seed_string"]).all(), "seed_string is the seed"
         finished = df[df["outcome"] == "finished"]
         assert finished["rate_m3_s"].notna().sum() >= 0
         for r in recs:

@@ -6,7 +6,9 @@
 
 One row per realisation of the folder's records (every `realisations/*.json`), with
 the units in the column names; `profiles(record)` turns a record's summed velocity
-profiles into means (m/s) with their counts. Seeds are Python ints (exact).
+profiles into means (m/s) with their counts. Seeds are Python ints (exact); each
+record also carries its seed as a string (`seed_string`) for readers whose JSON numbers
+are doubles.
 """
 import glob
 import json
@@ -18,6 +20,7 @@ COLUMNS = {
     "angle_deg": "angle_deg",
     "replica": "replica",
     "seed": "seed",
+    "seed_string": "seed_string",
     "variant": "variant",
     "outcome": "outcome",
     "grains": "grains",

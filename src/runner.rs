@@ -57,6 +57,11 @@ pub struct Record {
     pub replica: u32,
     /// Seed of the pour.
     pub seed: u64,
+    /// The seed in decimal digits, for JSON readers that hold numbers as doubles (exact
+    /// only to 2⁵³; most seeds are larger). Written by every run; a record whose string
+    /// is not its seed's is rejected when read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed_string: Option<String>,
     /// Grains poured.
     pub grains: u32,
     /// Grain volume πd³/6 (m³).
@@ -314,7 +319,8 @@ pub fn check_realisation(
     let h = bytes_sha256(&bytes);
     if !known(&rel, &h) {
         return redo(format!(
-            "{rel}: its hash matches neither SHA256SUMS nor the run's ledger (damaged, edited, or              written by no run of this folder)"
+            "{rel}: its hash matches neither SHA256SUMS nor the run's ledger (damaged, edited, or \
+             written by no run of this folder)"
         ));
     }
     let record: Record = match serde_json::from_slice(&bytes) {
@@ -324,6 +330,16 @@ pub fn check_realisation(
     if record.spec_sha256 != spec_sha256(plan, spec) {
         return redo(format!(
             "{rel}: made from another spec (the manifest changed)"
+        ));
+    }
+    if let Some(text) = record
+        .seed_string
+        .as_deref()
+        .filter(|t| *t != record.seed.to_string())
+    {
+        return redo(format!(
+            "{rel}: seed_string `{text}` is not its seed {}",
+            record.seed
         ));
     }
     let mut files = vec![(rel, h)];
@@ -547,6 +563,7 @@ fn run_one_from(
         angle_deg: spec.angle_deg,
         replica: spec.replica,
         seed: pr.seed,
+        seed_string: Some(pr.seed.to_string()),
         grains: pr.grains as u32,
         grain_volume,
         end_count: pr.end_count as u32,

@@ -351,6 +351,35 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     assert_eq!(std::fs::read(&rec0).unwrap(), rec_bytes);
     assert_eq!(sums(&dir), pinned);
 
+    // A record whose seed_string is not its seed, its hash put into SHA256SUMS (an
+    // edit of both): redone by the seed check, and the sums back as they were.
+    let text = String::from_utf8(rec_bytes.clone()).unwrap();
+    let seed = text
+        .split("\"seed_string\": \"")
+        .nth(1)
+        .and_then(|t| t.split('"').next())
+        .expect("a seed_string")
+        .to_string();
+    let edited = text.replace(
+        &format!("\"seed_string\": \"{seed}\""),
+        "\"seed_string\": \"12345\"",
+    );
+    std::fs::write(&rec0, &edited).unwrap();
+    let old_hash = silo::record::bytes_sha256(&rec_bytes);
+    let new_hash = silo::record::bytes_sha256(edited.as_bytes());
+    std::fs::write(dir.join("SHA256SUMS"), pinned.replace(&old_hash, &new_hash)).unwrap();
+    let r = smoke(out.path()).unwrap();
+    assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
+    assert!(
+        r.redone[0]
+            .1
+            .contains("seed_string `12345` is not its seed"),
+        "{:?}",
+        r.redone
+    );
+    assert_eq!(std::fs::read(&rec0).unwrap(), rec_bytes);
+    assert_eq!(sums(&dir), pinned);
+
     // A deleted trajectory (a fresh clone): redone, named by file, record identical.
     std::fs::remove_file(&traj0).unwrap();
     let r = smoke(out.path()).unwrap();

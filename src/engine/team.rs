@@ -1,16 +1,17 @@
 //! A team of threads that run the parts of a job: the step hands work to its threads
 //! several times per step (every 50–500 µs), and on a virtual machine a thread that
-//! went to sleep takes tens of microseconds to wake, longer than some of the work it
-//! is woken for. So a thread that waits (a helper for the next job, the caller for the
-//! last part) spins for a bounded time first, and only then parks until it is woken.
+//! went to sleep takes tens of microseconds to wake (its virtual CPU may have been
+//! given back to the host), longer than some of the work it is woken for. So a thread
+//! that waits (a helper for the next job, the caller for the last part) polls a few
+//! hundred times, then yields its core to any other thread that can run there, and
+//! parks only after [`SPIN`].
 //!
 //! A job is a closure `f(p)` to run once for every part p in 0..parts. Thread k takes
 //! its own parts (p ≡ k modulo the thread count) first, then any part nobody has
 //! claimed yet: a thread that the system has not scheduled (more threads than free
 //! cores) leaves its parts to those that run instead of holding the job up, and a
-//! thread that finished waits parked, leaving its core to one that still works.
-//! [`Team::run`] returns when every part is done, so the closure may borrow from the
-//! caller's stack.
+//! waiting thread yields its core to one that still works. [`Team::run`] returns when
+//! every part is done, so the closure may borrow from the caller's stack.
 //!
 //! Which thread runs a part never changes what it computes: the parts of every stage
 //! write disjoint data.
@@ -25,11 +26,13 @@ use std::time::{Duration, Instant};
 /// The most parts of one job, per thread of the team.
 pub const PARTS_PER_THREAD: usize = 8;
 
-/// How long a waiting thread spins before it parks. Long enough to cover the serial
-/// work between two hand-overs of a step (so a helper is still spinning when the next
-/// job comes), short against a scheduler's time slice (so an oversubscribed core is
-/// soon left to the thread that holds a part).
-const SPIN: Duration = Duration::from_micros(50);
+/// How long a waiting thread polls and yields before it parks: longer than the serial
+/// work between two hand-overs of a step, so that a helper is awake when the next job
+/// comes. While it yields, a thread that holds a part and shares its core runs (three
+/// threads on two cores ran as fast as two with it: 34.5–38.1 M grain-steps/s against
+/// 29.6–38.0; parking after 50 µs gave the same with three and about 2% less with two
+/// on this project's VM, within its noise).
+const SPIN: Duration = Duration::from_micros(2000);
 
 /// How many parts a job for `threads` threads is cut into: one per core they may use
 /// (`available_parallelism`, which follows the process's CPU affinity and quota), at
@@ -44,7 +47,6 @@ pub fn parts_for(threads: usize) -> usize {
 /// The posted job: a pointer to the caller's closure, valid while a part is unfinished.
 type Job = *const (dyn Fn(usize) + Sync);
 
-#[derive(Clone)]
 struct Posted {
     /// The job's number: 1, 2, … in the order posted.
     number: u64,
@@ -182,7 +184,7 @@ impl Team {
         for h in &self.helpers {
             h.thread().unpark();
         }
-        work(s, number, f, parts, 0, self.threads(), None);
+        work(s, number, f, parts, 0, self.threads(), false);
         wait(|| s.done.load(Ordering::Acquire) == parts);
         *lock(&s.posted) = None;
         if let Some(p) = lock(&s.panic).take() {
@@ -219,8 +221,8 @@ fn wait(ready: impl Fn() -> bool) {
 }
 
 /// Thread `k` of `threads` on job `number`: claims and runs its parts, its own (p ≡ k)
-/// first, until none is left unclaimed; unparks `caller` (a helper's job's) when it
-/// finishes the job's last part.
+/// first, until none is left unclaimed; a `helper` that finishes the job's last part
+/// unparks the job's caller.
 fn work(
     s: &Shared,
     number: u64,
@@ -228,7 +230,7 @@ fn work(
     parts: usize,
     k: usize,
     threads: usize,
-    caller: Option<&Thread>,
+    helper: bool,
 ) {
     let own = (k..parts).step_by(threads);
     let others = (0..parts).filter(|p| p % threads != k);
@@ -239,9 +241,10 @@ fn work(
         if let Err(e) = catch_unwind(AssertUnwindSafe(|| f(p))) {
             lock(&s.panic).get_or_insert(e);
         }
-        if s.done.fetch_add(1, Ordering::AcqRel) + 1 == parts {
-            if let Some(c) = caller {
-                c.unpark();
+        if s.done.fetch_add(1, Ordering::AcqRel) + 1 == parts && helper {
+            // The job is still posted: its caller waits for this part.
+            if let Some(p) = lock(&s.posted).as_ref().filter(|p| p.number == number) {
+                p.caller.unpark();
             }
         }
     }
@@ -261,12 +264,12 @@ fn helper(s: &Shared, k: usize, threads: usize) {
             seen = posted
                 .as_ref()
                 .map_or(s.current.load(Ordering::Acquire), |p| p.number);
-            posted.clone()
+            posted.as_ref().map(|p| (p.number, p.job, p.parts))
         };
-        if let Some(p) = posted {
+        if let Some((number, job, parts)) = posted {
             // SAFETY: dereferenced only in `work` after a successful claim (`SendJob`).
-            let f = unsafe { &*p.job.0 };
-            work(s, p.number, f, p.parts, k, threads, Some(&p.caller));
+            let f = unsafe { &*job.0 };
+            work(s, number, f, parts, k, threads, true);
         }
     }
 }

@@ -53,7 +53,8 @@ use std::sync::OnceLock;
 pub struct Parts {
     /// The threads asked for (the caller's included).
     threads: usize,
-    /// As many as [`team::parts_for`] the threads: one per core they may use.
+    /// One per core the threads may use ([`team::parts_for`]), unless made with
+    /// [`Parts::with_parts`].
     parts: Vec<Part>,
     /// The threads, started at the first stage that needs them (more than one part).
     team: OnceLock<Team>,

@@ -115,8 +115,9 @@ impl Scene {
     }
 
     /// [`Scene::set_threads`], with the step cut into `parts` parts whatever the cores
-    /// (1 to 8 per thread; `set_threads` cuts one per core the threads may use). The
-    /// bits depend on neither: tests cut more parts than the machine has cores.
+    /// (1 to [`crate::engine::team::PARTS_PER_THREAD`] per thread; `set_threads` cuts
+    /// one per core the threads may use). The bits depend on neither: tests cut more
+    /// parts than the machine has cores.
     pub fn set_threads_and_parts(&mut self, threads: usize, parts: usize) -> Result<(), String> {
         self.work.parts = Parts::with_parts(threads, parts)?;
         Ok(())

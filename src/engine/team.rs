@@ -4,7 +4,7 @@
 //! given back to the host), longer than some of the work it is woken for. So a thread
 //! that waits (a helper for the next job, the caller for the last part) polls a few
 //! hundred times, then yields its core to any other thread that can run there, and
-//! parks only after [`SPIN`].
+//! parks only after 2 ms.
 //!
 //! A job is a closure `f(p)` to run once for every part p in 0..parts. Thread k takes
 //! its own parts (p ≡ k modulo the thread count) first, then any part nobody has

@@ -207,10 +207,10 @@ fn run_parts<const G: usize, F>(
 ) where
     F: Fn(&mut Part, [&mut [Vec3]; G], &mut [Vec3]) + Sync,
 {
-    let Some(team) = team.filter(|_| parts.len() > 1) else {
+    if parts.len() == 1 {
         // One part: it owns everything.
         return f(&mut parts[0], grain, springs);
-    };
+    }
     let mut rest = grain;
     let mut rest_springs = springs;
     let with_springs = !rest_springs.is_empty();
@@ -226,12 +226,17 @@ fn run_parts<const G: usize, F>(
         let sp = take_front(&mut rest_springs, p);
         jobs.push(Mutex::new(Some((part, mine, sp))));
     }
-    team.run(jobs.len(), &|k| {
+    let job = |k: usize| {
         let job = jobs[k].lock().unwrap_or_else(|e| e.into_inner()).take();
         if let Some((part, g, sp)) = job {
             f(part, g, sp);
         }
-    });
+    };
+    match team {
+        Some(team) => team.run(jobs.len(), &job),
+        // Several parts on one thread: one after the other.
+        None => (0..jobs.len()).for_each(job),
+    }
 }
 
 /// The first `n` values of `s`, leaving the rest in `s`.

@@ -647,7 +647,7 @@ mod tests {
         for _ in 0..300 {
             one.step().unwrap();
         }
-        for (threads, parts) in [(1, 1), (2, 2), (2, 5), (3, 3)] {
+        for (threads, parts) in [(1, 1), (1, 3), (2, 2), (2, 5), (3, 3)] {
             let mut t = s.clone();
             t.set_threads_and_parts(threads, parts).unwrap();
             t.run_steps(300).unwrap();

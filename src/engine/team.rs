@@ -209,7 +209,7 @@ fn wait(ready: impl Fn() -> bool) {
     let start = Instant::now();
     let mut spins = 0u32;
     while !ready() {
-        spins = spins.wrapping_add(1);
+        spins = spins.saturating_add(1);
         if spins < 256 {
             std::hint::spin_loop();
         } else if start.elapsed() < SPIN {

@@ -122,16 +122,16 @@ fn every_enabled_feature_is_detected_before_its_path_runs() {
         }
     }
     assert!(seen >= 4, "found {seen} target_feature attributes");
-    // build.rs, which marks the vector-path tests ignored where a feature is missing,
-    // checks the same list (it cannot import it).
+    // build.rs, which marks the vector-staging tests ignored where a feature is
+    // missing, checks the AVX2 list (it cannot import it).
     let build = std::fs::read_to_string("build.rs").unwrap();
     let checked = build.matches("has!(\"").count();
     assert_eq!(
         checked,
-        AVX512_FEATURES.len(),
+        AVX2_FEATURES.len(),
         "build.rs checks {checked} features"
     );
-    for f in AVX512_FEATURES {
+    for f in AVX2_FEATURES {
         assert!(
             build.contains(&format!("has!(\"{f}\")")),
             "build.rs does not check {f}"

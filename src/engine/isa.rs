@@ -26,8 +26,9 @@ pub const AVX512_FEATURES: [&str; 11] = [
     "lzcnt", "popcnt",
 ];
 
-/// Every feature that a path compiled for [`Isa::Avx2`] may enable.
-pub const AVX2_FEATURES: [&str; 1] = ["avx2"];
+/// Every feature that a path compiled for [`Isa::Avx2`] may enable (every x86-64
+/// processor with AVX2 made so far has the other five too).
+pub const AVX2_FEATURES: [&str; 6] = ["avx2", "fma", "bmi1", "bmi2", "lzcnt", "popcnt"];
 
 /// Whether this processor has `feature` (one of [`AVX512_FEATURES`] or
 /// [`AVX2_FEATURES`]; any other name is false).
@@ -72,6 +73,21 @@ impl Isa {
         })
     }
 
+    /// This instruction set, or the widest this processor has where that is
+    /// narrower: what a path chosen by `self` may run.
+    pub fn supported(self) -> Isa {
+        let rank = |i: Isa| match i {
+            Isa::Avx512 => 2,
+            Isa::Avx2 => 1,
+            Isa::Baseline => 0,
+        };
+        if rank(self) <= rank(Isa::detect()) {
+            self
+        } else {
+            Isa::detect()
+        }
+    }
+
     /// Every instruction set this processor can run, widest first.
     pub fn available() -> Vec<Isa> {
         let all = [Isa::Avx512, Isa::Avx2, Isa::Baseline];
@@ -80,9 +96,12 @@ impl Isa {
     }
 }
 
-/// Compiles `$body` twice, for the build's target and for AVX-512, and picks one at
-/// run time. The bits do not change (see [`crate::engine::kernel`]); the AVX-512 build of the
-/// scalar loops is about 15% faster on the machines this was measured on.
+/// Compiles `$body` three times, for the build's target, for AVX2 and for AVX-512, and
+/// picks the widest this processor has at run time. The bits do not change (see
+/// [`crate::engine::kernel`]: Rust never fuses a multiply and an add on its own, so
+/// enabling `fma` only makes explicit fused operations available, and there are none);
+/// the AVX-512 build of the scalar loops is about 15% faster on the machines this was
+/// measured on.
 macro_rules! multiversion {
     ($(#[$m:meta])* $v:vis fn $name:ident($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
         $(#[$m])*
@@ -98,10 +117,17 @@ macro_rules! multiversion {
             #[allow(clippy::too_many_arguments)]
             unsafe fn avx512($($a: $t),*) $(-> $r)? { imp($($a),*) }
             #[cfg(target_arch = "x86_64")]
-            if $crate::engine::isa::Isa::detect() == $crate::engine::isa::Isa::Avx512 {
+            #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+            #[allow(clippy::too_many_arguments)]
+            unsafe fn avx2($($a: $t),*) $(-> $r)? { imp($($a),*) }
+            #[cfg(target_arch = "x86_64")]
+            match $crate::engine::isa::Isa::detect() {
                 // SAFETY: the processor has every feature enabled here (all of
                 // `isa::AVX512_FEATURES`), checked at run time by `Isa::detect`.
-                return unsafe { avx512($($a),*) };
+                $crate::engine::isa::Isa::Avx512 => return unsafe { avx512($($a),*) },
+                // SAFETY: likewise, all of `isa::AVX2_FEATURES`.
+                $crate::engine::isa::Isa::Avx2 => return unsafe { avx2($($a),*) },
+                $crate::engine::isa::Isa::Baseline => {}
             }
             imp($($a),*)
         }

@@ -15,7 +15,7 @@
 //! | [`pipeline`] | the stage order of a step, in one function | hold state of its own |
 //! | [`parts`] | the step of equal grains cut into parts for threads | decide the stage order |
 //! | [`staging`] | batching contacts into the kernel and adding its results to the grains | |
-//! | [`simd`] | the AVX-512 staging intrinsics (the same operations as [`staging`]) | run where [`isa`] does not report AVX-512 |
+//! | [`simd`] | the AVX-512 and AVX2 staging intrinsics (the same operations as [`staging`]) | run a path where [`isa`] does not report its instruction set |
 //! | [`isa`] | which instruction sets this processor has; compiling a loop for each | |
 //! | [`team`] | the thread team | know about grains |
 //! | [`timers`] | per-stage wall time for `silo peer-run --profile` | change a bit |

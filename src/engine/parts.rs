@@ -38,10 +38,10 @@
 use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::{TwoPlanes, Wall};
 use crate::engine::integrate::{drift_part, half_kick, Moves};
+use crate::engine::isa::Isa;
 use crate::engine::kernel::Shape;
 use crate::engine::material::ContactParams;
 use crate::engine::particles::Particles;
-use crate::engine::simd;
 use crate::engine::staging::{contacts, Ctx, Part};
 use crate::engine::team::{self, Team};
 use crate::math::{Real, Vec3};
@@ -320,7 +320,7 @@ impl Parts {
             pairs: s.pairs,
             springs: s.springs,
             span: s.span,
-            avx512: simd::available(),
+            isa: Isa::detect(),
             two_planes: TwoPlanes::of(s.walls),
             walls: s.walls,
             wall_springs: &s.wall_springs[..],

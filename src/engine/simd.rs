@@ -1,18 +1,11 @@
-//! The staging of contacts in AVX-512 registers: eight grains or pairs at a time,
-//! masks and compression to the front of a register, the same operations as the
+//! The staging of contacts in vector registers: in AVX-512, eight grains or pairs at a
+//! time, masks and compression to the front of a register; in AVX2, four at a time,
+//! the compression a permutation looked up from the mask. The same operations as the
 //! one-at-a-time loops of [`crate::engine::staging`], so the same entries and bits (its
-//! tests compare the two). Runs only where [`crate::engine::isa::Isa::detect`] reports
-//! AVX-512.
+//! tests compare them). Each path runs only where [`crate::engine::isa::Isa::detect`]
+//! reports its instruction set (or a wider one).
 
-/// Whether the staging can run in AVX-512 registers here.
-pub(crate) fn available() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return x86::available();
-    #[cfg(not(target_arch = "x86_64"))]
-    false
-}
-
-/// The staging in AVX-512 registers.
+/// The staging in AVX-512 and in AVX2 registers.
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod x86 {
     use crate::engine::contact::Worst;
@@ -20,11 +13,6 @@ pub(crate) mod x86 {
     use crate::engine::kernel::{Batch, CHUNK};
     use crate::math::{Real, Vec3};
     use std::arch::x86_64::*;
-
-    /// Whether the processor has what [`stage_pairs`] needs.
-    pub(super) fn available() -> bool {
-        crate::engine::isa::Isa::detect() == crate::engine::isa::Isa::Avx512
-    }
 
     /// Lane `t` of x, y or z (`c`) of eight springs stored x y z x y z … in three
     /// registers: indices into the first two registers, then into (that, third).
@@ -291,5 +279,285 @@ pub(crate) mod x86 {
         }
         b.len = len;
         8 * groups
+    }
+
+    /// For each mask of four lanes, the 32-bit lanes that move the kept 64-bit lanes
+    /// to the front of a register, in order (`_mm256_permutevar8x32`); the lanes after
+    /// them repeat lane 0 (what they hold is never read).
+    const COMPRESS_F64: [[i32; 8]; 16] = compress_table(2);
+    /// The same for four 32-bit lanes (the low half of the register).
+    const COMPRESS_U32: [[i32; 8]; 16] = compress_table(1);
+
+    const fn compress_table(width: i32) -> [[i32; 8]; 16] {
+        let mut t = [[0; 8]; 16];
+        let mut m = 0;
+        while m < 16 {
+            let mut out = 0;
+            let mut lane = 0;
+            while lane < 4 {
+                if m >> lane & 1 == 1 {
+                    let mut w = 0;
+                    while w < width {
+                        t[m][(out * width + w) as usize] = lane * width + w;
+                        w += 1;
+                    }
+                    out += 1;
+                }
+                lane += 1;
+            }
+            m += 1;
+        }
+        t
+    }
+
+    /// Two bits to bits 0 and 2 (the first of each pair of candidates).
+    const SPREAD2: [u32; 4] = [0b0000, 0b0001, 0b0100, 0b0101];
+
+    /// The lanes of `v` kept by `m` (four bits), moved to the front.
+    #[inline(always)]
+    unsafe fn compress_pd(m: usize, v: __m256d) -> __m256d {
+        let idx = _mm256_loadu_si256(COMPRESS_F64[m].as_ptr().cast());
+        _mm256_castps_pd(_mm256_permutevar8x32_ps(_mm256_castpd_ps(v), idx))
+    }
+
+    /// The 32-bit lanes of `v` kept by `m` (four bits), moved to the front.
+    #[inline(always)]
+    unsafe fn compress_u32(m: usize, v: __m128i) -> __m128i {
+        let idx = _mm256_loadu_si256(COMPRESS_U32[m].as_ptr().cast());
+        _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(v), idx))
+    }
+
+    /// Four vectors stored x y z x y z … (twelve values from `p`) as their x, y and z
+    /// lanes: moves only, no arithmetic.
+    #[inline(always)]
+    unsafe fn deinterleave4(p: *const f64) -> [__m256d; 3] {
+        // s0 = x0 y0 z0 x1, s1 = y1 z1 x2 y2, s2 = z2 x3 y3 z3.
+        let (s0, s1, s2) = (
+            _mm256_loadu_pd(p),
+            _mm256_loadu_pd(p.add(4)),
+            _mm256_loadu_pd(p.add(8)),
+        );
+        // x0 x3 x2 x1, y1 y0 y3 y2, z2 z1 z0 z3, then each into order.
+        let x = _mm256_blend_pd::<0b0010>(_mm256_blend_pd::<0b0100>(s0, s1), s2);
+        let y = _mm256_blend_pd::<0b0100>(_mm256_blend_pd::<0b1001>(s0, s1), s2);
+        let z = _mm256_blend_pd::<0b1001>(_mm256_blend_pd::<0b0010>(s0, s1), s2);
+        [
+            _mm256_permute4x64_pd::<0b01_10_11_00>(x),
+            _mm256_permute4x64_pd::<0b10_11_00_01>(y),
+            _mm256_permute4x64_pd::<0b11_00_01_10>(z),
+        ]
+    }
+
+    /// [`stage_walls`] four grains at a time in AVX2 registers: grains `i..i + 4`, the
+    /// same test, candidates, order and worst. Returns false, staging nothing, if some
+    /// grain is within its radius of the profiles' highest point.
+    ///
+    /// # Safety
+    /// The processor must have AVX2; the batch must have room for eight entries.
+    #[target_feature(enable = "avx2")]
+    pub(crate) unsafe fn stage_walls_avx2(
+        b: &mut Batch,
+        pos: &[Vec3],
+        i: usize,
+        r: Real,
+        nw: usize,
+        two: &TwoPlanes,
+        worst: &mut Worst,
+    ) -> bool {
+        assert!(i + 4 <= pos.len() && b.len + 8 <= CHUNK);
+        assert!((i + 4) * nw < i32::MAX as usize);
+        let [x, y, z] = deinterleave4(pos.as_ptr().add(i).cast());
+        let rv = _mm256_set1_pd(r);
+        // The profiles' first test: p.z − R > z_max, for every grain.
+        let far = _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_sub_pd(z, rv), _mm256_set1_pd(two.z_max));
+        if _mm256_movemask_pd(far) != 0xf {
+            return false;
+        }
+        // dist = n·x − offset, glam's dot: (nx x + ny y) + nz z; touching: 0 ≤ dist < R.
+        let mut touch = [(0usize, _mm256_setzero_pd()); 2];
+        for (to, &(_, n, off)) in touch.iter_mut().zip(two.planes.iter()) {
+            let dot = _mm256_add_pd(
+                _mm256_add_pd(
+                    _mm256_mul_pd(_mm256_set1_pd(n.x), x),
+                    _mm256_mul_pd(_mm256_set1_pd(n.y), y),
+                ),
+                _mm256_mul_pd(_mm256_set1_pd(n.z), z),
+            );
+            let dist = _mm256_sub_pd(dot, _mm256_set1_pd(off));
+            let m = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GE_OQ>(dist, _mm256_setzero_pd()),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(dist, rv),
+            );
+            // A miss offers overlap 0, as one by one.
+            let overlap = _mm256_and_pd(m, _mm256_sub_pd(rv, dist));
+            *to = (_mm256_movemask_pd(m) as usize, overlap);
+        }
+        let [(ma, oa), (mb, ob)] = touch;
+        // The worst: only if some touching candidate beats it, in candidate order.
+        let beat = _mm256_set1_pd(worst.overlap);
+        let beats = _mm256_movemask_pd(_mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(oa, beat),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(ob, beat),
+        ));
+        if beats != 0 {
+            let (mut va, mut vb) = ([0.0; 4], [0.0; 4]);
+            _mm256_storeu_pd(va.as_mut_ptr(), oa);
+            _mm256_storeu_pd(vb.as_mut_ptr(), ob);
+            for t in 0..4 {
+                worst.see(va[t], i + t, true, two.planes[0].0);
+                worst.see(vb[t], i + t, true, two.planes[1].0);
+            }
+        }
+        // Candidates in (grain, wall) order: a and b interleaved, two grains a register.
+        let (ab_even, ab_odd) = (_mm256_unpacklo_pd(oa, ob), _mm256_unpackhi_pd(oa, ob));
+        let overlaps = [
+            _mm256_permute2f128_pd::<0x20>(ab_even, ab_odd),
+            _mm256_permute2f128_pd::<0x31>(ab_even, ab_odd),
+        ];
+        let masks = [
+            (SPREAD2[ma & 3] | SPREAD2[mb & 3] << 1) as usize,
+            (SPREAD2[ma >> 2] | SPREAD2[mb >> 2] << 1) as usize,
+        ];
+        let (wa, na) = (two.planes[0].0, two.planes[0].1);
+        let (wb, nb) = (two.planes[1].0, two.planes[1].1);
+        let normal = [
+            _mm256_setr_pd(na.x, nb.x, na.x, nb.x),
+            _mm256_setr_pd(na.y, nb.y, na.y, nb.y),
+            _mm256_setr_pd(na.z, nb.z, na.z, nb.z),
+        ];
+        let (i32_, nw32) = (i as i32, nw as i32);
+        let mut len = b.len;
+        for (half, (overlap, m)) in overlaps.into_iter().zip(masks).enumerate() {
+            let e = len;
+            _mm256_storeu_pd(b.overlap.as_mut_ptr().add(e), compress_pd(m, overlap));
+            for (c, n) in normal.iter().enumerate() {
+                _mm256_storeu_pd(b.d[c].as_mut_ptr().add(e), compress_pd(m, *n));
+            }
+            let g = i32_ + 2 * half as i32;
+            let slot = _mm_setr_epi32(g, g, g + 1, g + 1);
+            let key = _mm_add_epi32(
+                _mm_mullo_epi32(slot, _mm_set1_epi32(nw32)),
+                _mm_setr_epi32(wa as i32, wb as i32, wa as i32, wb as i32),
+            );
+            _mm_storeu_si128(b.key.as_mut_ptr().add(e).cast(), compress_u32(m, key));
+            _mm_storeu_si128(b.slot.as_mut_ptr().add(e).cast(), compress_u32(m, slot));
+            len += m.count_ones() as usize;
+        }
+        b.len = len;
+        true
+    }
+
+    /// [`stage_pairs`] four pairs at a time in AVX2 registers: the first multiple of
+    /// four pairs of `block`, the same operations lane by lane (a select is a blend or
+    /// a mask, a kept entry is moved to the front of a register by a permutation and
+    /// stored at the batch's end); returns how many pairs it staged.
+    ///
+    /// # Safety
+    /// The processor must have AVX2.
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) unsafe fn stage_pairs_avx2<const PERIODIC: bool>(
+        b: &mut Batch,
+        pos: &[Vec3],
+        block: &[[u32; 2]],
+        old: &[Vec3],
+        new: &mut [Vec3],
+        base: usize,
+        width: Real,
+        reach2: Real,
+    ) -> usize {
+        let groups = block.len() / 4;
+        let mut len = b.len;
+        // The block fits in the batch, so four entries from `len` always do while four
+        // pairs remain.
+        assert!(len + 4 * groups <= CHUNK && old.len() >= 4 * groups && new.len() >= 4 * groups);
+        let n = pos.len();
+        let half = _mm256_set1_pd(0.5 * width);
+        let neg_half = _mm256_set1_pd(-(0.5 * width));
+        let w = _mm256_set1_pd(width);
+        let reach2 = _mm256_set1_pd(reach2);
+        let lanes = _mm_setr_epi32(0, 1, 2, 3);
+        // The separations first, one pair at a time, as in AVX-512.
+        let sep = &mut b.scratch;
+        for (k, &[i, j]) in block[..4 * groups].iter().enumerate() {
+            let (i, j) = (i as usize, j as usize);
+            assert!(i < j && j < n, "pair list out of date");
+            let d = pos[i] - pos[j];
+            sep[0][k] = d.x;
+            sep[1][k] = d.y;
+            sep[2][k] = d.z;
+        }
+        let (even, odd) = (
+            _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0),
+            _mm256_setr_epi32(1, 3, 5, 7, 0, 0, 0, 0),
+        );
+        for g in 0..groups {
+            let k = 4 * g;
+            let mut dx = _mm256_loadu_pd(sep[0].as_ptr().add(k));
+            let dy = _mm256_loadu_pd(sep[1].as_ptr().add(k));
+            let dz = _mm256_loadu_pd(sep[2].as_ptr().add(k));
+            if PERIODIC {
+                let up = _mm256_blendv_pd(
+                    dx,
+                    _mm256_add_pd(dx, w),
+                    _mm256_cmp_pd::<_CMP_LT_OQ>(dx, neg_half),
+                );
+                dx = _mm256_blendv_pd(
+                    up,
+                    _mm256_sub_pd(dx, w),
+                    _mm256_cmp_pd::<_CMP_GT_OQ>(dx, half),
+                );
+            }
+            let r2 = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                _mm256_mul_pd(dz, dz),
+            );
+            let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, reach2);
+            let m = _mm256_movemask_pd(touching) as usize;
+            // The springs, kept where touching, zero elsewhere; x y z x y z ….
+            let sp: *const f64 = old.as_ptr().add(k).cast();
+            let to: *mut f64 = new.as_mut_ptr().add(k).cast();
+            let keep = [
+                _mm256_permute4x64_pd::<0b01_00_00_00>(touching),
+                _mm256_permute4x64_pd::<0b10_10_01_01>(touching),
+                _mm256_permute4x64_pd::<0b11_11_11_10>(touching),
+            ];
+            for (q, keep) in keep.into_iter().enumerate() {
+                _mm256_storeu_pd(
+                    to.add(4 * q),
+                    _mm256_and_pd(keep, _mm256_loadu_pd(sp.add(4 * q))),
+                );
+            }
+            let [sx, sy, sz] = deinterleave4(sp);
+            let e = len;
+            let to = [
+                b.d[0].as_mut_ptr(),
+                b.d[1].as_mut_ptr(),
+                b.d[2].as_mut_ptr(),
+                b.dist.as_mut_ptr(),
+                b.spring[0].as_mut_ptr(),
+                b.spring[1].as_mut_ptr(),
+                b.spring[2].as_mut_ptr(),
+            ];
+            for (to, v) in to.into_iter().zip([dx, dy, dz, r2, sx, sy, sz]) {
+                _mm256_storeu_pd(to.add(e), compress_pd(m, v));
+            }
+            // [i0 j0 i1 j1 i2 j2 i3 j3]: the pairs' grains.
+            let ij = _mm256_loadu_si256(block.as_ptr().add(k).cast());
+            let i = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(ij, even));
+            let j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(ij, odd));
+            let key = _mm_add_epi32(_mm_set1_epi32((base + k) as i32), lanes);
+            let to = [
+                b.key.as_mut_ptr(),
+                b.slot.as_mut_ptr(),
+                b.other.as_mut_ptr(),
+            ];
+            for (to, v) in to.into_iter().zip([key, i, j]) {
+                _mm_storeu_si128(to.add(e).cast(), compress_u32(m, v));
+            }
+            len += m.count_ones() as usize;
+        }
+        b.len = len;
+        4 * groups
     }
 }

@@ -3,18 +3,16 @@
 //!
 //! Touching pairs and wall contacts are staged into the part's [`Batch`] without
 //! branches (where the processor has AVX-512, eight at a time in
-//! [`crate::engine::simd`], with the same operations, so the same bits: the tests below
-//! compare the two), the batch goes through the law ([`crate::engine::kernel::law`]) and
+//! [`crate::engine::simd`], where it has AVX2, four at a time, with the same
+//! operations, so the same bits: the tests below compare them), the batch goes through the law ([`crate::engine::kernel::law`]) and
 //! its forces, torques and springs are added to the part's grains in the order of the
 //! one-contact loop.
 
 use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::{TwoPlanes, Wall};
-use crate::engine::isa::multiversion;
+use crate::engine::isa::{multiversion, Isa};
 use crate::engine::kernel::{law, Batch, Shape, CHUNK};
 use crate::engine::material::ContactParams;
-#[cfg(test)]
-use crate::engine::simd;
 #[cfg(target_arch = "x86_64")]
 use crate::engine::simd::x86;
 use crate::math::{Real, Vec3};
@@ -89,8 +87,9 @@ pub(crate) struct Ctx<'a> {
     pub(crate) springs: &'a [Vec3],
     /// An upper bound of j − i over the pairs.
     pub(crate) span: usize,
-    /// Whether the processor has what [`x86::stage_pairs`](crate::engine::simd::x86::stage_pairs) needs.
-    pub(crate) avx512: bool,
+    /// The widest staging path the processor has (see [`crate::engine::simd`]):
+    /// [`Isa::detect`], or, in the tests, a narrower one.
+    pub(crate) isa: Isa,
     /// Whether the walls are two planes and profiles, and those planes.
     pub(crate) two_planes: Option<TwoPlanes>,
     pub(crate) walls: &'a [Wall],
@@ -231,21 +230,35 @@ fn stage_walls(part: &mut Part, ctx: &Ctx<'_>, grains: std::ops::Range<usize>) {
     let b = &mut part.batch;
     let worst = &mut part.worst_walls;
     debug_assert!(grains.len() * nw <= CHUNK - b.len);
-    // Eight grains at a time in AVX-512 registers where the walls allow (two planes,
-    // the rest profiles that these grains are all above) and the processor has them;
-    // the others one at a time: the same operations, the same entries in the same
-    // order, the same worst.
+    // Eight grains at a time in AVX-512 registers, or four in AVX2 ones, where the
+    // walls allow (two planes, the rest profiles that these grains are all above) and
+    // the processor has them; the others one at a time: the same operations, the same
+    // entries in the same order, the same worst. (Each grain has at least two
+    // candidates and the block's fit in the batch, so 2 × 8 entries from its end do
+    // while eight grains remain, 2 × 4 while four do.)
     let mut i = grains.start;
     #[cfg(target_arch = "x86_64")]
-    if let (true, Some(two)) = (ctx.avx512, ctx.two_planes.as_ref()) {
-        while i + 8 <= grains.end {
-            // SAFETY: the processor has AVX-512 (checked when `ctx` was made); the
-            // block's candidates fit in the batch, so sixteen entries from its end do.
-            if !unsafe { x86::stage_walls(b, ctx.pos, i, ctx.r, nw, two, worst) } {
-                stage_walls_one_by_one(b, worst, ctx, i..i + 8);
+    match (ctx.isa.supported(), ctx.two_planes.as_ref()) {
+        (Isa::Avx512, Some(two)) => {
+            while i + 8 <= grains.end {
+                // SAFETY: the processor has AVX-512 (`supported` is at most what
+                // `Isa::detect` found); sixteen entries fit, as above.
+                if !unsafe { x86::stage_walls(b, ctx.pos, i, ctx.r, nw, two, worst) } {
+                    stage_walls_one_by_one(b, worst, ctx, i..i + 8);
+                }
+                i += 8;
             }
-            i += 8;
         }
+        (Isa::Avx2, Some(two)) => {
+            while i + 4 <= grains.end {
+                // SAFETY: the processor has AVX2, as above; eight entries fit.
+                if !unsafe { x86::stage_walls_avx2(b, ctx.pos, i, ctx.r, nw, two, worst) } {
+                    stage_walls_one_by_one(b, worst, ctx, i..i + 4);
+                }
+                i += 4;
+            }
+        }
+        _ => {}
     }
     stage_walls_one_by_one(b, worst, ctx, i..grains.end);
 }
@@ -300,14 +313,21 @@ fn stage_pairs<const PERIODIC: bool>(
 ) {
     debug_assert!(block.len() <= CHUNK - b.len);
     assert!(old.len() == block.len() && new.len() == block.len());
-    // Eight pairs at a time in AVX-512 registers where the processor has them, the
-    // rest (or all) one at a time: the same operations, so the same bits.
+    // Eight pairs at a time in AVX-512 registers, or four in AVX2 ones, where the
+    // processor has them, the rest (or all) one at a time: the same operations, so
+    // the same bits.
     #[cfg(target_arch = "x86_64")]
-    let done = if ctx.avx512 {
-        // SAFETY: the processor has AVX-512 (checked when `ctx` was made).
-        unsafe { x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2) }
-    } else {
-        0
+    let done = match ctx.isa.supported() {
+        // SAFETY: the processor has AVX-512 (`supported` is at most what `Isa::detect`
+        // found).
+        Isa::Avx512 => unsafe {
+            x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2)
+        },
+        // SAFETY: likewise, AVX2.
+        Isa::Avx2 => unsafe {
+            x86::stage_pairs_avx2::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2)
+        },
+        Isa::Baseline => 0,
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0;
@@ -450,19 +470,31 @@ mod tests {
     use super::*;
     use crate::engine::material::Material;
 
-    /// The wall stage in AVX-512 registers stages the same entries, the same bits, in
-    /// the same order, and sees the same worst overlap as the one-at-a-time loop, on
-    /// grains touching the plates or not, and near the floor (where it hands over).
+    /// The vector paths this processor has, with at least one (else the test fails:
+    /// it is ignored where build.rs found no AVX2).
+    fn vector_paths() -> Vec<Isa> {
+        let v: Vec<Isa> = Isa::available()
+            .into_iter()
+            .filter(|&i| i != Isa::Baseline)
+            .collect();
+        assert!(
+            !v.is_empty(),
+            "run on a processor without AVX2: nothing to compare"
+        );
+        v
+    }
+
+    /// The wall stage in AVX-512 and in AVX2 registers stages the same entries, the
+    /// same bits, in the same order, and sees the same worst overlap as the
+    /// one-at-a-time loop, on grains touching the plates or not, and near the floor
+    /// (where it hands over).
     #[test]
     #[cfg_attr(
-        no_avx512_host,
-        ignore = "skipped: this processor lacks a feature of isa::AVX512_FEATURES"
+        no_avx2_host,
+        ignore = "skipped: this processor lacks a feature of isa::AVX2_FEATURES"
     )]
     fn wall_stage_is_the_same_in_vector_registers() {
-        assert!(
-            simd::available(),
-            "run on a processor without every AVX-512 feature: nothing to compare"
-        );
+        let paths = [vec![Isa::Baseline], vector_paths()].concat();
         use crate::engine::geometry::{Cell, Container};
         let (d, r) = (1e-3, 0.5e-3);
         let cell = Cell::paper(Container::Silo, 5.5, 0.0).unwrap();
@@ -491,7 +523,7 @@ mod tests {
             r_torque: r,
             reach: None,
         };
-        let ctx = |avx512| Ctx {
+        let ctx = |isa| Ctx {
             c,
             dt: 1e-6,
             periodic: None,
@@ -505,7 +537,7 @@ mod tests {
             pairs: &[],
             springs: &[],
             span: 0,
-            avx512,
+            isa,
             two_planes: TwoPlanes::of(&walls),
             walls: &walls,
             wall_springs: &[],
@@ -520,13 +552,13 @@ mod tests {
             let fill = round % 13;
             let take = (round % 37 + 1).min((CHUNK - fill) / nw).min(n - at);
             let mut out = vec![];
-            for avx512 in [false, true] {
+            for &isa in &paths {
                 let mut part = Part::new(0);
                 part.batch.len = fill;
                 // A worst to beat, sometimes.
                 part.worst_walls
                     .see(if round % 3 == 0 { 0.02 * d } else { 0.0 }, 0, true, 0);
-                stage_walls(&mut part, &ctx(avx512), at..at + take);
+                stage_walls(&mut part, &ctx(isa), at..at + take);
                 let b = &part.batch;
                 let e = b.len;
                 let bits = |a: &[Real]| a[fill..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -537,7 +569,9 @@ mod tests {
                     part.worst_walls,
                 ));
             }
-            assert_eq!(out[0], out[1], "grains {at}..{}", at + take);
+            for (o, isa) in out.iter().zip(&paths).skip(1) {
+                assert_eq!(out[0], *o, "{isa:?}, grains {at}..{}", at + take);
+            }
             kept += out[0].0 - fill;
             handed += pos[at..at + take].iter().filter(|p| p.z - r <= 0.0).count();
             at += take;
@@ -549,18 +583,16 @@ mod tests {
         );
     }
 
-    /// The pair stage in AVX-512 registers stages the same entries, the same bits, and
-    /// leaves the same springs as the one-pair-at-a-time loop, periodic or not.
+    /// The pair stage in AVX-512 and in AVX2 registers stages the same entries, the
+    /// same bits, and leaves the same springs as the one-pair-at-a-time loop, periodic
+    /// or not.
     #[test]
     #[cfg_attr(
-        no_avx512_host,
-        ignore = "skipped: this processor lacks a feature of isa::AVX512_FEATURES"
+        no_avx2_host,
+        ignore = "skipped: this processor lacks a feature of isa::AVX2_FEATURES"
     )]
     fn pair_stage_is_the_same_in_vector_registers() {
-        assert!(
-            simd::available(),
-            "run on a processor without every AVX-512 feature: nothing to compare"
-        );
+        let paths = [vec![Isa::Baseline], vector_paths()].concat();
         let mut rng = crate::rng::Stream::new(5);
         let (n, r, width) = (400, 0.5e-3, 12e-3);
         let pos: Vec<Vec3> = (0..n)
@@ -599,7 +631,7 @@ mod tests {
             reach: Some(2.0 * r),
         };
         for periodic in [None, Some(width)] {
-            let ctx = |avx512| Ctx {
+            let ctx = |isa| Ctx {
                 c,
                 dt: 1e-6,
                 periodic,
@@ -613,7 +645,7 @@ mod tests {
                 pairs: &pairs,
                 springs: &springs,
                 span: n,
-                avx512,
+                isa,
                 two_planes: None,
                 walls: &[],
                 wall_springs: &[],
@@ -628,7 +660,7 @@ mod tests {
                 let take = (len % 37 + 1).min(pairs.len() - at);
                 let block = &pairs[at..at + take];
                 let mut out = vec![];
-                for avx512 in [false, true] {
+                for &isa in &paths {
                     let mut b = Batch::new();
                     b.len = len % 11;
                     let old = &springs[at..at + take];
@@ -638,27 +670,9 @@ mod tests {
                         None => (0.0, false),
                     };
                     if p {
-                        stage_pairs::<true>(
-                            &mut b,
-                            &ctx(avx512),
-                            block,
-                            old,
-                            &mut sp,
-                            at,
-                            w,
-                            reach2,
-                        );
+                        stage_pairs::<true>(&mut b, &ctx(isa), block, old, &mut sp, at, w, reach2);
                     } else {
-                        stage_pairs::<false>(
-                            &mut b,
-                            &ctx(avx512),
-                            block,
-                            old,
-                            &mut sp,
-                            at,
-                            w,
-                            reach2,
-                        );
+                        stage_pairs::<false>(&mut b, &ctx(isa), block, old, &mut sp, at, w, reach2);
                     }
                     let e = b.len;
                     let bits = |a: &[Real]| a[..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -683,12 +697,14 @@ mod tests {
                         sp,
                     ));
                 }
-                assert_eq!(
-                    out[0],
-                    out[1],
-                    "block {at}..{}, periodic {periodic:?}",
-                    at + take
-                );
+                for (o, isa) in out.iter().zip(&paths).skip(1) {
+                    assert_eq!(
+                        out[0],
+                        *o,
+                        "{isa:?}, block {at}..{}, periodic {periodic:?}",
+                        at + take
+                    );
+                }
                 touched += out[0].0 - len % 11;
                 at += take;
                 len += 1;

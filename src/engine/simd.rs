@@ -196,15 +196,8 @@ pub(crate) mod x86 {
                 _mm512_loadu_si512(s.as_ptr().cast()),
             );
         }
-        // The separations first, one pair at a time (eight-lane gathers measured no
-        // faster than this): loads in order, no dependence on `len`.
-        let sep = &mut b.scratch;
-        for (k, &[i, j]) in block[..8 * groups].iter().enumerate() {
-            let d = pos[i as usize] - pos[j as usize];
-            sep[0][k] = d.x;
-            sep[1][k] = d.y;
-            sep[2][k] = d.z;
-        }
+        separations(&mut b.scratch, pos, &block[..8 * groups]);
+        let sep = &b.scratch;
         for g in 0..groups {
             let k = 8 * g;
             // [i0 j0 i1 j1 …]: the low and high halves of eight 64-bit lanes.
@@ -281,6 +274,19 @@ pub(crate) mod x86 {
         8 * groups
     }
 
+    /// The separations xᵢ − xⱼ of `block`'s pairs into `sep` (the batch's scratch),
+    /// one pair at a time (eight-lane gathers measured no faster than this): loads in
+    /// order, no dependence on the batch's length. The caller checks the pairs' order.
+    #[inline(always)]
+    fn separations(sep: &mut [[Real; CHUNK]; 3], pos: &[Vec3], block: &[[u32; 2]]) {
+        for (k, &[i, j]) in block.iter().enumerate() {
+            let d = pos[i as usize] - pos[j as usize];
+            sep[0][k] = d.x;
+            sep[1][k] = d.y;
+            sep[2][k] = d.z;
+        }
+    }
+
     /// For each mask of four lanes, the 32-bit lanes that move the kept 64-bit lanes
     /// to the front of a register, in order (`_mm256_permutevar8x32`); the lanes after
     /// them repeat lane 0 (what they hold is never read).
@@ -288,6 +294,8 @@ pub(crate) mod x86 {
     /// The same for four 32-bit lanes (the low half of the register).
     const COMPRESS_U32: [[i32; 8]; 16] = compress_table(1);
 
+    /// The table of [`COMPRESS_F64`] (`width` 2: two 32-bit lanes a value) or of
+    /// [`COMPRESS_U32`] (`width` 1).
     const fn compress_table(width: i32) -> [[i32; 8]; 16] {
         let mut t = [[0; 8]; 16];
         let mut m = 0;
@@ -327,8 +335,8 @@ pub(crate) mod x86 {
         _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(_mm256_castsi128_si256(v), idx))
     }
 
-    /// Four vectors stored x y z x y z … (twelve values from `p`) as their x, y and z
-    /// lanes: moves only, no arithmetic.
+    /// Four vectors stored x y z x y z … (twelve values from `p`, which must be
+    /// readable; AVX2) as their x, y and z lanes: moves only, no arithmetic.
     #[inline(always)]
     unsafe fn deinterleave4(p: *const f64) -> [__m256d; 3] {
         // s0 = x0 y0 z0 x1, s1 = y1 z1 x2 y2, s2 = z2 x3 y3 z3.
@@ -471,22 +479,15 @@ pub(crate) mod x86 {
         // The block fits in the batch, so four entries from `len` always do while four
         // pairs remain.
         assert!(len + 4 * groups <= CHUNK && old.len() >= 4 * groups && new.len() >= 4 * groups);
-        let n = pos.len();
+        assert!(pos.len() < i32::MAX as usize);
+        let n = _mm_set1_epi32(pos.len() as i32);
         let half = _mm256_set1_pd(0.5 * width);
         let neg_half = _mm256_set1_pd(-(0.5 * width));
         let w = _mm256_set1_pd(width);
         let reach2 = _mm256_set1_pd(reach2);
         let lanes = _mm_setr_epi32(0, 1, 2, 3);
-        // The separations first, one pair at a time, as in AVX-512.
-        let sep = &mut b.scratch;
-        for (k, &[i, j]) in block[..4 * groups].iter().enumerate() {
-            let (i, j) = (i as usize, j as usize);
-            assert!(i < j && j < n, "pair list out of date");
-            let d = pos[i] - pos[j];
-            sep[0][k] = d.x;
-            sep[1][k] = d.y;
-            sep[2][k] = d.z;
-        }
+        separations(&mut b.scratch, pos, &block[..4 * groups]);
+        let sep = &b.scratch;
         let (even, odd) = (
             _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0),
             _mm256_setr_epi32(1, 3, 5, 7, 0, 0, 0, 0),
@@ -546,6 +547,12 @@ pub(crate) mod x86 {
             let ij = _mm256_loadu_si256(block.as_ptr().add(k).cast());
             let i = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(ij, even));
             let j = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(ij, odd));
+            // Indices below 2³¹ (asserted), so signed comparisons are the unsigned ones.
+            let ok = _mm_and_si128(_mm_cmpgt_epi32(j, i), _mm_cmpgt_epi32(n, j));
+            assert!(
+                _mm_movemask_ps(_mm_castsi128_ps(ok)) == 0xf,
+                "pair list out of date"
+            );
             let key = _mm_add_epi32(_mm_set1_epi32((base + k) as i32), lanes);
             let to = [
                 b.key.as_mut_ptr(),

@@ -4,9 +4,9 @@
 //! Touching pairs and wall contacts are staged into the part's [`Batch`] without
 //! branches (where the processor has AVX-512, eight at a time in
 //! [`crate::engine::simd`], where it has AVX2, four at a time, with the same
-//! operations, so the same bits: the tests below compare them), the batch goes through the law ([`crate::engine::kernel::law`]) and
-//! its forces, torques and springs are added to the part's grains in the order of the
-//! one-contact loop.
+//! operations, so the same bits: the tests below compare them), the batch goes through
+//! the law ([`crate::engine::kernel::law`]) and its forces, torques and springs are
+//! added to the part's grains in the order of the one-contact loop.
 
 use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::{TwoPlanes, Wall};
@@ -581,6 +581,65 @@ mod tests {
             kept > 500 && handed > 100,
             "{kept} contacts, {handed} near the floor"
         );
+    }
+
+    /// A pair list whose pair has i > j (out of date after a renumbering) stops the
+    /// pair stage with that message on every path, wherever the pair sits in a block.
+    #[test]
+    fn an_out_of_date_pair_stops_every_path() {
+        let pos: Vec<Vec3> = (0..40)
+            .map(|k| Vec3::new(k as Real * 1e-3, 0.0, 0.0))
+            .collect();
+        let c = ContactParams::new(&Material::PAPER);
+        let shape = Shape {
+            r_eff: 0.25e-3,
+            m_eff: 1.0,
+            w_scale: 1.0,
+            r_torque: 0.5e-3,
+            reach: Some(1e-3),
+        };
+        let ok: Vec<[u32; 2]> = (0..16).map(|k| [k, k + 1]).collect();
+        let springs = vec![Vec3::ZERO; ok.len()];
+        for isa in Isa::available() {
+            for bad in [0, 3, 7, 12, 15] {
+                let mut pairs = ok.clone();
+                pairs[bad] = [pairs[bad][1], pairs[bad][0]];
+                let ctx = Ctx {
+                    c,
+                    dt: 1e-6,
+                    periodic: None,
+                    r: 0.5e-3,
+                    weight: Vec3::ZERO,
+                    pair_shape: shape,
+                    wall_shape: shape,
+                    pos: &pos,
+                    vel: &pos,
+                    omega: &pos,
+                    pairs: &pairs,
+                    springs: &springs,
+                    span: 40,
+                    isa,
+                    two_planes: None,
+                    walls: &[],
+                    wall_springs: &[],
+                    wall_prev: None,
+                };
+                let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let mut b = Batch::new();
+                    let mut next = vec![Vec3::ZERO; pairs.len()];
+                    stage_pairs::<false>(&mut b, &ctx, &pairs, &springs, &mut next, 0, 0.0, 1e-6);
+                }));
+                let message = caught
+                    .expect_err("an out-of-date pair was staged")
+                    .downcast::<&str>()
+                    .map(|m| m.to_string())
+                    .unwrap_or_default();
+                assert!(
+                    message.contains("pair list out of date"),
+                    "{isa:?}, pair {bad}: {message:?}"
+                );
+            }
+        }
     }
 
     /// The pair stage in AVX-512 and in AVX2 registers stages the same entries, the

@@ -484,6 +484,40 @@ mod tests {
         v
     }
 
+    /// A context for the staging tests: the paper's material, the grains' radius the
+    /// shape's torque arm, the positions also as velocities and spins, one shape for
+    /// pairs and walls, no gravity, no wall springs.
+    fn test_ctx<'a>(
+        isa: Isa,
+        shape: Shape,
+        pos: &'a [Vec3],
+        pairs: &'a [[u32; 2]],
+        springs: &'a [Vec3],
+        periodic: Option<Real>,
+        walls: &'a [Wall],
+    ) -> Ctx<'a> {
+        Ctx {
+            c: ContactParams::new(&Material::PAPER),
+            dt: 1e-6,
+            periodic,
+            r: shape.r_torque,
+            weight: Vec3::ZERO,
+            pair_shape: shape,
+            wall_shape: shape,
+            pos,
+            vel: pos,
+            omega: pos,
+            pairs,
+            springs,
+            span: pos.len(),
+            isa,
+            two_planes: TwoPlanes::of(walls),
+            walls,
+            wall_springs: &[],
+            wall_prev: None,
+        }
+    }
+
     /// The wall stage in AVX-512 and in AVX2 registers stages the same entries, the
     /// same bits, in the same order, and sees the same worst overlap as the
     /// one-at-a-time loop, on grains touching the plates or not, and near the floor
@@ -515,7 +549,6 @@ mod tests {
                 Vec3::new(rng.range(-30.0 * d..30.0 * d), y, z)
             })
             .collect();
-        let c = ContactParams::new(&Material::PAPER);
         let shape = Shape {
             r_eff: r,
             m_eff: 1.0,
@@ -523,26 +556,7 @@ mod tests {
             r_torque: r,
             reach: None,
         };
-        let ctx = |isa| Ctx {
-            c,
-            dt: 1e-6,
-            periodic: None,
-            r,
-            weight: Vec3::ZERO,
-            pair_shape: shape,
-            wall_shape: shape,
-            pos: &pos,
-            vel: &pos,
-            omega: &pos,
-            pairs: &[],
-            springs: &[],
-            span: 0,
-            isa,
-            two_planes: TwoPlanes::of(&walls),
-            walls: &walls,
-            wall_springs: &[],
-            wall_prev: None,
-        };
+        let ctx = |isa| test_ctx(isa, shape, &pos, &[], &[], None, &walls);
         let nw = walls.len();
         let (mut kept, mut handed) = (0, 0);
         let mut at = 0;
@@ -590,7 +604,6 @@ mod tests {
         let pos: Vec<Vec3> = (0..40)
             .map(|k| Vec3::new(k as Real * 1e-3, 0.0, 0.0))
             .collect();
-        let c = ContactParams::new(&Material::PAPER);
         let shape = Shape {
             r_eff: 0.25e-3,
             m_eff: 1.0,
@@ -604,26 +617,7 @@ mod tests {
             for bad in [0, 3, 7, 12, 15] {
                 let mut pairs = ok.clone();
                 pairs[bad] = [pairs[bad][1], pairs[bad][0]];
-                let ctx = Ctx {
-                    c,
-                    dt: 1e-6,
-                    periodic: None,
-                    r: 0.5e-3,
-                    weight: Vec3::ZERO,
-                    pair_shape: shape,
-                    wall_shape: shape,
-                    pos: &pos,
-                    vel: &pos,
-                    omega: &pos,
-                    pairs: &pairs,
-                    springs: &springs,
-                    span: 40,
-                    isa,
-                    two_planes: None,
-                    walls: &[],
-                    wall_springs: &[],
-                    wall_prev: None,
-                };
+                let ctx = test_ctx(isa, shape, &pos, &pairs, &springs, None, &[]);
                 let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     let mut b = Batch::new();
                     let mut next = vec![Vec3::ZERO; pairs.len()];
@@ -681,7 +675,6 @@ mod tests {
                 ) * 1e-6
             })
             .collect();
-        let c = ContactParams::new(&Material::PAPER);
         let shape = Shape {
             r_eff: 0.5 * r,
             m_eff: 1.0,
@@ -690,26 +683,7 @@ mod tests {
             reach: Some(2.0 * r),
         };
         for periodic in [None, Some(width)] {
-            let ctx = |isa| Ctx {
-                c,
-                dt: 1e-6,
-                periodic,
-                r,
-                weight: Vec3::ZERO,
-                pair_shape: shape,
-                wall_shape: shape,
-                pos: &pos,
-                vel: &pos,
-                omega: &pos,
-                pairs: &pairs,
-                springs: &springs,
-                span: n,
-                isa,
-                two_planes: None,
-                walls: &[],
-                wall_springs: &[],
-                wall_prev: None,
-            };
+            let ctx = |isa| test_ctx(isa, shape, &pos, &pairs, &springs, periodic, &[]);
             let reach2 = (2.0 * r) * (2.0 * r);
             let mut touched = 0;
             // Blocks of every length up to the batch, from every kind of start.

@@ -17,7 +17,7 @@ build:
 
 ## Every test: unit, integration, doc tests and snapshots.
 test:
-	$(CARGO) test --release --locked
+	$(CARGO) test --profile tests --locked
 
 ## A real one-node Slurm (installed from Debian if missing) runs a smoke campaign as a
 ## job array; its merged SHA256SUMS must equal a local run's.

@@ -5,6 +5,7 @@
 use silo::manifest::load;
 use silo::runner::{run, Record, RunOptions};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 const MANIFESTS: [&str; 4] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles", "scale"];
 
@@ -27,6 +28,45 @@ fn smoke(
         progress: false,
     };
     run(&loaded, &opts).unwrap()
+}
+
+/// Each manifest's smoke tier, run once in this process (`--jobs 2`) for every test that
+/// only reads it; a test that changes a folder works on its own copy ([`copy_smoke`]).
+/// The folders live in cargo's scratch space for tests (`target/tmp`) and are cleared on
+/// first use, so nothing is kept from an earlier build.
+fn shared_smoke(name: &str) -> &'static Path {
+    static DIRS: [OnceLock<PathBuf>; 4] = [const { OnceLock::new() }; 4];
+    let k = MANIFESTS.iter().position(|m| *m == name).unwrap();
+    DIRS[k].get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR"))
+            .join("experiments-shared")
+            .join(name);
+        if out.exists() {
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+        let r = smoke(name, &out, 2, None);
+        assert!(r.finalised && r.failed.is_empty(), "{name}: {r:?}");
+        r.dir
+    })
+}
+
+/// A copy of a shared smoke folder at `runs/<name>/smoke` under `out`, the layout
+/// `silo analyse` reads.
+fn copy_smoke(name: &str, out: &Path) -> PathBuf {
+    fn copy_dir(from: &Path, to: &Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                copy_dir(&e.path(), &to.join(e.file_name()));
+            } else {
+                std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    let to = out.join("runs").join(name).join("smoke");
+    copy_dir(shared_smoke(name), &to);
+    to
 }
 
 fn sums(dir: &Path) -> String {
@@ -58,23 +98,22 @@ fn records(dir: &Path) -> Vec<Record> {
 #[test]
 fn smoke_tiers_are_byte_identical_across_runs_and_job_counts_and_pinned() {
     for name in MANIFESTS {
-        let a = tempfile::tempdir().unwrap();
+        let a = shared_smoke(name);
         let b = tempfile::tempdir().unwrap();
-        let ra = smoke(name, a.path(), 2, None);
         let rb = smoke(name, b.path(), 1, None);
-        assert!(ra.finalised && rb.finalised && ra.failed.is_empty());
-        let (sa, sb) = (sums(&ra.dir), sums(&rb.dir));
+        assert!(rb.finalised && rb.failed.is_empty());
+        let (sa, sb) = (sums(a), sums(&rb.dir));
         assert_eq!(sa, sb, "{name}: --jobs 2 and --jobs 1 differ");
         // A second run over a finished folder runs nothing and changes nothing.
-        let again = smoke(name, a.path(), 2, None);
+        let again = smoke(name, b.path(), 2, None);
         assert_eq!(again.ran, 0);
         assert_eq!(sums(&again.dir), sa);
         // `silo verify`'s check passes.
-        let (bad, n) = silo::record::verify_sums(&ra.dir).unwrap();
+        let (bad, n) = silo::record::verify_sums(a).unwrap();
         assert!(bad.is_empty() && n > 3, "{bad:?}");
 
         let mut key = String::new();
-        for r in records(&ra.dir) {
+        for r in records(a) {
             key.push_str(&format!(
                 "{:?} D={} a={} r={} seed={}: {} after {} steps, {} left, settled {:?} s, W = {:?} m^3/s\n",
                 r.container,
@@ -98,9 +137,7 @@ fn smoke_tiers_are_byte_identical_across_runs_and_job_counts_and_pinned() {
 
 #[test]
 fn fig3_smoke_drains_at_a_positive_rate_with_falling_counts() {
-    let out = tempfile::tempdir().unwrap();
-    let r = smoke("fig3_discharge", out.path(), 2, None);
-    for rec in records(&r.dir) {
+    for rec in records(shared_smoke("fig3_discharge")) {
         assert_eq!(
             rec.outcome,
             silo::protocol::Outcome::Finished,
@@ -124,8 +161,7 @@ fn fig3_smoke_drains_at_a_positive_rate_with_falling_counts() {
 #[test]
 fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
     let name = "fig3_discharge";
-    let full = tempfile::tempdir().unwrap();
-    let whole = smoke(name, full.path(), 2, None);
+    let whole = shared_smoke(name);
     let a = tempfile::tempdir().unwrap();
     let b = tempfile::tempdir().unwrap();
     let ra = smoke(name, a.path(), 1, Some(0..1));
@@ -145,14 +181,13 @@ fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
     }
     let merged = smoke(name, a.path(), 1, None);
     assert_eq!(merged.ran, 0);
-    assert_eq!(sums(&merged.dir), sums(&whole.dir));
+    assert_eq!(sums(&merged.dir), sums(whole));
 }
 
 #[test]
 fn a_run_killed_midway_resumes_to_the_same_sums() {
     let name = "fig3_discharge";
-    let full = tempfile::tempdir().unwrap();
-    let whole = smoke(name, full.path(), 2, None);
+    let whole = shared_smoke(name);
     let out = tempfile::tempdir().unwrap();
     let dir = out.path().join(name).join("smoke");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
@@ -195,15 +230,14 @@ fn a_run_killed_midway_resumes_to_the_same_sums() {
         "finished work must not be redone"
     );
     assert_eq!(resumed.ran, 4 - done_before);
-    assert_eq!(sums(&resumed.dir), sums(&whole.dir));
+    assert_eq!(sums(&resumed.dir), sums(whole));
 }
 
 #[test]
 fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
-    let out = tempfile::tempdir().unwrap();
-    let r = smoke("fig3_discharge", out.path(), 2, None);
-    let rec = records(&r.dir).into_iter().next().unwrap();
-    let path = r.dir.join(
+    let dir = shared_smoke("fig3_discharge");
+    let rec = records(dir).into_iter().next().unwrap();
+    let path = dir.join(
         rec.trajectory
             .as_ref()
             .expect("smoke writes one MCAP per system"),
@@ -283,12 +317,12 @@ fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
 #[test]
 fn verify_reports_a_changed_file() {
     let out = tempfile::tempdir().unwrap();
-    let r = smoke("fig6_8_profiles", out.path(), 2, None);
-    let csv = r.dir.join("summary.csv");
+    let dir = copy_smoke("fig6_8_profiles", out.path());
+    let csv = dir.join("summary.csv");
     let mut text = std::fs::read_to_string(&csv).unwrap();
     text.push_str("tampered\n");
     std::fs::write(&csv, text).unwrap();
-    let (bad, _) = silo::record::verify_sums(&r.dir).unwrap();
+    let (bad, _) = silo::record::verify_sums(&dir).unwrap();
     assert_eq!(bad.len(), 1);
     assert!(bad[0].starts_with("summary.csv: FAILED"), "{bad:?}");
     let status = std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
@@ -303,9 +337,8 @@ fn verify_reports_a_changed_file() {
 #[test]
 fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     let out = tempfile::tempdir().unwrap();
-    let runs = out.path().join("runs");
     for name in MANIFESTS {
-        smoke(name, &runs, 2, None);
+        copy_smoke(name, out.path());
     }
     let files = silo::analysis::report::analyse(out.path()).unwrap();
     let first = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
@@ -459,8 +492,7 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
 #[test]
 fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     let out = tempfile::tempdir().unwrap();
-    let r = smoke("scale", &out.path().join("runs"), 2, None);
-    assert!(r.finalised && r.failed.is_empty());
+    copy_smoke("scale", out.path());
     let files = silo::analysis::report::analyse(out.path()).unwrap();
     for f in [
         "tables/scale.csv",

@@ -2,7 +2,8 @@
 # runs every test. Nothing to install by hand: cargo fetches the crates.
 
 CARGO ?= cargo
-SILO  := $(or $(CARGO_TARGET_DIR),target)/release/silo
+TARGET := $(or $(CARGO_TARGET_DIR),target)
+SILO  := $(TARGET)/release/silo
 TIER  ?= quick
 
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
@@ -20,9 +21,11 @@ test:
 	$(CARGO) test --profile tests --locked
 
 ## A real one-node Slurm (installed from Debian if missing) runs a smoke campaign as a
-## job array; its merged SHA256SUMS must equal a local run's.
-test-slurm: build
-	tests/slurm/run.sh
+## job array; its merged SHA256SUMS must equal a local run's. It runs make test's build
+## of silo (built here if missing: the bits are the same as release's).
+test-slurm:
+	$(CARGO) test --profile tests --locked --no-run --test manifests
+	SILO=$(abspath $(TARGET))/tests/silo tests/slurm/run.sh
 
 ## Formatting and clippy, as CI runs them.
 lint:

@@ -91,22 +91,34 @@ fn beverloo_errors_cover_c_k_and_dk_at_their_rates() {
     }
     let mut rng = Stream::new(16);
     let trials = 300;
-    let (mut dk68, mut dk95, mut k68, mut c68) = (0, 0, 0, 0);
-    for _ in 0..trials {
-        let rates = draw(&mut rng, &truth);
-        let b = analyse_container(&rates, Container::Silo, d);
-        assert!(b.error.is_none(), "{:?}", b.error);
-        let t68 = t_quantile(0.84, b.df as f64);
-        let t95 = t_quantile(0.975, b.df as f64);
-        let (dk, se) = b.dk[1];
-        let true_dk = ks[0].1 - ks[1].1;
-        dk68 += ((dk - true_dk).abs() <= t68 * se) as usize;
-        dk95 += ((dk - true_dk).abs() <= t95 * se) as usize;
-        let (k, se) = b.k_free[2];
-        k68 += ((k - ks[2].1).abs() <= t68 * se) as usize;
-        let (cf, se) = b.c[0];
-        c68 += ((cf - c).abs() <= t68 * se) as usize;
-    }
+    // The data sets drawn in order from one stream, the fits (80 ms each) on two
+    // threads: the counts are those of one loop.
+    let sets: Vec<_> = (0..trials).map(|_| draw(&mut rng, &truth)).collect();
+    let count = |sets: &[Vec<SystemRates>]| {
+        let mut n = [0usize; 4];
+        for rates in sets {
+            let b = analyse_container(rates, Container::Silo, d);
+            assert!(b.error.is_none(), "{:?}", b.error);
+            let t68 = t_quantile(0.84, b.df as f64);
+            let t95 = t_quantile(0.975, b.df as f64);
+            let (dk, se) = b.dk[1];
+            let true_dk = ks[0].1 - ks[1].1;
+            n[0] += ((dk - true_dk).abs() <= t68 * se) as usize;
+            n[1] += ((dk - true_dk).abs() <= t95 * se) as usize;
+            let (k, se) = b.k_free[2];
+            n[2] += ((k - ks[2].1).abs() <= t68 * se) as usize;
+            let (cf, se) = b.c[0];
+            n[3] += ((cf - c).abs() <= t68 * se) as usize;
+        }
+        n
+    };
+    let (first, second) = sets.split_at(trials / 2);
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(|| count(first));
+        let b = count(second);
+        (a.join().unwrap(), b)
+    });
+    let [dk68, dk95, k68, c68] = [0, 1, 2, 3].map(|k| a[k] + b[k]);
     assert!(
         covers(dk68, trials, 0.68),
         "δk(45°) 68%: {dk68} of {trials}"

@@ -6,7 +6,7 @@
 # the daemons are stopped by their PIDs, so nothing is left running.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-SILO=$PWD/target/release/silo
+SILO=${SILO:-$PWD/target/release/silo}
 MANIFEST=$PWD/experiments/fig3_discharge.ron
 
 if ! command -v slurmctld >/dev/null 2>&1 || ! command -v munged >/dev/null 2>&1; then

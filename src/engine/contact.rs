@@ -58,6 +58,9 @@ pub struct ContactForce {
 ///   F_t = −k_t ξ (sliding, no damping). Otherwise, if the damped F_t exceeds μ|F_n|,
 ///   it is scaled back to μ|F_n| (ξ untouched), so |F_t| ≤ μ|F_n| always holds.
 ///
+/// It is the three steps [`normal_part`], [`carried_spring`] and [`tangential_part`]
+/// in turn; the batched kernel runs each over a whole batch before the next.
+///
 /// ```
 /// # use silo::{engine::{contact::*, material::*}, math::Vec3};
 /// // Two 1 mm grains at rest, 1 µm overlap: F_n = (4/3) Y* √(R*δ) δ.
@@ -72,24 +75,58 @@ pub struct ContactForce {
 /// ```
 #[inline(always)]
 pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) -> ContactForce {
-    // Branch-free: each `if` of the law is a select between two values that are both
-    // computed, so that the batched kernel ([`crate::engine::kernel`]), which calls this
-    // function for every lane, runs in vector registers. The values not selected may be
-    // infinite or NaN (a zero spring's 0·∞); they are never used.
+    let p = normal_part(c, k);
+    let xi = carried_spring(spring, k.normal, p.vt, dt);
+    tangential_part(c, k.normal, &p, xi)
+}
+
+/// What the tangential part of the law needs from the normal part.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NormalPart {
+    /// The tangential relative velocity v_t = v_rel − (v_rel·n) n (m/s).
+    pub vt: Vec3,
+    /// s = √(R*δ) (m), the stiffnesses' factor.
+    pub s: Real,
+    /// q = √(m* s), the dampings' factor.
+    pub q: Real,
+    /// The signed normal force F_n = k_n δ − γ_n (v_rel·n) (N), clamped at zero if
+    /// the material says so.
+    pub normal_force: Real,
+}
+
+/// The first step of [`hertz_mindlin`]: F_n, v_t and the factors s and q.
+///
+/// Branch-free, like the other two steps: each `if` of the law is a select between
+/// two values that are both computed, so that the batched kernel
+/// ([`crate::engine::kernel`]), which calls the steps for every lane, runs in vector
+/// registers. The values not selected may be infinite or NaN (a zero spring's 0·∞);
+/// they are never used.
+#[inline(always)]
+pub fn normal_part(c: &ContactParams, k: &Kinematics) -> NormalPart {
     let n = k.normal;
     let vn = k.v_rel.dot(n);
     let vt = k.v_rel - vn * n;
-
     let s = (k.r_eff * k.overlap).sqrt();
     let q = (k.m_eff * s).sqrt();
     let fn_raw = c.kn * s * k.overlap - c.gn * q * vn;
-    let fn_ = if c.clamp_normal & (fn_raw < 0.0) {
+    let normal_force = if c.clamp_normal & (fn_raw < 0.0) {
         0.0
     } else {
         fn_raw
     };
+    NormalPart {
+        vt,
+        s,
+        q,
+        normal_force,
+    }
+}
 
-    // Rotate the stored spring into the current tangent plane, keeping its length:
+/// The second step of [`hertz_mindlin`]: the stored spring rotated into the tangent
+/// plane of the normal `n`, keeping its length, then carried by `vt` over `dt`:
+/// ξ(t+Δt) = ξ(t) + Δt·v_t.
+#[inline(always)]
+pub fn carried_spring(spring: Vec3, n: Vec3, vt: Vec3, dt: Real) -> Vec3 {
     // √(len²/rot²) = len² / √(len² rot²), with one reciprocal root. A spring along the
     // normal (rot² = 0) is dropped; a zero spring stays as it is.
     let len2 = spring.length_squared();
@@ -97,17 +134,21 @@ pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) 
     let rot2 = rot.length_squared();
     let stretch = len2 * rsqrt(len2 * rot2);
     let rotated = select(rot2 > 0.0, rot * stretch, Vec3::ZERO);
-    // ξ(t+Δt) = ξ(t) + Δt·v_t
-    let xi = select(len2 > 0.0, rotated, spring) + vt * dt;
+    select(len2 > 0.0, rotated, spring) + vt * dt
+}
 
-    let kt = c.kt * s;
-    let cap = c.mu * fn_.abs();
+/// The last step of [`hertz_mindlin`]: the tangential force from the carried spring
+/// `xi`, capped by Coulomb, and the spring to store.
+#[inline(always)]
+pub fn tangential_part(c: &ContactParams, n: Vec3, p: &NormalPart, xi: Vec3) -> ContactForce {
+    let kt = c.kt * p.s;
+    let cap = c.mu * p.normal_force.abs();
     let elastic = -kt * xi;
     let el2 = elastic.length_squared();
     let cap2 = cap * cap;
     // Sliding: the spring holds exactly the Coulomb force, undamped.
     let sliding = el2 > cap2;
-    let damped = elastic - c.gt * q * vt;
+    let damped = elastic - c.gt * p.q * p.vt;
     let f2 = damped.length_squared();
     // Stuck but over the cap once damped: scaled back to the cap, ξ untouched.
     let capped = f2 > cap2;
@@ -119,11 +160,10 @@ pub fn hertz_mindlin(c: &ContactParams, k: &Kinematics, spring: Vec3, dt: Real) 
         elastic * factor,
         select(capped, damped * factor, damped),
     );
-
     ContactForce {
-        force: fn_ * n + ft,
+        force: p.normal_force * n + ft,
         tangential: ft,
-        normal_force: fn_,
+        normal_force: p.normal_force,
         spring: select(sliding, xi * factor, xi),
     }
 }

@@ -4,10 +4,10 @@
 //! of one size (the study's), the step gathers the touching contacts into a [`Batch`]
 //! of up to [`CHUNK`] contacts, struct-of-arrays, evaluates the law for all of them at
 //! once with [`law`], and only then adds the forces to the grains, in the same order as
-//! the one-contact loop would. [`law`]'s loop calls the one-contact law for each lane;
-//! since that law has no branches (each `if` is a select between two values that are
-//! both computed), the loop runs in vector registers, 2, 4 or 8 contacts per
-//! instruction.
+//! the one-contact loop would. [`law`] runs each of the one-contact law's steps for
+//! every lane in turn; since the steps have no branches (each `if` is a select between
+//! two values that are both computed), its loops run in vector registers, 2, 4 or 8
+//! contacts per instruction.
 //!
 //! # Same bits
 //! Each lane performs exactly the IEEE 754 operations of the one-contact call:
@@ -25,7 +25,9 @@
 //!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
 
-use crate::engine::contact::{hertz_mindlin, torque, Kinematics};
+use crate::engine::contact::{
+    carried_spring, normal_part, tangential_part, torque, Kinematics, NormalPart,
+};
 use crate::engine::isa::Isa;
 use crate::engine::material::ContactParams;
 use crate::math::{rsqrt, Real, Vec3};
@@ -57,15 +59,15 @@ pub struct Shape {
 pub struct Batch {
     /// Contacts filled so far.
     pub len: usize,
-    /// Normal numerator d (m or 1).
+    /// Normal numerator d (m or 1); after the law, the unit normal.
     pub d: [[Real; CHUNK]; 3],
     /// Pairs: normal divisor, |d|² in, |d| out (m², m); walls: not read.
     pub dist: [Real; CHUNK],
     /// Overlap δ (m); for pairs, computed by [`law`].
     pub overlap: [Real; CHUNK],
-    /// Velocity part dv (m/s).
+    /// Velocity part dv (m/s); after the law, v_t.
     pub dv: [[Real; CHUNK]; 3],
-    /// Spin part w (m/s or rad/s).
+    /// Spin part w (m/s or rad/s); after the law, s, q and F_n.
     pub w: [[Real; CHUNK]; 3],
     /// Tangential spring ξ: in, the stored one; out, the one after the step (m).
     pub spring: [[Real; CHUNK]; 3],
@@ -79,7 +81,8 @@ pub struct Batch {
     pub slot: [u32; CHUNK],
     /// A pair's other grain j, for the caller (walls: unused).
     pub other: [u32; CHUNK],
-    /// Scratch for the caller's staging (kept here so that it is not zeroed per use).
+    /// Scratch for the caller's staging and for the law (kept here so that it is not
+    /// zeroed per use).
     pub scratch: [[Real; CHUNK]; 3],
 }
 
@@ -148,8 +151,10 @@ fn get(a: &[[Real; CHUNK]; 3], k: usize) -> Vec3 {
 }
 
 /// Evaluates the Hertz–Mindlin law for the first `b.len` contacts of `b` (up to 7
-/// entries after them are computed too and ignored), writing `force`, `torque` and `spring`,
-/// on the widest instruction set this processor has. Same bits on every one.
+/// entries after them are computed too and ignored), writing `force`, `torque` and `spring`
+/// (and, for pairs, `dist` and `overlap`; `d`, `dv`, `w` and `scratch` are left holding
+/// the law's intermediate values), on the widest instruction set this processor has.
+/// Same bits on every one.
 #[inline]
 pub fn law(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
     law_on(Isa::detect(), c, shape, dt, b)
@@ -198,6 +203,16 @@ fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
 
 /// [`crate::engine::contact::hertz_mindlin`] (the law, written once and branch-free) for every
 /// lane: the batch's arrays are loaded into the law's vectors and stored back.
+///
+/// The normal, then each of the law's three steps, runs over the whole batch before the
+/// next, its results kept in the arrays the batch no longer needs (`d` takes the
+/// normal, `dv` v_t, `w` s, q and F_n, `scratch` the carried spring). One lane of the
+/// whole law is a chain of a few hundred dependent operations, too long for the
+/// processor's out-of-order window to overlap two vectors of it; each step's loop is
+/// short enough for several to overlap (on the AMD EPYC machine the law alone went from
+/// 17.0 to 14.0 ns a contact, `BENCHMARKS.md`). The operations, and so the bits, are
+/// the same. The carried spring goes to `scratch`, not back to `spring`: storing into
+/// `spring` either it or the rescaled one made a masked store, slow on AMD.
 #[inline(always)]
 fn lanes<const PAIRS: bool>(
     c: &ContactParams,
@@ -216,20 +231,21 @@ fn lanes<const PAIRS: bool>(
     // The filled entries, and up to 7 more so that whole vectors run (lanes are
     // independent: what the extra ones hold is computed and ignored).
     let end = b.len.next_multiple_of(8).min(CHUNK);
-    for k in 0..end {
-        // Pairs: n = d · (1/|d|), |d| = |d|² · (1/|d|), δ = Rᵢ + Rⱼ − |d|. Walls:
-        // the unit normal as given.
-        let d = get(&b.d, k);
-        let normal = if PAIRS {
+    if PAIRS {
+        // n = d · (1/|d|), |d| = |d|² · (1/|d|), δ = Rᵢ + Rⱼ − |d|. Walls: the unit
+        // normal and the overlap as given.
+        for k in 0..end {
             let d2 = b.dist[k];
             let inv = rsqrt(d2);
             let dist = d2 * inv;
             b.dist[k] = dist;
             b.overlap[k] = reach - dist;
-            d * inv
-        } else {
-            d
-        };
+            let normal = get(&b.d, k) * inv;
+            put(&mut b.d, k, normal);
+        }
+    }
+    for k in 0..end {
+        let normal = get(&b.d, k);
         let kin = Kinematics {
             normal,
             overlap: b.overlap[k],
@@ -238,7 +254,24 @@ fn lanes<const PAIRS: bool>(
             r_eff,
             m_eff,
         };
-        let f = hertz_mindlin(c, &kin, get(&b.spring, k), dt);
+        let p = normal_part(c, &kin);
+        put(&mut b.dv, k, p.vt);
+        put(&mut b.w, k, Vec3::new(p.s, p.q, p.normal_force));
+    }
+    for k in 0..end {
+        let xi = carried_spring(get(&b.spring, k), get(&b.d, k), get(&b.dv, k), dt);
+        put(&mut b.scratch, k, xi);
+    }
+    for k in 0..end {
+        let normal = get(&b.d, k);
+        let [s, q, normal_force] = get(&b.w, k).to_array();
+        let p = NormalPart {
+            vt: get(&b.dv, k),
+            s,
+            q,
+            normal_force,
+        };
+        let f = tangential_part(c, normal, &p, get(&b.scratch, k));
         put(&mut b.spring, k, f.spring);
         put(&mut b.force, k, f.force);
         put(&mut b.torque, k, torque(r_torque, normal, f.tangential));
@@ -248,6 +281,7 @@ fn lanes<const PAIRS: bool>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::engine::contact::hertz_mindlin;
     use crate::engine::material::Material;
 
     /// Random contacts, half of them with a zero spring, some sliding, some stuck,

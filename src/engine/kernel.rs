@@ -209,9 +209,8 @@ fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
 /// normal, `dv` v_t, `w` s, q and F_n, `scratch` the carried spring). One lane of the
 /// whole law is a chain of a few hundred dependent operations, too long for the
 /// processor's out-of-order window to overlap two vectors of it; each step's loop is
-/// short enough for several to overlap (on the AMD EPYC machine the law alone went from
-/// 17.0 to 14.0 ns a contact, `BENCHMARKS.md`). The operations, and so the bits, are
-/// the same. The carried spring goes to `scratch`, not back to `spring`: storing into
+/// short enough for several to overlap (`law/pairs` in `make bench`; BENCHMARKS.md has
+/// the figures). The operations, and so the bits, are the same. The carried spring goes to `scratch`, not back to `spring`: storing into
 /// `spring` either it or the rescaled one made a masked store, slow on AMD.
 #[inline(always)]
 fn lanes<const PAIRS: bool>(

@@ -27,10 +27,12 @@ test-slurm:
 	$(CARGO) test --profile tests --locked --no-run --test manifests
 	SILO=$(abspath $(TARGET))/tests/silo tests/slurm/run.sh
 
-## Formatting and clippy, as CI runs them.
+## Formatting and clippy, as CI runs them. Clippy checks make test's build (the release
+## profile without LTO), so the build scripts and procedural macros it compiles (zstd's
+## C library above all) serve make test too.
 lint:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --release --locked --all-targets -- -D warnings
+	$(CARGO) clippy --profile tests --locked --all-targets -- -D warnings
 
 ## Criterion benchmarks on the seeded 5000-grain fixture.
 bench:

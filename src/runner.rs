@@ -28,12 +28,11 @@ use crate::math::Real;
 use crate::protocol::{discharge, settle, FrameSchedule, Outcome, Phase, Settled, Settling};
 use crate::record::{write_atomic, write_sums_of, FrameHasher, McapRecorder, Profiles, Recorder};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::io::IsTerminal;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
 /// The record of one realisation, `realisations/<stem>.json`.
@@ -695,15 +694,15 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         plan: &plan,
         dir: &dir,
         progress: Progress::new(&todo, opts.progress),
-        next: AtomicUsize::new(0),
         failed: Mutex::new(vec![]),
         not_reproduced: Mutex::new(vec![]),
         first_error: Mutex::new(None),
     };
-    let jobs = opts.jobs.max(1).min(groups.len().max(1));
+    let queue = Queue::new(&groups);
+    let jobs = opts.jobs.max(1).min(todo.len().max(1));
     std::thread::scope(|scope| {
         for _ in 0..jobs {
-            scope.spawn(|| work.groups(&groups));
+            scope.spawn(|| work.work(&queue));
         }
     });
     work.progress.bar.finish_and_clear();
@@ -741,8 +740,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     })
 }
 
-/// Realisations that settle to the same packing (common random numbers) run as a
-/// group: settled once, cloned into each. Groups keep index order.
+/// Realisations that settle to the same packing (common random numbers) form a group:
+/// settled once, then each discharges its own clone, on whichever worker is free (see
+/// [`Work::work`]). Groups keep index order.
 fn packing_groups<'a, 'b>(todo: &'b [Todo<'a>]) -> Vec<Vec<&'b Todo<'a>>> {
     let mut groups: Vec<Vec<&Todo>> = vec![];
     let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
@@ -860,97 +860,172 @@ impl Progress {
     }
 }
 
-/// What a run's workers share: the plan, its folder, the progress bar, the next group
-/// to take, and what they found.
+/// What a run's workers share: the plan, its folder, the progress bar and what they
+/// found.
 struct Work<'a> {
     loaded: &'a Loaded,
     plan: &'a Plan,
     dir: &'a Path,
     progress: Progress,
-    next: AtomicUsize,
     failed: Mutex<Vec<usize>>,
     not_reproduced: Mutex<Vec<String>>,
     first_error: Mutex<Option<RunnerError>>,
 }
 
-impl Work<'_> {
-    /// One worker: takes the next group until none is left.
-    fn groups(&self, groups: &[Vec<&Todo>]) {
+/// One piece of a run's work: a group to start (its packing settled by the worker that
+/// takes it, when it shares one), or one realisation of a group settled already.
+enum Task<'g, 'a> {
+    Group(&'g [&'g Todo<'a>]),
+    Settled(&'g Todo<'a>, Arc<Result<Settled, String>>),
+}
+
+/// The tasks left, and how many groups are being settled: a worker that finds no task
+/// waits while any is, since their realisations are still to come.
+struct Queue<'g, 'a> {
+    state: Mutex<(VecDeque<Task<'g, 'a>>, usize)>,
+    changed: Condvar,
+}
+
+impl<'g, 'a> Queue<'g, 'a> {
+    fn new(groups: &'g [Vec<&'g Todo<'a>>]) -> Self {
+        Queue {
+            state: Mutex::new((groups.iter().map(|g| Task::Group(g)).collect(), 0)),
+            changed: Condvar::new(),
+        }
+    }
+
+    /// The next task, or `None` once none is left and none is coming. A group that
+    /// shares a packing comes with a guard that counts it as being settled until it is
+    /// dropped.
+    fn take(&self) -> Option<(Task<'g, 'a>, Option<InSettling<'_, 'g, 'a>>)> {
+        let mut state = self.state.lock().unwrap();
         loop {
-            let k = self.next.fetch_add(1, Ordering::SeqCst);
-            let Some(group) = groups.get(k) else { break };
-            if !self.group(group) {
+            match state.0.pop_front() {
+                Some(Task::Group(g)) if g.len() > 1 => {
+                    state.1 += 1;
+                    return Some((Task::Group(g), Some(InSettling(self))));
+                }
+                Some(task) => return Some((task, None)),
+                None if state.1 == 0 => return None,
+                None => state = self.changed.wait(state).unwrap(),
+            }
+        }
+    }
+
+    /// Puts a settled group's realisations at the front, in order, for any worker.
+    fn put_first(&self, items: &'g [&'g Todo<'a>], settled: &Arc<Result<Settled, String>>) {
+        let mut state = self.state.lock().unwrap();
+        for item in items.iter().rev() {
+            state.0.push_front(Task::Settled(item, Arc::clone(settled)));
+        }
+    }
+}
+
+/// A group being settled; dropping it (its realisations queued, or a panic) wakes the
+/// waiting workers.
+struct InSettling<'q, 'g, 'a>(&'q Queue<'g, 'a>);
+
+impl Drop for InSettling<'_, '_, '_> {
+    fn drop(&mut self) {
+        self.0.state.lock().unwrap().1 -= 1;
+        self.0.changed.notify_all();
+    }
+}
+
+impl Work<'_> {
+    /// One worker: takes tasks until none is left. A group that shares a packing is
+    /// settled once; its first realisation then runs here and the others go to the
+    /// front of the queue, so that another worker can take them meanwhile (each
+    /// realisation discharges its own clone of the packing, so which worker runs it
+    /// changes no bit).
+    fn work<'g, 'a>(&self, queue: &Queue<'g, 'a>) {
+        while let Some((task, settling)) = queue.take() {
+            let ok = match task {
+                Task::Group(group) => match settling {
+                    Some(guard) => {
+                        // A group's settling is timed with its first realisation.
+                        let start = Instant::now();
+                        let first = group[0].0;
+                        let settled = Arc::new(
+                            settle(
+                                &first.cell,
+                                &first.material,
+                                &first.protocol,
+                                &mut |ph, t| self.progress.update(first.index, ph, t),
+                            )
+                            .map_err(|e| e.to_string()),
+                        );
+                        queue.put_first(&group[1..], &settled);
+                        drop(guard);
+                        self.one(group[0], Some(&settled), start)
+                    }
+                    None => self.one(group[0], None, Instant::now()),
+                },
+                Task::Settled(item, settled) => self.one(item, Some(&settled), Instant::now()),
+            };
+            if !ok {
                 return;
             }
         }
     }
 
-    /// Runs one group: settles once when it shares a packing, then each realisation,
-    /// writing its record. False once any worker has met an error.
-    fn group(&self, group: &[&Todo]) -> bool {
-        let mut start = Instant::now();
-        let shared = (group.len() > 1).then(|| {
-            let first = group[0].0;
-            settle(
-                &first.cell,
-                &first.material,
-                &first.protocol,
-                &mut |ph, t| self.progress.update(first.index, ph, t),
-            )
-            .map_err(|e| e.to_string())
+    /// Runs one realisation (from `settled` when its group's packing is given) and
+    /// writes its record; `start` is when its wall time began. False once any worker
+    /// has met an error.
+    fn one(
+        &self,
+        &(spec, ref expect): &Todo,
+        settled: Option<&Result<Settled, String>>,
+        start: Instant,
+    ) -> bool {
+        if self.first_error.lock().unwrap().is_some() {
+            return false;
+        }
+        let result = run_one_from(
+            self.loaded,
+            self.plan,
+            spec,
+            self.dir,
+            settled,
+            &mut |ph, t| self.progress.update(spec.index, ph, t),
+        );
+        self.progress.stopped(spec.index);
+        let wall = start.elapsed().as_secs_f64();
+        let written = result.and_then(|rec| {
+            let json = write_realisation(self.dir, spec, &rec, wall)?;
+            Ok((rec, json))
         });
-        for &(spec, expect) in group {
-            if self.first_error.lock().unwrap().is_some() {
-                return false;
+        match written {
+            Ok((rec, json)) => {
+                if rec.outcome == Outcome::Failed {
+                    self.failed.lock().unwrap().push(spec.index);
+                }
+                let mut line = format!(
+                    "#{} {}: {}{} ({wall:.1} s)",
+                    spec.index,
+                    spec.stem(),
+                    rec.outcome,
+                    rec.rate
+                        .map_or(String::new(), |r| format!(", W = {:.4e} m³/s", r.rate)),
+                );
+                match expect {
+                    Some(old) if *old == json => {
+                        line.push_str("; record byte-identical to the one on disk")
+                    }
+                    Some(_) => {
+                        line.push_str("; record DIFFERS from the one on disk");
+                        self.not_reproduced.lock().unwrap().push(format!(
+                            "{}/realisations/{}.json",
+                            self.dir.display(),
+                            spec.stem()
+                        ));
+                    }
+                    None => {}
+                }
+                self.progress.finished(spec.index, line);
             }
-            let result = run_one_from(
-                self.loaded,
-                self.plan,
-                spec,
-                self.dir,
-                shared.as_ref(),
-                &mut |ph, t| self.progress.update(spec.index, ph, t),
-            );
-            self.progress.stopped(spec.index);
-            // A group's settling is timed with its first realisation.
-            let wall = start.elapsed().as_secs_f64();
-            start = Instant::now();
-            let written = result.and_then(|rec| {
-                let json = write_realisation(self.dir, spec, &rec, wall)?;
-                Ok((rec, json))
-            });
-            match written {
-                Ok((rec, json)) => {
-                    if rec.outcome == Outcome::Failed {
-                        self.failed.lock().unwrap().push(spec.index);
-                    }
-                    let mut line = format!(
-                        "#{} {}: {}{} ({wall:.1} s)",
-                        spec.index,
-                        spec.stem(),
-                        rec.outcome,
-                        rec.rate
-                            .map_or(String::new(), |r| format!(", W = {:.4e} m³/s", r.rate)),
-                    );
-                    match expect {
-                        Some(old) if *old == json => {
-                            line.push_str("; record byte-identical to the one on disk")
-                        }
-                        Some(_) => {
-                            line.push_str("; record DIFFERS from the one on disk");
-                            self.not_reproduced.lock().unwrap().push(format!(
-                                "{}/realisations/{}.json",
-                                self.dir.display(),
-                                spec.stem()
-                            ));
-                        }
-                        None => {}
-                    }
-                    self.progress.finished(spec.index, line);
-                }
-                Err(e) => {
-                    *self.first_error.lock().unwrap() = Some(RunnerError::Output(e));
-                }
+            Err(e) => {
+                *self.first_error.lock().unwrap() = Some(RunnerError::Output(e));
             }
         }
         true

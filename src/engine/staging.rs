@@ -384,13 +384,15 @@ fn flush_pairs<const INCOMING: bool>(
     // The one-contact loop's dv = vᵢ − vⱼ and w = Rᵢωᵢ + Rⱼωⱼ (Rᵢ = Rⱼ = R); the
     // springs are staged.
     let r = ctx.r;
-    for e in 0..b.len {
+    // `len` ≤ CHUNK always; saying so spares the batch's arrays their bounds checks.
+    let len = b.len.min(CHUNK);
+    for e in 0..len {
         let (i, j) = (b.slot[e] as usize, b.other[e] as usize);
         let w = r * ctx.omega[i] + r * ctx.omega[j];
         b.dv_w(e, ctx.vel[i] - ctx.vel[j], w);
     }
     law(&ctx.c, &ctx.pair_shape, ctx.dt, b);
-    for e in 0..b.len {
+    for e in 0..len {
         let (i, j) = (b.slot[e] as usize, b.other[e] as usize);
         if !INCOMING {
             part.worst_pairs.see(b.overlap[e], i, false, j);
@@ -437,7 +439,9 @@ fn flush_walls(
     // batch) alongside; zero for a new contact.
     let mut at = part.wall_at;
     let key_of = |o: &WallSpring| o.slot * nw as u32 + o.wall;
-    for e in 0..b.len {
+    // As for pairs: `len` ≤ CHUNK, said so to spare the bounds checks.
+    let len = b.len.min(CHUNK);
+    for e in 0..len {
         let i = b.slot[e] as usize;
         let key = b.key[e];
         while at < old.len() && key_of(&old[at]) < key {
@@ -451,7 +455,7 @@ fn flush_walls(
     }
     part.wall_at = at;
     law(&ctx.c, &ctx.wall_shape, ctx.dt, b);
-    for e in 0..b.len {
+    for e in 0..len {
         let slot = b.slot[e];
         let (f, t, spring) = b.out(e);
         part.wall_next.push(WallSpring {

@@ -872,58 +872,72 @@ struct Work<'a> {
     first_error: Mutex<Option<RunnerError>>,
 }
 
-/// One piece of a run's work: a group to start (its packing settled by the worker that
-/// takes it, when it shares one), or one realisation of a group settled already.
-enum Task<'g, 'a> {
+/// A queued piece of a run's work: a group not started yet, or one realisation of a
+/// group whose packing is settled.
+enum Queued<'g, 'a> {
     Group(&'g [&'g Todo<'a>]),
     Settled(&'g Todo<'a>, Arc<Result<Settled, String>>),
 }
 
-/// The tasks left, and how many groups are being settled: a worker that finds no task
-/// waits while any is, since their realisations are still to come.
+/// What a worker takes from the queue: a group's packing to settle (while the guard
+/// lives, the group counts as being settled), or a realisation to run, from its group's
+/// settled packing when it has one.
+enum Task<'q, 'g, 'a> {
+    Settle(&'g [&'g Todo<'a>], InSettling<'q, 'g, 'a>),
+    Run(&'g Todo<'a>, Option<Arc<Result<Settled, String>>>),
+}
+
+/// The work left, and how many groups are being settled: a worker that finds the queue
+/// empty waits while any is, since their realisations are still to come.
 struct Queue<'g, 'a> {
-    state: Mutex<(VecDeque<Task<'g, 'a>>, usize)>,
+    state: Mutex<(VecDeque<Queued<'g, 'a>>, usize)>,
     changed: Condvar,
 }
 
 impl<'g, 'a> Queue<'g, 'a> {
     fn new(groups: &'g [Vec<&'g Todo<'a>>]) -> Self {
         Queue {
-            state: Mutex::new((groups.iter().map(|g| Task::Group(g)).collect(), 0)),
+            state: Mutex::new((groups.iter().map(|g| Queued::Group(g)).collect(), 0)),
             changed: Condvar::new(),
         }
     }
 
-    /// The next task, or `None` once none is left and none is coming. A group that
-    /// shares a packing comes with a guard that counts it as being settled until it is
-    /// dropped.
-    fn take(&self) -> Option<(Task<'g, 'a>, Option<InSettling<'_, 'g, 'a>>)> {
+    /// The next task, or `None` once nothing is left and nothing is coming.
+    fn take(&self) -> Option<Task<'_, 'g, 'a>> {
         let mut state = self.state.lock().unwrap();
         loop {
             match state.0.pop_front() {
-                Some(Task::Group(g)) if g.len() > 1 => {
+                Some(Queued::Group(g)) if g.len() > 1 => {
                     state.1 += 1;
-                    return Some((Task::Group(g), Some(InSettling(self))));
+                    return Some(Task::Settle(g, InSettling(self)));
                 }
-                Some(task) => return Some((task, None)),
+                Some(Queued::Group(g)) => return Some(Task::Run(g[0], None)),
+                Some(Queued::Settled(item, settled)) => {
+                    return Some(Task::Run(item, Some(settled)))
+                }
                 None if state.1 == 0 => return None,
                 None => state = self.changed.wait(state).unwrap(),
             }
         }
     }
+}
 
-    /// Puts a settled group's realisations at the front, in order, for any worker.
-    fn put_first(&self, items: &'g [&'g Todo<'a>], settled: &Arc<Result<Settled, String>>) {
-        let mut state = self.state.lock().unwrap();
+/// A group being settled. [`InSettling::done`] queues its realisations; dropped either
+/// way (or in a panic), it wakes the waiting workers.
+struct InSettling<'q, 'g, 'a>(&'q Queue<'g, 'a>);
+
+impl<'g, 'a> InSettling<'_, 'g, 'a> {
+    /// Puts the group's realisations `items` at the front of the queue, in order, for
+    /// any worker.
+    fn done(self, items: &'g [&'g Todo<'a>], settled: &Arc<Result<Settled, String>>) {
+        let mut state = self.0.state.lock().unwrap();
         for item in items.iter().rev() {
-            state.0.push_front(Task::Settled(item, Arc::clone(settled)));
+            state
+                .0
+                .push_front(Queued::Settled(item, Arc::clone(settled)));
         }
     }
 }
-
-/// A group being settled; dropping it (its realisations queued, or a panic) wakes the
-/// waiting workers.
-struct InSettling<'q, 'g, 'a>(&'q Queue<'g, 'a>);
 
 impl Drop for InSettling<'_, '_, '_> {
     fn drop(&mut self) {
@@ -934,34 +948,30 @@ impl Drop for InSettling<'_, '_, '_> {
 
 impl Work<'_> {
     /// One worker: takes tasks until none is left. A group that shares a packing is
-    /// settled once; its first realisation then runs here and the others go to the
-    /// front of the queue, so that another worker can take them meanwhile (each
-    /// realisation discharges its own clone of the packing, so which worker runs it
-    /// changes no bit).
-    fn work<'g, 'a>(&self, queue: &Queue<'g, 'a>) {
-        while let Some((task, settling)) = queue.take() {
+    /// settled once; its other realisations then go to the front of the queue, for
+    /// another worker to take meanwhile, and its first runs here (each realisation
+    /// discharges its own clone of the packing, so which worker runs it changes no
+    /// bit).
+    fn work(&self, queue: &Queue<'_, '_>) {
+        while let Some(task) = queue.take() {
             let ok = match task {
-                Task::Group(group) => match settling {
-                    Some(guard) => {
-                        // A group's settling is timed with its first realisation.
-                        let start = Instant::now();
-                        let first = group[0].0;
-                        let settled = Arc::new(
-                            settle(
-                                &first.cell,
-                                &first.material,
-                                &first.protocol,
-                                &mut |ph, t| self.progress.update(first.index, ph, t),
-                            )
-                            .map_err(|e| e.to_string()),
-                        );
-                        queue.put_first(&group[1..], &settled);
-                        drop(guard);
-                        self.one(group[0], Some(&settled), start)
-                    }
-                    None => self.one(group[0], None, Instant::now()),
-                },
-                Task::Settled(item, settled) => self.one(item, Some(&settled), Instant::now()),
+                Task::Settle(group, guard) => {
+                    // A group's settling is timed with its first realisation.
+                    let start = Instant::now();
+                    let first = group[0].0;
+                    let settled = Arc::new(
+                        settle(
+                            &first.cell,
+                            &first.material,
+                            &first.protocol,
+                            &mut |ph, t| self.progress.update(first.index, ph, t),
+                        )
+                        .map_err(|e| e.to_string()),
+                    );
+                    guard.done(&group[1..], &settled);
+                    self.one(group[0], Some(&settled), start)
+                }
+                Task::Run(item, settled) => self.one(item, settled.as_deref(), Instant::now()),
             };
             if !ok {
                 return;

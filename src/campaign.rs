@@ -99,15 +99,18 @@ pub fn slurm_seconds(t: &str) -> Option<u64> {
         .split(':')
         .map(|p| p.parse().ok())
         .collect::<Option<_>>()?;
-    let s = match (t.contains('-'), parts.as_slice()) {
-        (false, [m]) => m * 60,
-        (false, [m, s]) => m * 60 + s,
-        (_, [h, m, s]) => h * 3600 + m * 60 + s,
-        (true, [h]) => h * 3600,
-        (true, [h, m]) => h * 3600 + m * 60,
+    let (h, m, s) = match (t.contains('-'), parts.as_slice()) {
+        (false, &[m]) => (0, m, 0),
+        (false, &[m, s]) => (0, m, s),
+        (_, &[h, m, s]) => (h, m, s),
+        (true, &[h]) => (h, 0, 0),
+        (true, &[h, m]) => (h, m, 0),
         _ => return None,
     };
-    Some(days * 86400 + s)
+    // Checked: a limit too large for the sum is no limit Slurm takes either.
+    [(days, 86400), (h, 3600), (m, 60), (s, 1)]
+        .into_iter()
+        .try_fold(0u64, |sum, (x, unit)| sum.checked_add(x.checked_mul(unit)?))
 }
 
 /// The scripts of a campaign and where they were written.

@@ -37,22 +37,37 @@ pub fn save(p: &Particles, path: &Path) -> io::Result<()> {
     std::fs::rename(tmp, path)
 }
 
-/// Reads grains written by [`save`].
+/// Reads grains written by [`save`]: at most [`crate::manifest::MAX_GRAINS`], every
+/// value finite, every grain's diameter in a manifest's `grain_diameter` range and its
+/// mass positive. An error names the file (and the grain).
 pub fn load(path: &Path) -> io::Result<Particles> {
-    let mut bytes = vec![];
-    std::fs::File::open(path)?.read_to_end(&mut bytes)?;
-    let bad = |what: &str| {
+    let bad = |what: String| {
         io::Error::new(
             io::ErrorKind::InvalidData,
             format!("{}: {what}", path.display()),
         )
     };
+    let max_grains = crate::manifest::MAX_GRAINS as u64;
+    // Read no further than the largest fixture allowed (a device file never ends).
+    let limit = 16 + 92 * max_grains;
+    let mut bytes = vec![];
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+        .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(bad("not a silo fixture (no SILOFIX1 header)"));
+        return Err(bad("not a silo fixture (no SILOFIX1 header)".into()));
     }
-    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+    let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap());
+    if n > max_grains {
+        return Err(bad(format!("{n} grains: at most {max_grains}")));
+    }
+    let n = n as usize;
     if bytes.len() != 16 + n * 92 {
-        return Err(bad("truncated"));
+        return Err(bad(format!(
+            "{} bytes where {n} grains take {}: truncated or damaged",
+            bytes.len(),
+            16 + n * 92
+        )));
     }
     let mut p = Particles::new();
     let f = |k: usize| f64::from_le_bytes(bytes[k..k + 8].try_into().unwrap());
@@ -60,7 +75,21 @@ pub fn load(path: &Path) -> io::Result<Particles> {
         let b = 16 + i * 92;
         let id = u32::from_le_bytes(bytes[b..b + 4].try_into().unwrap());
         let v = |k: usize| Vec3::new(f(b + 4 + 24 * k), f(b + 12 + 24 * k), f(b + 20 + 24 * k));
-        p.push(v(0), f(b + 76), f(b + 84));
+        let (radius, mass) = (f(b + 76), f(b + 84));
+        let grain = |what: String| bad(format!("grain {i} (id {id}): {what}"));
+        if ![v(0), v(1), v(2)].iter().all(|v| v.is_finite()) {
+            return Err(grain("a position or velocity is not finite".into()));
+        }
+        if let Err(range) = crate::manifest::in_range("grain_diameter", 2.0 * radius) {
+            return Err(grain(format!("diameter {:e} m: {range}", 2.0 * radius)));
+        }
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(grain(format!("mass {mass:e} kg: > 0")));
+        }
+        if id == u32::MAX {
+            return Err(grain(format!("id: below {}", u32::MAX)));
+        }
+        p.push(v(0), radius, mass);
         *p.vel.last_mut().unwrap() = v(1);
         *p.omega.last_mut().unwrap() = v(2);
         *p.id.last_mut().unwrap() = id;

@@ -393,9 +393,17 @@ const RANGES: [(&str, Real, Real, bool, &str); 17] = [
     ("frames.interval", 1e-4, 100.0, true, " s"),
 ];
 
-/// The range of a real field (its last path component looked up in the table), as
-/// words, and whether `x` lies in it.
-fn in_range(field: &str, x: Real) -> Result<(), String> {
+/// Whether `x` lies in the documented range of the real field `field` (its last path
+/// component looked up in the table; a field the table lacks has no range), else the
+/// range as words, e.g. `(0, 2] d`. The command line checks its options against the
+/// same table: `--skin` is a manifest's `skin_d`, `--dt-fraction` its `dt_fraction`.
+///
+/// ```
+/// use silo::manifest::in_range;
+/// assert!(in_range("protocol.skin_d", 0.2).is_ok());
+/// assert_eq!(in_range("skin_d", f64::NAN).unwrap_err(), "(0, 2] d");
+/// ```
+pub fn in_range(field: &str, x: Real) -> Result<(), String> {
     let key = field.rsplit('.').next().unwrap_or(field);
     let key = if field.ends_with("frames.interval") {
         "frames.interval"

@@ -318,6 +318,104 @@ fn the_command_line_refuses_bad_selections_before_printing_anything() {
     );
 }
 
+/// The benchmark and demonstration commands (`peer-run`, `drain`, `scaling`,
+/// `campaign slurm`) check their options against the manifests' ranges, and a fixture
+/// file before any step: each refusal is one line naming the option or the file, with
+/// no panic and nothing run (each would otherwise run for hours, forever, or on NaN).
+#[test]
+fn the_bench_commands_refuse_values_and_fixtures_outside_their_ranges() {
+    let silo = env!("CARGO_BIN_EXE_silo");
+    let d = tempfile::tempdir().unwrap();
+    let fixture = "benches/fixtures/silo_5k_flowing.bin";
+    let refused = |args: &[&str], says: &str| {
+        let o = Command::new(silo).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            matches!(o.status.code(), Some(1 | 2)),
+            "{args:?}: {:?} {err}",
+            o.status
+        );
+        assert!(err.contains(says), "{args:?}: {err}");
+        assert!(
+            o.stdout.is_empty(),
+            "{args:?} printed {:?}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    };
+    for (args, says) in [
+        (vec!["--time", "nan"], "--time"),
+        (vec!["--time", "inf"], "--time"),
+        (vec!["--time", "1e300"], "grain-steps"),
+        (vec!["--time", "1e-9"], "one step"),
+        (vec!["--skin", "nan"], "(0, 2] d"),
+        (vec!["--skin", "0"], "(0, 2] d"),
+        (vec!["--skin", "1e9"], "(0, 2] d"),
+    ] {
+        let mut a = vec!["peer-run", fixture];
+        a.extend(args);
+        refused(&a, says);
+    }
+    for (args, says) in [
+        (vec!["--grains", "10000000000"], "--grains"),
+        (vec!["--grains", "0"], "--grains"),
+        (vec!["--grains", "20", "--end", "20"], "--end 20"),
+        (vec!["--dt-fraction", "0"], "[0.001, 1]"),
+        (vec!["--dt-fraction", "nan"], "[0.001, 1]"),
+        (vec!["--settle-max", "nan"], "(0, 100] s"),
+    ] {
+        let mut a = vec!["drain"];
+        a.extend(args);
+        refused(&a, says);
+    }
+    refused(&["scaling", "--steps", "0"], "--steps");
+    refused(&["scaling", "--steps", "100000000000000"], "--steps");
+    let out = d.path().to_str().unwrap();
+    for (flag, value) in [("--tasks", "0"), ("--time", "99999999999999999-00")] {
+        let a = [
+            "campaign", "slurm", FIG3, "--tier", "smoke", "--out", out, flag, value,
+        ];
+        refused(&a, flag);
+    }
+    // Damaged fixtures: each error names the file, and the grain where it is one.
+    let good = std::fs::read(fixture).unwrap();
+    let missing = d.path().join("missing.bin");
+    let path = |name: &str, bytes: &[u8]| {
+        let p = d.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    let mut huge = good.clone();
+    huge[8..16].copy_from_slice(&u64::MAX.to_le_bytes());
+    // A crafted count whose 92 n wraps around to the file's true size.
+    let mut wraps = good.clone();
+    let n = (good.len() as u64 - 16) / 92 + (1 << 62);
+    wraps[8..16].copy_from_slice(&n.to_le_bytes());
+    let mut nan_radius = good.clone();
+    nan_radius[16 + 76..16 + 84].copy_from_slice(&f64::NAN.to_le_bytes());
+    let mut inf_speed = good.clone();
+    inf_speed[16 + 92 + 28..16 + 92 + 36].copy_from_slice(&f64::INFINITY.to_le_bytes());
+    let cases = [
+        (missing.clone(), "No such file"),
+        (path("huge.bin", &huge), "at most 1000000"),
+        (path("wraps.bin", &wraps), "at most 1000000"),
+        (path("short.bin", &good[..good.len() - 1]), "truncated"),
+        (path("nan.bin", &nan_radius), "grain 0"),
+        (path("inf.bin", &inf_speed), "grain 1"),
+        (PathBuf::from("/dev/zero"), "no SILOFIX1 header"),
+    ];
+    for (file, says) in &cases {
+        let f = file.to_str().unwrap();
+        for cmd in [
+            vec!["peer-run", f],
+            vec!["peer-data", f, out],
+            vec!["scaling", "--fixture", f],
+        ] {
+            refused(&cmd, says);
+            refused(&cmd, f);
+        }
+    }
+}
+
 #[test]
 fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     let out = tempfile::tempdir().unwrap();

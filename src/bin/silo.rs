@@ -76,9 +76,9 @@ enum Command {
     /// Pour grains into the paper's cell, settle them, open the outlet and let them
     /// drain; print how many left and how long it took.
     Drain {
-        /// Grains poured.
-        #[arg(long, default_value_t = 300)]
-        grains: usize,
+        /// Grains poured (at most a manifest's 1,000,000).
+        #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u32).range(1..=silo::manifest::MAX_GRAINS))]
+        grains: u32,
         /// Seed of the pour.
         #[arg(long, default_value_t = 1)]
         seed: u64,
@@ -91,14 +91,14 @@ enum Command {
         /// Silo or hopper.
         #[arg(long, value_enum, default_value_t = Kind::Silo)]
         container: Kind,
-        /// Stop when fewer grains than this remain.
-        #[arg(long, default_value_t = 50)]
-        end: usize,
-        /// Time step as a fraction of the Rayleigh time.
-        #[arg(long, default_value_t = 0.1)]
+        /// Stop when fewer grains than this remain (at least 1, fewer than --grains).
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u32).range(1..))]
+        end: u32,
+        /// Time step as a fraction of the Rayleigh time (a manifest's dt_fraction).
+        #[arg(long, default_value_t = 0.1, value_parser = ranged("dt_fraction"))]
         dt_fraction: f64,
-        /// Maximum settling time (s).
-        #[arg(long, default_value_t = 0.5)]
+        /// Maximum settling time (s; a manifest's settle_time_max).
+        #[arg(long, default_value_t = 0.5, value_parser = ranged("settle_time_max"))]
         settle_max: f64,
     },
     /// Write a fixture as a LIGGGHTS data file (atom_style granular), for `make bench-peer`.
@@ -113,12 +113,13 @@ enum Command {
     PeerRun {
         /// The flowing fixture.
         fixture: PathBuf,
-        /// Simulated time (s).
-        #[arg(long, default_value_t = 0.05)]
+        /// Simulated time (s): at least one step, at most a manifest's realisation's
+        /// cost (1e12 grain-steps).
+        #[arg(long, default_value_t = 0.05, value_parser = positive)]
         time: f64,
-        /// Neighbour skin in grain diameters (the forces, and so the bits, do not
-        /// depend on it; only the time does).
-        #[arg(long, default_value_t = 0.2)]
+        /// Neighbour skin in grain diameters, a manifest's skin_d (the forces, and so
+        /// the bits, do not depend on it; only the time does).
+        #[arg(long, default_value_t = 0.2, value_parser = ranged("skin_d"))]
         skin: f64,
         /// Threads of the step (the bits do not depend on it).
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
@@ -132,14 +133,14 @@ enum Command {
         #[arg(long)]
         profile: bool,
     },
-    /// Time per step against grain count (1000 to 20000 grains) from the settled
+    /// Time per step against grain count (1000 to 100000 grains) from the settled
     /// fixture: the scaling table of the README.
     Scaling {
         /// The settled fixture.
         #[arg(long, default_value = "benches/fixtures/silo_5k.bin")]
         fixture: PathBuf,
-        /// Steps timed per size (after 50 untimed).
-        #[arg(long, default_value_t = 400)]
+        /// Steps timed per size (after 50 untimed), 1 to 1,000,000.
+        #[arg(long, default_value_t = 400, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
         steps: u64,
         /// One size only (a row of the table, without its header); without it, each
         /// size of the table runs in its own process, so that its memory is its own.
@@ -196,9 +197,9 @@ enum CampaignCommand {
         /// Output root, shared by every task.
         #[arg(long)]
         out: PathBuf,
-        /// Array tasks.
-        #[arg(long, default_value_t = 64)]
-        tasks: usize,
+        /// Array tasks, 1 to 100,000 (no more than the tier's realisations are used).
+        #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=100_000))]
+        tasks: u32,
         /// Slurm partition.
         #[arg(long)]
         partition: Option<String>,
@@ -243,7 +244,7 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             let opts = silo::campaign::SlurmOptions {
                 tier,
                 out,
-                tasks,
+                tasks: tasks as usize,
                 partition,
                 time,
                 extra: sbatch,
@@ -303,6 +304,25 @@ fn finish(cmd: &str, result: Result<(), String>) -> ExitCode {
             silo::say!("silo {cmd}: {e}");
             ExitCode::FAILURE
         }
+    }
+}
+
+/// A clap parser for a real option with the range of the manifest field `field`
+/// ([`silo::manifest::in_range`]): the command line and the manifests share their bounds.
+fn ranged(field: &'static str) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync {
+    move |s| {
+        let x: f64 = s.parse().map_err(|_| format!("`{s}` is not a number"))?;
+        silo::manifest::in_range(field, x)
+            .map(|()| x)
+            .map_err(|range| format!("{s} is out of range: {range} (a manifest's {field})"))
+    }
+}
+
+/// A clap parser for a finite positive real.
+fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        _ => Err(format!("`{s}` is not a finite number > 0")),
     }
 }
 
@@ -419,12 +439,12 @@ fn main() -> ExitCode {
                 Kind::Hopper => Container::Hopper,
             };
             drain(
-                grains,
+                grains as usize,
                 seed,
                 outlet,
                 angle,
                 container,
-                end,
+                end as usize,
                 dt_fraction,
                 settle_max,
             )
@@ -581,6 +601,10 @@ fn drain(
             return ExitCode::from(2);
         }
     };
+    if end >= grains {
+        silo::say!("silo drain: --end {end}: must be fewer than --grains ({grains})");
+        return ExitCode::from(2);
+    }
     let mut pr = Protocol::paper(grains, seed);
     pr.end_count = end;
     pr.dt_fraction = dt_fraction;
@@ -754,7 +778,21 @@ fn peer_run(
         None => s.set_threads(threads)?,
     }
     s.set_profile(profile);
-    let steps = (time / s.params.dt).round() as u64;
+    let steps = (time / s.params.dt).round();
+    if steps < 1.0 {
+        return Err(format!(
+            "--time {time:e}: shorter than one step ({:e} s)",
+            s.params.dt
+        ));
+    }
+    let cost = steps * n0 as f64;
+    if cost > silo::manifest::MAX_GRAIN_STEPS {
+        return Err(format!(
+            "--time {time:e}: {cost:.2e} grain-steps, above a manifest realisation's bound of {:e}",
+            silo::manifest::MAX_GRAIN_STEPS
+        ));
+    }
+    let steps = steps as u64;
     let start = Instant::now();
     s.run_steps(steps).map_err(|e| e.to_string())?;
     let wall = start.elapsed().as_secs_f64();
@@ -802,6 +840,8 @@ fn scaling(
     profile: bool,
 ) -> Result<(), String> {
     let Some(n) = grains else {
+        // The fixture checked before the table starts (each row loads it again).
+        load_fixture(fixture)?;
         let (head, rule) = if profile {
             (" kick and drift ns | contacts ns |", " --- | --- |")
         } else {

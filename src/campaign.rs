@@ -378,7 +378,7 @@ pub fn status(dir: &Path) -> Result<String, String> {
     let mut report = String::new();
     for meta in metas {
         let text =
-            std::fs::read_to_string(&meta).map_err(|e| format!("{}: {e}", meta.display()))?;
+            crate::record::read_text(&meta).map_err(|e| format!("{}: {e}", meta.display()))?;
         let v: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
         let manifest = PathBuf::from(v["manifest"].as_str().unwrap_or_default());
@@ -399,7 +399,7 @@ pub fn status(dir: &Path) -> Result<String, String> {
                 None => missing.push(s.index),
             }
         }
-        let running = std::fs::read_to_string(meta.with_file_name("jobs.json"))
+        let running = crate::record::read_text(&meta.with_file_name("jobs.json"))
             .ok()
             .and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok())
             .and_then(|j| j["array"].as_str().map(str::to_string))

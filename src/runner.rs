@@ -237,7 +237,7 @@ pub fn read_record(dir: &Path, spec: &RealisationSpec, spec_hash: &str) -> Optio
     let path = dir
         .join("realisations")
         .join(format!("{}.json", spec.stem()));
-    let text = std::fs::read_to_string(path).ok()?;
+    let text = crate::record::read_text(&path).ok()?;
     let r: Record = serde_json::from_str(&text).ok()?;
     (r.spec_sha256 == spec_hash).then_some(r)
 }
@@ -274,7 +274,7 @@ pub enum Found {
 /// `sha256sum` format): what a resume checks the files against before the tier's
 /// `SHA256SUMS` exists. Path → lowercase hash; empty when absent or malformed.
 fn ledger(dir: &Path, stem: &str) -> BTreeMap<String, String> {
-    let text = std::fs::read_to_string(dir.join("ledger").join(format!("{stem}.sha256")))
+    let text = crate::record::read_text(&dir.join("ledger").join(format!("{stem}.sha256")))
         .unwrap_or_default();
     let mut out = BTreeMap::new();
     for line in text.lines() {
@@ -300,7 +300,7 @@ pub fn check_realisation(
     use crate::record::{bytes_sha256, file_sha256};
     let stem = spec.stem();
     let rel = format!("realisations/{stem}.json");
-    let bytes = match std::fs::read(dir.join(&rel)) {
+    let bytes = match crate::record::read_file(&dir.join(&rel)) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Found::Missing,
         Err(e) => {
@@ -423,7 +423,7 @@ pub fn run_one(
 pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, String> {
     let manifest = run_dir.join("manifest.ron");
     let run_json = run_dir.join("run.json");
-    let text = std::fs::read_to_string(&run_json).map_err(|e| {
+    let text = crate::record::read_text(&run_json).map_err(|e| {
         format!(
             "{}: {e} (a finished tier folder has one)",
             run_json.display()
@@ -443,7 +443,7 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
         ));
     };
     let rec_path = run_dir.join("realisations").join(format!("{stem}.json"));
-    let rec: Record = std::fs::read_to_string(&rec_path)
+    let rec: Record = crate::record::read_text(&rec_path)
         .map_err(|e| e.to_string())
         .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
         .map_err(|e| format!("{}: {e}", rec_path.display()))?;

@@ -86,7 +86,7 @@ fn verify_unfinished(dir: &Path) -> FolderReport {
         if l.extension().is_none_or(|x| x != "sha256") {
             continue;
         }
-        let text = std::fs::read_to_string(&l).unwrap_or_default();
+        let text = crate::record::read_text(&l).unwrap_or_default();
         for line in text.lines() {
             let Some((hash, path)) = line.split_once("  ") else {
                 r.bad
@@ -152,7 +152,7 @@ pub fn verify_folder(dir: &Path) -> FolderReport {
     // A tier folder: its plan, from its own manifest and run.json.
     let plan = (|| -> Result<_, String> {
         let run_path = dir.join("run.json");
-        let text = std::fs::read_to_string(&run_path)
+        let text = crate::record::read_text(&run_path)
             .map_err(|e| format!("{}: {e}", run_path.display()))?;
         let run: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| format!("{}: {e}", run_path.display()))?;
@@ -199,7 +199,7 @@ pub fn verify_folder(dir: &Path) -> FolderReport {
             ));
             continue;
         }
-        let Some(rec) = std::fs::read_to_string(dir.join(&rel))
+        let Some(rec) = crate::record::read_text(&dir.join(&rel))
             .ok()
             .and_then(|t| serde_json::from_str::<crate::runner::Record>(&t).ok())
         else {

@@ -61,7 +61,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
     let mut sets = vec![];
     for dir in dirs {
         let run_path = dir.join("run.json");
-        let text = std::fs::read_to_string(&run_path)
+        let text = crate::record::read_text(&run_path)
             .map_err(|e| AnalysisError::Io(run_path.clone(), e))?;
         let run: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| AnalysisError::Format(run_path.clone(), e.to_string()))?;
@@ -90,7 +90,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
         for spec in &plan.realisations {
             let p = rdir.join(format!("{}.json", spec.stem()));
             planned.insert(p.clone());
-            let t = std::fs::read_to_string(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+            let t = crate::record::read_text(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
             let r: Record = serde_json::from_str(&t)
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
             if r.spec_sha256 != crate::runner::spec_sha256(&plan, spec) {
@@ -352,6 +352,6 @@ pub(crate) fn wall_time(dir: &Path, r: &Record) -> Option<Real> {
         r.replica,
     );
     let p = dir.join("timings").join(format!("{stem}.json"));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&crate::record::read_text(&p).ok()?).ok()?;
     v["wall_time_s"].as_f64()
 }

@@ -354,7 +354,7 @@ fn profile_rows(profiles: &[Profile], d: Real) -> String {
 /// REPORT section.
 fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
     let path = set.dir.join("manifest.ron");
-    let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
+    let text = crate::record::read_text(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
     let manifest = crate::manifest::parse(&text, &path)
         .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
     let study = super::speed::study(set, &manifest);

@@ -612,7 +612,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         paths.sort();
         let mut records = vec![];
         for p in paths {
-            let t = std::fs::read_to_string(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+            let t = crate::record::read_text(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
             let r: Record = serde_json::from_str(&t)
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
             records.push(r);

@@ -27,9 +27,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| named(e, path))
 }
 
-/// The SHA-256 of a file, as lowercase hex.
+/// The bytes of a file that a results folder holds (a record, a ledger, a sums file, a
+/// listed output), refusing anything but a regular file once links are followed: a
+/// pipe or a device in a damaged folder would block the read or never end it. A
+/// missing file is [`io::ErrorKind::NotFound`], as from [`std::fs::read`].
+pub fn read_file(path: &Path) -> io::Result<Vec<u8>> {
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            "not a regular file (a pipe, device or folder)",
+        ));
+    }
+    std::fs::read(path)
+}
+
+/// [`read_file`] as UTF-8 text.
+pub fn read_text(path: &Path) -> io::Result<String> {
+    String::from_utf8(read_file(path)?).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
+}
+
+/// The SHA-256 of a file ([`read_file`]: a regular one), as lowercase hex.
 pub fn file_sha256(path: &Path) -> io::Result<String> {
-    let bytes = std::fs::read(path)?;
+    let bytes = read_file(path)?;
     Ok(bytes_sha256(&bytes))
 }
 
@@ -94,7 +113,7 @@ pub fn is_inside(path: &str) -> bool {
 /// Reads `dir/SHA256SUMS` strictly: path → lowercase hash.
 pub fn read_sums(dir: &Path) -> Result<BTreeMap<String, String>, SumsError> {
     let sums = dir.join("SHA256SUMS");
-    let text = std::fs::read_to_string(&sums).map_err(|e| SumsError::Io(sums.clone(), e))?;
+    let text = read_text(&sums).map_err(|e| SumsError::Io(sums.clone(), e))?;
     let mut out = BTreeMap::new();
     for (k, line) in text.lines().enumerate() {
         let bad = |why: &str| SumsError::Malformed {

@@ -291,19 +291,41 @@ pub struct Loaded {
     pub path: PathBuf,
     /// SHA-256 of its bytes.
     pub sha256: String,
+    /// Its bytes as read (a tier folder's `manifest.ron` is these, not the file read
+    /// again: it may have been edited since, or be a pipe).
+    pub bytes: Vec<u8>,
 }
 
-/// Reads, parses and validates a manifest.
+/// The most bytes a manifest may have (the project's largest is under 10 KiB): the read
+/// stops there, so a device named as a manifest (`/dev/zero`) cannot make it run forever.
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
+
+/// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
+/// validates a manifest.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
-    let text = std::fs::read_to_string(path).map_err(|source| ManifestError::Io {
+    use std::io::Read as _;
+    let io = |source| ManifestError::Io {
         file: path.to_path_buf(),
         source,
-    })?;
-    let manifest = parse(&text, path)?;
+    };
+    let mut bytes = vec![];
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_MANIFEST_BYTES + 1).read_to_end(&mut bytes))
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_MANIFEST_BYTES {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("longer than {MAX_MANIFEST_BYTES} bytes"),
+        )));
+    }
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
+    let manifest = parse(text, path)?;
     Ok(Loaded {
         manifest,
         path: path.to_path_buf(),
-        sha256: crate::engine::scene::hex(&Sha256::digest(text.as_bytes())),
+        sha256: crate::engine::scene::hex(&Sha256::digest(&bytes)),
+        bytes,
     })
 }
 
@@ -961,6 +983,7 @@ fn check_plans(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
         manifest: m.clone(),
         path: ck.path.to_path_buf(),
         sha256: String::new(),
+        bytes: vec![],
     };
     for name in m.tiers.keys() {
         loaded.plan(name)?;

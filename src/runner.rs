@@ -1102,8 +1102,7 @@ pub fn finalise(
         entries.insert(rel.to_string(), bytes_sha256(bytes));
         Ok(())
     };
-    let bytes = std::fs::read(&loaded.path).map_err(io_err(&loaded.path))?;
-    put("manifest.ron", &bytes)?;
+    put("manifest.ron", &loaded.bytes)?;
 
     let run = serde_json::json!({
         "format": "silo-run-v1",

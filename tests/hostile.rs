@@ -416,6 +416,42 @@ fn the_bench_commands_refuse_values_and_fixtures_outside_their_ranges() {
     }
 }
 
+/// A tier folder keeps the manifest bytes its realisations were made from, not the
+/// file read again at the end (edited meanwhile, or a pipe that reads empty twice); a
+/// manifest read stops at its size bound, so a device is refused, not read forever.
+#[test]
+fn a_folder_keeps_the_manifest_it_ran_and_a_manifest_read_is_bounded() {
+    let d = tempfile::tempdir().unwrap();
+    let original = std::fs::read(FIG3).unwrap();
+    let path = d.path().join("fig3.ron");
+    std::fs::write(&path, &original).unwrap();
+    let loaded = load(&path).unwrap();
+    let mut edited = original.clone();
+    edited.extend_from_slice(b"// edited while it ran\n");
+    std::fs::write(&path, &edited).unwrap();
+    let out = d.path().join("out");
+    let opts = RunOptions {
+        tier: "smoke".into(),
+        out: out.clone(),
+        jobs: 2,
+        only: None,
+        progress: false,
+    };
+    run(&loaded, &opts).unwrap();
+    let dir = out.join("fig3_discharge/smoke");
+    assert_eq!(std::fs::read(dir.join("manifest.ron")).unwrap(), original);
+    assert!(silo::verify::verify_tree(&dir).1);
+
+    let silo = env!("CARGO_BIN_EXE_silo");
+    let o = Command::new(silo)
+        .args(["run", "/dev/zero"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("/dev/zero: cannot read: longer than"), "{err}");
+}
+
 #[test]
 fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     let out = tempfile::tempdir().unwrap();

@@ -204,6 +204,7 @@ fn tiers_and_variants_set_the_same_values_variants_last() {
         manifest: m,
         path: path.into(),
         sha256: String::new(),
+        bytes: vec![],
     };
     let plan = l.plan("smoke").unwrap();
     assert!(

@@ -33,10 +33,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// missing file is [`io::ErrorKind::NotFound`], as from [`std::fs::read`].
 pub fn read_file(path: &Path) -> io::Result<Vec<u8>> {
     if !std::fs::metadata(path)?.is_file() {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidData,
-            "not a regular file (a pipe, device or folder)",
-        ));
+        return Err(not_regular());
     }
     std::fs::read(path)
 }
@@ -46,10 +43,30 @@ pub fn read_text(path: &Path) -> io::Result<String> {
     String::from_utf8(read_file(path)?).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
 }
 
-/// The SHA-256 of a file ([`read_file`]: a regular one), as lowercase hex.
+/// The SHA-256 of a file (a regular one, as [`read_file`] reads), as lowercase hex,
+/// streamed: a large trajectory is not held in memory.
 pub fn file_sha256(path: &Path) -> io::Result<String> {
-    let bytes = read_file(path)?;
-    Ok(bytes_sha256(&bytes))
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(not_regular());
+    }
+    let mut file = std::fs::File::open(path)?;
+    let (mut hasher, mut buf) = (Sha256::new(), vec![0u8; 1 << 16]);
+    loop {
+        match io::Read::read(&mut file, &mut buf) {
+            Ok(0) => break,
+            Ok(n) => hasher.update(&buf[..n]),
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(crate::engine::scene::hex(&hasher.finalize()))
+}
+
+fn not_regular() -> io::Error {
+    io::Error::new(
+        io::ErrorKind::InvalidData,
+        "not a regular file (a pipe, device or folder)",
+    )
 }
 
 /// The SHA-256 of bytes, as lowercase hex.

@@ -451,6 +451,8 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
         interval: plan.frames.interval,
         count: plan.frames.count as u32,
     };
+    // The folder made before the rerun, whose settling alone may take minutes.
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut hasher = FrameHasher::default();
     let mut vtk = crate::record::VtkRecorder::new(out);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher, &mut vtk];

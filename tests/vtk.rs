@@ -45,6 +45,13 @@ fn a_smoke_realisation_exports_to_vtk_frames_that_match_its_record() {
     let opts = RunOptions { only: None, ..opts };
     let r = run(&loaded, &opts).unwrap();
     assert!(r.finalised);
+    // An output path that cannot be a folder is refused before the rerun (not by the
+    // recorder at the outlet's opening, after the settling).
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, b"").unwrap();
+    let err = silo::runner::export_vtk(&r.dir, &stem, &file).unwrap_err();
+    assert!(err.starts_with(&format!("{}: ", file.display())), "{err}");
+    assert!(!err.contains("recording failed"), "{err}");
     let n = silo::runner::export_vtk(&r.dir, &stem, &out).unwrap();
     assert_eq!(n as u32, rec.frames);
     // The time series: every frame and the walls.

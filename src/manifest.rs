@@ -289,8 +289,6 @@ pub struct Loaded {
     pub manifest: Manifest,
     /// Its path.
     pub path: PathBuf,
-    /// SHA-256 of its bytes.
-    pub sha256: String,
     /// Its bytes as read (a tier folder's `manifest.ron` is these, not the file read
     /// again: it may have been edited since, or be a pipe).
     pub bytes: Vec<u8>,
@@ -324,7 +322,6 @@ pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
     Ok(Loaded {
         manifest,
         path: path.to_path_buf(),
-        sha256: crate::engine::scene::hex(&Sha256::digest(&bytes)),
         bytes,
     })
 }
@@ -982,7 +979,6 @@ fn check_plans(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     let loaded = Loaded {
         manifest: m.clone(),
         path: ck.path.to_path_buf(),
-        sha256: String::new(),
         bytes: vec![],
     };
     for name in m.tiers.keys() {
@@ -1158,6 +1154,11 @@ impl Manifest {
 }
 
 impl Loaded {
+    /// The SHA-256 of its bytes, as lowercase hex (a plan's `manifest_sha256`).
+    pub fn sha256(&self) -> String {
+        crate::engine::scene::hex(&Sha256::digest(&self.bytes))
+    }
+
     /// Expands tier `tier` into its realisations, in index order: systems in manifest
     /// order, then outlets, then angles, then replicas.
     pub fn plan(&self, tier: &str) -> Result<Plan, ManifestError> {
@@ -1295,7 +1296,7 @@ impl Loaded {
             realisations,
             reductions,
             frames,
-            manifest_sha256: self.sha256.clone(),
+            manifest_sha256: self.sha256(),
         })
     }
 }

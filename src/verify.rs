@@ -160,7 +160,7 @@ pub fn verify_folder(dir: &Path) -> FolderReport {
             .as_str()
             .ok_or_else(|| format!("{}: no tier", run_path.display()))?;
         let loaded = crate::manifest::load(&dir.join("manifest.ron")).map_err(|e| e.to_string())?;
-        if run["manifest_sha256"].as_str() != Some(loaded.sha256.as_str()) {
+        if run["manifest_sha256"].as_str() != Some(loaded.sha256().as_str()) {
             return Err(format!(
                 "{}: its manifest_sha256 is not the hash of manifest.ron",
                 run_path.display()

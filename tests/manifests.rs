@@ -203,7 +203,6 @@ fn tiers_and_variants_set_the_same_values_variants_last() {
     let l = silo::manifest::Loaded {
         manifest: m,
         path: path.into(),
-        sha256: String::new(),
         bytes: vec![],
     };
     let plan = l.plan("smoke").unwrap();

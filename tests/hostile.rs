@@ -528,33 +528,28 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     // A record replaced by a named pipe, then a trajectory by a link to /dev/zero: a
     // read of either would block or never end. verify refuses both, a resume redoes
     // them, and the folder is as it was.
+    let refused_then_redone = || {
+        let (report, ok) = silo::verify::verify_tree(&dir);
+        assert!(!ok && report.contains("not a regular file"), "{report}");
+        let r = smoke(out.path()).unwrap();
+        assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
+        assert!(
+            r.redone[0].1.contains("not a regular file"),
+            "{:?}",
+            r.redone
+        );
+    };
     std::fs::remove_file(&rec0).unwrap();
     assert!(Command::new("mkfifo")
         .arg(&rec0)
         .status()
         .unwrap()
         .success());
-    let (report, ok) = silo::verify::verify_tree(&dir);
-    assert!(!ok && report.contains("not a regular file"), "{report}");
-    let r = smoke(out.path()).unwrap();
-    assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
-    assert!(
-        r.redone[0].1.contains("not a regular file"),
-        "{:?}",
-        r.redone
-    );
+    refused_then_redone();
     assert_eq!(std::fs::read(&rec0).unwrap(), rec_bytes);
     std::fs::remove_file(&traj0).unwrap();
     std::os::unix::fs::symlink("/dev/zero", &traj0).unwrap();
-    let (report, ok) = silo::verify::verify_tree(&dir);
-    assert!(!ok && report.contains("not a regular file"), "{report}");
-    let r = smoke(out.path()).unwrap();
-    assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
-    assert!(
-        r.redone[0].1.contains("not a regular file"),
-        "{:?}",
-        r.redone
-    );
+    refused_then_redone();
     assert!(std::fs::symlink_metadata(&traj0).unwrap().is_file());
     assert_eq!(sums(&dir), pinned);
     assert!(silo::verify::verify_tree(&dir).1);

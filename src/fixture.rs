@@ -12,7 +12,7 @@ use crate::engine::pipeline::StepError;
 use crate::engine::scene::{Params, Scene};
 use crate::math::{Real, Vec3};
 use crate::pour::pour;
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SILOFIX1";
@@ -50,9 +50,7 @@ pub fn load(path: &Path) -> io::Result<Particles> {
     let max_grains = crate::manifest::MAX_GRAINS as u64;
     // Read no further than the largest fixture allowed (a device file never ends).
     let limit = 16 + 92 * max_grains;
-    let mut bytes = vec![];
-    std::fs::File::open(path)
-        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+    let bytes = crate::record::read_at_most(path, limit)
         .map_err(|e| io::Error::new(e.kind(), format!("{}: {e}", path.display())))?;
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
         return Err(bad("not a silo fixture (no SILOFIX1 header)".into()));

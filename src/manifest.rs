@@ -301,21 +301,11 @@ pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 /// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
 /// validates a manifest.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
-    use std::io::Read as _;
     let io = |source| ManifestError::Io {
         file: path.to_path_buf(),
         source,
     };
-    let mut bytes = vec![];
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_MANIFEST_BYTES + 1).read_to_end(&mut bytes))
-        .map_err(io)?;
-    if bytes.len() as u64 > MAX_MANIFEST_BYTES {
-        return Err(io(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("longer than {MAX_MANIFEST_BYTES} bytes"),
-        )));
-    }
+    let bytes = crate::record::read_at_most(path, MAX_MANIFEST_BYTES).map_err(io)?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
     let manifest = parse(text, path)?;

@@ -401,7 +401,7 @@ fn the_bench_commands_refuse_values_and_fixtures_outside_their_ranges() {
         (path("short.bin", &good[..good.len() - 1]), "truncated"),
         (path("nan.bin", &nan_radius), "grain 0"),
         (path("inf.bin", &inf_speed), "grain 1"),
-        (PathBuf::from("/dev/zero"), "no SILOFIX1 header"),
+        (PathBuf::from("/dev/zero"), "longer than"),
     ];
     for (file, says) in &cases {
         let f = file.to_str().unwrap();

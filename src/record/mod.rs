@@ -15,8 +15,8 @@ pub use self::mcap::{
 pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};
 pub use sums::{
-    bytes_sha256, file_sha256, is_inside, read_file, read_sums, read_text, verify_sums,
-    verify_sums_with, write_atomic, write_sums, write_sums_of, SumsError, Verified,
+    bytes_sha256, file_sha256, is_inside, read_at_most, read_file, read_sums, read_text,
+    verify_sums, verify_sums_with, write_atomic, write_sums, write_sums_of, SumsError, Verified,
 };
 pub use vtk::VtkRecorder;
 

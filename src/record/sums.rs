@@ -38,6 +38,24 @@ pub fn read_file(path: &Path) -> io::Result<Vec<u8>> {
     std::fs::read(path)
 }
 
+/// The bytes of `path`, a file named on the command line, at most `limit` of them: a
+/// longer one (or a device that never ends, `/dev/zero`) is refused after `limit + 1`
+/// bytes, with [`io::ErrorKind::InvalidData`]. Unlike [`read_file`], a pipe is read.
+pub fn read_at_most(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
+    let mut bytes = vec![];
+    io::Read::read_to_end(
+        &mut io::Read::take(std::fs::File::open(path)?, limit + 1),
+        &mut bytes,
+    )?;
+    if bytes.len() as u64 > limit {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("longer than {limit} bytes"),
+        ));
+    }
+    Ok(bytes)
+}
+
 /// [`read_file`] as UTF-8 text.
 pub fn read_text(path: &Path) -> io::Result<String> {
     String::from_utf8(read_file(path)?).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))

@@ -232,19 +232,10 @@ impl Neighbours {
         self.span = span(&self.pairs);
     }
 
-    /// The pairs, their springs to read (this step's, in list order) and, beside them, a buffer
-    /// of the same length for the advanced springs, which [`Neighbours::advance_springs`]
-    /// then makes the list's (a force evaluation that runs in parts reads springs that
-    /// other parts are advancing). Its contents are whatever was left there.
-    pub(crate) fn spring_buffers(&mut self) -> (&[[u32; 2]], &[Vec3], &mut [Vec3]) {
-        self.new_springs.resize(self.springs.len(), Vec3::ZERO);
-        (&self.pairs, &self.springs, &mut self.new_springs)
-    }
-
-    /// Makes the buffer of [`Neighbours::spring_buffers`], filled, the list's springs.
-    pub(crate) fn advance_springs(&mut self) {
-        debug_assert_eq!(self.springs.len(), self.new_springs.len());
-        std::mem::swap(&mut self.springs, &mut self.new_springs);
+    /// The pairs and their springs (in list order), for a force evaluation to advance
+    /// in place.
+    pub(crate) fn spring_buffers(&mut self) -> (&[[u32; 2]], &mut [Vec3]) {
+        (&self.pairs, &mut self.springs)
     }
 
     /// Follows a renumbering of the grains (`order[new] = old`, a permutation): each

@@ -10,10 +10,11 @@
 //!   grain j is its own ("incoming": the earlier part computes them too, for its grain
 //!   i), added to grain j only; then its own pairs, added to grain i and, where grain
 //!   j is its own too, to grain j; then its grains' wall contacts. All through the
-//!   batched law ([`crate::engine::kernel`]). The springs are read from this step's list and
-//!   written to a second one (another part may be reading a spring that its owner is
-//!   advancing); each pair's new spring and each grain's wall springs are written by
-//!   one part, the owner of grain i. Between the steps of one
+//!   batched law ([`crate::engine::kernel`]). Each pair's spring is advanced in place
+//!   in the list by one part, the owner of grain i; the incoming pairs' springs are
+//!   copied into their other part before any part starts (so none reads a spring that
+//!   its owner is advancing). Each grain's wall springs are written by its part.
+//!   Between the steps of one
 //!   [`Scene::run_steps`](crate::engine::scene::Scene::run_steps) each part keeps its new
 //!   wall springs and walks them at the next step, while the cuts stay the same (the
 //!   list stays in that thread's cache); the scene's list is made from them whenever
@@ -42,7 +43,7 @@ use crate::engine::isa::Isa;
 use crate::engine::kernel::Shape;
 use crate::engine::material::ContactParams;
 use crate::engine::particles::Particles;
-use crate::engine::staging::{contacts, Ctx, Part};
+use crate::engine::staging::{contacts, gather_incoming, Ctx, Part};
 use crate::engine::team::{self, Team};
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
@@ -266,9 +267,8 @@ pub(crate) struct Forces<'a> {
     /// The list's version ([`crate::engine::grid::Neighbours`]): the cuts are kept while it
     /// and the grain count stay the same.
     pub version: u64,
-    /// This step's pair springs, and where the advanced ones go (same length).
-    pub springs: &'a [Vec3],
-    pub springs_next: &'a mut [Vec3],
+    /// The pair springs, this step's, advanced in place.
+    pub springs: &'a mut [Vec3],
     pub walls: &'a [Wall],
     pub wall_springs: &'a mut Vec<WallSpring>,
 }
@@ -318,20 +318,23 @@ impl Parts {
             vel: &*s.vel,
             omega: &*s.omega,
             pairs: s.pairs,
-            springs: s.springs,
-            span: s.span,
             isa: Isa::detect(),
             two_planes: TwoPlanes::of(s.walls),
             walls: s.walls,
             wall_springs: &s.wall_springs[..],
             wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
         };
+        // Each part advances its own pairs' springs in place: the incoming pairs' are
+        // copied first.
+        for part in &mut self.parts {
+            gather_incoming(part, s.pairs, s.springs, s.span);
+        }
         let team = team_of(&self.team, self.threads, self.parts.len());
         run_parts(
             &mut self.parts,
             team,
             [&mut *s.force, &mut *s.torque],
-            s.springs_next,
+            s.springs,
             &|part, [f, t], sp| contacts(part, &ctx, f, t, sp),
         );
         // The new wall springs stay with the parts (the old lists become their

@@ -382,7 +382,7 @@ impl Scene {
         };
         let p = &mut self.particles;
         let (span, version) = (self.neighbours.span, self.neighbours.version);
-        let (pairs, springs, springs_next) = self.neighbours.spring_buffers();
+        let (pairs, springs) = self.neighbours.spring_buffers();
         let forces = Forces {
             c: self.contact,
             dt: self.params.dt,
@@ -399,16 +399,12 @@ impl Scene {
             span,
             version,
             springs,
-            springs_next,
             walls: &self.walls,
             wall_springs: &mut self.wall_springs,
         };
-        let out = self
-            .work
+        self.work
             .parts
-            .forces(forces, kick, defer, self.params.max_overlap);
-        self.neighbours.advance_springs();
-        out
+            .forces(forces, kick, defer, self.params.max_overlap)
     }
 
     /// Stage 4: rebuilds the pair list if a grain moved more than skin/2 since the last

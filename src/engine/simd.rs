@@ -168,8 +168,7 @@ pub(crate) mod x86 {
         b: &mut Batch,
         pos: &[Vec3],
         block: &[[u32; 2]],
-        old: &[Vec3],
-        new: &mut [Vec3],
+        springs: &mut [Vec3],
         base: usize,
         width: Real,
         reach2: Real,
@@ -178,7 +177,7 @@ pub(crate) mod x86 {
         let mut len = b.len;
         // The block fits in the batch, so eight entries from `len` always do while
         // eight pairs remain.
-        assert!(len + 8 * groups <= CHUNK && old.len() >= 8 * groups && new.len() >= 8 * groups);
+        assert!(len + 8 * groups <= CHUNK && springs.len() >= 8 * groups);
         assert!(pos.len() < i32::MAX as usize);
         let n = _mm256_set1_epi32(pos.len() as i32);
         let half = _mm512_set1_pd(0.5 * width);
@@ -226,9 +225,10 @@ pub(crate) mod x86 {
                 _mm512_mul_pd(dz, dz),
             );
             let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, reach2);
-            // The springs, kept where touching, zero elsewhere; x y z x y z ….
-            let sp: *const f64 = old.as_ptr().add(k).cast();
-            let to: *mut f64 = new.as_mut_ptr().add(k).cast();
+            // The springs, kept where touching, zero elsewhere, in place (all three
+            // vectors loaded before any store); x y z x y z ….
+            let to: *mut f64 = springs.as_mut_ptr().add(k).cast();
+            let sp: *const f64 = to;
             let s = [
                 _mm512_loadu_pd(sp),
                 _mm512_loadu_pd(sp.add(8)),
@@ -468,8 +468,7 @@ pub(crate) mod x86 {
         b: &mut Batch,
         pos: &[Vec3],
         block: &[[u32; 2]],
-        old: &[Vec3],
-        new: &mut [Vec3],
+        springs: &mut [Vec3],
         base: usize,
         width: Real,
         reach2: Real,
@@ -478,7 +477,7 @@ pub(crate) mod x86 {
         let mut len = b.len;
         // The block fits in the batch, so four entries from `len` always do while four
         // pairs remain.
-        assert!(len + 4 * groups <= CHUNK && old.len() >= 4 * groups && new.len() >= 4 * groups);
+        assert!(len + 4 * groups <= CHUNK && springs.len() >= 4 * groups);
         assert!(pos.len() < i32::MAX as usize);
         let n = _mm_set1_epi32(pos.len() as i32);
         let half = _mm256_set1_pd(0.5 * width);
@@ -515,9 +514,11 @@ pub(crate) mod x86 {
             );
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, reach2);
             let m = _mm256_movemask_pd(touching) as usize;
-            // The springs, kept where touching, zero elsewhere; x y z x y z ….
-            let sp: *const f64 = old.as_ptr().add(k).cast();
-            let to: *mut f64 = new.as_mut_ptr().add(k).cast();
+            // The springs, kept where touching, zero elsewhere, in place; x y z x y z ….
+            // (Read again below after the stores: a kept lane's bits are unchanged,
+            // and only kept lanes are staged.)
+            let to: *mut f64 = springs.as_mut_ptr().add(k).cast();
+            let sp: *const f64 = to;
             let keep = [
                 _mm256_permute4x64_pd::<0b01_00_00_00>(touching),
                 _mm256_permute4x64_pd::<0b10_10_01_01>(touching),

@@ -29,11 +29,10 @@ pub(crate) struct Part {
     pub(crate) pairs: (usize, usize),
     pub(crate) batch: Box<Batch>,
     /// The incoming pairs (grain i an earlier part's, grain j its own), in pair-list
-    /// order, with their springs, and room for the springs the law returns (unused:
-    /// the owner of grain i keeps them).
+    /// order, with copies of their springs (which the law advances there, unused: the
+    /// owner of grain i keeps them).
     pub(crate) incoming: Vec<[u32; 2]>,
     pub(crate) incoming_springs: Vec<Vec3>,
-    pub(crate) incoming_next: Vec<Vec3>,
     pub(crate) wall_next: Vec<WallSpring>,
     /// Where its walk through the last step's wall springs is.
     pub(crate) wall_at: usize,
@@ -57,7 +56,6 @@ impl Part {
             batch: Batch::new(),
             incoming: vec![],
             incoming_springs: vec![],
-            incoming_next: vec![],
             wall_next: vec![],
             wall_at: 0,
             worst_pairs: Worst::default(),
@@ -83,10 +81,6 @@ pub(crate) struct Ctx<'a> {
     pub(crate) vel: &'a [Vec3],
     pub(crate) omega: &'a [Vec3],
     pub(crate) pairs: &'a [[u32; 2]],
-    /// This step's pair springs, in list order.
-    pub(crate) springs: &'a [Vec3],
-    /// An upper bound of j − i over the pairs.
-    pub(crate) span: usize,
     /// The widest staging path the processor has (see [`crate::engine::simd`]):
     /// [`Isa::detect`], or, in the tests, a narrower one.
     pub(crate) isa: Isa,
@@ -99,11 +93,34 @@ pub(crate) struct Ctx<'a> {
     pub(crate) wall_prev: Option<&'a [Vec<WallSpring>]>,
 }
 
+/// Copies into `part` its incoming pairs (grain i an earlier part's, so i ≥ g0 −
+/// span, and grain j its own) and their springs, from the list `pairs` and its springs
+/// `springs` (this step's). Made before any part's contact stage starts, since each part
+/// advances its own pairs' springs in place.
+pub(crate) fn gather_incoming(part: &mut Part, pairs: &[[u32; 2]], springs: &[Vec3], span: usize) {
+    let (g0, g1) = part.grains;
+    part.incoming.clear();
+    part.incoming_springs.clear();
+    if g0 == 0 {
+        return;
+    }
+    let from = pairs.partition_point(|p| (p[0] as usize) < g0.saturating_sub(span));
+    for k in from..part.pairs.0 {
+        let [i, j] = pairs[k];
+        if (g0..g1).contains(&(j as usize)) {
+            debug_assert!((i as usize) < g0);
+            part.incoming.push([i, j]);
+            part.incoming_springs.push(springs[k]);
+        }
+    }
+}
+
 multiversion! {
     /// The contact stage of one part: gravity into its grains, then its incoming
-    /// pairs, its own pairs and its grains' wall contacts through the batched law,
-    /// each batch's results added to its grains at once. `force`, `torque` are its
-    /// grains' (from slot `part.grains.0`), `springs` its pairs' new springs.
+    /// pairs ([`gather_incoming`]), its own pairs and its grains' wall contacts through
+    /// the batched law, each batch's results added to its grains at once. `force`,
+    /// `torque` are its grains' (from slot `part.grains.0`), `springs` its pairs'
+    /// springs, this step's, advanced in place.
     pub(crate) fn contacts(
         part: &mut Part,
         ctx: &Ctx<'_>,
@@ -123,34 +140,15 @@ multiversion! {
         part.batch.len = 0;
         let (g0, g1) = part.grains;
 
-        // Incoming pairs: grain i in an earlier part, so i ≥ g0 − span, and j its own.
-        let mut incoming = std::mem::take(&mut part.incoming);
+        let incoming = std::mem::take(&mut part.incoming);
         let mut incoming_springs = std::mem::take(&mut part.incoming_springs);
-        let mut incoming_next = std::mem::take(&mut part.incoming_next);
-        incoming.clear();
-        incoming_springs.clear();
-        if g0 > 0 {
-            let from = ctx.pairs.partition_point(|p| (p[0] as usize) < g0.saturating_sub(ctx.span));
-            for k in from..part.pairs.0 {
-                let [i, j] = ctx.pairs[k];
-                if (g0..g1).contains(&(j as usize)) {
-                    debug_assert!((i as usize) < g0);
-                    incoming.push([i, j]);
-                    incoming_springs.push(ctx.springs[k]);
-                }
-            }
-        }
-        incoming_next.clear();
-        incoming_next.resize(incoming.len(), Vec3::ZERO);
-        pair_blocks::<true>(part, ctx, &incoming, &incoming_springs, &mut incoming_next, 0, reach2, force, torque);
+        pair_blocks::<true>(part, ctx, &incoming, &mut incoming_springs, 0, reach2, force, torque);
         part.incoming = incoming;
         part.incoming_springs = incoming_springs;
-        part.incoming_next = incoming_next;
 
         // Its own pairs.
         let (p0, p1) = part.pairs;
-        pair_blocks::<false>(part, ctx, &ctx.pairs[p0..p1], &ctx.springs[p0..p1], springs, p0, reach2, force, torque);
-
+        pair_blocks::<false>(part, ctx, &ctx.pairs[p0..p1], springs, p0, reach2, force, torque);
         part.wall_next.clear();
         // The first of the last step's wall springs that can be one of this part's.
         let old = match ctx.wall_prev {
@@ -175,16 +173,15 @@ multiversion! {
 }
 
 /// The pairs `pairs` (pairs `base..` of the list, or, `INCOMING`, a part's incoming
-/// pairs, `base` 0) through the law in batches, with their springs `old` and the new
-/// ones written to `next`; their forces added to the part's grains (`force`, `torque`).
+/// pairs, `base` 0) through the law in batches, their springs `springs` advanced in
+/// place; their forces added to the part's grains (`force`, `torque`).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn pair_blocks<const INCOMING: bool>(
     part: &mut Part,
     ctx: &Ctx<'_>,
     pairs: &[[u32; 2]],
-    old: &[Vec3],
-    next: &mut [Vec3],
+    springs: &mut [Vec3],
     base: usize,
     reach2: Real,
     force: &mut [Vec3],
@@ -196,29 +193,18 @@ fn pair_blocks<const INCOMING: bool>(
     while k0 < pairs.len() {
         let k1 = (k0 + part.batch.room()).min(pairs.len());
         let block = &pairs[k0..k1];
-        let (old, new) = (&old[k0..k1], &mut next[k0..k1]);
+        let sp = &mut springs[k0..k1];
         match ctx.periodic {
-            Some(w) => {
-                stage_pairs::<true>(&mut part.batch, ctx, block, old, new, base + k0, w, reach2)
-            }
-            None => stage_pairs::<false>(
-                &mut part.batch,
-                ctx,
-                block,
-                old,
-                new,
-                base + k0,
-                0.0,
-                reach2,
-            ),
+            Some(w) => stage_pairs::<true>(&mut part.batch, ctx, block, sp, base + k0, w, reach2),
+            None => stage_pairs::<false>(&mut part.batch, ctx, block, sp, base + k0, 0.0, reach2),
         }
         k0 = k1;
         if part.batch.room() < 16 {
-            flush_pairs::<INCOMING>(part, ctx, next, base, force, torque);
+            flush_pairs::<INCOMING>(part, ctx, springs, base, force, torque);
         }
     }
     // The incoming pairs' contacts are added before the part's own (list order).
-    flush_pairs::<INCOMING>(part, ctx, next, base, force, torque);
+    flush_pairs::<INCOMING>(part, ctx, springs, base, force, torque);
 }
 
 /// Stages the wall contacts of grains `grains` (at most the batch's room / walls):
@@ -294,8 +280,8 @@ fn stage_walls_one_by_one(
 }
 
 /// Stages the touching pairs of `block` (pairs `base..`, at most the batch's room) into
-/// the batch with their springs `old`, and writes to `new` each pair's spring if it
-/// touches (the law overwrites it), zero if not. About half the
+/// the batch with their springs `springs`, which it leaves where a pair touches (the law
+/// overwrites it) and zeroes where not. About half the
 /// listed pairs touch, in no pattern: every pair is written after the batch's last
 /// entry and kept only if it touches, without a branch to mispredict; the square root
 /// and the overlap are the batch's (the worst overlap is seen there).
@@ -305,14 +291,13 @@ fn stage_pairs<const PERIODIC: bool>(
     b: &mut Batch,
     ctx: &Ctx<'_>,
     block: &[[u32; 2]],
-    old: &[Vec3],
-    new: &mut [Vec3],
+    springs: &mut [Vec3],
     base: usize,
     width: Real,
     reach2: Real,
 ) {
     debug_assert!(block.len() <= CHUNK - b.len);
-    assert!(old.len() == block.len() && new.len() == block.len());
+    assert!(springs.len() == block.len());
     // Eight pairs at a time in AVX-512 registers, or four in AVX2 ones, where the
     // processor has them, the rest (or all) one at a time: the same operations, so
     // the same bits.
@@ -321,22 +306,23 @@ fn stage_pairs<const PERIODIC: bool>(
         // SAFETY: the processor has AVX-512 (`supported` is at most what `Isa::detect`
         // found).
         Isa::Avx512 => unsafe {
-            x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2)
+            x86::stage_pairs::<PERIODIC>(b, ctx.pos, block, springs, base, width, reach2)
         },
         // SAFETY: likewise, AVX2.
         Isa::Avx2 => unsafe {
-            x86::stage_pairs_avx2::<PERIODIC>(b, ctx.pos, block, old, new, base, width, reach2)
+            x86::stage_pairs_avx2::<PERIODIC>(b, ctx.pos, block, springs, base, width, reach2)
         },
         Isa::Baseline => 0,
     };
     #[cfg(not(target_arch = "x86_64"))]
     let done = 0;
     let (block, base) = (&block[done..], base + done);
-    let (old, new) = (&old[done..], &mut new[done..]);
+    let springs = &mut springs[done..];
     let n = ctx.pos.len();
     let half = 0.5 * width;
     let mut len = b.len;
-    for (k, ((&[i, j], &s), spring)) in block.iter().zip(old).zip(new.iter_mut()).enumerate() {
+    for (k, (&[i, j], spring)) in block.iter().zip(springs.iter_mut()).enumerate() {
+        let s = *spring;
         let (i, j) = (i as usize, j as usize);
         assert!(i < j && j < n, "pair list out of date");
         let mut d = ctx.pos[i] - ctx.pos[j];
@@ -369,12 +355,12 @@ fn stage_pairs<const PERIODIC: bool>(
 /// Evaluates a batch of pair contacts and adds them to the part's grains: to both
 /// grains of its own pairs where grain j is its too (else to grain i only; grain j's
 /// part adds it), to grain j only of `INCOMING` pairs. Writes each pair's new spring
-/// to `next[key − base]` and sees its overlap, its own pairs only.
+/// to `springs[key − base]` and sees its overlap, its own pairs only.
 #[inline(always)]
 fn flush_pairs<const INCOMING: bool>(
     part: &mut Part,
     ctx: &Ctx<'_>,
-    next: &mut [Vec3],
+    springs: &mut [Vec3],
     base: usize,
     force: &mut [Vec3],
     torq: &mut [Vec3],
@@ -408,7 +394,7 @@ fn flush_pairs<const INCOMING: bool>(
             force[j - g0] -= f;
             torq[j - g0] += t;
         } else {
-            next[b.key[e] as usize - base] = spring;
+            springs[b.key[e] as usize - base] = spring;
             force[i - g0] += f;
             torq[i - g0] += t;
             if j < g1 {
@@ -496,7 +482,6 @@ mod tests {
         shape: Shape,
         pos: &'a [Vec3],
         pairs: &'a [[u32; 2]],
-        springs: &'a [Vec3],
         periodic: Option<Real>,
         walls: &'a [Wall],
     ) -> Ctx<'a> {
@@ -512,8 +497,6 @@ mod tests {
             vel: pos,
             omega: pos,
             pairs,
-            springs,
-            span: pos.len(),
             isa,
             two_planes: TwoPlanes::of(walls),
             walls,
@@ -560,7 +543,7 @@ mod tests {
             r_torque: r,
             reach: None,
         };
-        let ctx = |isa| test_ctx(isa, shape, &pos, &[], &[], None, &walls);
+        let ctx = |isa| test_ctx(isa, shape, &pos, &[], None, &walls);
         let nw = walls.len();
         let (mut kept, mut handed) = (0, 0);
         let mut at = 0;
@@ -616,16 +599,15 @@ mod tests {
             reach: Some(1e-3),
         };
         let ok: Vec<[u32; 2]> = (0..16).map(|k| [k, k + 1]).collect();
-        let springs = vec![Vec3::ZERO; ok.len()];
         for isa in Isa::available() {
             for bad in [0, 3, 7, 12, 15] {
                 let mut pairs = ok.clone();
                 pairs[bad] = [pairs[bad][1], pairs[bad][0]];
-                let ctx = test_ctx(isa, shape, &pos, &pairs, &springs, None, &[]);
+                let ctx = test_ctx(isa, shape, &pos, &pairs, None, &[]);
                 let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     let mut b = Batch::new();
-                    let mut next = vec![Vec3::ZERO; pairs.len()];
-                    stage_pairs::<false>(&mut b, &ctx, &pairs, &springs, &mut next, 0, 0.0, 1e-6);
+                    let mut springs = vec![Vec3::ZERO; pairs.len()];
+                    stage_pairs::<false>(&mut b, &ctx, &pairs, &mut springs, 0, 0.0, 1e-6);
                 }));
                 let message = caught
                     .expect_err("an out-of-date pair was staged")
@@ -687,7 +669,7 @@ mod tests {
             reach: Some(2.0 * r),
         };
         for periodic in [None, Some(width)] {
-            let ctx = |isa| test_ctx(isa, shape, &pos, &pairs, &springs, periodic, &[]);
+            let ctx = |isa| test_ctx(isa, shape, &pos, &pairs, periodic, &[]);
             let reach2 = (2.0 * r) * (2.0 * r);
             let mut touched = 0;
             // Blocks of every length up to the batch, from every kind of start.
@@ -700,16 +682,15 @@ mod tests {
                 for &isa in &paths {
                     let mut b = Batch::new();
                     b.len = len % 11;
-                    let old = &springs[at..at + take];
-                    let mut sp = vec![Vec3::splat(7.0); take];
+                    let mut sp = springs[at..at + take].to_vec();
                     let (w, p) = match periodic {
                         Some(w) => (w, true),
                         None => (0.0, false),
                     };
                     if p {
-                        stage_pairs::<true>(&mut b, &ctx(isa), block, old, &mut sp, at, w, reach2);
+                        stage_pairs::<true>(&mut b, &ctx(isa), block, &mut sp, at, w, reach2);
                     } else {
-                        stage_pairs::<false>(&mut b, &ctx(isa), block, old, &mut sp, at, w, reach2);
+                        stage_pairs::<false>(&mut b, &ctx(isa), block, &mut sp, at, w, reach2);
                     }
                     let e = b.len;
                     let bits = |a: &[Real]| a[..e].iter().map(|x| x.to_bits()).collect::<Vec<_>>();

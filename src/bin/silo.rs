@@ -843,7 +843,10 @@ fn scaling(
         // The fixture checked before the table starts (each row loads it again).
         load_fixture(fixture)?;
         let (head, rule) = if profile {
-            (" kick and drift ns | contacts ns |", " --- | --- |")
+            (
+                " kick and drift ns | neighbour list ns | contacts ns | list builds |",
+                " --- | --- | --- | --- |",
+            )
         } else {
             ("", "")
         };
@@ -876,7 +879,7 @@ fn scaling(
     let fail = |e: silo::engine::pipeline::StepError| format!("{n} grains: {e}");
     s.run_steps(50).map_err(fail)?;
     s.set_profile(profile);
-    let g0 = s.grain_steps;
+    let (g0, builds) = (s.grain_steps, s.neighbour_stats().1);
     let start = Instant::now();
     s.run_steps(steps).map_err(fail)?;
     let wall = start.elapsed().as_secs_f64();
@@ -885,12 +888,15 @@ fn scaling(
         (Some(a), Some(b)) => format!("{:.0}", b.saturating_sub(a) as f64 / n as f64),
         _ => "—".into(),
     };
-    // The stages' timers: 0 is the kick and drift, 4 the contact forces.
+    // The stages' timers: 0 is the kick and drift, 3 the neighbour list, 4 the
+    // contact forces.
     let stages = s.profile().map_or(String::new(), |p| {
         format!(
-            " {:.1} | {:.1} |",
+            " {:.1} | {:.1} | {:.1} | {} |",
             1e9 * p.seconds[0] / gs,
-            1e9 * p.seconds[4] / gs
+            1e9 * p.seconds[3] / gs,
+            1e9 * p.seconds[4] / gs,
+            s.neighbour_stats().1 - builds
         )
     });
     out!(

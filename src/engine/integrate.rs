@@ -8,6 +8,7 @@ use crate::engine::grid;
 use crate::engine::isa::multiversion;
 use crate::engine::particles::Particles;
 use crate::engine::periodic::wrap_x;
+use crate::engine::staging::weigh;
 use crate::math::{Real, Vec3};
 
 multiversion! {
@@ -61,6 +62,10 @@ pub(crate) struct Moves {
     pub(crate) periodic: Option<Real>,
     /// The removal height (m).
     pub(crate) below: Real,
+    /// Each grain's weight m·g (N): once the kicks have read a grain's force and
+    /// torque, the drift leaves this weight in its force and zero in its torque, the
+    /// start of the contact stage's sums (while the arrays are in the cache).
+    pub(crate) weight: Vec3,
 }
 
 /// Grains the drift takes at a time: each block's arrays stay in the L1 cache from its
@@ -69,7 +74,8 @@ const DRIFT_BLOCK: usize = 64;
 
 multiversion! {
     /// Stages 1–2 on one part's grains, a block at a time: the kicks and the drift over
-    /// the flat components, then the wrap, the removal test, the finiteness test and
+    /// the flat components, each grain's force then its weight and its torque zero
+    /// ([`Moves::weight`]), then the wrap, the removal test, the finiteness test and
     /// the staleness test of [`Neighbours::stale`](crate::engine::grid::Neighbours::stale)
     /// (`reference`: the part's positions at the list's build and the squared limit;
     /// `None`: stale) grain by grain. Returns whether a grain is below the removal
@@ -91,7 +97,7 @@ multiversion! {
         while k0 < n {
             let k1 = (k0 + DRIFT_BLOCK).min(n);
             let (x, v, w) = (&mut pos[k0..k1], &mut vel[k0..k1], &mut omega[k0..k1]);
-            let (f, t) = (&force[k0..k1], &torque[k0..k1]);
+            let (f, t) = (&mut force[k0..k1], &mut torque[k0..k1]);
             if m.twice {
                 kick_twice(v, m.kick.0, f);
                 kick_twice(w, m.kick.1, t);
@@ -99,6 +105,7 @@ multiversion! {
                 kick(v, m.kick.0, f);
                 kick(w, m.kick.1, t);
             }
+            weigh(f, t, m.weight);
             drift(x, m.dt, v);
             for x in x.iter_mut() {
                 if let Some(w) = m.periodic {

@@ -256,6 +256,9 @@ pub(crate) struct Forces<'a> {
     /// The one radius and mass of every grain.
     pub r: Real,
     pub m: Real,
+    /// Whether the grains' forces already hold their weights (see
+    /// [`Moves::weight`]).
+    pub weighed: bool,
     pub pos: &'a [Vec3],
     pub vel: &'a mut [Vec3],
     pub omega: &'a mut [Vec3],
@@ -299,6 +302,7 @@ impl Parts {
             periodic: s.periodic,
             r: s.r,
             weight: s.m * s.gravity,
+            weighed: s.weighed,
             // R* = RR/(R+R), m* = mm/(m+m): the one-contact loop's expressions.
             pair_shape: Shape {
                 r_eff: s.r * s.r / (s.r + s.r),
@@ -384,7 +388,7 @@ impl Parts {
 
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T
     /// (`twice`: two such additions, the last step's closing kick and this one's),
-    /// x += Δt v, x wrapped. Returns whether a grain is below `below` and whether a
+    /// x += Δt v, x wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is below `below` and whether a
     /// grain moved farther than the pair list allows (`reference`: the positions at the
     /// list's build and the squared limit, see [`crate::engine::grid::Neighbours::stale`];
     /// `None`: stale), or the slot of the first grain whose state is not finite.
@@ -397,6 +401,7 @@ impl Parts {
         dt: Real,
         periodic: Option<Real>,
         below: Real,
+        weight: Vec3,
         reference: Option<(&[Vec3], Real)>,
     ) -> Result<(bool, bool), usize> {
         // The last force evaluation's cuts (it was of these grains), or even ones.
@@ -421,6 +426,7 @@ impl Parts {
                     dt,
                     periodic,
                     below,
+                    weight,
                 };
                 let (below, bad, moved) = drift_part(x, v, w, f, t, &moves, reference);
                 part.below = below;

@@ -140,14 +140,16 @@ impl Scene {
         // One mass and inertia: one (Δt/2·(1/m), Δt/2·(1/I)), the per-grain loop's bits.
         let kick = batched.then(|| (half * p.inv_mass[0], half * p.inv_inertia[0]));
         let reference = self.neighbours.reference(p.len());
-        let drifted = match kick {
-            Some(kick) => {
+        let drifted = match (kick, p.uniform()) {
+            (Some(kick), Some((_, m))) => {
                 let twice = pending.is_some();
+                // The contact stage's m·g (see `contacts`).
+                let weight = m * self.params.gravity;
                 self.work
                     .parts
-                    .drift(p, kick, twice, dt, periodic, below, reference)
+                    .drift(p, kick, twice, dt, periodic, below, weight, reference)
             }
-            None => {
+            _ => {
                 // Not batched any more (no grains left): the last step's kick first.
                 if let Some((km, ki)) = pending {
                     integrate::kick(&mut p.vel, km, &p.force);
@@ -326,10 +328,11 @@ impl Scene {
     }
 
     /// Stages 4–6 of [`Scene::step`]: F(t), T(t) for the current positions and
-    /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I), it
-    /// also takes stage 7 when the guard passes (with `defer`, leaves it to the caller),
-    /// and returns whether it did. `stale`: whether the pair list is stale, if already
-    /// known.
+    /// velocities, updating the springs. Batched, with `kick` = Δt/2·(1/m, 1/I) (given
+    /// only after this step's batched drift, which left each grain's weight in its
+    /// force), it also takes stage 7 when the guard passes (with `defer`, leaves it to
+    /// the caller), and returns whether it did. `stale`: whether the pair list is
+    /// stale, if already known.
     pub(crate) fn compute_forces(
         &mut self,
         kick: Option<(Real, Real)>,
@@ -363,7 +366,8 @@ impl Scene {
         self.contacts(None, false).0
     }
 
-    /// Stage 5, and with `kick` (batched only) stage 7 if the guard will pass.
+    /// Stage 5, and with `kick` (batched only, after the batched drift: see
+    /// [`Scene::compute_forces`]) stage 7 if the guard will pass.
     fn contacts(&mut self, kick: Option<(Real, Real)>, defer: bool) -> (Worst, bool) {
         let Some((r, m)) = self.particles.uniform().filter(|_| self.batched()) else {
             self.settle_walls();
@@ -390,6 +394,9 @@ impl Scene {
             gravity: self.params.gravity,
             r,
             m,
+            // The batched drift weighed the grains; nothing has run since but a
+            // removal or a renumbering, which move each grain's force with it.
+            weighed: kick.is_some(),
             pos: &p.pos,
             vel: &mut p.vel,
             omega: &mut p.omega,

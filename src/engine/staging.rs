@@ -75,6 +75,9 @@ pub(crate) struct Ctx<'a> {
     pub(crate) r: Real,
     /// m·g, each grain's gravity.
     pub(crate) weight: Vec3,
+    /// Whether the grains' forces already hold their weights and their torques zero
+    /// (the drift left them so: [`crate::engine::integrate::Moves::weight`]).
+    pub(crate) weighed: bool,
     pub(crate) pair_shape: Shape,
     pub(crate) wall_shape: Shape,
     pub(crate) pos: &'a [Vec3],
@@ -91,6 +94,15 @@ pub(crate) struct Ctx<'a> {
     /// kept theirs, each part's (`wall_prev`, made for the same cuts).
     pub(crate) wall_springs: &'a [WallSpring],
     pub(crate) wall_prev: Option<&'a [Vec<WallSpring>]>,
+}
+
+/// Each grain's force its weight, its torque zero: the start of its contact sums.
+#[inline(always)]
+pub(crate) fn weigh(force: &mut [Vec3], torque: &mut [Vec3], weight: Vec3) {
+    for (f, t) in force.iter_mut().zip(torque.iter_mut()) {
+        *f = weight;
+        *t = Vec3::ZERO;
+    }
 }
 
 /// Copies into `part` its incoming pairs (grain i an earlier part's, so i ≥ g0 −
@@ -116,7 +128,8 @@ pub(crate) fn gather_incoming(part: &mut Part, pairs: &[[u32; 2]], springs: &[Ve
 }
 
 multiversion! {
-    /// The contact stage of one part: gravity into its grains, then its incoming
+    /// The contact stage of one part: gravity into its grains (unless the drift put
+    /// it there), then its incoming
     /// pairs ([`gather_incoming`]), its own pairs and its grains' wall contacts through
     /// the batched law, each batch's results added to its grains at once. `force`,
     /// `torque` are its grains' (from slot `part.grains.0`), `springs` its pairs'
@@ -128,9 +141,8 @@ multiversion! {
         torque: &mut [Vec3],
         springs: &mut [Vec3],
     ) {
-        for (f, t) in force.iter_mut().zip(torque.iter_mut()) {
-            *f = ctx.weight;
-            *t = Vec3::ZERO;
+        if !ctx.weighed {
+            weigh(force, torque, ctx.weight);
         }
         let reach2 = {
             let sum = ctx.r + ctx.r;
@@ -491,6 +503,7 @@ mod tests {
             periodic,
             r: shape.r_torque,
             weight: Vec3::ZERO,
+            weighed: false,
             pair_shape: shape,
             wall_shape: shape,
             pos,

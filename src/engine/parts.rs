@@ -4,9 +4,10 @@
 //! Each part owns a range of grain slots and the pairs whose grain i is in it (the pair
 //! list is sorted by i, so these are a range of it too); the cuts share out pairs and
 //! grains together. A step is three parallel stages:
-//! - **drift** (each part its range of grains): half kick, drift, wrap, checks;
+//! - **drift** (each part its range of grains): half kick, drift, wrap, checks, and
+//!   each grain's weight into its force, the start of its contact sums;
 //! - **contacts** (each part its grains, and the pairs that reach them): gravity into
-//!   its grains' force; then the pairs whose grain i is an earlier part's and whose
+//!   its grains' force where no drift put it there; then the pairs whose grain i is an earlier part's and whose
 //!   grain j is its own ("incoming": the earlier part computes them too, for its grain
 //!   i), added to grain j only; then its own pairs, added to grain i and, where grain
 //!   j is its own too, to grain j; then its grains' wall contacts. All through the

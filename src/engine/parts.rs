@@ -6,20 +6,20 @@
 //! grains together. A step is three parallel stages:
 //! - **drift** (each part its range of grains): half kick, drift, wrap, checks, and
 //!   each grain's weight into its force, the start of its contact sums;
-//! - **contacts** (each part its grains, and the pairs that reach them): gravity into
-//!   its grains' force where no drift put it there; then the pairs whose grain i is an earlier part's and whose
-//!   grain j is its own ("incoming": the earlier part computes them too, for its grain
-//!   i), added to grain j only; then its own pairs, added to grain i and, where grain
-//!   j is its own too, to grain j; then its grains' wall contacts. All through the
-//!   batched law ([`crate::engine::kernel`]). Each pair's spring is advanced in place
-//!   in the list by one part, the owner of grain i; the incoming pairs' springs are
-//!   copied into their other part before any part starts (so none reads a spring that
-//!   its owner is advancing). Each grain's wall springs are written by its part.
-//!   Between the steps of one
+//! - **contacts** (each part its grains, and the pairs that reach them): gravity into its
+//!   grains' force where no drift put it there; then the pairs whose grain i is an
+//!   earlier part's and whose grain j is its own ("incoming": the earlier part computes
+//!   them too, for its grain i), added to grain j only; then its own pairs, added to
+//!   grain i and, where grain j is its own too, to grain j; then its grains' wall
+//!   contacts. All through the batched law ([`crate::engine::kernel`]). Each pair's
+//!   spring is advanced in place in the list by one part, the owner of grain i; the
+//!   incoming pairs' springs are copied into their other part before any part starts (so
+//!   none reads a spring that its owner is advancing). Each grain's wall springs are
+//!   written by its part. Between the steps of one
 //!   [`Scene::run_steps`](crate::engine::scene::Scene::run_steps) each part keeps its new
-//!   wall springs and walks them at the next step, while the cuts stay the same (the
-//!   list stays in that thread's cache); the scene's list is made from them whenever
-//!   something else needs it (see [`Parts::settle_walls`]);
+//!   wall springs and walks them at the next step, while the cuts stay the same (the list
+//!   stays in that thread's cache); the scene's list is made from them whenever something
+//!   else needs it (see [`Parts::settle_walls`]);
 //! - **kick** (each part its grains): the closing half kick, once the guard has
 //!   passed; between the steps of one `run_steps`, the next drift takes it instead.
 //!
@@ -387,12 +387,13 @@ impl Parts {
         }
     }
 
-    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T
-    /// (`twice`: two such additions, the last step's closing kick and this one's),
-    /// x += Δt v, x wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is below `below` and whether a
-    /// grain moved farther than the pair list allows (`reference`: the positions at the
-    /// list's build and the squared limit, see [`crate::engine::grid::Neighbours::stale`];
-    /// `None`: stale), or the slot of the first grain whose state is not finite.
+    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T (`twice`:
+    /// two such additions, the last step's closing kick and this one's), x += Δt v, x
+    /// wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is
+    /// below `below` and whether a grain moved farther than the pair list allows
+    /// (`reference`: the positions at the list's build and the squared limit, see
+    /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale), or the slot of the first
+    /// grain whose state is not finite.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,

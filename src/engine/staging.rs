@@ -129,11 +129,10 @@ pub(crate) fn gather_incoming(part: &mut Part, pairs: &[[u32; 2]], springs: &[Ve
 
 multiversion! {
     /// The contact stage of one part: gravity into its grains (unless the drift put
-    /// it there), then its incoming
-    /// pairs ([`gather_incoming`]), its own pairs and its grains' wall contacts through
-    /// the batched law, each batch's results added to its grains at once. `force`,
-    /// `torque` are its grains' (from slot `part.grains.0`), `springs` its pairs'
-    /// springs, this step's, advanced in place.
+    /// it there), then its incoming pairs ([`gather_incoming`]), its own pairs and its
+    /// grains' wall contacts through the batched law, each batch's results added to
+    /// its grains at once. `force`, `torque` are its grains' (from slot
+    /// `part.grains.0`), `springs` its pairs' springs, this step's, advanced in place.
     pub(crate) fn contacts(
         part: &mut Part,
         ctx: &Ctx<'_>,

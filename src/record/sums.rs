@@ -32,10 +32,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
 /// pipe or a device in a damaged folder would block the read or never end it. A
 /// missing file is [`io::ErrorKind::NotFound`], as from [`std::fs::read`].
 pub fn read_file(path: &Path) -> io::Result<Vec<u8>> {
-    if !std::fs::metadata(path)?.is_file() {
-        return Err(not_regular());
-    }
-    std::fs::read(path)
+    let mut bytes = vec![];
+    io::Read::read_to_end(&mut open_regular(path)?, &mut bytes)?;
+    Ok(bytes)
 }
 
 /// The bytes of `path`, a file named on the command line, at most `limit` of them: a
@@ -64,10 +63,7 @@ pub fn read_text(path: &Path) -> io::Result<String> {
 /// The SHA-256 of a file (a regular one, as [`read_file`] reads), as lowercase hex,
 /// streamed: a large trajectory is not held in memory.
 pub fn file_sha256(path: &Path) -> io::Result<String> {
-    if !std::fs::metadata(path)?.is_file() {
-        return Err(not_regular());
-    }
-    let mut file = std::fs::File::open(path)?;
+    let mut file = open_regular(path)?;
     let (mut hasher, mut buf) = (Sha256::new(), vec![0u8; 1 << 16]);
     loop {
         match io::Read::read(&mut file, &mut buf) {
@@ -80,11 +76,16 @@ pub fn file_sha256(path: &Path) -> io::Result<String> {
     Ok(crate::engine::scene::hex(&hasher.finalize()))
 }
 
-fn not_regular() -> io::Error {
-    io::Error::new(
-        io::ErrorKind::InvalidData,
-        "not a regular file (a pipe, device or folder)",
-    )
+/// `path` opened for reading if it is a regular file once links are followed (checked
+/// before opening: opening a pipe would wait for a writer).
+fn open_regular(path: &Path) -> io::Result<std::fs::File> {
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(io::Error::new(
+            io::ErrorKind::InvalidData,
+            "not a regular file (a pipe, device or folder)",
+        ));
+    }
+    std::fs::File::open(path)
 }
 
 /// The SHA-256 of bytes, as lowercase hex.

@@ -201,3 +201,30 @@ fn stage_timers_change_no_bit() {
     );
     assert!(a.profile().is_none());
 }
+
+/// `run_steps` keeps a bound on how far the grains have moved since the pair list's
+/// build and skips the drift's staleness test while the bound shows that no grain can
+/// be too far; `step` (one step a call, the bound forgotten at each) tests every grain
+/// every step. With a skin of 0.02 d the bound reaches its limit within tens of steps
+/// of each build, so both answers are used: the same builds, the same bits.
+#[test]
+fn long_runs_rebuild_the_list_when_single_steps_do() {
+    let p =
+        silo::fixture::load(std::path::Path::new("benches/fixtures/silo_5k_flowing.bin")).unwrap();
+    let mut long = silo::fixture::silo_5k_flowing_scene(p);
+    long.set_skin(0.02 * D);
+    let mut single = long.clone();
+    let builds = long.neighbour_stats().1;
+    for _ in 0..3 {
+        long.run_steps(400).unwrap();
+    }
+    for _ in 0..1200 {
+        single.step().unwrap();
+    }
+    assert_eq!(long.neighbour_stats(), single.neighbour_stats());
+    assert_eq!(long.state_hash(), single.state_hash());
+    assert!(
+        long.neighbour_stats().1 >= builds + 10,
+        "too few builds to test"
+    );
+}

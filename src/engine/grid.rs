@@ -11,22 +11,72 @@
 //! Each pair carries its tangential spring ξ (zero while the grains do not touch). A
 //! rebuild merges the old list into the new one (both sorted), so springs survive
 //! without a hash map. The list is rebuilt when some grain has moved more than skin/2
-//! since the last build, which guarantees that no touching pair is missing.
+//! since the last build, which guarantees that no touching pair is missing. Within one
+//! `run_steps`, a bound on how far any grain can have moved ([`Neighbours::travel`])
+//! spares the drift that test while it shows that none is near the limit: the same
+//! answer, so the same builds.
 
 use crate::engine::periodic::wrap_dx;
 use crate::engine::team::Team;
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
 
+/// The squared distance from `r` to `p`, minimum image in x: the staleness test's.
+#[inline(always)]
+fn distance2(p: Vec3, r: Vec3, periodic: Option<Real>) -> Real {
+    let mut d = p - r;
+    d.x = wrap_dx(d.x, periodic);
+    d.length_squared()
+}
+
 /// Whether some `pos[k]` is farther than √`lim` from `reference[k]` (minimum image in
 /// x): the staleness test of [`Neighbours::stale`], on any range of grains.
 #[inline(always)]
 pub(crate) fn moved(pos: &[Vec3], reference: &[Vec3], lim: Real, periodic: Option<Real>) -> bool {
-    pos.iter().zip(reference).any(|(p, r)| {
-        let mut d = *p - *r;
-        d.x = wrap_dx(d.x, periodic);
-        d.length_squared() > lim
-    })
+    pos.iter()
+        .zip(reference)
+        .any(|(p, r)| distance2(*p, *r, periodic) > lim)
+}
+
+/// The largest squared distance of a `pos[k]` from its `reference[k]`, as
+/// [`moved`] computes it.
+#[inline(always)]
+pub(crate) fn farthest(pos: &[Vec3], reference: &[Vec3], periodic: Option<Real>) -> Real {
+    pos.iter()
+        .zip(reference)
+        .fold(0.0, |far, (p, r)| far.max(distance2(*p, *r, periodic)))
+}
+
+/// What the drift needs to make the staleness test of [`Neighbours::stale`], or to
+/// show without it that no grain moved too far (see [`Neighbours::travel`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Reference<'a> {
+    /// The positions at the list's build (of a part's grains, in a part).
+    pub(crate) pos: &'a [Vec3],
+    /// (skin/2)²: the squared distance beyond which the list is stale.
+    pub(crate) lim: Real,
+    /// [`Neighbours::travel`].
+    pub(crate) travel: Option<Real>,
+}
+
+impl Reference<'_> {
+    /// A bound on a grain's distance from its reference position, once it moved from
+    /// within `before` of it by `dt`·v with |v| ≤ `speed`, and its coordinates are at
+    /// most `x` in size: the triangle inequality (the minimum image's distance is a
+    /// distance), with room for the rounding of the drift, the wrap and the
+    /// staleness test's own arithmetic (a few ulps of the coordinates and of the
+    /// periodic width, `w`; a relative 1e-12 of the rest).
+    #[inline]
+    pub(crate) fn after(before: Real, dt: Real, speed: Real, x: Real, w: Real) -> Real {
+        (before + dt * speed) * (1.0 + 1e-12) + 8.0 * Real::EPSILON * (x + w)
+    }
+
+    /// Whether a grain within `bound` of its reference position is certainly not
+    /// farther than the staleness test allows, as that test computes it.
+    #[inline]
+    pub(crate) fn within(&self, bound: Real) -> bool {
+        bound * bound <= self.lim * (1.0 - 1e-9)
+    }
 }
 
 /// The Verlet pair list, its tangential springs, and the cell list that builds it.
@@ -47,6 +97,14 @@ pub struct Neighbours {
     pub(crate) version: u64,
     /// Positions at the last build.
     reference: Vec<Vec3>,
+    /// An upper bound on every grain's distance from its position at the last build,
+    /// where known: 0 after a build, then the drift's (see [`Reference::after`]),
+    /// unknown (`None`) whenever grains may have moved otherwise. Only
+    /// [`Scene::run_steps`](crate::engine::scene::Scene::run_steps) keeps it over its
+    /// steps, where nothing else can move a grain; it forgets it when it starts. Where
+    /// the bound shows that no grain can have moved too far, the drift skips the
+    /// staleness test (the same answer, without reading the reference positions).
+    pub(crate) travel: Option<Real>,
     // Scratch, kept to avoid allocating in the step.
     cell_of: Vec<u32>,
     cell_start: Vec<u32>,
@@ -72,20 +130,25 @@ impl Neighbours {
     pub fn set_skin(&mut self, skin: Real) {
         self.skin = skin;
         self.reference.clear();
+        self.travel = None;
     }
 
     /// Whether some grain has moved more than skin/2 since the last build.
     pub fn stale(&self, pos: &[Vec3], periodic: Option<Real>) -> bool {
         match self.reference(pos.len()) {
-            Some((reference, lim)) => moved(pos, reference, lim, periodic),
+            Some(r) => moved(pos, r.pos, r.lim, periodic),
             None => true,
         }
     }
 
     /// The positions at the last build, if there are `n` of them, and the squared
     /// displacement beyond which the list is stale, (skin/2)².
-    pub(crate) fn reference(&self, n: usize) -> Option<(&[Vec3], Real)> {
-        (self.reference.len() == n).then(|| (&self.reference[..], 0.25 * self.skin * self.skin))
+    pub(crate) fn reference(&self, n: usize) -> Option<Reference<'_>> {
+        (self.reference.len() == n).then(|| Reference {
+            pos: &self.reference[..],
+            lim: 0.25 * self.skin * self.skin,
+            travel: self.travel,
+        })
     }
 
     /// Rebuilds the pair list for positions `pos` (x wrapped into [−w/2, w/2) when
@@ -108,6 +171,7 @@ impl Neighbours {
         self.version += 1;
         self.reference.clear();
         self.reference.extend_from_slice(pos);
+        self.travel = Some(0.0);
         self.new_pairs.clear();
         self.new_springs.clear();
         if n == 0 {

@@ -4,7 +4,7 @@
 //! registers), [`kick_each`] over grains of any masses with the same operations per
 //! grain; the step's stage order is [`crate::engine::pipeline`]'s.
 
-use crate::engine::grid;
+use crate::engine::grid::{self, Reference};
 use crate::engine::isa::multiversion;
 use crate::engine::particles::Particles;
 use crate::engine::periodic::wrap_x;
@@ -77,11 +77,13 @@ multiversion! {
     /// the flat components, each grain's force then its weight and its torque zero
     /// ([`Moves::weight`]), then the wrap, the removal test, the finiteness test and
     /// the staleness test of [`Neighbours::stale`](crate::engine::grid::Neighbours::stale)
-    /// (`reference`: the part's positions at the list's build and the squared limit;
-    /// `None`: stale) grain by grain. Returns whether a grain is below the removal
-    /// height, the first grain that is not finite (found by a scan afterwards: each
-    /// grain's update is its own, so it is the one a per-grain loop would stop at),
-    /// and whether a grain moved farther than the list allows.
+    /// (`reference`: the part's positions at the list's build; `None`: stale) grain by
+    /// grain, or, where the list's travel bound shows that none of the block's grains
+    /// can have moved too far, the bound alone. Returns whether a grain is below the
+    /// removal height, the first grain that is not finite (found by a scan afterwards:
+    /// each grain's update is its own, so it is the one a per-grain loop would stop
+    /// at), whether a grain moved farther than the list allows, and if none did, the
+    /// part's new travel bound.
     pub(crate) fn drift_part(
         pos: &mut [Vec3],
         vel: &mut [Vec3],
@@ -89,9 +91,11 @@ multiversion! {
         force: &mut [Vec3],
         torque: &mut [Vec3],
         m: &Moves,
-        reference: Option<(&[Vec3], Real)>,
-    ) -> (bool, Option<usize>, bool) {
+        reference: Option<Reference<'_>>,
+    ) -> Drifted {
         let (mut any_below, mut finite, mut moved) = (false, true, reference.is_none());
+        let mut travel: Real = 0.0;
+        let width = m.periodic.unwrap_or(0.0);
         let n = pos.len();
         let mut k0 = 0;
         while k0 < n {
@@ -118,17 +122,68 @@ multiversion! {
                 flat.iter().fold(true, |ok, x| ok & x.is_finite())
             };
             finite &= all_finite(x) & all_finite(v) & all_finite(w);
-            if let Some((r, lim)) = reference {
-                moved = moved || grid::moved(x, &r[k0..k1], lim, m.periodic);
+            if let Some(r) = reference.filter(|_| !moved) {
+                // |v| ≤ √3 · the largest |component| < 1.75 · it.
+                let (speed, size) = (1.75 * largest(v), largest(x));
+                let bound = r.travel.map(|before| Reference::after(before, m.dt, speed, size, width));
+                match bound.filter(|&b| r.within(b)) {
+                    Some(b) => travel = travel.max(b),
+                    None => {
+                        let far = grid::farthest(x, &r.pos[k0..k1], m.periodic);
+                        moved = far > r.lim;
+                        travel = travel.max(Reference::after(far.sqrt(), 0.0, 0.0, size, width));
+                    }
+                }
             }
             k0 = k1;
         }
-        if finite {
-            return (any_below, None, moved);
+        let travel = (!moved).then_some(travel);
+        let bad = if finite {
+            None
+        } else {
+            let ok = |i: usize| pos[i].is_finite() && vel[i].is_finite() && omega[i].is_finite();
+            (0..n).find(|&i| !ok(i))
+        };
+        Drifted {
+            below: any_below,
+            bad,
+            moved,
+            travel,
         }
-        let ok = |i: usize| pos[i].is_finite() && vel[i].is_finite() && omega[i].is_finite();
-        (any_below, (0..n).find(|&i| !ok(i)), moved)
     }
+}
+
+/// The largest |component| of the vectors `x` (0 for none; NaN components are passed
+/// over: the drift's finiteness test sees them), four lanes at a time.
+#[inline(always)]
+fn largest(x: &[Vec3]) -> Real {
+    let flat: &[Real] = bytemuck::cast_slice(x);
+    let bigger = |a: Real, b: Real| if b > a { b } else { a };
+    let mut lanes = [0.0; 4];
+    let mut chunks = flat.chunks_exact(4);
+    for c in &mut chunks {
+        for (l, &a) in lanes.iter_mut().zip(c) {
+            *l = bigger(*l, a.abs());
+        }
+    }
+    let rest = chunks
+        .remainder()
+        .iter()
+        .fold(0.0, |l, &a| bigger(l, a.abs()));
+    lanes.into_iter().fold(rest, bigger)
+}
+
+/// What [`drift_part`] found.
+pub(crate) struct Drifted {
+    /// Whether a grain is below the removal height.
+    pub(crate) below: bool,
+    /// The first grain whose state is not finite.
+    pub(crate) bad: Option<usize>,
+    /// Whether a grain moved farther than the pair list allows.
+    pub(crate) moved: bool,
+    /// If none did, a bound on every grain's distance from its reference position
+    /// (see [`Neighbours::travel`](crate::engine::grid::Neighbours::travel)).
+    pub(crate) travel: Option<Real>,
 }
 
 /// The kick of grains of any masses: v += (Δt/2 · (1/m)) F per grain, with `inv` the
@@ -173,5 +228,112 @@ pub(crate) fn kick_drift(
     match (0..p.len()).find(|&i| !ok(i)) {
         Some(i) => Err(i),
         None => Ok(any_below),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::periodic::wrap_dx;
+
+    /// The drift's staleness answer is the exact test's whether it came from the travel
+    /// bound or from the test: grains already up to the limit from their reference
+    /// positions, moved to about the limit, some across the periodic seam.
+    #[test]
+    fn the_travel_bound_never_changes_the_staleness_answer() {
+        let mut rng = crate::rng::Stream::new(11);
+        let (lim, dt, width) = (0.25e-8, 1e-6, 0.06);
+        let half = Real::sqrt(lim);
+        let unit = |rng: &mut crate::rng::Stream| {
+            let v = Vec3::new(rng.normal(), rng.normal(), rng.normal());
+            v / v.length()
+        };
+        let (mut bounded, mut tested, mut stale) = (0, 0, 0);
+        for case in 0..3000 {
+            let periodic = (case % 4 < 2).then_some(width);
+            let n = 1 + case % 150;
+            let reference: Vec<Vec3> = (0..n)
+                .map(|k| {
+                    // Every third grain just inside the seam.
+                    let seam = 0.5 * width - rng.range(0.0..1e-4);
+                    let x = if k % 3 == 0 {
+                        seam
+                    } else {
+                        rng.range(-0.02..0.02)
+                    };
+                    Vec3::new(x, rng.range(-5e-4..5e-4), rng.range(0.0..0.1))
+                })
+                .collect();
+            let before = half * rng.range(0.0..1.0);
+            let mut pos: Vec<Vec3> = reference
+                .iter()
+                .map(|r| {
+                    let mut x = *r + unit(&mut rng) * (before * rng.range(0.0..1.0));
+                    if let Some(w) = periodic {
+                        x.x = wrap_x(x.x, w);
+                    }
+                    x
+                })
+                .collect();
+            // This step's travel: well within what is left to the limit, about it, or
+            // beyond it.
+            let share = [0.2..0.5, 0.9..1.1, 1.5..3.0][case % 3].clone();
+            let speed = (half - before) * rng.range(share) / dt;
+            let mut vel: Vec<Vec3> = (0..n)
+                .map(|_| unit(&mut rng) * (speed * rng.range(0.0..1.0)))
+                .collect();
+            let (mut omega, mut force, mut torque) = (
+                vec![Vec3::ZERO; n],
+                vec![Vec3::ZERO; n],
+                vec![Vec3::ZERO; n],
+            );
+            let moves = Moves {
+                kick: (0.0, 0.0),
+                twice: false,
+                dt,
+                periodic,
+                below: Real::NEG_INFINITY,
+                weight: Vec3::ZERO,
+            };
+            // A true bound of the distances before (their rounding included).
+            let travel = Some(before * (1.0 + 1e-9) + 1e-15);
+            let r = Reference {
+                pos: &reference,
+                lim,
+                travel,
+            };
+            let d = drift_part(
+                &mut pos,
+                &mut vel,
+                &mut omega,
+                &mut force,
+                &mut torque,
+                &moves,
+                Some(r),
+            );
+            let exact = grid::moved(&pos, &reference, lim, periodic);
+            assert_eq!(d.moved, exact, "case {case}");
+            if exact {
+                stale += 1;
+                continue;
+            }
+            // The new bound holds, and came from the old one or from the test.
+            let far = pos.iter().zip(&reference).fold(0.0, |far: Real, (p, r)| {
+                let mut e = *p - *r;
+                e.x = wrap_dx(e.x, periodic);
+                far.max(e.length())
+            });
+            let after = d.travel.expect("a bound");
+            assert!(after >= far, "case {case}: {after} < {far}");
+            if after > far + 1e-12 {
+                bounded += 1;
+            } else {
+                tested += 1;
+            }
+        }
+        assert!(
+            bounded > 100 && tested > 100 && stale > 100,
+            "{bounded} {tested} {stale}"
+        );
     }
 }

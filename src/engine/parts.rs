@@ -39,6 +39,7 @@
 
 use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::{TwoPlanes, Wall};
+use crate::engine::grid::Reference;
 use crate::engine::integrate::{drift_part, half_kick, Moves};
 use crate::engine::isa::Isa;
 use crate::engine::kernel::Shape;
@@ -390,10 +391,11 @@ impl Parts {
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T (`twice`:
     /// two such additions, the last step's closing kick and this one's), x += Δt v, x
     /// wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is
-    /// below `below` and whether a grain moved farther than the pair list allows
-    /// (`reference`: the positions at the list's build and the squared limit, see
-    /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale), or the slot of the first
-    /// grain whose state is not finite.
+    /// below `below`, whether a grain moved farther than the pair list allows
+    /// (`reference`: the positions at the list's build, see
+    /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale) and if none did, the
+    /// list's new travel bound ([`crate::engine::grid::Neighbours::travel`]), or the
+    /// slot of the first grain whose state is not finite.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,
@@ -404,8 +406,8 @@ impl Parts {
         periodic: Option<Real>,
         below: Real,
         weight: Vec3,
-        reference: Option<(&[Vec3], Real)>,
-    ) -> Result<(bool, bool), usize> {
+        reference: Option<Reference<'_>>,
+    ) -> Result<(bool, bool, Option<Real>), usize> {
         // The last force evaluation's cuts (it was of these grains), or even ones.
         if self.parts.last().map(|p| p.grains.1) != Some(p.len()) {
             self.cut(p.len(), &[]);
@@ -421,7 +423,10 @@ impl Parts {
             ],
             &mut [],
             &|part, [x, v, w, f, t], _| {
-                let reference = reference.map(|(r, lim)| (&r[part.grains.0..part.grains.1], lim));
+                let reference = reference.map(|r| Reference {
+                    pos: &r.pos[part.grains.0..part.grains.1],
+                    ..r
+                });
                 let moves = Moves {
                     kick,
                     twice,
@@ -430,20 +435,22 @@ impl Parts {
                     below,
                     weight,
                 };
-                let (below, bad, moved) = drift_part(x, v, w, f, t, &moves, reference);
-                part.below = below;
-                part.bad = bad.map(|k| part.grains.0 + k);
-                part.moved = moved;
+                let d = drift_part(x, v, w, f, t, &moves, reference);
+                part.below = d.below;
+                part.bad = d.bad.map(|k| part.grains.0 + k);
+                part.moved = d.moved;
+                part.travel = d.travel;
             },
         );
-        let (mut below, mut stale) = (false, false);
+        let (mut below, mut stale, mut travel) = (false, false, Some(0.0));
         for part in &self.parts {
             if let Some(bad) = part.bad {
                 return Err(bad);
             }
             below |= part.below;
             stale |= part.moved;
+            travel = travel.zip(part.travel).map(|(a, b): (Real, Real)| a.max(b));
         }
-        Ok((below, stale))
+        Ok((below, stale, travel))
     }
 }

@@ -95,7 +95,9 @@ impl Scene {
     /// 3. removal: grains below `remove_below` are deleted (stable compaction); at
     ///    steps 1, 1 + [`RENUMBER_EVERY`], …, the grains are then renumbered into
     ///    spatial order (same state, stored so that neighbours sit in nearby slots);
-    /// 4. neighbours: the pair list is rebuilt if a grain moved more than skin/2;
+    /// 4. neighbours: the pair list is rebuilt if a grain moved more than skin/2 (tested
+    ///    by the drift, or shown not to be by its travel bound, see
+    ///    [`crate::engine::grid::Neighbours::travel`]);
     /// 5. forces F(t+Δt), T(t+Δt) at x(t+Δt) with the half-step velocities: gravity,
     ///    then grain pairs in pair-list order, then grain–wall contacts in
     ///    (slot, wall) order — a fixed order, so the sums are bit-reproducible;
@@ -155,10 +157,10 @@ impl Scene {
                     integrate::kick(&mut p.vel, km, &p.force);
                     integrate::kick(&mut p.omega, ki, &p.torque);
                 }
-                kick_drift(p, half, dt, periodic, below).map(|b| (b, true))
+                kick_drift(p, half, dt, periodic, below).map(|b| (b, true, None))
             }
         };
-        let (any_below, stale) = match drifted {
+        let (any_below, stale, travel) = match drifted {
             Ok(drifted) => drifted,
             Err(i) => {
                 let grain = p.id[i];
@@ -171,6 +173,9 @@ impl Scene {
                 });
             }
         };
+        // Kept through the removal and the renumbering (fewer grains; the same grains
+        // in other slots, their reference positions with them); a rebuild makes it 0.
+        self.neighbours.travel = travel;
         self.time += dt;
         self.steps += 1;
         self.grain_steps += p.len() as u64;
@@ -213,6 +218,8 @@ impl Scene {
     /// (one pass over the grains and, on several threads, one hand-over fewer; the
     /// same bits as [`Scene::step`] `n` times).
     pub fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
+        // Grains may have been moved since the last call: the drift tests them all.
+        self.neighbours.travel = None;
         let mut pending = None;
         for k in 0..n {
             pending = self.advance(pending, k + 1 < n)?;

@@ -42,8 +42,10 @@ pub(crate) struct Part {
     /// not finite.
     pub(crate) below: bool,
     pub(crate) bad: Option<usize>,
-    /// Drift: whether a grain moved farther than the pair list allows.
+    /// Drift: whether a grain moved farther than the pair list allows; if none did,
+    /// the part's travel bound (see [`crate::engine::grid::Neighbours::travel`]).
     pub(crate) moved: bool,
+    pub(crate) travel: Option<Real>,
 }
 
 impl Part {
@@ -63,6 +65,7 @@ impl Part {
             below: false,
             bad: None,
             moved: false,
+            travel: None,
         }
     }
 }

@@ -36,7 +36,7 @@ pub fn say(line: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
-/// [`say`] with `format!` arguments.
+/// [`fn@say`] with `format!` arguments.
 #[macro_export]
 macro_rules! say {
     ($($t:tt)*) => { $crate::say(&format!($($t)*)) };

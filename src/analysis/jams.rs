@@ -97,8 +97,8 @@ impl JamFit {
         self.startup + self.later + self.finished
     }
 
-    /// Its Markdown table cells: runs | start-up jams | later jams | p₀ [interval] |
-    /// λ per 10⁴ grains [interval] | P(jam) for `grains` grains, % [interval].
+    /// Its Markdown table cells: runs | start-up jams | later jams | p₀ \[interval\] |
+    /// λ per 10⁴ grains \[interval\] | P(jam) for `grains` grains, % \[interval\].
     pub fn cells(&self, grains: Real) -> String {
         let f = crate::analysis::fmt_f;
         let (p, lo, hi) = self.predict(grains);

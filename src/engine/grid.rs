@@ -6,13 +6,13 @@
 //! (i, j). Forces are summed by walking this list once, front to back; the result does
 //! not depend on the cell size, the number of cells or how grains fall into them. (The
 //! scene renumbers its grains into a spatial order every so many steps, see
-//! [`crate::engine::scene::Scene::step`]; the list follows with [`Neighbours::renumber`].)
+//! [`crate::engine::scene::Scene::step`]; the list follows with `Neighbours::renumber`.)
 //!
 //! Each pair carries its tangential spring ξ (zero while the grains do not touch). A
 //! rebuild merges the old list into the new one (both sorted), so springs survive
 //! without a hash map. The list is rebuilt when some grain has moved more than skin/2
 //! since the last build, which guarantees that no touching pair is missing. Within one
-//! `run_steps`, a bound on how far any grain can have moved ([`Neighbours::travel`])
+//! `run_steps`, a bound on how far any grain can have moved (`Neighbours::travel`)
 //! spares the drift that test while it shows that none is near the limit: the same
 //! answer, so the same builds.
 

@@ -1,7 +1,7 @@
 //! Velocity Verlet's kick and drift (SPEC §4), each written once:
 //! v ← v + (Δt/2)·F/m (and ω ← ω + (Δt/2)·T/I), x ← x + Δt·v, then the periodic wrap.
-//! [`kick`] and [`drift`] run over the flat components of grains of one mass (in vector
-//! registers), [`kick_each`] over grains of any masses with the same operations per
+//! `kick` and `drift` run over the flat components of grains of one mass (in vector
+//! registers), `kick_each` over grains of any masses with the same operations per
 //! grain; the step's stage order is [`crate::engine::pipeline`]'s.
 
 use crate::engine::grid::{self, Reference};

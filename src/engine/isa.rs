@@ -18,7 +18,7 @@ pub enum Isa {
 }
 
 /// Every feature that a path compiled for [`Isa::Avx512`] may enable (the
-/// `#[target_feature(enable = …)]` of `kernel.rs` and of [`multiversion`]): [`Isa::detect`]
+/// `#[target_feature(enable = …)]` of `kernel.rs` and of `multiversion!`): [`Isa::detect`]
 /// reports AVX-512 only when the processor has every one of them, so no such path runs
 /// where one is missing. A test checks each attribute's list against this one.
 pub const AVX512_FEATURES: [&str; 11] = [

@@ -4,7 +4,7 @@
 //! (0..len); the *id* of a grain never changes. Slots change when grains are removed
 //! (the arrays are compacted in place, keeping the survivors' relative order) and
 //! when the scene renumbers its grains into spatial order every few hundred steps
-//! ([`Particles::permute`], called by the step), so that grains near each other in
+//! (`Particles::permute`, called by the step), so that grains near each other in
 //! space are near each other in memory. Both are functions of the state alone, so every loop
 //! over slots is deterministic; [`Particles::by_id`] gives the id order, which is what
 //! outputs and the state hash use.

@@ -19,7 +19,7 @@
 //!   [`Scene::run_steps`](crate::engine::scene::Scene::run_steps) each part keeps its new
 //!   wall springs and walks them at the next step, while the cuts stay the same (the list
 //!   stays in that thread's cache); the scene's list is made from them whenever something
-//!   else needs it (see [`Parts::settle_walls`]);
+//!   else needs it (see `Parts::settle_walls`);
 //! - **kick** (each part its grains): the closing half kick, once the guard has
 //!   passed; between the steps of one `run_steps`, the next drift takes it instead.
 //!

@@ -96,8 +96,8 @@ impl Scene {
     ///    steps 1, 1 + [`RENUMBER_EVERY`], …, the grains are then renumbered into
     ///    spatial order (same state, stored so that neighbours sit in nearby slots);
     /// 4. neighbours: the pair list is rebuilt if a grain moved more than skin/2 (tested
-    ///    by the drift, or shown not to be by its travel bound, see
-    ///    [`crate::engine::grid::Neighbours::travel`]);
+    ///    by the drift, or shown not to be by the list's travel bound within one
+    ///    `run_steps`);
     /// 5. forces F(t+Δt), T(t+Δt) at x(t+Δt) with the half-step velocities: gravity,
     ///    then grain pairs in pair-list order, then grain–wall contacts in
     ///    (slot, wall) order — a fixed order, so the sums are bit-reproducible;

@@ -82,8 +82,8 @@ multiversion! {
     /// can have moved too far, the bound alone. Returns whether a grain is below the
     /// removal height, the first grain that is not finite (found by a scan afterwards:
     /// each grain's update is its own, so it is the one a per-grain loop would stop
-    /// at), whether a grain moved farther than the list allows, and if none did, the
-    /// part's new travel bound.
+    /// at), and, unless a grain moved farther than the list allows, the part's new
+    /// travel bound.
     pub(crate) fn drift_part(
         pos: &mut [Vec3],
         vel: &mut [Vec3],
@@ -147,7 +147,6 @@ multiversion! {
         Drifted {
             below: any_below,
             bad,
-            moved,
             travel,
         }
     }
@@ -179,10 +178,9 @@ pub(crate) struct Drifted {
     pub(crate) below: bool,
     /// The first grain whose state is not finite.
     pub(crate) bad: Option<usize>,
-    /// Whether a grain moved farther than the pair list allows.
-    pub(crate) moved: bool,
-    /// If none did, a bound on every grain's distance from its reference position
-    /// (see [`Neighbours::travel`](crate::engine::grid::Neighbours::travel)).
+    /// A bound on every grain's distance from its reference position (see
+    /// [`Neighbours::travel`](crate::engine::grid::Neighbours::travel)), or `None`
+    /// where a grain moved farther than the pair list allows (the list is stale).
     pub(crate) travel: Option<Real>,
 }
 
@@ -312,7 +310,7 @@ mod tests {
                 Some(r),
             );
             let exact = grid::moved(&pos, &reference, lim, periodic);
-            assert_eq!(d.moved, exact, "case {case}");
+            assert_eq!(d.travel.is_none(), exact, "case {case}");
             if exact {
                 stale += 1;
                 continue;

@@ -391,11 +391,11 @@ impl Parts {
     /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T (`twice`:
     /// two such additions, the last step's closing kick and this one's), x += Δt v, x
     /// wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is
-    /// below `below`, whether a grain moved farther than the pair list allows
-    /// (`reference`: the positions at the list's build, see
-    /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale) and if none did, the
-    /// list's new travel bound ([`crate::engine::grid::Neighbours::travel`]), or the
-    /// slot of the first grain whose state is not finite.
+    /// below `below` and the list's new travel bound
+    /// ([`crate::engine::grid::Neighbours::travel`]), `None` where a grain moved farther
+    /// than the pair list allows (`reference`: the positions at the list's build, see
+    /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale), or the slot of the
+    /// first grain whose state is not finite.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,
@@ -407,7 +407,7 @@ impl Parts {
         below: Real,
         weight: Vec3,
         reference: Option<Reference<'_>>,
-    ) -> Result<(bool, bool, Option<Real>), usize> {
+    ) -> Result<(bool, Option<Real>), usize> {
         // The last force evaluation's cuts (it was of these grains), or even ones.
         if self.parts.last().map(|p| p.grains.1) != Some(p.len()) {
             self.cut(p.len(), &[]);
@@ -438,19 +438,17 @@ impl Parts {
                 let d = drift_part(x, v, w, f, t, &moves, reference);
                 part.below = d.below;
                 part.bad = d.bad.map(|k| part.grains.0 + k);
-                part.moved = d.moved;
                 part.travel = d.travel;
             },
         );
-        let (mut below, mut stale, mut travel) = (false, false, Some(0.0));
+        let (mut below, mut travel) = (false, Some(0.0));
         for part in &self.parts {
             if let Some(bad) = part.bad {
                 return Err(bad);
             }
             below |= part.below;
-            stale |= part.moved;
             travel = travel.zip(part.travel).map(|(a, b): (Real, Real)| a.max(b));
         }
-        Ok((below, stale, travel))
+        Ok((below, travel))
     }
 }

@@ -157,10 +157,10 @@ impl Scene {
                     integrate::kick(&mut p.vel, km, &p.force);
                     integrate::kick(&mut p.omega, ki, &p.torque);
                 }
-                kick_drift(p, half, dt, periodic, below).map(|b| (b, true, None))
+                kick_drift(p, half, dt, periodic, below).map(|b| (b, None))
             }
         };
-        let (any_below, stale, travel) = match drifted {
+        let (any_below, travel) = match drifted {
             Ok(drifted) => drifted,
             Err(i) => {
                 let grain = p.id[i];
@@ -194,8 +194,9 @@ impl Scene {
 
         // 4–6. Neighbours, forces, guard (and, batched, 7 with the forces). Without a
         // removal, the drift's staleness test is the one stage 4 would make (same
-        // positions, same reference); after one, stage 4 tests the survivors.
-        let stale = (kick.is_some() && !any_below).then_some(stale);
+        // positions, same reference; no bound: stale); after one, stage 4 tests the
+        // survivors.
+        let stale = (kick.is_some() && !any_below).then_some(travel.is_none());
         if self.compute_forces(kick, stale, defer)? {
             return Ok(kick.filter(|_| defer));
         }

@@ -42,9 +42,9 @@ pub(crate) struct Part {
     /// not finite.
     pub(crate) below: bool,
     pub(crate) bad: Option<usize>,
-    /// Drift: whether a grain moved farther than the pair list allows; if none did,
-    /// the part's travel bound (see [`crate::engine::grid::Neighbours::travel`]).
-    pub(crate) moved: bool,
+    /// Drift: the part's travel bound (see
+    /// [`crate::engine::grid::Neighbours::travel`]), `None` where a grain moved
+    /// farther than the pair list allows.
     pub(crate) travel: Option<Real>,
 }
 
@@ -64,7 +64,6 @@ impl Part {
             worst_walls: Worst::default(),
             below: false,
             bad: None,
-            moved: false,
             travel: None,
         }
     }

@@ -50,7 +50,8 @@ pub(crate) fn kick_twice(y: &mut [Vec3], a: Real, x: &[Vec3]) {
 }
 
 /// The drift's constants: Δt/2 · (1/m, 1/I), whether to kick twice (see
-/// [`Parts::drift`](crate::engine::parts::Parts::drift)), Δt, the periodic width, the removal height.
+/// [`Parts::drift`](crate::engine::parts::Parts::drift)), Δt, the periodic width, the
+/// removal height, the weight.
 pub(crate) struct Moves {
     /// Δt/2 · (1/m, 1/I).
     pub(crate) kick: (Real, Real),

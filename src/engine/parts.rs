@@ -388,24 +388,19 @@ impl Parts {
         }
     }
 
-    /// Stages 1–2 for grains of one mass: v += (Δt/2)(1/m) F, ω += (Δt/2)(1/I) T (`twice`:
-    /// two such additions, the last step's closing kick and this one's), x += Δt v, x
-    /// wrapped; F then `weight` and T zero ([`Moves::weight`]). Returns whether a grain is
-    /// below `below` and the list's new travel bound
+    /// Stages 1–2 for grains of one mass, with the constants `moves`: v += (Δt/2)(1/m) F,
+    /// ω += (Δt/2)(1/I) T (`twice`: two such additions, the last step's closing kick and
+    /// this one's), x += Δt v, x wrapped; F then the weight and T zero
+    /// ([`Moves::weight`]). Returns whether a grain is below the removal height and the
+    /// list's new travel bound
     /// ([`crate::engine::grid::Neighbours::travel`]), `None` where a grain moved farther
     /// than the pair list allows (`reference`: the positions at the list's build, see
     /// [`crate::engine::grid::Neighbours::stale`]; `None`: stale), or the slot of the
     /// first grain whose state is not finite.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn drift(
         &mut self,
         p: &mut Particles,
-        kick: (Real, Real),
-        twice: bool,
-        dt: Real,
-        periodic: Option<Real>,
-        below: Real,
-        weight: Vec3,
+        moves: &Moves,
         reference: Option<Reference<'_>>,
     ) -> Result<(bool, Option<Real>), usize> {
         // The last force evaluation's cuts (it was of these grains), or even ones.
@@ -427,15 +422,7 @@ impl Parts {
                     pos: &r.pos[part.grains.0..part.grains.1],
                     ..r
                 });
-                let moves = Moves {
-                    kick,
-                    twice,
-                    dt,
-                    periodic,
-                    below,
-                    weight,
-                };
-                let d = drift_part(x, v, w, f, t, &moves, reference);
+                let d = drift_part(x, v, w, f, t, moves, reference);
                 part.below = d.below;
                 part.bad = d.bad.map(|k| part.grains.0 + k);
                 part.travel = d.travel;

@@ -1,7 +1,7 @@
 //! One time step, in one place.
 
 use crate::engine::contact::{hertz_mindlin, torque, Kinematics, WallSpring, Worst};
-use crate::engine::integrate::{self, kick_drift, kick_each};
+use crate::engine::integrate::{self, kick_drift, kick_each, Moves};
 use crate::engine::parts::Forces;
 use crate::engine::periodic::wrap_dx;
 use crate::engine::scene::Scene;
@@ -144,12 +144,16 @@ impl Scene {
         let reference = self.neighbours.reference(p.len());
         let drifted = match (kick, p.uniform()) {
             (Some(kick), Some((_, m))) => {
-                let twice = pending.is_some();
-                // The contact stage's m·g (see `contacts`).
-                let weight = m * self.params.gravity;
-                self.work
-                    .parts
-                    .drift(p, kick, twice, dt, periodic, below, weight, reference)
+                let moves = Moves {
+                    kick,
+                    twice: pending.is_some(),
+                    dt,
+                    periodic,
+                    below,
+                    // The contact stage's m·g (see `contacts`).
+                    weight: m * self.params.gravity,
+                };
+                self.work.parts.drift(p, &moves, reference)
             }
             _ => {
                 // Not batched any more (no grains left): the last step's kick first.

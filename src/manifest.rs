@@ -122,6 +122,7 @@ impl ProtocolSpec {
             end_count: end,
             discharge_time_max: self.discharge_time_max,
             removal_depth: self.removal_depth_d * d,
+            stop_at_window: false,
         }
     }
 }
@@ -235,6 +236,22 @@ pub struct RealisationSpec {
     pub material: Material,
     /// The variant's name; None for the reference.
     pub variant: Option<String>,
+    /// For a paired variant ([`Variant::paired`]): the packing it starts from, the
+    /// reference replica's (same system, same replica) instead of settling its own.
+    pub start: Option<Box<Packing>>,
+}
+
+/// What a settled packing is a pure function of: the pour and settling run in `cell`
+/// with its lid closed, at `material`, with `protocol`'s grains, seed, time step and
+/// settling criteria.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Packing {
+    /// The cell (its lid closed for the pour).
+    pub cell: Cell,
+    /// The material the grains settle at.
+    pub material: Material,
+    /// The protocol of the pour and settling.
+    pub protocol: Protocol,
 }
 
 /// The file-name stem of a realisation (see [`RealisationSpec::stem`]).
@@ -264,6 +281,19 @@ impl RealisationSpec {
             self.angle_deg,
             self.replica,
         )
+    }
+
+    /// The packing it discharges from: its paired reference's ([`Self::start`]), or the
+    /// one it settles itself.
+    pub fn packing(&self) -> Packing {
+        match &self.start {
+            Some(p) => (**p).clone(),
+            None => Packing {
+                cell: self.cell.clone(),
+                material: self.material,
+                protocol: self.protocol.clone(),
+            },
+        }
     }
 }
 
@@ -859,6 +889,31 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
             }
         }
         check_overrides(&v.set, &format!("variants[{i}]"), ck)?;
+        if v.paired == Some(true) {
+            // What the pour and settling depend on stays the reference's.
+            let real = |x: Option<Real>| x.map(|v| v.to_string());
+            let int = |x: Option<i64>| x.map(|v| v.to_string());
+            let scene = [
+                ("grains_factor", real(v.grains_factor)),
+                ("width_factor", real(v.width_factor)),
+                ("shared_packings", v.shared_packings.map(|b| b.to_string())),
+                ("grains", int(v.set.grains)),
+                ("end_count", int(v.set.end_count)),
+                ("width_d", real(v.set.width_d)),
+                ("kinetic_energy", real(v.set.kinetic_energy)),
+                ("settle_speed", real(v.set.settle_speed)),
+                ("settle_time_max", real(v.set.settle_time_max)),
+            ];
+            if let Some((x, Some(value))) = scene.iter().find(|(_, set)| set.is_some()) {
+                return ck.bad(
+                    &f(x),
+                    value,
+                    "absent in a paired variant: it starts from the reference's packing, so it \
+                     keeps the scene, the grains and the settling (pairing changes only the \
+                     discharge: time step, Young's modulus, skin, removal depth, when it stops)",
+                );
+            }
+        }
         for (x, val) in [
             ("young_factor", v.young_factor),
             ("grains_factor", v.grains_factor),
@@ -871,13 +926,20 @@ fn check_variants(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
             }
         }
         if let Some(wf) = v.width_factor {
-            let widest = m
-                .systems
-                .iter()
-                .flat_map(|s| s.outlets_d.iter().copied())
-                .fold(0.0, Real::max);
-            let min_w = widest + 2.0 * c.bevel_run_d + 4.0;
             for (name, t) in &m.tiers {
+                // The widest outlet this variant runs in this tier, if it runs.
+                let runs = t.variants.as_ref().is_none_or(|sel| sel.contains(&v.name));
+                let widest = m
+                    .systems
+                    .iter()
+                    .enumerate()
+                    .filter_map(|(k, s)| selection(t, Some(v), k, s))
+                    .flat_map(|(outlets, _, _)| outlets)
+                    .fold(Real::NAN, Real::max);
+                if !runs || widest.is_nan() {
+                    continue;
+                }
+                let min_w = widest + 2.0 * c.bevel_run_d + 4.0;
                 let w = m.values(t, Some(v)).1.width_d * wf;
                 if w < min_w {
                     return ck.bad(
@@ -1114,6 +1176,27 @@ pub fn shared_seed(seed: u64, container: Container, replica: u32) -> u64 {
     u64::from_le_bytes(h.finalize()[..8].try_into().unwrap())
 }
 
+/// The packing of the reference's realisation of (`container`, D, α, `replica`) among
+/// those planned so far (the reference comes first in a plan).
+fn reference_packing(
+    planned: &[RealisationSpec],
+    container: Container,
+    outlet_d: Real,
+    angle_deg: Real,
+    replica: u32,
+) -> Option<Packing> {
+    planned
+        .iter()
+        .find(|s| {
+            s.variant.is_none()
+                && s.container == container
+                && s.outlet_d == outlet_d
+                && s.angle_deg == angle_deg
+                && s.replica == replica
+        })
+        .map(RealisationSpec::packing)
+}
+
 impl Tier {
     /// The manifest's frames with this tier's changes.
     pub fn frames_of(&self, paper: &FrameSpec) -> FrameSpec {
@@ -1162,6 +1245,13 @@ impl Loaded {
         let d = m.grain_diameter;
         let (tp, tc) = m.values(t, None);
         let mut reductions = Overrides::changes((p, &m.cell), (&tp, &tc));
+        if let Some(shared) = t.shared_packings.filter(|&s| s != m.shared_packings) {
+            reductions.push(format!(
+                "one packing per replica for every silo system (common random numbers): {} → {}",
+                if m.shared_packings { "yes" } else { "no" },
+                if shared { "yes" } else { "no" }
+            ));
+        }
         let mut note = |field: &str, paper: String, tier: String| {
             if paper != tier {
                 reductions.push(format!("{field}: {paper} → {tier}"));
@@ -1196,7 +1286,11 @@ impl Loaded {
             }
             let mut material = m.material;
             material.young *= v.young_factor.unwrap_or(1.0);
-            let shared = v.shared_packings.unwrap_or(m.shared_packings);
+            let shared = v
+                .shared_packings
+                .or(t.shared_packings)
+                .unwrap_or(m.shared_packings);
+            let stop_at_window = v.stop_at_window.unwrap_or(false);
             for (k, s) in m.systems.iter().enumerate() {
                 let Some((outlets, angles, reps)) = selection(t, variant, k, s) else {
                     continue;
@@ -1246,7 +1340,8 @@ impl Loaded {
                             } else {
                                 realisation_seed(m.seed, s.container, outlet, angle, replica)
                             };
-                            let protocol = vp.in_si(grains, end, d, seed);
+                            let mut protocol = vp.in_si(grains, end, d, seed);
+                            protocol.stop_at_window = stop_at_window;
                             if replica == 0 {
                                 check_derived(&protocol, &material, width).map_err(
                                     |(what, value, range)| ManifestError::Value {
@@ -1263,6 +1358,21 @@ impl Loaded {
                                     },
                                 )?;
                             }
+                            let start = match v.paired {
+                                Some(true) => Some(Box::new(
+                                    reference_packing(&realisations, s.container, outlet, angle, replica)
+                                        .ok_or_else(|| ManifestError::Value {
+                                            file: self.path.clone(),
+                                            field: format!("variants `{}` (paired) on systems[{k}]", v.name),
+                                            value: format!("D = {outlet}, α = {angle}, replica {replica}"),
+                                            range: format!(
+                                                "a replica the reference runs in tier `{tier}` (a paired \
+                                                 variant starts from the reference replica's packing)"
+                                            ),
+                                        })?,
+                                )),
+                                _ => None,
+                            };
                             realisations.push(RealisationSpec {
                                 index: realisations.len(),
                                 container: s.container,
@@ -1275,6 +1385,7 @@ impl Loaded {
                                 mcap: (replica as i64) < frames.mcap_realisations,
                                 material,
                                 variant: variant.map(|v| v.name.clone()),
+                                start,
                             });
                         }
                     }

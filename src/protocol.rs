@@ -59,6 +59,11 @@ pub struct Protocol {
     pub discharge_time_max: Real,
     /// Grains are removed this far below the lip (m).
     pub removal_depth: Real,
+    /// Whether the discharge stops once the rate window has closed (see
+    /// [`crate::analysis::rate::past_window`]) instead of at the end count. In the key
+    /// only where set, so every key made before it existed is unchanged.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub stop_at_window: bool,
 }
 
 impl Protocol {
@@ -80,6 +85,7 @@ impl Protocol {
             end_count: 1000,
             discharge_time_max: 60.0,
             removal_depth: 5.0 * d,
+            stop_at_window: false,
         }
     }
 
@@ -108,7 +114,8 @@ pub enum Phase {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
-    /// Fewer than `end_count` grains remain.
+    /// Fewer than `end_count` grains remain (or, with [`Protocol::stop_at_window`], the
+    /// rate window has closed).
     Finished,
     /// The count did not change over a jam interval while the kinetic energy was below
     /// the threshold. Kept and flagged, excluded from rates.
@@ -279,38 +286,52 @@ pub fn settle(
         *material,
         params,
     );
-    let dt = params.dt;
+    let settling = settle_scene(&mut scene, pr, 0.0, progress)?;
+    Ok(Settled { scene, settling })
+}
+
+/// Settles `scene` (SPEC §6.2): steps it a record interval at a time until, after
+/// landing, both criteria are met or `pr.settle_time_max` has passed since `t0`; every
+/// time in the [`Settling`] counts from `t0`.
+fn settle_scene(
+    scene: &mut Scene,
+    pr: &Protocol,
+    t0: Real,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Settling, RunError> {
+    let dt = scene.params.dt;
     let record = ((pr.record_interval / dt).round() as u64).max(1);
 
     // Settling: the criteria are checked every record interval.
     let phase = Phase::Settling;
     let (mut energy_met_at, mut speed_met_at) = (None, None);
     let (mut peak, mut landed_at) = (0.0, None);
-    let settling = loop {
+    loop {
         scene.run_steps(record)?;
+        let now = scene.time - t0;
         let ke = scene.particles.kinetic_energy();
         let p99 = scene.particles.speed_quantile(SETTLE_QUANTILE);
         if landed_at.is_none() {
             if ke > peak {
                 peak = ke;
             } else if ke < LANDED_FRACTION * peak {
-                landed_at = Some(scene.time);
+                landed_at = Some(now);
             }
         }
         let landed = landed_at.is_some();
         let energy = landed && ke < pr.settle_energy;
         let speed = landed && p99 < pr.settle_speed;
         if energy && energy_met_at.is_none() {
-            energy_met_at = Some(scene.time);
+            energy_met_at = Some(now);
         }
         if speed && speed_met_at.is_none() {
-            speed_met_at = Some(scene.time);
+            speed_met_at = Some(now);
         }
-        progress(phase, scene.time);
+        progress(phase, now);
         let both = energy && speed;
-        if both || scene.time >= pr.settle_time_max {
-            break Settling {
-                time: scene.time,
+        if both || now >= pr.settle_time_max {
+            return Ok(Settling {
+                time: now,
                 kinetic_energy: ke,
                 max_speed: scene.particles.max_speed(),
                 speed_p99: p99,
@@ -318,10 +339,38 @@ pub fn settle(
                 energy_met_at,
                 speed_met_at,
                 hit_time_limit: !both,
-            };
+            });
         }
-    };
-    Ok(Settled { scene, settling })
+    }
+}
+
+/// A packing settled at another protocol and material (a paired variant's start,
+/// [`crate::manifest::Packing`]) made ready for `pr` and `material`: the time step, skin
+/// and overlap guard become `pr`'s; where the material differs, it is replaced and the
+/// packing settled again by `pr`'s criteria (the times counted from the change), and
+/// that settling is returned. The packing's own settling values stay in the result.
+pub fn adopt(
+    settled: &mut Settled,
+    material: &Material,
+    pr: &Protocol,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Option<Settling>, RunError> {
+    let scene = &mut settled.scene;
+    let params = pr.params(material);
+    let resettle = scene.material != *material;
+    if resettle {
+        scene.set_material(*material);
+    }
+    scene.set_time_step(params.dt);
+    scene.params.max_overlap = params.max_overlap;
+    if scene.params.skin != params.skin {
+        scene.set_skin(params.skin);
+    }
+    if !resettle {
+        return Ok(None);
+    }
+    let t0 = scene.time;
+    Ok(Some(settle_scene(scene, pr, t0, progress)?))
 }
 
 /// Open and discharge a settled scene (SPEC §6.3–6.6).
@@ -384,6 +433,13 @@ pub fn discharge(
     let jam_from =
         pr.jam_interval + (2.0 * (cell.depth() + pr.diameter) / params.gravity.length()).sqrt();
     let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
+    let n0 = remaining[0].1;
+    let grain_volume = crate::analysis::rate::grain_volume(pr.diameter);
+    let (_, hi) = crate::analysis::rate::RATE_WINDOW;
+    let window_closed = |left: u32| {
+        pr.stop_at_window
+            && crate::analysis::rate::past_window(n0, left, pr.end_count as u32, grain_volume, hi)
+    };
     while phase == Phase::Discharging {
         // Advance to the next record or frame step, whichever comes first.
         let elapsed = scene.steps - open_step;
@@ -407,7 +463,7 @@ pub fn discharge(
         remaining.push((t, left));
         progress(phase, t);
         let k = remaining.len() - 1;
-        let transition = if (left as usize) < pr.end_count {
+        let transition = if (left as usize) < pr.end_count || window_closed(left) {
             Some(Transition::Finished)
         } else if k % per_jam == 0
             && t >= jam_from

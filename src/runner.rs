@@ -98,6 +98,14 @@ pub struct Record {
     /// The variant (speed–accuracy study); absent for a manifest's own values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub variant: Option<String>,
+    /// A paired variant's: the key ([`packing_key`]) of the reference's packing it
+    /// started from; `settling` is then that packing's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub packing_sha256: Option<String>,
+    /// A paired variant's at another material: its settling again from that packing at
+    /// its own material and time step, times counted from the change.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resettling: Option<Settling>,
 }
 
 /// How to run.
@@ -190,6 +198,10 @@ struct SpecKey<'a> {
     profiles: bool,
     mcap: bool,
     stem: String,
+    /// A paired variant's start, the key of the packing it discharges from; absent
+    /// otherwise, so that every other key is unchanged.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    start: Option<String>,
 }
 
 /// What the frame schedule adds to a realisation's key.
@@ -226,6 +238,7 @@ pub fn spec_sha256(plan: &Plan, spec: &RealisationSpec) -> String {
         profiles: spec.profiles,
         mcap: spec.mcap,
         stem: spec.stem(),
+        start: spec.start.as_ref().map(|_| packing_key(spec)),
     };
     let canon = serde_json::to_value(&key).expect("a spec serialises");
     crate::engine::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
@@ -374,33 +387,81 @@ pub fn check_realisation(
     }
 }
 
-/// The key of a realisation's settled packing: SHA-256 of everything the pour and the
-/// settling depend on. The closed silo is the same flat box for every outlet and angle,
-/// so silo realisations with equal keys (same seed, grains, width, material and
-/// settling criteria: common random numbers) settle to the same bits, and one settled
-/// scene, cloned, serves them all. None for the hopper, whose closed box depends on D
-/// and α.
-pub fn packing_key(spec: &RealisationSpec) -> Option<String> {
+/// What a settled packing is a pure function of, as typed values: the key is their
+/// serialisation (see [`packing_key`]).
+#[derive(Serialize)]
+struct PackingKey<'a> {
+    format: &'static str,
+    engine_version: &'static str,
+    material: &'a Material,
+    cell: BoxKey<'a>,
+    protocol: SettleKey,
+}
+
+/// The closed box a packing settles in. The closed silo is the same flat box for every
+/// outlet and angle (its lid spans the outlet and the bevel), so only its sizes enter;
+/// the closed hopper's box depends on D and α, so its whole cell does.
+#[derive(Serialize)]
+struct BoxKey<'a> {
+    width: Real,
+    gap: Real,
+    grain_diameter: Real,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hopper: Option<&'a crate::engine::geometry::Cell>,
+}
+
+/// The protocol's values that the pour and settling read.
+#[derive(Serialize)]
+struct SettleKey {
+    grains: usize,
+    diameter: Real,
+    seed: u64,
+    dt_fraction: Real,
+    skin: Real,
+    max_overlap: Real,
+    settle_energy: Real,
+    settle_speed: Real,
+    settle_time_max: Real,
+    record_interval: Real,
+}
+
+/// The key of a realisation's settled packing ([`RealisationSpec::packing`]): SHA-256
+/// of everything the pour and the settling depend on. Realisations with equal keys
+/// settle to the same bits, so one settled scene, cloned, serves them all: silo
+/// systems of one replica under common random numbers (same seed, grains, width,
+/// material and settling criteria), and a paired variant with its reference.
+pub fn packing_key(spec: &RealisationSpec) -> String {
     use sha2::{Digest, Sha256};
-    if spec.container != crate::engine::geometry::Container::Silo {
-        return None;
-    }
-    let (c, p) = (&spec.cell, &spec.protocol);
-    let canon = serde_json::json!({
-        "format": "silo-packing-v1",
-        "engine_version": crate::ENGINE_VERSION,
-        "material": spec.material,
-        "cell": { "width": c.width, "gap": c.gap, "grain_diameter": c.grain_diameter },
-        "protocol": {
-            "grains": p.grains, "diameter": p.diameter, "seed": p.seed, "dt_fraction": p.dt_fraction,
-            "skin": p.skin, "max_overlap": p.max_overlap, "settle_energy": p.settle_energy,
-            "settle_speed": p.settle_speed, "settle_time_max": p.settle_time_max,
-            "record_interval": p.record_interval,
+    let crate::manifest::Packing {
+        cell,
+        material,
+        protocol: p,
+    } = &spec.packing();
+    let key = PackingKey {
+        format: "silo-packing-v1",
+        engine_version: crate::ENGINE_VERSION,
+        material,
+        cell: BoxKey {
+            width: cell.width,
+            gap: cell.gap,
+            grain_diameter: cell.grain_diameter,
+            hopper: (cell.container != crate::engine::geometry::Container::Silo).then_some(cell),
         },
-    });
-    Some(crate::engine::scene::hex(&Sha256::digest(
-        canon.to_string().as_bytes(),
-    )))
+        protocol: SettleKey {
+            grains: p.grains,
+            diameter: p.diameter,
+            seed: p.seed,
+            dt_fraction: p.dt_fraction,
+            skin: p.skin,
+            max_overlap: p.max_overlap,
+            settle_energy: p.settle_energy,
+            settle_speed: p.settle_speed,
+            settle_time_max: p.settle_time_max,
+            record_interval: p.record_interval,
+        },
+    };
+    let canon = serde_json::to_value(&key).expect("a packing key serialises");
+    crate::engine::scene::hex(&Sha256::digest(canon.to_string().as_bytes()))
 }
 
 /// Runs one realisation and builds its record; writes the MCAP file if selected.
@@ -457,8 +518,11 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
     let mut vtk = crate::record::VtkRecorder::new(out);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher, &mut vtk];
     let pr = &spec.protocol;
-    let settled =
-        settle(&spec.cell, &spec.material, pr, &mut |_, _| {}).map_err(|e| e.to_string())?;
+    let mut settled = settle_packing(spec, &mut |_, _| {})?;
+    if spec.start.is_some() {
+        crate::protocol::adopt(&mut settled, &spec.material, pr, &mut |_, _| {})
+            .map_err(|e| e.to_string())?;
+    }
     discharge(
         settled,
         &spec.cell,
@@ -481,6 +545,15 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
     Ok(vtk.frames().len())
 }
 
+/// Pours and settles the packing `spec` discharges from ([`RealisationSpec::packing`]).
+fn settle_packing(
+    spec: &RealisationSpec,
+    progress: &mut dyn FnMut(Phase, Real),
+) -> Result<Settled, String> {
+    let p = spec.packing();
+    settle(&p.cell, &p.material, &p.protocol, progress).map_err(|e| e.to_string())
+}
+
 /// [`run_one`], from a settled scene of the same packing key when given (its
 /// settling error, if settling failed): the record is the same bits either way.
 fn run_one_from(
@@ -494,7 +567,7 @@ fn run_one_from(
     let m = &loaded.manifest;
     let material: Material = spec.material;
     let d = m.grain_diameter;
-    let grain_volume = std::f64::consts::PI * d * d * d / 6.0;
+    let grain_volume = crate::analysis::rate::grain_volume(d);
     let frames = FrameSchedule {
         interval: plan.frames.interval,
         count: plan.frames.count as u32,
@@ -551,9 +624,15 @@ fn run_one_from(
     // A settling error is the realisation's error, whether it settled alone or not.
     let settled = match settled {
         Some(s) => s.clone(),
-        None => settle(&spec.cell, &material, pr, progress).map_err(|e| e.to_string()),
+        None => settle_packing(spec, progress),
     };
-    let result = settled.map(|s| discharge(s, &spec.cell, pr, frames, &mut recorders, progress));
+    let mut resettling = None;
+    let result = settled.map(|mut s| {
+        if spec.start.is_some() {
+            resettling = crate::protocol::adopt(&mut s, &material, pr, progress)?;
+        }
+        discharge(s, &spec.cell, pr, frames, &mut recorders, progress)
+    });
     drop(recorders);
     let mut rec = Record {
         format: "silo-realisation-v1".into(),
@@ -583,6 +662,8 @@ fn run_one_from(
         final_state_hash: None,
         trajectory: None,
         variant: spec.variant.clone(),
+        packing_sha256: spec.start.as_ref().map(|_| packing_key(spec)),
+        resettling: None,
     };
     match result {
         Err(settle_error) => {
@@ -596,6 +677,7 @@ fn run_one_from(
                 rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, lo, hi);
             }
             rec.settling = Some(rep.settling);
+            rec.resettling = resettling;
             rec.steps = rep.steps;
             rec.grain_steps = rep.grain_steps;
             rec.discharge_time = rep.discharge_time;
@@ -749,13 +831,13 @@ fn packing_groups<'a, 'b>(todo: &'b [Todo<'a>]) -> Vec<Vec<&'b Todo<'a>>> {
     let mut groups: Vec<Vec<&Todo>> = vec![];
     let mut by_key: BTreeMap<String, usize> = BTreeMap::new();
     for item in todo {
-        match packing_key(item.0) {
-            Some(k) if by_key.contains_key(&k) => groups[by_key[&k]].push(item),
-            Some(k) => {
+        let k = packing_key(item.0);
+        match by_key.get(&k) {
+            Some(&g) => groups[g].push(item),
+            None => {
                 by_key.insert(k, groups.len());
                 groups.push(vec![item]);
             }
-            None => groups.push(vec![item]),
         }
     }
     groups
@@ -961,11 +1043,12 @@ impl Work<'_> {
                     // A group's settling is timed with its first realisation.
                     let start = Instant::now();
                     let first = group[0].0;
+                    let packing = first.packing();
                     let settled = Arc::new(
                         settle(
-                            &first.cell,
-                            &first.material,
-                            &first.protocol,
+                            &packing.cell,
+                            &packing.material,
+                            &packing.protocol,
                             &mut |ph, t| self.progress.update(first.index, ph, t),
                         )
                         .map_err(|e| e.to_string()),

@@ -425,10 +425,10 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
         silo::runner::packing_key(spec)
     };
     use silo::engine::geometry::Container::{Hopper, Silo};
-    assert!(key(Some("crn"), 0.0, Silo).is_some());
     assert_eq!(key(Some("crn"), 0.0, Silo), key(Some("crn"), 45.0, Silo));
     assert_ne!(key(None, 0.0, Silo), key(None, 45.0, Silo));
-    assert_eq!(key(None, 45.0, Hopper), None);
+    // The closed hopper depends on D and α: its key holds the whole cell.
+    assert_ne!(key(None, 45.0, Hopper), key(None, 45.0, Silo));
     // The time-step variant runs at 0.2 T_R against the reference's 0.05 T_R.
     let dt = find(Some("dt0.2"), 0.0);
     assert!((dt.dt / reference.dt - 4.0).abs() < 1e-12);
@@ -524,4 +524,94 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
         let verdict = l.split(',').nth(15).unwrap();
         assert!(verdict.is_empty() || verdict == "not testable", "{l}");
     }
+}
+
+/// The `full` tier's design in seconds (`smoke-full`): a paired variant starts from the
+/// reference's own packing, bit for bit; stopping at the rate window's end gives the
+/// very W of the discharge that goes on; a softer material is settled again first.
+#[test]
+fn paired_variants_start_from_the_reference_packing_and_the_window_stop_keeps_w() {
+    use silo::runner::{packing_key, run_one, spec_sha256};
+    let loaded = load(&manifest("speed_accuracy")).unwrap();
+    let plan = loaded.plan("smoke-full").unwrap();
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paired-smoke");
+    std::fs::create_dir_all(&dir).unwrap();
+    let find = |v: Option<&str>| {
+        plan.realisations
+            .iter()
+            .find(|r| r.variant.as_deref() == v && r.angle_deg == 0.0)
+            .unwrap()
+    };
+    let reference = find(None);
+    let paired = find(Some("p-dt0.2"));
+    assert!(reference.start.is_none() && paired.start.is_some());
+    // The paired spec settles nothing of its own: its packing is the reference's.
+    assert_eq!(paired.packing(), reference.packing());
+    assert_eq!(packing_key(paired), packing_key(reference));
+    // Independent scenes (another width) have packings of their own.
+    let wide = find(Some("width0.67-dt0.1"));
+    assert!(wide.start.is_none());
+    assert_ne!(packing_key(wide), packing_key(reference));
+
+    let go = |spec: &silo::manifest::RealisationSpec| {
+        run_one(&loaded, &plan, spec, &dir, &mut |_, _| {}).unwrap()
+    };
+    let r0 = go(reference);
+    assert_eq!(r0.outcome, silo::protocol::Outcome::Finished);
+    // Pairing with nothing changed is the reference itself, every bit of the discharge:
+    // the packing handed over is the one the reference discharges from.
+    let mut null = paired.clone();
+    null.protocol = reference.protocol.clone();
+    let rn = go(&null);
+    assert_eq!(rn.remaining, r0.remaining);
+    assert_eq!(rn.frames_sha256, r0.frames_sha256);
+    assert_eq!(rn.final_state_hash, r0.final_state_hash);
+    assert_eq!(rn.rate, r0.rate);
+    assert_eq!(rn.settling, r0.settling);
+    assert_eq!(
+        rn.packing_sha256.as_deref(),
+        Some(packing_key(reference).as_str())
+    );
+    // A paired spec's key names its start, and differs from the same spec unpaired.
+    let mut unpaired = null.clone();
+    unpaired.start = None;
+    assert_ne!(spec_sha256(&plan, &null), spec_sha256(&plan, &unpaired));
+
+    // The real knob: its own discharge from the reference's settled state.
+    let rp = go(paired);
+    assert_eq!(rp.settling, r0.settling);
+    assert!((rp.dt / r0.dt - 4.0).abs() < 1e-12);
+    assert_ne!(rp.remaining, r0.remaining);
+    assert!(rp.resettling.is_none());
+
+    // Stopping at the window's end: the same W, bit for bit, and N(t) a prefix.
+    let mut stop = reference.clone();
+    stop.protocol.stop_at_window = true;
+    assert_ne!(spec_sha256(&plan, &stop), spec_sha256(&plan, reference));
+    let rs = go(&stop);
+    assert_eq!(rs.outcome, silo::protocol::Outcome::Finished);
+    assert_eq!(rs.rate, r0.rate);
+    assert!(rs.rate.is_some());
+    assert!(
+        rs.remaining.len() < r0.remaining.len(),
+        "{} points",
+        rs.remaining.len()
+    );
+    assert_eq!(rs.remaining[..], r0.remaining[..rs.remaining.len()]);
+    assert!(rs.grain_steps < r0.grain_steps);
+    // The profiles are taken in the window only: the same sums, bins and frames (only
+    // the count of frames seen, in the window or not, is shorter).
+    let without_seen = |r: &Record| {
+        let mut v = serde_json::to_value(&r.profiles).unwrap();
+        v.as_object_mut().unwrap().remove("seen");
+        v
+    };
+    assert_eq!(without_seen(&rs), without_seen(&r0));
+
+    // Young's modulus: the packing is settled again at the softer material first.
+    let soft = find(Some("p-young0.1"));
+    let ry = go(soft);
+    assert_eq!(ry.settling, r0.settling);
+    let again = ry.resettling.expect("settled again at 1e7 Pa");
+    assert!(again.time > 0.0 && again.kinetic_energy < soft.protocol.settle_energy);
 }

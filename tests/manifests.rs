@@ -125,15 +125,19 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         .iter()
         .filter(|r| r.variant.is_none())
         .collect();
-    assert_eq!(refs.len(), 3 * 20);
+    // Three systems at D = 5.5 d, and the full tier's silo at D = 6.5 d, 0° and 45°.
+    assert_eq!(refs.len(), 3 * 20 + 2 * 20);
     for r in &refs {
         assert_eq!(r.protocol.grains, 6000);
         assert_eq!(r.protocol.end_count, 1000);
         assert_eq!(r.protocol.dt_fraction, 0.05);
         assert!((r.cell.width - 0.06).abs() < 1e-15);
-        assert_eq!(r.outlet_d, 5.5);
+        assert!(r.outlet_d == 5.5 || r.outlet_d == 6.5);
         assert_eq!(r.material, silo::engine::material::Material::PAPER);
+        assert!(r.start.is_none());
     }
+    let full = l.plan("full").unwrap();
+    let full_variants = l.manifest.tiers["full"].variants.clone().unwrap();
     let of = |v: &str| {
         p.realisations
             .iter()
@@ -153,6 +157,17 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
     // Every variant but common random numbers runs on the silo at α = 0 only, and its
     // replicas keep the reference's seeds.
     for r in p.realisations.iter().filter(|r| r.variant.is_some()) {
+        if full_variants.contains(r.variant.as_ref().unwrap()) {
+            // The full tier's: the silo at D = 6.5 d, both angles; a paired one starts
+            // from its reference replica's packing.
+            assert_eq!(
+                (r.container, r.outlet_d),
+                (silo::engine::geometry::Container::Silo, 6.5)
+            );
+            let paired = r.variant.as_deref().unwrap().starts_with("p-");
+            assert_eq!(r.start.is_some(), paired, "{}", r.stem());
+            continue;
+        }
         if r.variant.as_deref() == Some("crn") {
             assert_eq!(r.container, silo::engine::geometry::Container::Silo);
             continue;
@@ -167,18 +182,27 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
             .unwrap();
         assert_eq!(twin.protocol.seed, r.protocol.seed);
     }
-    // The quick tier runs every variant.
+    // The quick tier runs every variant but the full tier's, the full tier those only,
+    // on its one outlet, each replica of the two angles from one packing.
     let quick = l.plan("quick").unwrap();
     for v in &l.manifest.variants {
-        assert!(
-            quick
-                .realisations
+        let runs = |plan: &silo::manifest::Plan| {
+            plan.realisations
                 .iter()
-                .any(|r| r.variant.as_ref() == Some(&v.name)),
-            "{}",
-            v.name
-        );
+                .any(|r| r.variant.as_ref() == Some(&v.name))
+        };
+        let in_full = full_variants.contains(&v.name);
+        assert_eq!(runs(&quick), !in_full, "{}", v.name);
+        assert_eq!(runs(&full), in_full, "{}", v.name);
     }
+    assert!(full.realisations.iter().all(|r| r.outlet_d == 6.5));
+    let packings: std::collections::BTreeSet<String> = full
+        .realisations
+        .iter()
+        .filter(|r| r.protocol.grains == 6000)
+        .map(silo::runner::packing_key)
+        .collect();
+    assert_eq!(packings.len(), 4, "one packing per replica at full width");
 }
 
 #[test]

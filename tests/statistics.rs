@@ -404,3 +404,60 @@ fn equal_openings_verdicts_follow_from_the_data() {
     assert_eq!(v(&differ_above), Verdict::Contradicted);
     assert_eq!(v(&one), Verdict::NotTestable);
 }
+
+/// The paired interval of ΔW/W (issue #35): pairs of rates that share a packing, drawn
+/// correlated (ρ = 0.8, as runs on one packing are at full scale) around a known
+/// relative shift, cover the shift at 90% and 95% with 3 and 4 pairs, and a jammed
+/// partner drops its pair without biasing what is left. The same draws analysed as two
+/// independent means give intervals about 1/√(1 − ρ) wider.
+#[test]
+fn paired_intervals_of_correlated_runs_cover_at_their_rates() {
+    use silo::analysis::paired::compare;
+    let mut rng = Stream::new(35);
+    let (sigma, rho, shift) = (0.014, 0.8, 0.01);
+    for n in [3usize, 4, 8] {
+        let trials = 4000;
+        let (mut hit90, mut hit95, mut widths, mut widths_ind) = (0, 0, 0.0, 0.0);
+        for _ in 0..trials {
+            let sides: Vec<(Option<f64>, Option<f64>)> = (0..n + 1)
+                .map(|k| {
+                    let common = rng.normal();
+                    let a = 1.0 + sigma * common;
+                    let b = (1.0 + shift)
+                        * (1.0 + sigma * (rho * common + (1.0 - rho * rho).sqrt() * rng.normal()));
+                    // One replica's reference jammed: no rate, its pair is dropped.
+                    (if k == n { None } else { Some(a) }, Some(b))
+                })
+                .collect();
+            let p = compare(&sides, |a, b| b / a - 1.0);
+            assert_eq!((p.pairs, p.dropped), (n, 1));
+            let e = p.estimate;
+            let (h90, h95) = (e.half_width(0.90), e.half_width(0.95));
+            hit90 += usize::from((e.value - shift).abs() <= h90);
+            hit95 += usize::from((e.value - shift).abs() <= h95);
+            widths += h90;
+            let (xa, xb): (Vec<f64>, Vec<f64>) = sides[..n]
+                .iter()
+                .map(|s| (s.0.unwrap(), s.1.unwrap()))
+                .unzip();
+            let sa = mean_se(&xa).1;
+            let sb = mean_se(&xb).1;
+            widths_ind += t_quantile(0.95, (2 * n - 2) as f64) * (sa * sa + sb * sb).sqrt();
+        }
+        assert!(
+            covers(hit90, trials, 0.90),
+            "n = {n}: 90% covered {hit90}/{trials}"
+        );
+        assert!(
+            covers(hit95, trials, 0.95),
+            "n = {n}: 95% covered {hit95}/{trials}"
+        );
+        // Pairing narrows the interval by about √(1 − ρ) ≈ 0.45 (at small n the t
+        // quantiles of n − 1 and 2n − 2 degrees of freedom widen the paired one more).
+        let narrowing = widths / widths_ind;
+        assert!(
+            narrowing < 0.75,
+            "n = {n}: paired/independent widths {narrowing}"
+        );
+    }
+}

@@ -4,6 +4,7 @@
 pub mod beverloo;
 pub mod figures;
 pub mod jams;
+pub mod paired;
 pub mod profiles;
 pub mod rate;
 pub mod report;

@@ -22,6 +22,22 @@ pub struct RateFit {
 /// count (SPEC §7): from the 20% point to the 80% point.
 pub const RATE_WINDOW: (Real, Real) = (0.2, 0.8);
 
+/// The volume πd³/6 of a grain of diameter `d` (m³), computed in one place for the
+/// records and the discharge's window stop.
+pub fn grain_volume(d: Real) -> Real {
+    std::f64::consts::PI * d * d * d / 6.0
+}
+
+/// Whether a count `n` is past the window's upper end `hi`: more than `hi` of the volume
+/// that leaves has left, by [`in_window`]'s own arithmetic. Every point that
+/// [`fit_rate`] uses comes before the first such count, and none after it is in the
+/// window unless the count rises again (a grain that left coming back above the lip),
+/// so a discharge that stops there ([`crate::protocol::Protocol::stop_at_window`]) has
+/// the fit of one that goes on, bit for bit (tested).
+pub fn past_window(n0: u32, n: u32, end_count: u32, grain_volume: Real, hi: Real) -> bool {
+    !in_window(n0, n, end_count, grain_volume, 0.0, hi)
+}
+
 /// Whether a count `n` lies in the window `(lo, hi)` of a discharge that started with
 /// `n0` grains and ends below `end_count`: the discharged volume between `lo` and `hi`
 /// of the volume that leaves (the test [`fit_rate`] applies to each count).
@@ -104,5 +120,35 @@ mod tests {
         let expected = 600.0 * vg;
         assert!((fit.rate - expected).abs() < 0.01 * expected, "{fit:?}");
         assert!(fit.t_start > 1.6 && fit.t_end < 6.8, "{fit:?}");
+    }
+
+    #[test]
+    fn a_count_cut_at_the_first_point_past_the_window_has_the_same_fit() {
+        // A discharge with noise, cut where a run that stops at the window's end
+        // stops: at the first count past the 80% point.
+        let mut rng = crate::rng::Stream::new(7);
+        let vg = grain_volume(1e-3);
+        let mut n = 6000.0;
+        let full: Vec<(Real, u32)> = (0..=1200)
+            .map(|k| {
+                if k > 0 {
+                    n = (n - 5.0 + rng.range(-3.0..3.0)).max(900.0);
+                }
+                (0.01 * k as Real, n.round() as u32)
+            })
+            .collect();
+        let n0 = full[0].1;
+        let cut = full
+            .iter()
+            .position(|&(_, c)| past_window(n0, c, 1000, vg, RATE_WINDOW.1))
+            .unwrap();
+        assert!(cut > 10 && cut < full.len() - 10, "{cut}");
+        let (lo, hi) = RATE_WINDOW;
+        let whole = fit_rate(&full, vg, 1000, lo, hi).unwrap();
+        let stopped = fit_rate(&full[..=cut], vg, 1000, lo, hi).unwrap();
+        assert_eq!(whole, stopped);
+        // One point fewer and the last window point is lost: the cut is the earliest.
+        let short = fit_rate(&full[..cut - 1], vg, 1000, lo, hi).unwrap();
+        assert_ne!(whole, short);
     }
 }

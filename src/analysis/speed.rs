@@ -58,6 +58,11 @@ pub struct Point {
     pub identical: bool,
     /// On the Pareto front of (cost, |ΔW|/W) among the points of its system.
     pub pareto: bool,
+    /// A paired variant's comparison with the reference, replica by replica (both
+    /// discharged from one packing): ΔW/W = W_variant/W_reference − 1 per pair, its
+    /// paired t interval and the partners' correlation. `deviation` and `equivalence`
+    /// are then this comparison's.
+    pub paired: Option<super::paired::Paired>,
 }
 
 impl Point {
@@ -124,6 +129,231 @@ pub struct Study {
     /// Common random numbers, if the run has the `shared_packings` variant on both
     /// silo systems.
     pub shared: Option<SharedPackings>,
+    /// W(α)/W(0) of the silo, per variant that runs both angles of one outlet from
+    /// one packing per replica, against the reference's.
+    pub ratios: Vec<RatioPoint>,
+    /// The manifest's variants.
+    pub variants: Vec<Variant>,
+}
+
+/// The equivalence margin on the ratio W(α)/W(0) against the reference's: ±0.05
+/// **(choice)**, what ±[`W_MARGIN`] on each of the two rates gives a ratio near 1.2
+/// (1.2 × √2 × 3% ≈ 0.05).
+pub const RATIO_MARGIN: Real = 0.05;
+
+/// The silo's W(α)/W(0) under one variant, from runs that share a packing per replica.
+#[derive(Clone, Debug)]
+pub struct RatioPoint {
+    /// Variant name (`reference` for the reference).
+    pub variant: String,
+    /// Outlet D (d) and angle α (degrees) of the numerator.
+    pub outlet_d: Real,
+    /// The angle of the numerator.
+    pub angle_deg: Real,
+    /// The mean over replicas of the per-replica ratio (both angles from one packing),
+    /// with its standard error over replicas.
+    pub ratio: super::stats::Estimate,
+    /// Replicas with both rates.
+    pub replicas: usize,
+    /// The difference from the reference's ratio: paired over replicas for a paired
+    /// variant (each replica's ratio against the reference replica's), else the
+    /// difference of the two means (Welch); `None` for the reference.
+    pub delta: Option<super::stats::Estimate>,
+    /// Whether `delta` is paired.
+    pub paired: bool,
+}
+
+impl RatioPoint {
+    /// The equivalence verdict on `delta` against ±[`RATIO_MARGIN`].
+    pub fn equivalence(&self) -> Equivalence {
+        self.delta
+            .map_or(Equivalence::NotTestable, |d| d.equivalence(RATIO_MARGIN))
+    }
+}
+
+/// Per replica, W(α)/W(0) of `variant` on the silo at outlet `d`, where both angles give
+/// a rate (None where either does not), for every replica in `replicas`.
+fn replica_ratios(
+    set: &RunSet,
+    variant: Option<&str>,
+    d: Real,
+    angle: Real,
+    replicas: &[u32],
+) -> Vec<Option<Real>> {
+    let rate = |a: Real, rep: u32| {
+        set.records
+            .iter()
+            .find(|r| {
+                r.variant.as_deref() == variant
+                    && r.container == Container::Silo
+                    && r.outlet_d == d
+                    && r.angle_deg == a
+                    && r.replica == rep
+            })
+            .and_then(|r| r.rate.map(|f| f.rate))
+    };
+    replicas
+        .iter()
+        .map(|&rep| Some(rate(angle, rep)? / rate(0.0, rep)?))
+        .collect()
+}
+
+/// The ratios of every variant that runs both silo angles of an outlet from one packing
+/// per replica (all the reference's silo systems of a replica share its seed).
+fn ratios(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Vec<RatioPoint> {
+    let mut out = vec![];
+    let zeros: Vec<&Point> = points
+        .iter()
+        .filter(|p| {
+            p.variant == "reference"
+                && p.rates.system.container == Container::Silo
+                && p.rates.system.angle_deg == 0.0
+        })
+        .collect();
+    for zero in zeros {
+        let d = zero.rates.system.outlet_d;
+        let seeds = |variant: Option<&str>, a: Real| -> Vec<(u32, u64)> {
+            set.records
+                .iter()
+                .filter(|r| {
+                    r.variant.as_deref() == variant
+                        && r.container == Container::Silo
+                        && r.outlet_d == d
+                        && r.angle_deg == a
+                })
+                .map(|r| (r.replica, r.seed))
+                .collect()
+        };
+        let angles: Vec<Real> = points
+            .iter()
+            .filter(|p| {
+                p.variant == "reference"
+                    && p.rates.system.container == Container::Silo
+                    && p.rates.system.outlet_d == d
+                    && p.rates.system.angle_deg > 0.0
+            })
+            .map(|p| p.rates.system.angle_deg)
+            .collect();
+        for angle in angles {
+            // Only where the two angles of a replica share their packing's seed.
+            let shares = |v: Option<&str>| {
+                let (a, b) = (seeds(v, 0.0), seeds(v, angle));
+                !a.is_empty() && a.iter().all(|x| b.contains(x))
+            };
+            if !shares(None) {
+                continue;
+            }
+            let mut replicas: Vec<u32> = seeds(None, 0.0).iter().map(|x| x.0).collect();
+            replicas.sort_unstable();
+            let reference = replica_ratios(set, None, d, angle, &replicas);
+            let ref_values: Vec<Real> = reference.iter().flatten().copied().collect();
+            let ref_estimate = super::paired::mean_estimate(&ref_values);
+            out.push(RatioPoint {
+                variant: "reference".into(),
+                outlet_d: d,
+                angle_deg: angle,
+                ratio: ref_estimate,
+                replicas: ref_values.len(),
+                delta: None,
+                paired: false,
+            });
+            for v in &manifest.variants {
+                if !shares(Some(&v.name)) {
+                    continue;
+                }
+                let mut reps: Vec<u32> = seeds(Some(&v.name), 0.0).iter().map(|x| x.0).collect();
+                reps.sort_unstable();
+                let mine = replica_ratios(set, Some(&v.name), d, angle, &reps);
+                let values: Vec<Real> = mine.iter().flatten().copied().collect();
+                let estimate = super::paired::mean_estimate(&values);
+                let paired = v.paired == Some(true);
+                let delta = if paired {
+                    let sides: Vec<(Option<Real>, Option<Real>)> = reps
+                        .iter()
+                        .zip(&mine)
+                        .map(|(rep, m)| {
+                            let k = replicas.iter().position(|x| x == rep);
+                            (k.and_then(|k| reference[k]), *m)
+                        })
+                        .collect();
+                    super::paired::compare(&sides, |a, b| b - a).estimate
+                } else {
+                    super::stats::difference(estimate, ref_estimate)
+                };
+                out.push(RatioPoint {
+                    variant: v.name.clone(),
+                    outlet_d: d,
+                    angle_deg: angle,
+                    ratio: estimate,
+                    replicas: values.len(),
+                    delta: Some(delta),
+                    paired,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// Jams per grain discharged of a point's runs: (jams, grains discharged in all, the
+/// rate per grain and its exact 95% Poisson interval). A run is exposed for every grain
+/// that left, up to its end (finished, jammed or stopped).
+pub fn jam_rate(records: &[&Record]) -> (usize, u64, Real, (Real, Real)) {
+    let jams = records
+        .iter()
+        .filter(|r| r.outcome == Outcome::Jammed)
+        .count();
+    let grains: u64 = records
+        .iter()
+        .filter_map(|r| Some((r.remaining.first()?.1 - r.remaining.last()?.1) as u64))
+        .sum();
+    let g = grains.max(1) as Real;
+    let (lo, hi) = super::stats::poisson_interval(jams as u64, 0.95);
+    (jams, grains, jams as Real / g, (lo / g, hi / g))
+}
+
+/// The model the chart justifies: the cheapest variant whose W is equivalent to the
+/// reference's on every silo system it runs (±[`W_MARGIN`]), whose W(α)/W(0) is
+/// equivalent (±[`RATIO_MARGIN`]) wherever measured, and whose jams are not
+/// significantly more or less frequent (Fisher p ≥ 0.05, a weak check at these
+/// counts); `None` when no variant is.
+pub fn chosen(study: &Study) -> Option<&Point> {
+    let ok = |name: &str| {
+        let mine: Vec<&Point> = study.points.iter().filter(|p| p.variant == name).collect();
+        let ratios_ok = study
+            .ratios
+            .iter()
+            .filter(|r| r.variant == name)
+            .all(|r| r.equivalence() == Equivalence::Equivalent);
+        !mine.is_empty() && mine.iter().all(|p| p.usable()) && ratios_ok
+    };
+    study
+        .points
+        .iter()
+        .filter(|p| {
+            p.variant != "reference"
+                && p.rates.system.container == Container::Silo
+                && p.rates.system.angle_deg == 0.0
+                && p.cost_ratio.is_finite()
+                && ok(&p.variant)
+        })
+        .min_by(|a, b| a.cost_ratio.total_cmp(&b.cost_ratio))
+}
+
+/// The grain-steps of a discharge by `r`'s model run on its own: a paired run (which
+/// discharged from its reference `partner`'s packing, settled at the reference's time
+/// step, and may have settled it again at its own material) is charged its own
+/// settling at its own time step instead: the packing's settling time over its Δt.
+fn model_steps(r: &Record, partner: Option<&Record>) -> Real {
+    let again = |r: &Record| {
+        r.resettling
+            .as_ref()
+            .map_or(0.0, |s| (s.time / r.dt).round() * r.grains as Real)
+    };
+    match (&r.packing_sha256, partner) {
+        (Some(_), Some(q)) => r.grain_steps as Real - settle_steps(q) - again(r) + settle_steps(r),
+        _ => r.grain_steps as Real,
+    }
 }
 
 fn median(mut v: Vec<Real>) -> Real {
@@ -171,6 +401,17 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             };
             let (w, se) = (rates.mean, rates.se);
             let (w0, se0) = (base.mean, base.se);
+            let rate_of = |r: &Record| r.rate.map(|f| f.rate);
+            let paired = (v.paired == Some(true)).then(|| {
+                let sides: Vec<(Option<Real>, Option<Real>)> = mine
+                    .iter()
+                    .map(|r| {
+                        let q = ref_records.iter().find(|q| q.replica == r.replica);
+                        (q.and_then(|q| rate_of(q)), rate_of(r))
+                    })
+                    .collect();
+                super::paired::compare(&sides, |a, b| b / a - 1.0)
+            });
             let identical = name.is_some()
                 && mine.iter().all(|r| {
                     ref_records.iter().any(|q| {
@@ -187,6 +428,9 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             } else if identical {
                 // The same n(t) replica by replica: no deviation at all.
                 ((0.0, 0.0), Equivalence::Equivalent, 0.0)
+            } else if let Some(p) = &paired {
+                let e = p.estimate;
+                ((e.value, e.se), e.equivalence(W_MARGIN), e.half_width(0.90))
             } else {
                 let parts = [
                     ((se / w0).powi(2), rates.df as Real),
@@ -217,7 +461,10 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
             } else {
                 0.0
             };
-            let amortised = |r: &Record| r.grain_steps as Real - shared * settle_steps(r);
+            let amortised = |r: &Record| {
+                let partner = ref_records.iter().find(|q| q.replica == r.replica);
+                model_steps(r, partner.copied()) - shared * settle_steps(r)
+            };
             // Costs of full discharges: those that finished, when any did.
             let finished: Vec<&&Record> = mine
                 .iter()
@@ -229,6 +476,7 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 finished
             };
             let run_cost = median(full.iter().map(|r| r.grain_steps as Real).collect());
+            // The reference's own cost is its grain-steps (it settles its packing).
             let cost = median(full.iter().map(|r| amortised(r)).collect());
             let settle_cost = median(full.iter().map(|r| settle_steps(r)).collect());
             let walls: Vec<Real> = mine.iter().filter_map(|r| wall_time(&set.dir, r)).collect();
@@ -263,6 +511,7 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
                 wall: (walls.len() == mine.len()).then(|| median(walls)),
                 identical,
                 pareto: false,
+                paired,
             });
         }
     }
@@ -285,6 +534,8 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
     }
     Study {
         shared: shared_packings(set, manifest, &points),
+        ratios: ratios(set, manifest, &points),
+        variants: manifest.variants.clone(),
         points,
     }
 }
@@ -314,6 +565,10 @@ fn shared_packings(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Optio
             .collect()
     };
     let (a, b) = (pick(zero.system), pick(other.system));
+    if a.is_empty() || b.is_empty() {
+        // Not run in this tier.
+        return None;
+    }
     let mut ratios = vec![];
     let mut identical = 0;
     for r0 in &a {
@@ -538,8 +793,300 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
         m = 100.0 * W_MARGIN
     );
     points_table(&mut r, study);
+    paired_tables(&mut r, study, set);
     conclusion(&mut r, study);
     r
+}
+
+/// For each variant that stops at the rate window's end, whether its W is, replica by
+/// replica and bit for bit, the W of the variant that differs from it only by going on
+/// to the end count.
+fn stops(r: &mut String, study: &Study, set: &RunSet) {
+    use std::fmt::Write as _;
+    let all = &study.variants;
+    for v in all.iter().filter(|v| v.stop_at_window == Some(true)) {
+        let Some(twin) = all.iter().find(|w| {
+            w.stop_at_window != Some(true)
+                && w.set == v.set
+                && w.paired == v.paired
+                && w.young_factor == v.young_factor
+                && w.width_factor == v.width_factor
+                && w.grains_factor == v.grains_factor
+                && w.systems == v.systems
+        }) else {
+            continue;
+        };
+        type Run = (super::System, u32, Option<super::rate::RateFit>, Outcome);
+        let rates = |name: &str| -> Vec<Run> {
+            set.records
+                .iter()
+                .filter(|q| q.variant.as_deref() == Some(name))
+                .map(|q| (super::System::of(q), q.replica, q.rate, q.outcome))
+                .collect()
+        };
+        let (mine, theirs) = (rates(&v.name), rates(&twin.name));
+        let both: Vec<_> = mine
+            .iter()
+            .filter_map(|a| {
+                let b = theirs.iter().find(|b| b.0 == a.0 && b.1 == a.1)?;
+                (b.3 == Outcome::Finished && a.2.is_some()).then_some((a.2, b.2))
+            })
+            .collect();
+        let same = both.iter().filter(|(a, b)| a == b).count();
+        let saved: Vec<Real> = study
+            .points
+            .iter()
+            .filter(|p| p.variant == v.name)
+            .filter_map(|p| {
+                let t = study
+                    .points
+                    .iter()
+                    .find(|q| q.variant == twin.name && q.rates.system == p.rates.system)?;
+                Some(1.0 - p.cost_ratio / t.cost_ratio)
+            })
+            .collect();
+        let _ = writeln!(
+            r,
+            "\nStopping at the rate window's end: `{}` against `{}` (the same but for the \
+             stop), W the same bit for bit in {} of {} replicas where `{}` finished{}; cost \
+             saved per discharge {}.",
+            v.name,
+            twin.name,
+            same,
+            both.len(),
+            twin.name,
+            if same == both.len() {
+                ""
+            } else {
+                " (NOT in every one)"
+            },
+            if saved.is_empty() {
+                "—".to_string()
+            } else {
+                saved
+                    .iter()
+                    .map(|x| format!("{}%", super::fmt_f(100.0 * x, 1)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        );
+    }
+}
+
+/// Where the tier pairs its variants or shares packings: the paired comparisons of W,
+/// the ratios W(α)/W(0), the jams per grain and the model the chart justifies.
+fn paired_tables(r: &mut String, study: &Study, set: &RunSet) {
+    use super::{container_name, fmt_f};
+    use std::fmt::Write as _;
+    let paired: Vec<&Point> = study.points.iter().filter(|p| p.paired.is_some()).collect();
+    if !paired.is_empty() {
+        let _ = writeln!(
+            r,
+            "\n### Paired comparisons of W\n\n\
+             A paired variant discharges from the very packing its reference replica \
+             discharged from (the record's `packing_sha256`; a softer material is settled \
+             again from it first, its `resettling`), so ΔW/W is taken pair by pair \
+             (W_variant/W_reference − 1) and its interval is the paired t interval over the \
+             pairs (n − 1 degrees of freedom); a pair whose partner jammed or failed is \
+             dropped and counted. r is the correlation between partners: pairing leaves \
+             1 − r of the independent variance. The target is a 90% half-width of at most \
+             ±1.5%, so that ±{m}% can be decided; the last column is the pairs that would \
+             give it at the measured scatter of the differences.\n",
+            m = fmt_f(100.0 * W_MARGIN, 0)
+        );
+        let _ = writeln!(
+            r,
+            "| system | variant | pairs (dropped) | ΔW/W | 90% interval | half-width | r | verdict | pairs for ±1.5% |"
+        );
+        let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+        for p in &paired {
+            let q = p.paired.as_ref().expect("paired");
+            let e = q.estimate;
+            let h = e.half_width(0.90);
+            let sd = e.se * (q.pairs as Real).sqrt();
+            let s = p.rates.system;
+            let _ = writeln!(
+                r,
+                "| {} D = {} α = {}° | {} | {} ({}) | {}% | [{}, {}]% | {}% | {} | {} | {} |",
+                container_name(s.container),
+                s.outlet_d,
+                s.angle_deg,
+                p.variant,
+                q.pairs,
+                q.dropped,
+                fmt_f(100.0 * e.value, 2),
+                fmt_f(100.0 * (e.value - h), 2),
+                fmt_f(100.0 * (e.value + h), 2),
+                fmt_f(100.0 * h, 2),
+                fmt_f(q.correlation, 2),
+                verdict(p),
+                super::paired::pairs_for(sd, 0.015).map_or("—".to_string(), |n| n.to_string()),
+            );
+        }
+    }
+    let independent: Vec<&Point> = study
+        .points
+        .iter()
+        .filter(|p| p.variant != "reference" && p.paired.is_none() && !p.identical)
+        .collect();
+    if !paired.is_empty() && !independent.is_empty() {
+        let _ = writeln!(
+            r,
+            "\nIndependent variants (scenes of their own, compared as two independent means): \
+             the realisations per side that would give a 90% half-width of ±1.5% at the \
+             pooled scatter of one run's W (s):\n"
+        );
+        for p in &independent {
+            let s = p.rates.rel_sd;
+            let n = (2..=10_000).find(|&n| {
+                super::stats::t_quantile(0.95, (2 * n - 2) as Real) * s * (2.0 / n as Real).sqrt()
+                    <= 0.015
+            });
+            let _ = writeln!(
+                r,
+                "- `{}` on {} D = {} α = {}°: s = {}%, n = {} per side (here {}).",
+                p.variant,
+                container_name(p.rates.system.container),
+                p.rates.system.outlet_d,
+                p.rates.system.angle_deg,
+                fmt_f(100.0 * s, 2),
+                n.map_or("—".to_string(), |n| n.to_string()),
+                p.rates.rates.len()
+            );
+        }
+    }
+    if !study.ratios.is_empty() {
+        let _ = writeln!(
+            r,
+            "\n### W(α)/W(0) of the silo\n\n\
+             Both angles of a replica discharge from one packing, so the ratio is taken per \
+             replica and averaged (± its standard error over replicas). Δ is against the \
+             reference's ratio: paired replica by replica for a paired variant, else the \
+             difference of the two means (Welch). *Equivalent*: the 90% interval of Δ inside \
+             ±{} (a choice: what ±{}% on each rate gives a ratio near 1.2).\n",
+            fmt_f(RATIO_MARGIN, 2),
+            fmt_f(100.0 * W_MARGIN, 0)
+        );
+        let _ = writeln!(
+            r,
+            "| D | α | variant | replicas | W(α)/W(0) | ± SE | Δ | 90% interval | paired | verdict |"
+        );
+        let _ = writeln!(
+            r,
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        );
+        for q in &study.ratios {
+            let (d, iv) = match q.delta {
+                Some(d) => {
+                    let h = d.half_width(0.90);
+                    (
+                        fmt_f(d.value, 4),
+                        format!("[{}, {}]", fmt_f(d.value - h, 4), fmt_f(d.value + h, 4)),
+                    )
+                }
+                None => ("—".into(), "—".into()),
+            };
+            let _ = writeln!(
+                r,
+                "| {} | {}° | {} | {} | {} | {} | {} | {} | {} | {} |",
+                q.outlet_d,
+                q.angle_deg,
+                q.variant,
+                q.replicas,
+                fmt_f(q.ratio.value, 4),
+                fmt_f(q.ratio.se, 4),
+                d,
+                iv,
+                if q.paired { "yes" } else { "" },
+                if q.delta.is_some() {
+                    q.equivalence().word()
+                } else {
+                    "reference"
+                }
+            );
+        }
+    }
+    if paired.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        r,
+        "\n### Jams per grain discharged\n\n\
+         Each run is exposed for every grain that left before it ended; the rate is jams \
+         over those grains, with its exact (Garwood) 95% interval. A run stopped at the \
+         rate window's end is exposed for fewer grains and cannot see a later jam.\n"
+    );
+    let _ = writeln!(
+        r,
+        "| system | variant | jams | grains discharged | per 1000 grains | 95% interval |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
+    for p in &study.points {
+        let s = p.rates.system;
+        let name = (p.variant != "reference").then_some(p.variant.as_str());
+        let mine: Vec<&Record> = set
+            .records
+            .iter()
+            .filter(|r| r.variant.as_deref() == name && super::System::of(r) == s)
+            .collect();
+        let (jams, grains, rate, (lo, hi)) = jam_rate(&mine);
+        let _ = writeln!(
+            r,
+            "| {} D = {} α = {}° | {} | {} | {} | {} | [{}, {}] |",
+            container_name(s.container),
+            s.outlet_d,
+            s.angle_deg,
+            p.variant,
+            jams,
+            grains,
+            fmt_f(1000.0 * rate, 3),
+            fmt_f(1000.0 * lo, 3),
+            fmt_f(1000.0 * hi, 3)
+        );
+    }
+    stops(r, study, set);
+    let _ = writeln!(r, "\n### The model this chart justifies\n");
+    match chosen(study) {
+        Some(p) => {
+            let _ = writeln!(
+                r,
+                "`{}` ({}): W equivalent within ±{}% on every silo system it runs, \
+                 W(α)/W(0) within ±{} wherever measured, jams not significantly different; \
+                 its cost per discharge is × {} the reference's.",
+                p.variant,
+                p.value,
+                fmt_f(100.0 * W_MARGIN, 0),
+                fmt_f(RATIO_MARGIN, 2),
+                fmt_f(p.cost_ratio, 3)
+            );
+            if let Some(default) = study
+                .points
+                .iter()
+                .find(|q| q.variant == "p-dt0.1" && q.rates.system == p.rates.system)
+            {
+                let _ = writeln!(
+                    r,
+                    "Against the paper's scene at the default 0.1 T_R (`p-dt0.1`, cost × {}), it \
+                     costs × {} per discharge, so the paper's 8820 discharges would take × {} \
+                     of their cost at 0.1 T_R (README's Cost section prices that in core-hours \
+                     at `make bench-discharge`'s rate).",
+                    fmt_f(default.cost_ratio, 3),
+                    fmt_f(p.cost_ratio / default.cost_ratio, 3),
+                    fmt_f(p.cost_ratio / default.cost_ratio, 3)
+                );
+            }
+        }
+        None => {
+            let _ = writeln!(
+                r,
+                "None yet: no variant is shown equivalent on W (±{}%) on every silo system it \
+                 runs, on W(α)/W(0) (±{}) and on the jams. Nothing cheaper than the reference \
+                 is justified by this chart at this n.",
+                fmt_f(100.0 * W_MARGIN, 0),
+                fmt_f(RATIO_MARGIN, 2)
+            );
+        }
+    }
 }
 
 /// One row per system and variant: W, ΔW/W, jams, verdict, cost.

@@ -140,6 +140,20 @@ impl Scene {
         self.neighbours.set_skin(skin);
     }
 
+    /// Changes the time step (s) from the next step on: velocity Verlet carries over,
+    /// since positions, velocities and forces are all at the same time between steps.
+    pub fn set_time_step(&mut self, dt: Real) {
+        self.params.dt = dt;
+    }
+
+    /// Replaces the material of grains and walls (its contact constants with it) from
+    /// the next step on; the springs carry over. The forces of the current state stay
+    /// those of the old material until the next step computes them anew.
+    pub fn set_material(&mut self, material: Material) {
+        self.contact = ContactParams::new(&material);
+        self.material = material;
+    }
+
     /// Replaces the walls (e.g. removes the lid). Springs of walls whose index no
     /// longer exists are dropped; the others carry over.
     pub fn set_walls(&mut self, walls: Vec<Wall>) {

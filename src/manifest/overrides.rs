@@ -270,6 +270,10 @@ sections! {
         mcap_realisations: Option<i64> = None,
         /// Only these variants (by name); every variant when absent.
         variants: Option<Vec<String>> = None,
+        /// Common random numbers in this tier (see [`Variant::shared_packings`]): the
+        /// reference's, and every variant's that does not set its own; the manifest's
+        /// when absent.
+        shared_packings: Option<bool> = None,
     }
 
     /// One knob turned away from the reference (the manifest's values after the tier's
@@ -302,5 +306,18 @@ sections! {
         /// the very same settled packing (the closed silo is the same flat box for every
         /// D and α).
         shared_packings: Option<bool> = None,
+        /// Paired with the reference: each realisation starts from the settled packing
+        /// of the reference's realisation of the same system and replica, so that the
+        /// difference between the two comes from the discharge alone. Only for knobs
+        /// that keep the scene and its settling (time step, Young's modulus, skin,
+        /// removal depth, when the discharge stops); where the material changes, the
+        /// packing is first re-settled at the variant's material and time step (the
+        /// criteria of settling, counted from the change).
+        paired: Option<bool> = None,
+        /// Stop the discharge once the rate window has closed (more than 80% of the
+        /// grains that leave before the end count have left), instead of at the end
+        /// count: W is then the same as the full discharge's, bit for bit, for less
+        /// cost; a jam after the window is not seen.
+        stop_at_window: Option<bool> = None,
     }
 }

@@ -515,7 +515,7 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
     // The folder made before the rerun, whose settling alone may take minutes.
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut hasher = FrameHasher::default();
-    let mut vtk = crate::record::VtkRecorder::new(out);
+    let mut vtk = crate::record::VtkRecorder::new(out).with_interval(frames.interval);
     let mut recorders: Vec<&mut dyn Recorder> = vec![&mut hasher, &mut vtk];
     let pr = &spec.protocol;
     let mut settled = settle_packing(spec, &mut |_, _| {})?;
@@ -777,7 +777,14 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         loaded,
         plan: &plan,
         dir: &dir,
-        progress: Progress::new(&todo, opts.progress),
+        progress: Progress::new(
+            &todo,
+            opts.progress,
+            log_every(std::env::var(LOG_EVERY_VAR).ok().as_deref()).unwrap_or_else(|e| {
+                crate::say(&format!("{e}; using {LOG_EVERY_DEFAULT} s"));
+                Some(std::time::Duration::from_secs_f64(LOG_EVERY_DEFAULT))
+            }),
+        ),
         failed: Mutex::new(vec![]),
         not_reproduced: Mutex::new(vec![]),
         first_error: Mutex::new(None),
@@ -843,9 +850,42 @@ fn packing_groups<'a, 'b>(todo: &'b [Todo<'a>]) -> Vec<Vec<&'b Todo<'a>>> {
     groups
 }
 
+/// The environment variable that sets the interval (s) of the progress lines a run
+/// prints when stderr is not a terminal (a pipe, `nohup`, a Slurm task's log); 0 turns
+/// them off. Default [`LOG_EVERY_DEFAULT`].
+pub const LOG_EVERY_VAR: &str = "SILO_PROGRESS_SECONDS";
+
+/// Seconds between progress lines in a log, unless [`LOG_EVERY_VAR`] says otherwise.
+pub const LOG_EVERY_DEFAULT: Real = 30.0;
+
+/// The interval of progress lines from the value of [`LOG_EVERY_VAR`] (`None`: unset):
+/// `Ok(None)` for 0 (no lines), an error naming the variable and the range otherwise.
+pub fn log_every(value: Option<&str>) -> Result<Option<std::time::Duration>, String> {
+    let Some(v) = value else {
+        return Ok(Some(std::time::Duration::from_secs_f64(LOG_EVERY_DEFAULT)));
+    };
+    match v.trim().parse::<Real>() {
+        Ok(0.0) => Ok(None),
+        Ok(x) if (0.1..=86_400.0).contains(&x) => Ok(Some(std::time::Duration::from_secs_f64(x))),
+        _ => Err(format!(
+            "{LOG_EVERY_VAR}={v:?}: seconds between progress lines, 0 (none) or in [0.1, 86400]"
+        )),
+    }
+}
+
+/// Progress lines for a log (stderr not a terminal): one every `every`, and one at each
+/// phase change of a realisation.
+struct LogLines {
+    every: std::time::Duration,
+    start: Instant,
+    /// When the last line was printed, and each running realisation's phase then.
+    last: Mutex<(Instant, BTreeMap<usize, Phase>)>,
+}
+
 /// A run's progress bar. It counts expected grain-steps (simulated time × grains /
 /// Δt), so that its ETA moves from the first seconds on, not only when a realisation
-/// ends; on a pipe it is hidden and each finished realisation is a line.
+/// ends; on a pipe it is hidden, each finished realisation is a line, and progress
+/// lines ([`LogLines`]) say where the running ones are.
 struct Progress {
     bar: indicatif::ProgressBar,
     /// Whether lines are printed at all (`RunOptions::progress`).
@@ -857,10 +897,14 @@ struct Progress {
     finished_steps: Mutex<Real>,
     /// Where each running realisation is: phase and simulated time.
     running: Mutex<BTreeMap<usize, (Phase, Real)>>,
+    /// Progress lines, when stderr is not a terminal.
+    log: Option<LogLines>,
+    /// The realisations' stems, for the lines.
+    stems: BTreeMap<usize, String>,
 }
 
 impl Progress {
-    fn new(todo: &[Todo], say: bool) -> Progress {
+    fn new(todo: &[Todo], say: bool, log_every: Option<std::time::Duration>) -> Progress {
         let expected: BTreeMap<usize, (Real, Real, Real)> = todo
             .iter()
             .map(|(s, _)| {
@@ -885,13 +929,73 @@ impl Progress {
         } else {
             indicatif::ProgressBar::hidden()
         };
+        let log = (say && bar.is_hidden())
+            .then_some(log_every)
+            .flatten()
+            .map(|every| LogLines {
+                every,
+                start: Instant::now(),
+                last: Mutex::new((Instant::now(), BTreeMap::new())),
+            });
         Progress {
             bar,
             say,
             expected,
             finished_steps: Mutex::new(0.0),
             running: Mutex::new(BTreeMap::new()),
+            log,
+            stems: todo.iter().map(|(s, _)| (s.index, s.stem())).collect(),
         }
+    }
+
+    /// The total expected grain-steps of the run.
+    fn total(&self) -> Real {
+        self.expected.values().map(|e| e.0).sum::<Real>().max(1.0)
+    }
+
+    /// A progress line, when one is due: every `every`, or when a running realisation
+    /// changed phase since the last line.
+    fn log_line(&self, running: &BTreeMap<usize, (Phase, Real)>) {
+        let Some(log) = &self.log else { return };
+        let mut last = log.last.lock().unwrap();
+        let phases: BTreeMap<usize, Phase> = running.iter().map(|(i, (ph, _))| (*i, *ph)).collect();
+        let changed = phases.iter().any(|(i, ph)| last.1.get(i) != Some(ph));
+        if !changed && last.0.elapsed() < log.every {
+            return;
+        }
+        let done = self.position(running) as Real / self.total();
+        let elapsed = log.start.elapsed().as_secs_f64();
+        let eta = if done > 0.0 {
+            format!("ETA {}", clock(elapsed * (1.0 - done) / done))
+        } else {
+            "ETA unknown".into()
+        };
+        let now: Vec<String> = running
+            .iter()
+            .map(|(i, (ph, t))| {
+                let (cost, per_second, settle) = self.expected[i];
+                let sim = match ph {
+                    Phase::Settling => *t,
+                    _ => settle + t,
+                };
+                let phase = match ph {
+                    Phase::Settling => "settling",
+                    _ => "discharge",
+                };
+                format!(
+                    "#{i} {} {phase} t = {t:.2} s ({:.0}%)",
+                    self.stems[i],
+                    100.0 * (sim * per_second / cost).min(1.0)
+                )
+            })
+            .collect();
+        crate::say(&format!(
+            "progress: {:.1}% of the expected grain-steps, {} elapsed, {eta} | {}",
+            100.0 * done,
+            clock(elapsed),
+            now.join(", ")
+        ));
+        *last = (Instant::now(), phases);
     }
 
     /// Expected grain-steps done: the finished realisations' and the running ones' so far.
@@ -924,6 +1028,7 @@ impl Progress {
             .join(", ");
         self.bar.set_message(show);
         self.bar.set_position(self.position(&r));
+        self.log_line(&r);
     }
 
     /// Realisation `index` stopped running.
@@ -941,6 +1046,19 @@ impl Progress {
         *self.finished_steps.lock().unwrap() += self.expected[&index].0;
         self.bar
             .set_position(self.position(&self.running.lock().unwrap()));
+    }
+}
+
+/// Seconds as `1h02m03s`, `2m03s` or `3s`.
+fn clock(seconds: Real) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    let (h, m, s) = (s / 3600, (s / 60) % 60, s % 60);
+    if h > 0 {
+        format!("{h}h{m:02}m{s:02}s")
+    } else if m > 0 {
+        format!("{m}m{s:02}s")
+    } else {
+        format!("{s}s")
     }
 }
 

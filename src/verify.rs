@@ -249,9 +249,10 @@ pub fn verify_tree(dir: &Path) -> (String, bool) {
             ok = false;
             let _ = write!(
                 text,
-                "{}: {} problems ({} files OK)",
+                "{}: {} problem{} ({} files OK)",
                 d.display(),
                 r.bad.len(),
+                if r.bad.len() == 1 { "" } else { "s" },
                 r.ok
             );
         }

@@ -615,3 +615,50 @@ fn paired_variants_start_from_the_reference_packing_and_the_window_stop_keeps_w(
     let again = ry.resettling.expect("settled again at 1e7 Pa");
     assert!(again.time > 0.0 && again.kinetic_energy < soft.protocol.settle_energy);
 }
+
+/// A batch log (stderr a pipe, as under `nohup` or Slurm) gets progress lines while a
+/// realisation runs, with the phase, simulated time, share of the expected grain-steps
+/// and an ETA, at the interval `SILO_PROGRESS_SECONDS` sets; a bad value is refused
+/// before anything runs.
+#[test]
+fn a_run_into_a_pipe_prints_progress_lines_with_an_eta() {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("progress-pipe");
+    let _ = std::fs::remove_dir_all(&out);
+    let run = |every: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_silo"))
+            .args([
+                "run",
+                "experiments/fig3_discharge.ron",
+                "--tier",
+                "smoke",
+                "--jobs",
+                "1",
+                "--only",
+                "0..1",
+                "--out",
+            ])
+            .arg(&out)
+            .env("SILO_PROGRESS_SECONDS", every)
+            .output()
+            .unwrap()
+    };
+    let o = run("0.2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let lines: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("progress: "))
+        .collect();
+    assert!(lines.len() >= 2, "{err}");
+    assert!(lines.iter().any(|l| l.contains("settling")), "{err}");
+    assert!(lines.iter().any(|l| l.contains("discharge t = ")), "{err}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains("% of the expected grain-steps") && l.contains("ETA")),
+        "{err}"
+    );
+    let bad = run("soon");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("SILO_PROGRESS_SECONDS=\"soon\""));
+}

@@ -17,6 +17,66 @@ fn array(text: &str, name: &str) -> Vec<f64> {
         .collect()
 }
 
+/// `pvd` opened at timestep `t` as ParaView's reader does (the datasets listed with
+/// exactly that timestep), each file read by VTK's own XML PolyData reader
+/// (`python/check_vtk.py`; the `vtk` package from PyPI in the test's own virtual
+/// environment): two parts, the grains (at most `grains` points) and the walls
+/// (polygons).
+fn vtk_reads(pvd: &Path, t: f64, grains: u32) {
+    use std::process::Command;
+    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-vtk");
+    let py = venv.join("bin/python3");
+    if !py.exists() {
+        assert!(Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .unwrap()
+            .success());
+    }
+    let ok = Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "vtk",
+        ])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "pip install vtk failed");
+    let o = Command::new(&py)
+        .arg("python/check_vtk.py")
+        .arg(pvd)
+        .arg(format!("{t}"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let parts: Vec<(u64, u64)> = text
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            match w[..] {
+                ["part", _, points, polys] => Some((points.parse().ok()?, polys.parse().ok()?)),
+                _ => None,
+            }
+        })
+        .collect();
+    assert_eq!(parts.len(), 2, "{text}");
+    assert!(
+        parts[0].0 > 0 && parts[0].0 <= grains as u64,
+        "grains: {text}"
+    );
+    assert!(parts[1].1 > 0, "walls have polygons: {text}");
+}
+
 #[test]
 fn a_smoke_realisation_exports_to_vtk_frames_that_match_its_record() {
     let tmp = tempfile::tempdir().unwrap();
@@ -54,10 +114,30 @@ fn a_smoke_realisation_exports_to_vtk_frames_that_match_its_record() {
     assert!(!err.contains("recording failed"), "{err}");
     let n = silo::runner::export_vtk(&r.dir, &stem, &out).unwrap();
     assert_eq!(n as u32, rec.frames);
-    // The time series: every frame and the walls.
+    // The time series: every frame, and the walls at every frame's timestep (ParaView
+    // matches timesteps exactly), frame k at the round time k × the interval.
     let pvd = std::fs::read_to_string(out.join("discharge.pvd")).unwrap();
-    assert_eq!(pvd.matches("<DataSet ").count(), n + 1);
-    assert!(pvd.contains("file=\"walls.vtp\""));
+    assert_eq!(pvd.matches("<DataSet ").count(), 2 * n);
+    let interval = loaded.manifest.frames.interval;
+    for k in 0..n {
+        let t = format!("{}", (k as f64 * interval * 1e9).round() / 1e9);
+        let grains =
+            format!("<DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"grains_{k:05}.vtp\"/>");
+        let walls = format!("<DataSet timestep=\"{t}\" group=\"\" part=\"1\" file=\"walls.vtp\"/>");
+        assert!(pvd.contains(&grains), "{grains}\n{pvd}");
+        assert!(pvd.contains(&walls), "{walls}");
+        let frame = std::fs::read_to_string(out.join(format!("grains_{k:05}.vtp"))).unwrap();
+        assert_eq!(array(&frame, "TimeValue")[0], t.parse::<f64>().unwrap());
+        // The simulated time is a whole number of steps, round(interval/Δt) a frame: within
+        // half a step per frame of the round one.
+        let sim = array(&frame, "simulated_time")[0];
+        assert!(
+            (sim - k as f64 * interval).abs() <= (0.5 * k as f64 + 1e-6) * rec.dt,
+            "{k}: {sim}"
+        );
+    }
+    // VTK's own reader of collections loads both parts at a frame's timestep.
+    vtk_reads(&out.join("discharge.pvd"), interval * 2.0, rec.grains);
     // The first frame: every grain, ids 0..N once each, speed = |velocity|.
     let first = std::fs::read_to_string(out.join("grains_00000.vtp")).unwrap();
     let ids = array(&first, "id");

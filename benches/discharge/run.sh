@@ -6,7 +6,7 @@
 # bench-peer`, SIM seconds of it). About half an hour on one core.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-SILO=target/release/silo
+SILO=${CARGO_TARGET_DIR:-target}/release/silo
 SIM=${SIM:-0.02}
 SEED=${SEED:-1}
 work=$(mktemp -d)

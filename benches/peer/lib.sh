@@ -2,7 +2,7 @@
 # `make bench-discharge` (benches/discharge/run.sh): source it from the repository root
 # after setting SIM and work. Installs LIGGGHTS, LAMMPS and Open MPI from Debian if
 # missing; see run.sh for what each peer's input is and how LAMMPS's damping is set.
-SILO=target/release/silo
+SILO=${CARGO_TARGET_DIR:-target}/release/silo
 FIXTURE=benches/fixtures/silo_5k_flowing.bin
 if ! command -v liggghts >/dev/null 2>&1 || ! command -v lmp >/dev/null 2>&1 || ! command -v mpirun >/dev/null 2>&1; then
   echo "installing LIGGGHTS, LAMMPS and Open MPI from Debian"

@@ -466,6 +466,11 @@ fn run(
             return ExitCode::from(2);
         }
     };
+    let every = std::env::var(silo::runner::LOG_EVERY_VAR).ok();
+    if let Err(e) = silo::runner::log_every(every.as_deref()) {
+        silo::say!("silo run: {e}");
+        return ExitCode::from(2);
+    }
     // Check the tier before anything runs, and print what it reduces.
     let plan = match loaded.plan(tier) {
         Ok(p) => p,
@@ -508,11 +513,13 @@ fn run(
     match silo::runner::run(&loaded, &opts) {
         Ok(r) => {
             silo::say!(
-                "{}: ran {} ({} redone: see above), {} already done and verified, {} missing in \
-                 the folder; {:.1} s",
+                "{}: ran {}{}, {} already done and verified, {} missing in the folder; {:.1} s",
                 r.dir.display(),
                 r.ran,
-                r.redone.len(),
+                match r.redone.len() {
+                    0 => String::new(),
+                    n => format!(" ({n} redone: see above)"),
+                },
                 r.skipped,
                 r.missing.len(),
                 start.elapsed().as_secs_f64()

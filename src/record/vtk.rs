@@ -1,7 +1,11 @@
 //! ParaView's path: a discharge as VTK XML PolyData, one `.vtp` per frame (every grain a
 //! vertex with its id, radius, velocity and speed, in id order), the walls as polygons
-//! in `walls.vtp`, and a `.pvd` collection that opens the frames as one time series.
-//! ASCII, 17 significant digits: the values are the state's bits, printed exactly.
+//! in `walls.vtp`, and a `.pvd` collection that opens the frames as one time series,
+//! the walls listed at every timestep (ParaView matches timesteps exactly, so a part
+//! listed once shows only at that time). Frame k is at the round time k × the frame
+//! interval (ParaView's time); the simulated time, a whole number of steps, is its
+//! `simulated_time` field. ASCII, 17 significant digits: the values are the state's
+//! bits, printed exactly.
 
 use super::{Frame, Recorder, WallOutline};
 use crate::engine::geometry::Cell;
@@ -14,9 +18,23 @@ use std::path::{Path, PathBuf};
 /// Writes the frames of a discharge into a folder (see the module docs).
 pub struct VtkRecorder {
     dir: PathBuf,
-    /// (time, file) of every frame written.
+    /// (simulated time, file) of every frame written.
     frames: Vec<(Real, String)>,
+    /// The frame interval (s): frame k is shown at k × it.
+    interval: Option<Real>,
     buf: String,
+}
+
+/// A time as a short decimal: `t` to 9 decimals (nanoseconds), trailing zeros cut, so
+/// that k × 0.01 reads `0.07`, not `0.07000000000000001`.
+fn round_time(t: Real) -> String {
+    let s = format!("{t:.9}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s.is_empty() || s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
 }
 
 impl VtkRecorder {
@@ -25,8 +43,21 @@ impl VtkRecorder {
         VtkRecorder {
             dir: dir.to_path_buf(),
             frames: vec![],
+            interval: None,
             buf: String::new(),
         }
+    }
+
+    /// The same, with frame k shown at the round time k × `interval` (s) in the `.pvd`
+    /// and the frames' `TimeValue`.
+    pub fn with_interval(mut self, interval: Real) -> VtkRecorder {
+        self.interval = Some(interval);
+        self
+    }
+
+    /// The time frame `k` is shown at: k × the interval, or its simulated time `t`.
+    fn shown(&self, k: usize, t: Real) -> String {
+        round_time(self.interval.map_or(t, |dt| k as Real * dt))
     }
 
     /// The frames written so far: (time since the opening, file name).
@@ -140,11 +171,17 @@ impl Recorder for VtkRecorder {
         let out = &mut self.buf;
         out.clear();
         header(out);
+        let shown = match self.interval {
+            Some(dt) => round_time(self.frames.len() as Real * dt),
+            None => format!("{:?}", frame.time),
+        };
         let _ = writeln!(
             out,
             "<FieldData><DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" \
-             format=\"ascii\">{:?}</DataArray><DataArray type=\"Int64\" Name=\"remaining\" \
-             NumberOfTuples=\"1\" format=\"ascii\">{}</DataArray></FieldData>",
+             format=\"ascii\">{shown}</DataArray><DataArray type=\"Float64\" \
+             Name=\"simulated_time\" NumberOfTuples=\"1\" format=\"ascii\">{:?}</DataArray>\
+             <DataArray type=\"Int64\" Name=\"remaining\" NumberOfTuples=\"1\" \
+             format=\"ascii\">{}</DataArray></FieldData>",
             frame.time, frame.remaining
         );
         let _ = writeln!(out, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\">");
@@ -189,13 +226,14 @@ impl Recorder for VtkRecorder {
         let mut out = String::from(
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
         );
-        for (t, name) in &self.frames {
+        for (k, (t, name)) in self.frames.iter().enumerate() {
+            let shown = self.shown(k, *t);
             let _ = writeln!(
                 out,
-                "<DataSet timestep=\"{t:?}\" group=\"\" part=\"0\" file=\"{name}\"/>"
+                "<DataSet timestep=\"{shown}\" group=\"\" part=\"0\" file=\"{name}\"/>\n\
+                 <DataSet timestep=\"{shown}\" group=\"\" part=\"1\" file=\"walls.vtp\"/>"
             );
         }
-        out.push_str("<DataSet timestep=\"0\" group=\"\" part=\"1\" file=\"walls.vtp\"/>\n");
         out.push_str("</Collection>\n</VTKFile>\n");
         self.put("discharge.pvd", &out)
     }

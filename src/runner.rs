@@ -972,20 +972,15 @@ impl Progress {
         };
         let now: Vec<String> = running
             .iter()
-            .map(|(i, (ph, t))| {
-                let (cost, per_second, settle) = self.expected[i];
-                let sim = match ph {
-                    Phase::Settling => *t,
-                    _ => settle + t,
-                };
+            .map(|(&i, &(ph, t))| {
                 let phase = match ph {
                     Phase::Settling => "settling",
                     _ => "discharge",
                 };
                 format!(
                     "#{i} {} {phase} t = {t:.2} s ({:.0}%)",
-                    self.stems[i],
-                    100.0 * (sim * per_second / cost).min(1.0)
+                    self.stems[&i],
+                    100.0 * self.done_steps(i, ph, t) / self.expected[&i].0
                 )
             })
             .collect();
@@ -998,18 +993,22 @@ impl Progress {
         *last = (Instant::now(), phases);
     }
 
+    /// The expected grain-steps realisation `index` has done at phase `ph`, simulated
+    /// time `t` (the discharge's clock starts at the opening), at most its expected cost.
+    fn done_steps(&self, index: usize, ph: Phase, t: Real) -> Real {
+        let (cost, per_second, settle) = self.expected[&index];
+        let sim = match ph {
+            Phase::Settling => t,
+            _ => settle + t,
+        };
+        (sim * per_second).min(cost)
+    }
+
     /// Expected grain-steps done: the finished realisations' and the running ones' so far.
     fn position(&self, running: &BTreeMap<usize, (Phase, Real)>) -> u64 {
         let now: Real = running
             .iter()
-            .map(|(i, (ph, t))| {
-                let (cost, per_second, settle) = self.expected[i];
-                let sim = match ph {
-                    Phase::Settling => *t,
-                    _ => settle + t,
-                };
-                (sim * per_second).min(cost)
-            })
+            .map(|(&i, &(ph, t))| self.done_steps(i, ph, t))
             .sum();
         (*self.finished_steps.lock().unwrap() + now) as u64
     }

@@ -7,37 +7,13 @@
 //! dependencies (jsonschema, pandas, mcap) into a virtual environment under `target/`
 //! the first time.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn python() -> PathBuf {
-    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-tests");
-    let py = venv.join("bin/python3");
-    if !py.exists() {
-        let ok = Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .expect("python3 on PATH")
-            .success();
-        assert!(ok, "python3 -m venv failed");
-    }
-    let ok = Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "jsonschema",
-            "pandas",
-            "mcap",
-        ])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "pip install jsonschema pandas mcap failed");
-    py
+    common::python_venv("python-tests", &["jsonschema", "pandas", "mcap"])
 }
 
 /// Runs the smoke tier of each named manifest into `out`.

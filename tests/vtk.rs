@@ -1,6 +1,8 @@
 //! `silo export vtk`: a realisation of a finished smoke folder rerun and written as VTK
 //! XML PolyData; the files read back against the record (issue #19 item 2).
 
+mod common;
+
 use silo::manifest::load;
 use silo::runner::{run, Record, RunOptions};
 use std::path::Path;
@@ -23,31 +25,8 @@ fn array(text: &str, name: &str) -> Vec<f64> {
 /// environment): two parts, the grains (at most `grains` points) and the walls
 /// (polygons).
 fn vtk_reads(pvd: &Path, t: f64, grains: u32) {
-    use std::process::Command;
-    let venv = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python-vtk");
-    let py = venv.join("bin/python3");
-    if !py.exists() {
-        assert!(Command::new("python3")
-            .args(["-m", "venv"])
-            .arg(&venv)
-            .status()
-            .unwrap()
-            .success());
-    }
-    let ok = Command::new(&py)
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "vtk",
-        ])
-        .status()
-        .unwrap()
-        .success();
-    assert!(ok, "pip install vtk failed");
-    let o = Command::new(&py)
+    let py = common::python_venv("python-vtk", &["vtk"]);
+    let o = std::process::Command::new(&py)
         .arg("python/check_vtk.py")
         .arg(pvd)
         .arg(format!("{t}"))

@@ -80,3 +80,34 @@ pub fn poured(n: usize, seed: u64, m: Material, fraction: Real) -> Scene {
         Params::for_grains(&m, D, fraction),
     )
 }
+
+/// A Python virtual environment under cargo's scratch folder for tests, `name`, with
+/// `packages` installed from PyPI (once; pip skips what is there): its python3.
+pub fn python_venv(name: &str, packages: &[&str]) -> std::path::PathBuf {
+    use std::process::Command;
+    let venv = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let py = venv.join("bin/python3");
+    if !py.exists() {
+        let ok = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .expect("python3 on PATH")
+            .success();
+        assert!(ok, "python3 -m venv failed");
+    }
+    let ok = Command::new(&py)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ])
+        .args(packages)
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "pip install {packages:?} failed");
+    py
+}

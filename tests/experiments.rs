@@ -463,26 +463,64 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
 /// a near clip below a grain) and names the topics the trajectories have.
 #[test]
 fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
-    let text = std::fs::read_to_string("foxglove/silo-layout.json").unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    let three = &v["configById"]["3D!silo"];
-    let cam = &three["cameraState"];
-    let distance = cam["distance"].as_f64().unwrap();
-    assert!((0.02..0.5).contains(&distance), "camera {distance} m away");
-    assert!(
-        cam["near"].as_f64().unwrap() < 1e-3,
-        "near clip below a grain"
-    );
-    assert_eq!(three["followTf"], "silo");
-    for topic in [silo::record::GRAINS_TOPIC, silo::record::WALLS_TOPIC] {
-        assert_eq!(three["topics"][topic]["visible"], true, "{topic}");
+    use silo::record::{column_height, contrast, foxglove_layout, hex_colour, speed_colour};
+    // The committed layouts are `silo layout`'s for the quick and the paper scene.
+    for (file, tier) in [
+        ("foxglove/silo-layout.json", "quick"),
+        ("foxglove/silo-layout-paper.json", "paper"),
+    ] {
+        let plan = load(&manifest("fig3_discharge"))
+            .unwrap()
+            .plan(tier)
+            .unwrap();
+        let (c, p) = (&plan.realisations[0].cell, &plan.realisations[0].protocol);
+        let height = column_height(p.grains, p.diameter, c.width, c.gap);
+        let text = std::fs::read_to_string(file).unwrap();
+        assert_eq!(
+            text,
+            foxglove_layout(c.width, height, p.diameter),
+            "{file}: regenerate with `silo layout experiments/fig3_discharge.ron --tier {tier}`"
+        );
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let three = &v["configById"]["3D!silo"];
+        let cam = &three["cameraState"];
+        // Foxglove orbits about targetOffset: the column's middle, above the outlet.
+        let z = cam["targetOffset"][2].as_f64().unwrap();
+        assert!(z > 0.0 && z < height, "{file}: target at z = {z}");
+        // The span from below the outlet to the column's top, and the width, fit the view.
+        let distance = cam["distance"].as_f64().unwrap();
+        let half = distance * (cam["fovy"].as_f64().unwrap().to_radians() / 2.0).tan();
+        assert!(
+            half >= 0.5 * (height + 6.0 * p.diameter) && half >= 0.5 * c.width,
+            "{file}"
+        );
+        assert!(
+            half < 1.5 * (height + c.width),
+            "{file}: too far ({distance} m)"
+        );
+        assert!(
+            cam["near"].as_f64().unwrap() < p.diameter,
+            "near clip below a grain"
+        );
+        assert_eq!(three["followTf"], "silo");
+        for topic in [silo::record::GRAINS_TOPIC, silo::record::WALLS_TOPIC] {
+            assert_eq!(three["topics"][topic]["visible"], true, "{topic}");
+        }
+        // Both ends of the speed ramp stand out from the background, at least 3:1.
+        let bg = hex_colour(three["scene"]["backgroundColor"].as_str().unwrap()).unwrap();
+        for speed in [0.0, 1.0] {
+            let k = contrast(speed_colour(speed), bg);
+            assert!(k >= 3.0, "{file}: speed {speed}: contrast {k}");
+        }
+        let plot = &v["configById"]["Plot!remaining"]["paths"][0]["value"];
+        assert_eq!(
+            plot.as_str().unwrap(),
+            format!("{}.remaining", silo::record::REMAINING_TOPIC)
+        );
+        assert_eq!(v["layout"]["first"], "3D!silo");
     }
-    let plot = &v["configById"]["Plot!remaining"]["paths"][0]["value"];
-    assert_eq!(
-        plot.as_str().unwrap(),
-        format!("{}.remaining", silo::record::REMAINING_TOPIC)
-    );
-    assert_eq!(v["layout"]["first"], "3D!silo");
+    // The contrast formula against WCAG's published extremes.
+    assert!((contrast([0.0; 3], [1.0; 3]) - 21.0).abs() < 1e-9);
 }
 
 /// The scale study's analysis (`silo analyse` on a folder holding only the scale runs):

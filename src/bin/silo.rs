@@ -68,6 +68,15 @@ enum Command {
         #[command(subcommand)]
         what: ExportCommand,
     },
+    /// Print a Foxglove layout framed on a tier's scene (its cell and settled column):
+    /// `silo layout experiments/fig3_discharge.ron --tier quick > my-layout.json`.
+    Layout {
+        /// The experiment manifest.
+        manifest: PathBuf,
+        /// Tier whose scene (its first realisation's) the camera frames.
+        #[arg(long, default_value = "quick")]
+        tier: String,
+    },
     /// Recompute every hash listed in the SHA256SUMS files under DIR.
     Verify {
         /// A tier folder, or any folder above tier folders.
@@ -364,6 +373,7 @@ fn main() -> ExitCode {
             only,
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
+        Command::Layout { manifest, tier } => layout(&manifest, &tier),
         Command::Campaign { what } => campaign(what),
         Command::Export {
             what: ExportCommand::Vtk { run_dir, stem, out },
@@ -544,6 +554,30 @@ fn run(
             ExitCode::FAILURE
         }
     }
+}
+
+fn layout(manifest: &std::path::Path, tier: &str) -> ExitCode {
+    let plan = match silo::manifest::load(manifest).and_then(|l| l.plan(tier)) {
+        Ok(p) => p,
+        Err(e) => {
+            silo::say!("silo layout: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let Some(r) = plan.realisations.first() else {
+        silo::say!(
+            "silo layout: tier `{tier}` of {} runs nothing",
+            manifest.display()
+        );
+        return ExitCode::from(2);
+    };
+    let (c, p) = (&r.cell, &r.protocol);
+    let height = silo::record::column_height(p.grains, p.diameter, c.width, c.gap);
+    out!(
+        "{}",
+        silo::record::foxglove_layout(c.width, height, p.diameter).trim_end()
+    );
+    ExitCode::SUCCESS
 }
 
 fn verify(dir: &std::path::Path) -> ExitCode {

@@ -2,6 +2,7 @@
 //! `write`, `finish`) that the trajectory hasher, the velocity-profile accumulator and
 //! the MCAP and VTK writers implement; and the SHA256SUMS of a run folder.
 
+mod layout;
 mod lock;
 mod mcap;
 mod profiles;
@@ -9,8 +10,11 @@ mod sums;
 mod vtk;
 
 pub use self::mcap::{
-    McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, STATE_SCHEMA, STATE_TOPIC,
-    WALLS_TOPIC,
+    speed_colour, McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, STATE_SCHEMA,
+    STATE_TOPIC, WALLS_TOPIC,
+};
+pub use layout::{
+    column_height, contrast, foxglove_layout, hex_colour, BACKGROUND, COLUMN_PACKING,
 };
 pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};

@@ -17,7 +17,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 mod overrides;
+mod reference;
 pub use overrides::{Overrides, Tier, Variant};
+pub use reference::{fields as reference_fields, reference};
 
 /// The manifest version this engine reads.
 pub const VERSION: u32 = 1;

@@ -251,3 +251,53 @@ fn tiers_and_variants_set_the_same_values_variants_last() {
     assert_eq!(dt02.grains, 140);
     assert_eq!(reference.grains, 150);
 }
+
+/// docs/manifest.md is `silo manifest-reference`'s text, and names every field the
+/// schema has: each key of a manifest that uses them all (speed_accuracy's variants and
+/// tiers), every override, and every field of the material, cell, protocol, systems
+/// and frames, as serde writes them.
+#[test]
+fn the_manifest_reference_is_generated_and_names_every_field() {
+    let text = std::fs::read_to_string("docs/manifest.md").unwrap();
+    assert_eq!(
+        text,
+        silo::manifest::reference(),
+        "regenerate with `silo manifest-reference > docs/manifest.md`"
+    );
+    let l = load(Path::new("experiments/speed_accuracy.ron")).unwrap();
+    let v = serde_json::to_value(&l.manifest).unwrap();
+    let keys =
+        |x: &serde_json::Value| -> Vec<String> { x.as_object().unwrap().keys().cloned().collect() };
+    let check = |section: &str, names: Vec<String>| {
+        let listed = silo::manifest::reference_fields(section);
+        for k in names {
+            if k == "set" {
+                continue;
+            }
+            assert!(
+                listed.contains(&k.as_str()),
+                "{section}: {k} is not in docs/manifest.md"
+            );
+        }
+    };
+    check("Top level", keys(&v));
+    check("Material", keys(&v["material"]));
+    check("Cell", keys(&v["cell"]));
+    check("Protocol", keys(&v["protocol"]));
+    check("Systems", keys(&v["systems"][0]));
+    let mut frames = keys(&v["frames"]);
+    frames.push("profile_window".into());
+    check("Frames", frames);
+    // A tier's and a variant's own fields (serde writes all of them, set or not).
+    check("Tiers", keys(&v["tiers"]["quick"]));
+    check("Variants", keys(&v["variants"][0]));
+    // Every override is a protocol field, or the cell's width, under the same name.
+    for o in silo::manifest::Overrides::FIELDS {
+        let both = [
+            silo::manifest::reference_fields("Protocol"),
+            silo::manifest::reference_fields("Cell"),
+        ]
+        .concat();
+        assert!(both.contains(o), "override {o}");
+    }
+}

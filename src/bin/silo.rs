@@ -77,6 +77,9 @@ enum Command {
         #[arg(long, default_value = "quick")]
         tier: String,
     },
+    /// Print the manifest reference (docs/manifest.md): every field, its unit, range
+    /// and meaning, from the table validation uses.
+    ManifestReference,
     /// Recompute every hash listed in the SHA256SUMS files under DIR.
     Verify {
         /// A tier folder, or any folder above tier folders.
@@ -374,6 +377,10 @@ fn main() -> ExitCode {
         } => run(&manifest, &tier, out, jobs, only),
         Command::Verify { dir } => verify(&dir),
         Command::Layout { manifest, tier } => layout(&manifest, &tier),
+        Command::ManifestReference => {
+            out!("{}", silo::manifest::reference().trim_end());
+            ExitCode::SUCCESS
+        }
         Command::Campaign { what } => campaign(what),
         Command::Export {
             what: ExportCommand::Vtk { run_dir, stem, out },

@@ -1,0 +1,181 @@
+//! The manifest reference (`docs/manifest.md`): every field a manifest may hold, its
+//! unit, what it allows and what it means. The real-valued ranges are read from the
+//! table validation checks them against ([`super::in_range`]), so they cannot drift; a
+//! test checks that the committed file is this text and that it names every field the
+//! schema has.
+
+use super::{in_range, MAX_GRAINS};
+
+/// What a field allows: a range of the validation table, or words.
+enum Allowed {
+    /// A real checked by [`in_range`] under this name.
+    Range(&'static str),
+    /// Words.
+    Text(&'static str),
+}
+
+use Allowed::{Range, Text};
+
+/// One section of the reference: its title, a line on it, and (field, unit, allowed,
+/// meaning) rows.
+type Section = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str, Allowed, &'static str)],
+);
+
+const COUNT: &str = "an integer in [1, MAX_GRAINS]";
+
+const SECTIONS: &[Section] = &[
+    (
+        "Top level",
+        "`Experiment(...)`; every field required unless a default is named.",
+        &[
+            ("version", "", Text("1"), "schema version"),
+            ("name", "", Text("a word (letters, digits, '.', '_', '-')"), "the experiment: its output folder's name"),
+            ("description", "", Text("text"), "what the experiment is (which figure)"),
+            ("seed", "", Text("an integer in [0, 2⁶⁴)"), "master seed: each realisation's seed is derived from it and the realisation"),
+            ("grain_diameter", "m", Range("grain_diameter"), "grain diameter d, the unit of every `_d` field"),
+            ("material", "", Text("see Material"), "grains and walls"),
+            ("cell", "", Text("see Cell"), "sizes of the cell"),
+            ("protocol", "", Text("see Protocol"), "SPEC §6's values"),
+            ("systems", "", Text("at least one; see Systems"), "containers, outlets, angles, realisations"),
+            ("frames", "", Text("see Frames"), "what the discharge records"),
+            ("tiers", "", Text("a map name → tier; `paper` overrides nothing"), "reduced versions of the experiment"),
+            ("variants", "", Text("default none"), "knobs turned away from the reference (speed–accuracy)"),
+            ("shared_packings", "", Text("true or false, default false"), "common random numbers for the reference: the pour's seed depends on the container and replica only"),
+        ],
+    ),
+    (
+        "Material",
+        "`material: (density: …, young: …, poisson: …, restitution: …, friction: …)`, grains and walls alike.",
+        &[
+            ("density", "kg/m³", Range("material.density"), "ρ"),
+            ("young", "Pa", Range("material.young"), "Young's modulus Y"),
+            ("poisson", "", Text("(-1, 0.5]"), "Poisson's ratio ν"),
+            ("restitution", "", Text("(0, 1]"), "coefficient of restitution e (head-on, sets the damping)"),
+            ("friction", "", Text("[0, 10]"), "Coulomb friction μ"),
+            ("clamp_normal", "", Text("true or false, default false"), "clamp the normal force at zero (LIGGGHTS `limitForce on`); off in the paper"),
+        ],
+    ),
+    (
+        "Cell",
+        "`cell: (width_d: …, gap_d: …, bevel_run_d: …)`, in grain diameters d.",
+        &[
+            ("width_d", "d", Range("cell.width_d"), "periodic length of the silo; distance between the hopper's walls (at least D + 2τ + 4 for every D)"),
+            ("gap_d", "d", Text("(1, 4]"), "gap between the plates (quasi-2D)"),
+            ("bevel_run_d", "d", Range("cell.bevel_run_d"), "horizontal run τ of the bevel"),
+        ],
+    ),
+    (
+        "Protocol",
+        "`protocol: (...)`, SPEC §6. A tier or a variant may set the fields marked *override* beside its own.",
+        &[
+            ("grains", "", Text(COUNT), "grains poured N (*override*)"),
+            ("dt_fraction", "T_R", Range("dt_fraction"), "time step as a fraction of the Rayleigh time (*override*)"),
+            ("skin_d", "d", Range("skin_d"), "neighbour-list skin (*override*; changes no bit, only the time)"),
+            ("max_overlap_d", "d", Range("max_overlap_d"), "overlap guard: a larger overlap stops the run (time step too large)"),
+            ("kinetic_energy", "J", Range("kinetic_energy"), "threshold of settling and jamming, for these grains; scaled per grain when a tier changes the grains (*override*)"),
+            ("settle_speed", "m/s", Range("settle_speed"), "settled also needs the 99th-percentile grain speed below this (*override*)"),
+            ("settle_time_max", "s", Range("settle_time_max"), "settling ends after this long at most (*override*)"),
+            ("record_interval", "s", Range("record_interval"), "interval of the remaining count N(t)"),
+            ("jam_interval", "s", Range("jam_interval"), "interval of the jam check"),
+            ("end_count", "", Text(COUNT), "finished when fewer grains than this remain (*override*)"),
+            ("discharge_time_max", "s", Range("discharge_time_max"), "the discharge stops (timed out) after this long (*override*)"),
+            ("removal_depth_d", "d", Range("removal_depth_d"), "grains are removed this far below the lip (*override*)"),
+        ],
+    ),
+    (
+        "Systems",
+        "`systems: [(container: silo, outlets_d: [5.5, 6], angles_deg: [0, 45], realisations: 20), …]`: every (outlet, angle) is a system.",
+        &[
+            ("container", "", Text("`silo` or `hopper`"), "flat-bottomed silo with a bevelled outlet, or a hopper of that angle"),
+            ("outlets_d", "d", Text("each > 1"), "outlet widths D"),
+            ("angles_deg", "°", Text("each in [0, 90)"), "bevel or hopper angles α"),
+            ("realisations", "", Text("an integer in [1, 100000]"), "realisations per system"),
+        ],
+    ),
+    (
+        "Frames",
+        "`frames: (interval: …, count: …, skip: …, profile_realisations: …, mcap_realisations: …)`.",
+        &[
+            ("interval", "s", Range("frames.interval"), "interval between frames of the discharge"),
+            ("count", "", Text("an integer in [0, 100000]"), "frames recorded from the opening (*tier*: `frames`)"),
+            ("skip", "", Text("an integer in [0, 100000]"), "frames discarded at the start of the velocity profiles (*tier*: `frames_skip`)"),
+            ("profile_realisations", "", Text("an integer in [0, 100000]"), "the first this many replicas of each system accumulate velocity profiles (*tier* too)"),
+            ("mcap_realisations", "", Text("an integer in [0, 100000]"), "the first this many replicas of each system write an MCAP trajectory (*tier* too)"),
+            ("profile_window", "", Text("(lo, hi), 0 <= lo < hi <= 1; default every frame"), "profiles only between these fractions of the grains that leave, e.g. (0.2, 0.8)"),
+        ],
+    ),
+    (
+        "Tiers",
+        "`tiers: { \"quick\": (description: …, …), … }`: each field optional; besides these, every *override* of Protocol and `width_d` of Cell.",
+        &[
+            ("description", "", Text("text"), "what the tier is for"),
+            ("realisations", "", Text("an integer in [1, 100000]"), "at most this many realisations per system"),
+            ("outlets_d", "d", Text("a subset of the systems'"), "only these outlet widths"),
+            ("angles_deg", "°", Text("a subset of the systems'"), "only these angles"),
+            ("frames", "", Text("an integer in [0, 100000]"), "frames recorded"),
+            ("frames_skip", "", Text("an integer in [0, 100000]"), "frames skipped at the start of the profiles"),
+            ("profile_realisations", "", Text("an integer in [0, 100000]"), "replicas per system with profiles"),
+            ("mcap_realisations", "", Text("an integer in [0, 100000]"), "replicas per system with MCAP files"),
+            ("variants", "", Text("names of variants"), "only these variants (every variant when absent)"),
+            ("shared_packings", "", Text("true or false"), "common random numbers in this tier, for the reference and every variant that does not set its own"),
+            ("width_d", "d", Range("cell.width_d"), "cell width (*override*)"),
+        ],
+    ),
+    (
+        "Variants",
+        "`variants: [(name: …, knob: …, value: …, …), …]`: besides these, every *override* of Protocol and `width_d`.",
+        &[
+            ("name", "", Text("a word, no two alike"), "the prefix of its records' names"),
+            ("knob", "", Text("text, not empty"), "the knob it turns: the chart's series"),
+            ("value", "", Text("text"), "the knob's value in words"),
+            ("systems", "", Text("indices into `systems`, none twice"), "only these systems (all when absent)"),
+            ("realisations", "", Text("an integer in [1, 100000]"), "this many per system instead of the system's (at most the tier's)"),
+            ("young_factor", "", Text("[0.001, 1000]"), "Young's modulus times this; the time step follows as a fraction of the Rayleigh time"),
+            ("grains_factor", "", Text("[0.001, 1000]"), "grains and end count times this, at the same width"),
+            ("width_factor", "", Text("[0.001, 1000], leaving the width >= D + 2τ + 4"), "width times this, grains and end count alike: the same column height"),
+            ("shared_packings", "", Text("true or false"), "common random numbers for this variant"),
+            ("paired", "", Text("true or false; not with the scene's or settling's fields"), "discharge from the reference replica's settled packing (re-settled at a changed material)"),
+            ("stop_at_window", "", Text("true or false"), "stop the discharge once the rate window has closed: the same W, bit for bit, for less cost"),
+        ],
+    ),
+];
+
+/// The reference as Markdown: a table per section.
+pub fn reference() -> String {
+    let mut out = String::from(
+        "# Manifest reference\n\n\
+         Every field of an experiment manifest (`experiments/*.ron`, RON), its unit, what it \
+         allows and what it means. Generated by `silo manifest-reference` from the table that \
+         validation uses (a test checks this file against it): a value outside its range is \
+         refused before anything runs, with the file, the field and the range. Lengths are in \
+         grain diameters d where a name ends in `_d`, angles in degrees, times in seconds, \
+         energies in joules; T_R is the Rayleigh time of a grain.\n",
+    );
+    for (title, line, rows) in SECTIONS {
+        out.push_str(&format!(
+            "\n## {title}\n\n{line}\n\n| field | unit | allowed | meaning |\n| --- | --- | --- | --- |\n"
+        ));
+        for (field, unit, allowed, meaning) in rows.iter() {
+            let allowed = match allowed {
+                Range(key) => in_range(key, Real::NAN).unwrap_err(),
+                Text(t) => t.replace("MAX_GRAINS", &MAX_GRAINS.to_string()),
+            };
+            out.push_str(&format!("| `{field}` | {unit} | {allowed} | {meaning} |\n"));
+        }
+    }
+    out
+}
+
+/// The fields the reference names, per section title.
+pub fn fields(section: &str) -> Vec<&'static str> {
+    SECTIONS
+        .iter()
+        .filter(|s| s.0 == section)
+        .flat_map(|s| s.2.iter().map(|r| r.0))
+        .collect()
+}
+
+use crate::math::Real;

@@ -33,7 +33,7 @@ pub fn save(p: &Particles, path: &Path) -> io::Result<()> {
         buf.extend_from_slice(&p.mass[i].to_le_bytes());
     }
     let tmp = path.with_extension("tmp");
-    std::fs::File::create(&tmp)?.write_all(&buf)?;
+    crate::record::create_new(&tmp)?.write_all(&buf)?;
     std::fs::rename(tmp, path)
 }
 

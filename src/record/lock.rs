@@ -8,12 +8,14 @@
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
 /// A held lock; dropping it releases it.
 #[derive(Debug)]
 pub struct FolderLock {
     _file: File,
+    _dir: Option<File>,
     /// The lock file.
     pub path: PathBuf,
     /// Whether it is held exclusively.
@@ -31,43 +33,94 @@ fn host() -> String {
         .unwrap_or_else(|_| "unknown host".into())
 }
 
-/// Takes the folder's lock without waiting: exclusively, or shared. The error names
-/// the lock file and, where it knows, the holder's pid and host.
-pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
-    let path = lock_path(dir);
-    let named = |e: std::io::Error| format!("{}: {e}", path.display());
-    let mut file = OpenOptions::new()
+/// Opens the lock file without following a link at its name and without waiting on a
+/// pipe there, creating it if missing; on a read-only file system an existing one is
+/// opened for reading (a lock needs no write). Returns the file and whether it can be
+/// written.
+fn open_lock(path: &Path) -> Result<(File, bool), String> {
+    let flags = libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_CLOEXEC;
+    let opened = OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
-        .open(&path)
-        .map_err(named)?;
-    let got = if exclusive {
-        file.try_lock()
-    } else {
-        file.try_lock_shared()
+        .custom_flags(flags)
+        .open(path);
+    let (file, writable) = match opened {
+        Ok(f) => (f, true),
+        Err(e) if e.raw_os_error() == Some(libc::EROFS) => {
+            let f = OpenOptions::new()
+                .read(true)
+                .custom_flags(flags)
+                .open(path)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            (f, false)
+        }
+        Err(e) if e.raw_os_error() == Some(libc::ELOOP) => {
+            return Err(format!(
+                "{}: a symbolic link where silo keeps its lock file; silo never writes \
+                 through a link: remove it",
+                path.display()
+            ))
+        }
+        Err(e) => return Err(format!("{}: {e}", path.display())),
     };
-    match got {
+    match file.metadata() {
+        Ok(m) if m.is_file() => Ok((file, writable)),
+        Ok(_) => Err(format!(
+            "{}: not a regular file (a pipe, device or folder) where silo keeps its lock \
+             file: remove it",
+            path.display()
+        )),
+        Err(e) => Err(format!("{}: {e}", path.display())),
+    }
+}
+
+/// Takes the folder's lock without waiting: exclusively, or shared. The error names
+/// the lock file and, where it knows, the holder's pid and host.
+///
+/// The lock is held on `.lock` and on the folder itself: a `.lock` deleted while a run
+/// holds it does not let a second run start beside it (its new `.lock` is free, the
+/// folder is not). Where the file system cannot lock a folder, `.lock` alone serves.
+pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
+    let path = lock_path(dir);
+    let named = |e: std::io::Error| format!("{}: {e}", path.display());
+    let (mut file, writable) = open_lock(&path)?;
+    let try_lock = |f: &File| {
+        if exclusive {
+            f.try_lock()
+        } else {
+            f.try_lock_shared()
+        }
+    };
+    let busy = |holder: &str| {
+        let who = if holder.is_empty() {
+            "the shards of a campaign".to_string()
+        } else {
+            holder.to_string()
+        };
+        format!(
+            "{}: another silo run is writing this folder ({who}); wait for it to end \
+             (the lock is released when it exits)",
+            path.display()
+        )
+    };
+    match try_lock(&file) {
         Ok(()) => {}
         Err(TryLockError::WouldBlock) => {
             let mut holder = String::new();
-            let _ = file.read_to_string(&mut holder);
-            let holder = holder.trim();
-            let who = if holder.is_empty() {
-                "the shards of a campaign".to_string()
-            } else {
-                holder.to_string()
-            };
-            return Err(format!(
-                "{}: another silo run is writing this folder ({who}); wait for it to end \
-                 (the lock is released when it exits)",
-                path.display()
-            ));
+            let _ = (&file).take(4096).read_to_string(&mut holder);
+            return Err(busy(holder.trim()));
         }
         Err(TryLockError::Error(e)) => return Err(named(e)),
     }
-    if exclusive {
+    let folder = File::open(dir).ok();
+    if let Some(d) = &folder {
+        if let Err(TryLockError::WouldBlock) = try_lock(d) {
+            return Err(busy("its .lock was removed while it runs"));
+        }
+    }
+    if exclusive && writable {
         let me = format!("pid {} on {}\n", std::process::id(), host());
         file.set_len(0).map_err(named)?;
         file.rewind().map_err(named)?;
@@ -75,24 +128,45 @@ pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
     }
     Ok(FolderLock {
         _file: file,
+        _dir: folder,
         path,
         exclusive,
     })
 }
 
+/// The lock a run of `only` (a `--only` range, or the whole tier) takes: a whole-tier
+/// run exclusively, a shard shared. A run of an empty range (the Slurm finish step,
+/// `--only 0..0`, which writes only what completes the folder) takes it exclusively
+/// when no shard holds it, so that it may remove what killed shards left, and shared
+/// otherwise.
+pub fn lock_for_run(
+    dir: &Path,
+    only: Option<&std::ops::Range<usize>>,
+) -> Result<FolderLock, String> {
+    match only {
+        None => lock_folder(dir, true),
+        Some(r) if r.is_empty() => lock_folder(dir, true).or_else(|_| lock_folder(dir, false)),
+        Some(_) => lock_folder(dir, false),
+    }
+}
+
 /// Removes the temporary files (`.NAME.PID.tmp`) that killed runs left in `dir` and
-/// the given subfolders; call it only while holding the lock exclusively. Returns how
-/// many it removed.
+/// the given subfolders (and links planted at such names: unlinking one removes the
+/// link, not its target); call it only while holding the lock exclusively. A subfolder
+/// that is a link is not looked into. Returns how many it removed.
 pub fn remove_orphans(dir: &Path, subs: &[&str]) -> usize {
     let mut n = 0;
     for d in std::iter::once(dir.to_path_buf()).chain(subs.iter().map(|s| dir.join(s))) {
+        if !std::fs::symlink_metadata(&d).is_ok_and(|m| m.is_dir()) {
+            continue;
+        }
         let Ok(entries) = std::fs::read_dir(&d) else {
             continue;
         };
         for e in entries.flatten() {
             let name = e.file_name();
             let name = name.to_string_lossy();
-            let is_file = e.file_type().is_ok_and(|t| t.is_file());
+            let is_file = e.file_type().is_ok_and(|t| t.is_file() || t.is_symlink());
             if is_file
                 && name.starts_with('.')
                 && name.ends_with(".tmp")
@@ -121,6 +195,37 @@ mod tests {
         let _s2 = lock_folder(d.path(), false).unwrap();
         assert!(lock_folder(d.path(), true).is_err());
         drop(s1);
+    }
+
+    #[test]
+    fn a_removed_lock_file_does_not_let_a_second_run_in() {
+        let d = tempfile::tempdir().unwrap();
+        let _a = lock_folder(d.path(), true).unwrap();
+        std::fs::remove_file(lock_path(d.path())).unwrap();
+        let e = lock_folder(d.path(), true).unwrap_err();
+        assert!(e.contains("another silo run"), "{e}");
+        assert!(lock_folder(d.path(), false).is_err());
+    }
+
+    #[test]
+    fn a_linked_or_piped_lock_is_refused_and_its_target_untouched() {
+        let d = tempfile::tempdir().unwrap();
+        let decoy = d.path().join("decoy");
+        std::fs::write(&decoy, b"keep\n").unwrap();
+        let dir = d.path().join("tier");
+        std::fs::create_dir(&dir).unwrap();
+        std::os::unix::fs::symlink(&decoy, lock_path(&dir)).unwrap();
+        let e = lock_folder(&dir, true).unwrap_err();
+        assert!(e.contains("a symbolic link"), "{e}");
+        assert_eq!(std::fs::read(&decoy).unwrap(), b"keep\n");
+        std::fs::remove_file(lock_path(&dir)).unwrap();
+        assert!(std::process::Command::new("mkfifo")
+            .arg(lock_path(&dir))
+            .status()
+            .unwrap()
+            .success());
+        let e = lock_folder(&dir, true).unwrap_err();
+        assert!(e.contains("not a regular file"), "{e}");
     }
 
     #[test]

@@ -65,8 +65,14 @@ pub struct McapRecorder {
     pub frames: u32,
 }
 
+/// An MCAP error as an I/O error; an I/O error inside it (a full disk: "No space left
+/// on device") is handed on as itself, with its kind, rather than as the crate's
+/// "I/O error from writing, or reading a compression stream".
 fn mcap_err(e: mcap::McapError) -> io::Error {
-    io::Error::other(e)
+    match e {
+        mcap::McapError::Io(e) => e,
+        e => io::Error::other(e),
+    }
 }
 
 fn time_ns(t: Real) -> u64 {
@@ -120,13 +126,9 @@ fn entity_open(out: &mut String, ns: u64, id: &str) {
 impl McapRecorder {
     /// A recorder that will write `path` (through a temporary file renamed at finish).
     pub fn new(path: &Path) -> McapRecorder {
-        let name = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("out.mcap");
         McapRecorder {
             path: path.to_path_buf(),
-            tmp: path.with_file_name(format!(".{name}.{}.tmp", std::process::id())),
+            tmp: super::temporary_name(path),
             writer: None,
             grains: 0,
             walls: 0,
@@ -263,7 +265,8 @@ impl McapRecorder {
 
 impl Recorder for McapRecorder {
     fn setup(&mut self, cell: &Cell, _: &Scene) -> io::Result<()> {
-        let file = BufWriter::new(std::fs::File::create(&self.tmp)?);
+        // A new file, never opened through a link planted at the temporary name.
+        let file = BufWriter::new(super::create_new(&self.tmp)?);
         let opts = mcap::WriteOptions::new()
             .library(LIBRARY)
             .profile("")
@@ -336,8 +339,26 @@ impl Recorder for McapRecorder {
             let file = file.into_inner().map_err(|e| e.into_error())?;
             file.sync_all()?;
             drop(file);
+            super::check_writable_name(&self.path)?;
             std::fs::rename(&self.tmp, &self.path)?;
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A full disk during a trajectory write was reported as "I/O error from writing,
+    /// or reading a compression stream" (issue #38).
+    #[test]
+    fn an_io_error_inside_the_mcap_crate_keeps_its_own_message() {
+        let full = io::Error::from_raw_os_error(libc::ENOSPC);
+        let e = mcap_err(mcap::McapError::Io(full));
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull);
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        let other = mcap_err(mcap::McapError::BadMagic);
+        assert!(other.to_string().contains("Bad magic"), "{other}");
     }
 }

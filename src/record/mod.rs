@@ -2,6 +2,7 @@
 //! `write`, `finish`) that the trajectory hasher, the velocity-profile accumulator and
 //! the MCAP and VTK writers implement; and the SHA256SUMS of a run folder.
 
+mod folder;
 mod lock;
 mod mcap;
 mod profiles;
@@ -12,11 +13,16 @@ pub use self::mcap::{
     McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, STATE_SCHEMA, STATE_TOPIC,
     WALLS_TOPIC,
 };
-pub use lock::{lock_folder, lock_path, remove_orphans, FolderLock};
+pub use folder::{
+    check_real_dir, check_writable_name, create_new, file_sha256, link_in, make_dirs, read_at_most,
+    read_file, read_regular_at_most, read_text, temporary_name, write_atomic,
+    MAX_FOLDER_FILE_BYTES,
+};
+pub use lock::{lock_folder, lock_for_run, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};
 pub use sums::{
-    bytes_sha256, file_sha256, is_inside, read_at_most, read_file, read_sums, read_text,
-    verify_sums, verify_sums_with, write_atomic, write_sums, write_sums_of, SumsError, Verified,
+    bytes_sha256, is_inside, read_sums, verify_sums, verify_sums_with, write_sums, write_sums_of,
+    SumsError, Verified,
 };
 pub use vtk::VtkRecorder;
 

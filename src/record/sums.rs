@@ -1,92 +1,14 @@
-//! `SHA256SUMS` of a run folder, in the format `sha256sum -c` reads, and atomic writes.
+//! `SHA256SUMS` of a run folder, in the format `sha256sum -c` reads.
 //!
 //! A sums file is read strictly ([`read_sums`]): every line `<64 hex>  <path>`, the
 //! path relative and inside the folder (no `/` at the start, no `..`), no path twice,
 //! at least one line. Hex is accepted in either case and compared in lower case.
 
+use super::folder::{file_sha256, read_text, write_atomic};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
-use std::io::{self, Write};
+use std::io;
 use std::path::{Component, Path, PathBuf};
-
-/// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
-/// so that a reader never sees a half-written file. Errors name the file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("out");
-    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let named = |e: io::Error, p: &Path| io::Error::new(e.kind(), format!("{}: {e}", p.display()));
-    let written = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()
-    })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(named(e, path));
-    }
-    std::fs::rename(&tmp, path).map_err(|e| named(e, path))
-}
-
-/// The bytes of a file that a results folder holds (a record, a ledger, a sums file, a
-/// listed output), refusing anything but a regular file once links are followed: a
-/// pipe or a device in a damaged folder would block the read or never end it. A
-/// missing file is [`io::ErrorKind::NotFound`], as from [`std::fs::read`].
-pub fn read_file(path: &Path) -> io::Result<Vec<u8>> {
-    let mut bytes = vec![];
-    io::Read::read_to_end(&mut open_regular(path)?, &mut bytes)?;
-    Ok(bytes)
-}
-
-/// The bytes of `path`, a file named on the command line, at most `limit` of them: a
-/// longer one (or a device that never ends, `/dev/zero`) is refused after `limit + 1`
-/// bytes, with [`io::ErrorKind::InvalidData`]. Unlike [`read_file`], a pipe is read.
-pub fn read_at_most(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
-    let mut bytes = vec![];
-    io::Read::read_to_end(
-        &mut io::Read::take(std::fs::File::open(path)?, limit + 1),
-        &mut bytes,
-    )?;
-    if bytes.len() as u64 > limit {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidData,
-            format!("longer than {limit} bytes"),
-        ));
-    }
-    Ok(bytes)
-}
-
-/// [`read_file`] as UTF-8 text.
-pub fn read_text(path: &Path) -> io::Result<String> {
-    String::from_utf8(read_file(path)?).map_err(|e| io::Error::new(io::ErrorKind::InvalidData, e))
-}
-
-/// The SHA-256 of a file (a regular one, as [`read_file`] reads), as lowercase hex,
-/// streamed: a large trajectory is not held in memory.
-pub fn file_sha256(path: &Path) -> io::Result<String> {
-    let mut file = open_regular(path)?;
-    let (mut hasher, mut buf) = (Sha256::new(), vec![0u8; 1 << 16]);
-    loop {
-        match io::Read::read(&mut file, &mut buf) {
-            Ok(0) => break,
-            Ok(n) => hasher.update(&buf[..n]),
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    Ok(crate::engine::scene::hex(&hasher.finalize()))
-}
-
-/// `path` opened for reading if it is a regular file once links are followed (checked
-/// before opening: opening a pipe would wait for a writer).
-fn open_regular(path: &Path) -> io::Result<std::fs::File> {
-    if !std::fs::metadata(path)?.is_file() {
-        return Err(io::Error::new(
-            io::ErrorKind::InvalidData,
-            "not a regular file (a pipe, device or folder)",
-        ));
-    }
-    std::fs::File::open(path)
-}
 
 /// The SHA-256 of bytes, as lowercase hex.
 pub fn bytes_sha256(bytes: &[u8]) -> String {
@@ -202,6 +124,14 @@ pub fn verify_sums_with(
     let entries = read_sums(dir)?;
     let mut v = Verified::default();
     for (path, hash) in &entries {
+        // A link on the way (a folder of the path) could lead anywhere: not followed.
+        if let Some(link) = super::folder::link_in(dir, path) {
+            v.bad.push(format!(
+                "{path}: FAILED: `{link}` is a symbolic link (a results folder holds its files \
+                 itself; silo does not follow links in it)"
+            ));
+            continue;
+        }
         let p = dir.join(path);
         match file_sha256(&p) {
             Ok(h) if &h == hash => v.ok += 1,

@@ -299,13 +299,27 @@ pub struct Loaded {
 pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 
 /// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
-/// validates a manifest.
+/// validates a manifest named on the command line.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(path, crate::record::read_at_most(path, MAX_MANIFEST_BYTES))
+}
+
+/// [`load`] for the `manifest.ron` a results folder holds: only a regular file is read
+/// (not a link, a pipe or a device, whose open or read could block for ever; see
+/// [`crate::record::read_file`]), at most [`MAX_MANIFEST_BYTES`].
+pub fn load_from_folder(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(
+        path,
+        crate::record::read_regular_at_most(path, MAX_MANIFEST_BYTES),
+    )
+}
+
+fn load_bytes(path: &Path, bytes: std::io::Result<Vec<u8>>) -> Result<Loaded, ManifestError> {
     let io = |source| ManifestError::Io {
         file: path.to_path_buf(),
         source,
     };
-    let bytes = crate::record::read_at_most(path, MAX_MANIFEST_BYTES).map_err(io)?;
+    let bytes = bytes.map_err(io)?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
     let manifest = parse(text, path)?;

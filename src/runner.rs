@@ -434,7 +434,7 @@ pub fn export_vtk(run_dir: &Path, stem: &str, out: &Path) -> Result<usize, Strin
     let tier = run["tier"]
         .as_str()
         .ok_or_else(|| format!("{}: no tier", run_json.display()))?;
-    let loaded = crate::manifest::load(&manifest).map_err(|e| e.to_string())?;
+    let loaded = crate::manifest::load_from_folder(&manifest).map_err(|e| e.to_string())?;
     let plan = loaded.plan(tier).map_err(|e| e.to_string())?;
     let Some(spec) = plan.realisations.iter().find(|s| s.stem() == stem) else {
         return Err(format!(

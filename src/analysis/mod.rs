@@ -81,7 +81,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
             })
             .unwrap_or_default();
         let manifest_path = dir.join("manifest.ron");
-        let plan = crate::manifest::load(&manifest_path)
+        let plan = crate::manifest::load_from_folder(&manifest_path)
             .and_then(|l| l.plan(&tier))
             .map_err(|e| AnalysisError::Format(manifest_path.clone(), e.to_string()))?;
         let rdir = dir.join("realisations");

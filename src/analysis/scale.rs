@@ -716,12 +716,12 @@ fn diameter(records: &[Record]) -> Real {
 fn planned_in(dir: &Path) -> Option<usize> {
     let tier = dir.file_name()?.to_str()?.to_string();
     let own = dir.join("manifest.ron");
-    let path = if own.is_file() {
-        own
+    let loaded = if std::fs::symlink_metadata(&own).is_ok() {
+        crate::manifest::load_from_folder(&own)
     } else {
-        PathBuf::from("experiments/scale.ron")
+        crate::manifest::load(Path::new("experiments/scale.ron"))
     };
-    let plan = crate::manifest::load(&path).ok()?.plan(&tier).ok()?;
+    let plan = loaded.ok()?.plan(&tier).ok()?;
     Some(plan.realisations.len())
 }
 

@@ -167,10 +167,6 @@ pub enum RunnerError {
     },
 }
 
-fn io_err(p: &Path) -> impl FnOnce(std::io::Error) -> RunnerError + '_ {
-    move |e| RunnerError::Io(p.to_path_buf(), e)
-}
-
 /// The tier folder of a run.
 pub fn tier_dir(out: &Path, experiment: &str, tier: &str) -> PathBuf {
     out.join(experiment).join(tier)
@@ -642,10 +638,12 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
             total,
         });
     }
-    let dir = tier_dir(&opts.out, &loaded.manifest.name, &plan.tier);
+    // The tier folder and its subfolders are never links (nothing is written through
+    // one); missing subfolders are made when a file is first written into them.
+    let dir = crate::record::make_dirs(&opts.out, &[&loaded.manifest.name, &plan.tier])
+        .map_err(RunnerError::Output)?;
     for sub in ["realisations", "trajectories", "timings", "ledger"] {
-        let p = dir.join(sub);
-        std::fs::create_dir_all(&p).map_err(io_err(&p))?;
+        crate::record::check_real_dir(&dir.join(sub), false).map_err(RunnerError::Output)?;
     }
     let say = |line: &str| {
         if opts.progress {
@@ -653,7 +651,7 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
         }
     };
     // One whole-tier run at a time; shards (`--only`) side by side.
-    let lock = crate::record::lock_folder(&dir, opts.only.is_none()).map_err(RunnerError::Lock)?;
+    let lock = crate::record::lock_for_run(&dir, opts.only.as_ref()).map_err(RunnerError::Lock)?;
     if lock.exclusive {
         let n = crate::record::remove_orphans(
             &dir,

@@ -49,8 +49,8 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         }
     }
     for sub in ["figures", "tables"] {
-        std::fs::create_dir_all(root.join(sub))
-            .map_err(|e| AnalysisError::Io(root.join(sub), e))?;
+        // Never a link: the figures and tables must land in the root itself.
+        crate::record::make_dirs(root, &[sub]).map_err(|e| AnalysisError::Io(root.into(), e))?;
     }
     let mut out = Outputs {
         root,

@@ -637,7 +637,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     }
     let io = |p: PathBuf| move |e| AnalysisError::Io(p, e);
     for sub in ["figures", "tables"] {
-        std::fs::create_dir_all(root.join(sub)).map_err(io(root.join(sub)))?;
+        crate::record::make_dirs(root, &[sub]).map_err(io(root.to_path_buf()))?;
     }
     let svg = crate::plot::render(&panels, 2, 1400, 560)
         .map_err(|e| AnalysisError::Format(root.join("figures/scale.svg"), e))?;

@@ -153,7 +153,14 @@ pub enum RunnerError {
     Lock(String),
     /// Realisations rerun to regenerate a missing output gave other records than the
     /// verified ones on disk: the committed results are not what this code produces.
-    #[error("not reproduced: the rerun gave records other than the verified ones on disk: {}", .0.join(", "))]
+    /// The records on disk (the paths here), their ledgers and `SHA256SUMS` are left as
+    /// they were; each rerun's record is beside its original, as `<stem>.json.rejected`.
+    #[error(
+        "not reproduced: the rerun gave records other than the verified ones on disk, which \
+         are kept as they were (and SHA256SUMS with them); the rerun's record is beside \
+         each: {}",
+        .0.iter().map(|p| format!("{p} (rerun: {p}.rejected)")).collect::<Vec<_>>().join(", ")
+    )]
     NotReproduced(Vec<String>),
     /// `--only` outside the tier.
     #[error("--only {start}..{end}: the tier has realisations 0..{total}")]
@@ -286,7 +293,9 @@ fn ledger(dir: &Path, stem: &str) -> BTreeMap<String, String> {
 
 /// Checks one planned realisation's record and outputs against the hashes the folder
 /// holds for them: `sums` (the tier's `SHA256SUMS`, if any) or the ledger the run that
-/// wrote them left. A file is trusted only when its bytes hash to one of the two.
+/// wrote them left. One source of truth per file: where `sums` lists a file, only its
+/// hash there vouches for it; a ledger vouches only for a file `sums` does not list (a
+/// run not finished yet).
 pub fn check_realisation(
     dir: &Path,
     plan: &Plan,
@@ -307,15 +316,16 @@ pub fn check_realisation(
         }
     };
     let led = ledger(dir, &stem);
-    let known = |path: &str, hash: &str| {
-        sums.get(path).is_some_and(|h| h == hash) || led.get(path).is_some_and(|h| h == hash)
+    let known = |path: &str, hash: &str| match sums.get(path) {
+        Some(h) => h == hash,
+        None => led.get(path).is_some_and(|h| h == hash),
     };
     let redo = |why: String| Found::Redo { why, expect: None };
     let h = bytes_sha256(&bytes);
     if !known(&rel, &h) {
         return redo(format!(
-            "{rel}: its hash matches neither SHA256SUMS nor the run's ledger (damaged, edited, or \
-             written by no run of this folder)"
+            "{rel}: its hash is not the one SHA256SUMS (or, where it does not list it, the run's \
+             ledger) gives (damaged, edited, or written by no run of this folder)"
         ));
     }
     let record: Record = match serde_json::from_slice(&bytes) {
@@ -709,6 +719,13 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     if let Some(e) = work.first_error.into_inner().unwrap() {
         return Err(e);
     }
+    // What this run has just written, the ledger it wrote vouches for: the lines of
+    // SHA256SUMS for those files named the bytes the run replaced.
+    let mut sums = sums;
+    for (spec, _) in &todo {
+        sums.remove(&format!("realisations/{}.json", spec.stem()));
+        sums.remove(&format!("trajectories/{}.mcap", spec.stem()));
+    }
     let mut missing = vec![];
     let mut checked = vec![];
     for spec in &plan.realisations {
@@ -717,15 +734,16 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
             _ => missing.push(spec.index),
         }
     }
+    // A record that did not reproduce leaves the folder as it was: nothing is pinned.
+    let not_reproduced = work.not_reproduced.into_inner().unwrap();
+    if !not_reproduced.is_empty() {
+        return Err(RunnerError::NotReproduced(not_reproduced));
+    }
     let finalised = missing.is_empty();
     if finalised {
         finalise(loaded, &plan, &dir, &checked)?;
     }
     drop(lock);
-    let not_reproduced = work.not_reproduced.into_inner().unwrap();
-    if !not_reproduced.is_empty() {
-        return Err(RunnerError::NotReproduced(not_reproduced));
-    }
     let mut failed = work.failed.into_inner().unwrap();
     failed.sort();
     Ok(RunResult {
@@ -1001,8 +1019,14 @@ impl Work<'_> {
         );
         self.progress.stopped(spec.index);
         let wall = start.elapsed().as_secs_f64();
+        // Compared before anything is written: a record that does not give the verified
+        // bytes back is put beside them, and the folder is left as it was.
         let written = result.and_then(|rec| {
-            let json = write_realisation(self.dir, spec, &rec, wall)?;
+            let json = record_json(&rec)?;
+            match expect {
+                Some(old) if *old != json => reject(self.dir, spec, &rec, &json)?,
+                _ => write_realisation(self.dir, spec, &rec, &json, wall)?,
+            }
             Ok((rec, json))
         });
         match written {
@@ -1023,7 +1047,10 @@ impl Work<'_> {
                         line.push_str("; record byte-identical to the one on disk")
                     }
                     Some(_) => {
-                        line.push_str("; record DIFFERS from the one on disk");
+                        line.push_str(
+                            "; record DIFFERS from the one on disk, which is kept; the rerun's \
+                             is beside it (.json.rejected)",
+                        );
                         self.not_reproduced.lock().unwrap().push(format!(
                             "{}/realisations/{}.json",
                             self.dir.display(),
@@ -1042,19 +1069,43 @@ impl Work<'_> {
     }
 }
 
-/// Writes a realisation's record and its ledger (`timings/<stem>.json`: wall time,
-/// grain-steps, and the hashes of the record and trajectory just written); returns
-/// the record's bytes.
+/// The bytes of a record file.
+fn record_json(rec: &Record) -> std::io::Result<Vec<u8>> {
+    Ok((serde_json::to_string_pretty(rec).map_err(std::io::Error::other)? + "\n").into_bytes())
+}
+
+/// Puts a rerun's record that is not the verified one on disk beside it, as
+/// `realisations/<stem>.json.rejected` (and its trajectory, which the rerun wrote, as
+/// `trajectories/<stem>.mcap.rejected`); the record, its ledger and `SHA256SUMS` stay.
+fn reject(dir: &Path, spec: &RealisationSpec, rec: &Record, json: &[u8]) -> std::io::Result<()> {
+    let stem = spec.stem();
+    if let Some(t) = &rec.trajectory {
+        let (from, to) = (dir.join(t), dir.join(format!("{t}.rejected")));
+        crate::record::check_writable_name(&to)?;
+        std::fs::rename(&from, &to)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", from.display())))?;
+    }
+    let rejected = dir
+        .join("realisations")
+        .join(format!("{stem}.json.rejected"));
+    crate::record::write_atomic(&rejected, json)
+}
+
+/// Writes a realisation's record `json` and its ledger (`timings/<stem>.json`: wall
+/// time, grain-steps, and the hashes of the record and trajectory just written).
 fn write_realisation(
     dir: &Path,
     spec: &RealisationSpec,
     rec: &Record,
+    json: &[u8],
     wall: f64,
-) -> std::io::Result<Vec<u8>> {
+) -> std::io::Result<()> {
     use crate::record::{bytes_sha256, file_sha256};
     let stem = spec.stem();
-    let json =
-        (serde_json::to_string_pretty(rec).map_err(std::io::Error::other)? + "\n").into_bytes();
+    let rec_path = dir.join("realisations").join(format!("{stem}.json"));
+    // Before the ledger: a folder at the record's name fails the run here,
+    // with nothing written.
+    crate::record::check_writable_name(&rec_path)?;
     let mut ledger = String::new();
     if let Some(t) = &rec.trajectory {
         let p = dir.join(t);
@@ -1064,7 +1115,7 @@ fn write_realisation(
     }
     ledger.push_str(&format!(
         "{}  realisations/{stem}.json\n",
-        bytes_sha256(&json)
+        bytes_sha256(json)
     ));
     // The ledger first: a record on disk always has the hash it is checked against.
     write_atomic(
@@ -1079,11 +1130,7 @@ fn write_realisation(
         &dir.join("timings").join(format!("{stem}.json")),
         timing.as_bytes(),
     )?;
-    write_atomic(
-        &dir.join("realisations").join(format!("{stem}.json")),
-        &json,
-    )?;
-    Ok(json)
+    write_atomic(&rec_path, json)
 }
 
 /// Writes `manifest.ron`, `run.json`, `summary.csv` and `SHA256SUMS` of a complete

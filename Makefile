@@ -93,8 +93,9 @@ scale: build
 analyse: build
 	$(SILO) analyse results/$(TIER)
 
+## --strict: a file that no SHA256SUMS lists fails too (the committed tiers pass it).
 verify: build
-	$(SILO) verify results/$(TIER)
+	$(SILO) verify --strict results/$(TIER)
 
 clean:
 	$(CARGO) clean

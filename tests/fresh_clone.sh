@@ -23,7 +23,7 @@ for round in 1 2; do
   }
   echo "  $(( $(date +%s) - start )) s"
   for tier in results/*/; do
-    target/release/silo verify "$tier" | tail -3
+    target/release/silo verify --strict "$tier" | tail -3
   done
   dirty=$(git status --porcelain)
   if [ -n "$dirty" ]; then

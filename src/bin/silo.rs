@@ -72,6 +72,10 @@ enum Command {
     Verify {
         /// A tier folder, or any folder above tier folders.
         dir: PathBuf,
+        /// Also fail on files that no SHA256SUMS or ledger lists (they are named either
+        /// way).
+        #[arg(long)]
+        strict: bool,
     },
     /// Pour grains into the paper's cell, settle them, open the outlet and let them
     /// drain; print how many left and how long it took.
@@ -363,7 +367,7 @@ fn main() -> ExitCode {
             jobs,
             only,
         } => run(&manifest, &tier, out, jobs, only),
-        Command::Verify { dir } => verify(&dir),
+        Command::Verify { dir, strict } => verify(&dir, strict),
         Command::Campaign { what } => campaign(what),
         Command::Export {
             what: ExportCommand::Vtk { run_dir, stem, out },
@@ -539,8 +543,8 @@ fn run(
     }
 }
 
-fn verify(dir: &std::path::Path) -> ExitCode {
-    let (text, ok) = silo::verify::verify_tree(dir);
+fn verify(dir: &std::path::Path, strict: bool) -> ExitCode {
+    let (text, ok) = silo::verify::verify_tree_with(dir, strict);
     out!("{}", text.trim_end());
     if ok {
         ExitCode::SUCCESS

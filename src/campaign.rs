@@ -195,14 +195,37 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     let out = absolute(&opts.out);
     let tier_dir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
     let dir = tier_dir.join("slurm");
+    let manifest = absolute(&loaded.path);
+    let silo = absolute(silo);
+    // The scripts and campaign.json hold the paths as text: each must be UTF-8, checked
+    // before anything is written.
+    for (what, p) in [
+        ("--out", &out),
+        ("the manifest", &manifest),
+        ("silo", &silo),
+    ] {
+        let Some(text) = p.to_str() else {
+            return Err(format!(
+                "{what}: `{}` is not valid UTF-8, which a Slurm script and campaign.json \
+                 cannot hold; choose a path of UTF-8 characters",
+                p.display()
+            ));
+        };
+        if text.chars().any(char::is_control) {
+            return Err(format!(
+                "{what}: `{}` holds a control character (a newline would end a script \
+                 line); choose a plainer path",
+                p.display()
+            ));
+        }
+    }
     check_sbatch(opts, &dir)?;
     if plan.realisations.is_empty() {
         return Err(format!("tier `{}` plans no realisation", plan.tier));
     }
-    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    crate::record::make_dirs(&out, &[&loaded.manifest.name, &plan.tier, "slurm"])
+        .map_err(|e| e.to_string())?;
     let shards = shards(&plan, opts.tasks);
-    let manifest = absolute(&loaded.path);
-    let silo = absolute(silo);
     // Both are words (checked by the manifest's validation), safe in #SBATCH lines.
     let name = format!("silo-{}-{}", loaded.manifest.name, plan.tier);
     let mut header = format!(
@@ -265,11 +288,13 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     );
     let _ = writeln!(finish, "{} verify {}", quote(&silo), quote(&tier_dir));
     let _ = writeln!(finish, "{} analyse {}", quote(&silo), quote(&out));
+    // As strings (checked UTF-8 above): `json!` would panic on a path that is not.
+    let path_text = |p: &Path| p.to_str().unwrap_or_default().to_string();
     let meta = serde_json::json!({
         "format": "silo-campaign-v1",
-        "manifest": manifest,
+        "manifest": path_text(&manifest),
         "tier": plan.tier,
-        "out": out,
+        "out": path_text(&out),
         "realisations": plan.realisations.len(),
         "shards": shards.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
     });
@@ -278,7 +303,7 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
         ("finish.sbatch", finish.clone()),
         (
             "campaign.json",
-            serde_json::to_string_pretty(&meta).expect("json") + "\n",
+            serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())? + "\n",
         ),
     ] {
         crate::record::write_atomic(&dir.join(f), text.as_bytes())
@@ -296,7 +321,11 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
         .fold(0.0, Real::max)
         / ASSUMED_RATE;
     let mut warnings = vec![];
-    let limit = slurm_seconds(&opts.time).unwrap_or(0) as Real;
+    // `--time 0` is Slurm's "no limit": nothing to warn of.
+    let limit = match slurm_seconds(&opts.time) {
+        Some(0) => Real::INFINITY,
+        s => s.unwrap_or(0) as Real,
+    };
     if longest > limit {
         warnings.push(format!(
             "--time {} is shorter than the longest shard's estimate, {:.1} h at {:.0} M \

@@ -302,9 +302,25 @@ fn campaign(what: CampaignCommand) -> ExitCode {
 
 /// Exit status of a command: its error, if any, printed as `silo CMD: error`.
 fn finish(cmd: &str, result: Result<(), String>) -> ExitCode {
+    finish_or_refuse(cmd, result.map_err(Failure::Failed))
+}
+
+/// Why a command stopped: its options refused before anything ran (exit status 2, as
+/// clap's own refusals), or a failure while it ran (1).
+enum Failure {
+    Refused(String),
+    Failed(String),
+}
+
+/// [`finish`], with refusals apart.
+fn finish_or_refuse(cmd: &str, result: Result<(), Failure>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
+        Err(Failure::Refused(e)) => {
+            silo::say!("silo {cmd}: {e}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Failed(e)) => {
             silo::say!("silo {cmd}: {e}");
             ExitCode::FAILURE
         }
@@ -392,7 +408,7 @@ fn main() -> ExitCode {
             threads,
             parts,
             profile,
-        } => finish(
+        } => finish_or_refuse(
             "peer-run",
             peer_run(
                 &fixture,
@@ -772,33 +788,35 @@ fn peer_run(
     skin: f64,
     (threads, parts): (usize, Option<usize>),
     profile: bool,
-) -> Result<(), String> {
-    let p = load_fixture(fixture)?;
+) -> Result<(), Failure> {
+    let p = load_fixture(fixture).map_err(Failure::Failed)?;
     let n0 = p.len();
     let mut s = silo::fixture::silo_5k_flowing_scene(p);
     s.set_skin(skin * 1e-3);
     match parts {
-        Some(parts) => s.set_threads_and_parts(threads, parts)?,
-        None => s.set_threads(threads)?,
+        Some(parts) => s.set_threads_and_parts(threads, parts),
+        None => s.set_threads(threads),
     }
+    .map_err(Failure::Refused)?;
     s.set_profile(profile);
     let steps = (time / s.params.dt).round();
     if steps < 1.0 {
-        return Err(format!(
+        return Err(Failure::Refused(format!(
             "--time {time:e}: shorter than one step ({:e} s)",
             s.params.dt
-        ));
+        )));
     }
     let cost = steps * n0 as f64;
     if cost > silo::manifest::MAX_GRAIN_STEPS {
-        return Err(format!(
+        return Err(Failure::Refused(format!(
             "--time {time:e}: {cost:.2e} grain-steps, above a manifest realisation's bound of {:e}",
             silo::manifest::MAX_GRAIN_STEPS
-        ));
+        )));
     }
     let steps = steps as u64;
     let start = Instant::now();
-    s.run_steps(steps).map_err(|e| e.to_string())?;
+    s.run_steps(steps)
+        .map_err(|e| Failure::Failed(e.to_string()))?;
     let wall = start.elapsed().as_secs_f64();
     let left = n0 - s.particles.len();
     out!(

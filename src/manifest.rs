@@ -298,6 +298,16 @@ pub struct Loaded {
 /// stops there, so a device named as a manifest (`/dev/zero`) cannot make it run forever.
 pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 
+/// A value as an error shows it: a number longer than 24 characters (Rust writes 1e300
+/// as 301 digits) in exponent form, `1e300`; anything else as it is.
+fn shown(value: &dyn std::fmt::Display) -> String {
+    let text = value.to_string();
+    match text.parse::<f64>() {
+        Ok(x) if text.len() > 24 => format!("{x:e}"),
+        _ => text,
+    }
+}
+
 /// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
 /// validates a manifest named on the command line.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
@@ -517,7 +527,7 @@ impl Check<'_> {
         Err(ManifestError::Value {
             file: self.path.to_path_buf(),
             field: field.to_string(),
-            value: value.to_string(),
+            value: shown(value),
             range: range.to_string(),
         })
     }

@@ -40,6 +40,81 @@ fn sums(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("SHA256SUMS")).unwrap()
 }
 
+/// A finished smoke tier folder, run once for the whole test binary.
+fn shared_smoke() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hostile-shared");
+        if out.exists() {
+            std::fs::remove_dir_all(&out).unwrap();
+        }
+        let r = smoke(&out).unwrap();
+        assert!(r.finalised && r.failed.is_empty(), "{r:?}");
+        r.dir
+    })
+}
+
+/// A copy of the shared smoke folder at `out/fig3_discharge/smoke`, where `smoke(out)`
+/// resumes it; returns the tier folder.
+fn finished_smoke(out: &Path) -> PathBuf {
+    fn copy_dir(from: &Path, to: &Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let e = e.unwrap();
+            if e.file_type().unwrap().is_dir() {
+                copy_dir(&e.path(), &to.join(e.file_name()));
+            } else if e.file_name() != ".lock" {
+                std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+    let to = out.join("fig3_discharge/smoke");
+    copy_dir(shared_smoke(), &to);
+    to
+}
+
+/// Runs `silo` with `args`, killed after `limit` seconds: (exit code, None when it had
+/// to be killed; stdout and stderr together).
+fn silo_within(args: &[&std::ffi::OsStr], limit: u64) -> (Option<i32>, String) {
+    use std::io::Read as _;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_silo"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if start.elapsed().as_secs() >= limit {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            return (None, format!("{args:?}: still running after {limit} s"));
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    };
+    let mut text = String::new();
+    child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    (code, text)
+}
+
+fn os(s: &str) -> &std::ffi::OsStr {
+    std::ffi::OsStr::new(s)
+}
+
 #[test]
 fn hostile_names_are_refused_before_anything_is_written() {
     let d = tempfile::tempdir().unwrap();
@@ -589,6 +664,104 @@ fn a_record_whose_missing_output_does_not_regenerate_fails_the_run() {
     }
 }
 
+/// Issue #38, item 5: the run said "not reproduced" after it had overwritten the record
+/// and re-pinned SHA256SUMS, so a second run exited 0. The rerun's record now goes
+/// beside the original, which stays with its SHA256SUMS; every later run fails the
+/// same way, and verify names the rejected file.
+#[test]
+fn a_rerun_that_does_not_reproduce_is_written_beside_and_changes_nothing() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = finished_smoke(out.path());
+    let rel = "realisations/silo-D5.5-a0-r000.json";
+    let traj = "trajectories/silo-D5.5-a0-r000.mcap";
+    let text = std::fs::read_to_string(dir.join(rel)).unwrap();
+    let forged = text.replacen("\"steps\": ", "\"steps\": 1", 1);
+    std::fs::write(dir.join(rel), &forged).unwrap();
+    let old = silo::record::bytes_sha256(text.as_bytes());
+    let new = silo::record::bytes_sha256(forged.as_bytes());
+    let forged_sums = sums(&dir).replace(&old, &new);
+    std::fs::write(dir.join("SHA256SUMS"), &forged_sums).unwrap();
+    std::fs::remove_file(dir.join(traj)).unwrap();
+    let summary = std::fs::read(dir.join("summary.csv")).unwrap();
+    for round in 0..2 {
+        let e = match smoke(out.path()) {
+            Err(e @ RunnerError::NotReproduced(_)) => e.to_string(),
+            other => panic!("round {round}: expected NotReproduced, got {other:?}"),
+        };
+        let kept = dir.join(rel).display().to_string();
+        assert!(
+            e.contains(&kept) && e.contains(&format!("{kept}.rejected")),
+            "{e}"
+        );
+        assert_eq!(std::fs::read_to_string(dir.join(rel)).unwrap(), forged);
+        assert_eq!(
+            sums(&dir),
+            forged_sums,
+            "round {round}: SHA256SUMS re-pinned"
+        );
+        assert_eq!(std::fs::read(dir.join("summary.csv")).unwrap(), summary);
+        assert!(
+            !dir.join("ledger").exists(),
+            "round {round}: a ledger written"
+        );
+        let rejected = std::fs::read_to_string(dir.join(format!("{rel}.rejected"))).unwrap();
+        assert_eq!(rejected, text, "the rerun's record is the true one");
+        assert!(dir.join(format!("{traj}.rejected")).exists());
+        assert!(
+            !dir.join(traj).exists(),
+            "the rerun's trajectory left at its name"
+        );
+    }
+    let (report, ok) = silo::verify::verify_tree(&dir);
+    assert!(
+        !ok && report.contains(".json.rejected: a rerun's output"),
+        "{report}"
+    );
+}
+
+/// Issue #38, item 6: a record edited and a ledger written to match it: verify failed,
+/// then the resume took it as "already done and verified" (it accepted a hash matching
+/// either list). Where SHA256SUMS lists a file, only SHA256SUMS vouches for it.
+#[test]
+fn a_ledger_does_not_outvote_sha256sums() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = finished_smoke(out.path());
+    let pinned = sums(&dir);
+    let stem = "silo-D5.5-a0-r000";
+    let rel = format!("realisations/{stem}.json");
+    let good = std::fs::read(dir.join(&rel)).unwrap();
+    let edited = String::from_utf8(good.clone())
+        .unwrap()
+        .replace("\"finished\"", "\"jammed\"");
+    std::fs::write(dir.join(&rel), &edited).unwrap();
+    let traj = format!("trajectories/{stem}.mcap");
+    let th = silo::record::file_sha256(&dir.join(&traj)).unwrap();
+    std::fs::create_dir_all(dir.join("ledger")).unwrap();
+    std::fs::write(
+        dir.join(format!("ledger/{stem}.sha256")),
+        format!(
+            "{th}  {traj}\n{}  {rel}\n",
+            silo::record::bytes_sha256(edited.as_bytes())
+        ),
+    )
+    .unwrap();
+    let (report, ok) = silo::verify::verify_tree(&dir);
+    assert!(
+        !ok && report.contains(&format!("{rel}: FAILED")),
+        "{report}"
+    );
+    assert!(
+        report.contains(&format!("unlisted: ledger/{stem}.sha256")),
+        "{report}"
+    );
+    let r = smoke(out.path()).unwrap();
+    assert_eq!((r.ran, r.skipped), (1, 3), "{:?}", r.redone);
+    assert!(r.redone[0].1.contains("SHA256SUMS"), "{:?}", r.redone);
+    assert_eq!(std::fs::read(dir.join(&rel)).unwrap(), good);
+    assert_eq!(sums(&dir), pinned);
+    assert!(silo::verify::verify_tree_with(&dir, true).1);
+}
+
 #[test]
 fn verify_means_complete() {
     let silo = env!("CARGO_BIN_EXE_silo");
@@ -846,4 +1019,411 @@ fn an_unfinished_folder_verifies_against_its_ledgers_and_says_so() {
     std::fs::remove_file(dir.join("ledger/silo-D5.5-a0-r000.sha256")).unwrap();
     let (ok, text) = verify();
     assert!(!ok && text.contains("no ledger vouches"), "{text}");
+}
+
+/// Issue #38, item 1: a `.lock` linked to a file elsewhere had its target overwritten
+/// with the run's pid. A link at the lock's name, at a folder's name below `--out` or
+/// at a temporary file's name is now refused or removed, and its target never written.
+#[test]
+fn links_in_a_run_folder_are_never_written_through() {
+    let d = tempfile::tempdir().unwrap();
+    let decoy = d.path().join("decoy");
+    std::fs::write(&decoy, "keep\n").unwrap();
+    let keep = || assert_eq!(std::fs::read_to_string(&decoy).unwrap(), "keep\n");
+
+    // The issue's case, from the command line, into a finished folder.
+    let out = d.path().join("D");
+    let dir = finished_smoke(&out);
+    std::os::unix::fs::symlink(&decoy, dir.join(".lock")).unwrap();
+    let (code, text) = silo_within(
+        &[
+            os("run"),
+            os(FIG3),
+            os("--tier"),
+            os("smoke"),
+            os("--out"),
+            out.as_os_str(),
+        ],
+        60,
+    );
+    assert_eq!(code, Some(1), "{text}");
+    assert!(
+        text.contains(".lock: a symbolic link where silo keeps its lock"),
+        "{text}"
+    );
+    keep();
+
+    // A folder below --out that is a link: refused, and nothing lands where it points.
+    let elsewhere = tempfile::tempdir().unwrap();
+    for (root, link) in [("o1", "fig3_discharge"), ("o2", "fig3_discharge/smoke")] {
+        let root = d.path().join(root);
+        let at = root.join(link);
+        std::fs::create_dir_all(at.parent().unwrap()).unwrap();
+        std::os::unix::fs::symlink(elsewhere.path(), &at).unwrap();
+        let e = smoke(&root).unwrap_err().to_string();
+        assert!(
+            e.contains("a symbolic link where silo expects a folder"),
+            "{e}"
+        );
+    }
+    let o3 = d.path().join("o3");
+    let tier = o3.join("fig3_discharge/smoke");
+    std::fs::create_dir_all(&tier).unwrap();
+    std::os::unix::fs::symlink(elsewhere.path(), tier.join("realisations")).unwrap();
+    let e = smoke(&o3).unwrap_err().to_string();
+    assert!(e.contains("realisations: a symbolic link"), "{e}");
+    assert_eq!(std::fs::read_dir(elsewhere.path()).unwrap().count(), 0);
+
+    // Links planted at the temporary names this very process will write (a shard's
+    // run, which removes no orphans): removed, never followed.
+    let o4 = d.path().join("o4");
+    let tier = o4.join("fig3_discharge/smoke");
+    let stem = "silo-D5.5-a0-r000";
+    let pid = std::process::id();
+    for (sub, name) in [
+        ("realisations", format!("{stem}.json")),
+        ("trajectories", format!("{stem}.mcap")),
+        ("ledger", format!("{stem}.sha256")),
+        ("timings", format!("{stem}.json")),
+    ] {
+        std::fs::create_dir_all(tier.join(sub)).unwrap();
+        let tmp = tier.join(sub).join(format!(".{name}.{pid}.tmp"));
+        std::os::unix::fs::symlink(&decoy, tmp).unwrap();
+    }
+    let loaded = load(Path::new(FIG3)).unwrap();
+    let opts = RunOptions {
+        tier: "smoke".into(),
+        out: o4.clone(),
+        jobs: 1,
+        only: Some(0..1),
+        progress: false,
+    };
+    assert_eq!(run(&loaded, &opts).unwrap().ran, 1);
+    keep();
+    let rec = tier.join(format!("realisations/{stem}.json"));
+    assert!(std::fs::symlink_metadata(&rec).unwrap().is_file());
+}
+
+/// Issue #38, item 2: with `manifest.ron` replaced by a named pipe, `verify`,
+/// `analyse` and `export vtk` blocked for ever in the manifest's open. Each now refuses
+/// it at once.
+#[test]
+fn a_pipe_in_a_run_folder_is_refused_without_waiting() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = finished_smoke(out.path());
+    let manifest = dir.join("manifest.ron");
+    std::fs::remove_file(&manifest).unwrap();
+    assert!(Command::new("mkfifo")
+        .arg(&manifest)
+        .status()
+        .unwrap()
+        .success());
+    let vtk = out.path().join("vtk");
+    for args in [
+        vec![os("verify"), dir.as_os_str()],
+        vec![os("analyse"), out.path().as_os_str()],
+        vec![
+            os("export"),
+            os("vtk"),
+            dir.as_os_str(),
+            os("silo-D5.5-a0-r000"),
+            os("--out"),
+            vtk.as_os_str(),
+        ],
+    ] {
+        let (code, text) = silo_within(&args, 30);
+        assert_eq!(code, Some(1), "{args:?}: {text}");
+        assert!(
+            text.contains("a named pipe, not a regular file"),
+            "{args:?}: {text}"
+        );
+    }
+    // A named manifest is the user's: a pipe given on the command line is read.
+    let loaded = silo::manifest::load_from_folder(&manifest);
+    assert!(loaded.is_err());
+}
+
+/// Issue #38, item 3: `campaign slurm` panicked (exit 101) on a non-UTF-8 `--out` or
+/// manifest path, after making the folder. Every subcommand, given such paths, ends
+/// with a message and no panic.
+#[test]
+fn paths_that_are_not_utf8_give_a_message_not_a_panic() {
+    use std::os::unix::ffi::OsStrExt;
+    let d = tempfile::tempdir().unwrap();
+    let odd = d.path().join(std::ffi::OsStr::from_bytes(b"odd-\xff\xfe"));
+    let odd_manifest = d.path().join(std::ffi::OsStr::from_bytes(b"m-\xff.ron"));
+    std::fs::copy(FIG3, &odd_manifest).unwrap();
+    let o = odd.as_os_str();
+    let m = odd_manifest.as_os_str();
+    let smoke_args = [os("--tier"), os("smoke")];
+    let cases: Vec<(Vec<&std::ffi::OsStr>, &str)> = vec![
+        (
+            vec![
+                os("campaign"),
+                os("slurm"),
+                os(FIG3),
+                smoke_args[0],
+                smoke_args[1],
+                os("--out"),
+                o,
+            ],
+            "not valid UTF-8",
+        ),
+        (
+            vec![
+                os("campaign"),
+                os("slurm"),
+                m,
+                smoke_args[0],
+                smoke_args[1],
+                os("--out"),
+                d.path().as_os_str(),
+            ],
+            "not valid UTF-8",
+        ),
+        (vec![os("campaign"), os("status"), o], "odd-"),
+        (vec![os("run"), o], "odd-"),
+        (
+            vec![
+                os("run"),
+                m,
+                smoke_args[0],
+                smoke_args[1],
+                os("--only"),
+                os("0..0"),
+                os("--out"),
+                o,
+            ],
+            "SHA256SUMS not written",
+        ),
+        (vec![os("verify"), o], "no SHA256SUMS found"),
+        (vec![os("analyse"), o], "odd-"),
+        (
+            vec![os("export"), os("vtk"), o, os("x"), os("--out"), o],
+            "odd-",
+        ),
+        (vec![os("peer-data"), o, o], "odd-"),
+        (vec![os("peer-run"), o], "odd-"),
+        (vec![os("scaling"), os("--fixture"), o], "odd-"),
+        (
+            vec![os("fixture"), os("--flowing-from"), o, os("--out"), o],
+            "odd-",
+        ),
+    ];
+    for (args, says) in cases {
+        let (code, text) = silo_within(&args, 60);
+        assert!(matches!(code, Some(0..=2)), "{args:?}: {code:?} {text}");
+        assert!(!text.contains("panicked"), "{args:?}: {text}");
+        assert!(text.contains(says), "{args:?}: {text}");
+    }
+    // The refused campaign made no folder.
+    assert!(!odd.join("fig3_discharge/smoke/slurm").exists());
+}
+
+/// Issue #38, item 4: `silo verify` passed (a) beside a tier folder that had lost its
+/// SHA256SUMS and records, (b) with run.json deleted, which skipped the completeness
+/// check, (c) with a SHA256SUMS that listed only the trajectories. It also passed over
+/// unlisted files (item 7), links to copies outside the folder included.
+#[test]
+fn verify_notices_what_is_lost_and_names_what_is_unlisted() {
+    let root = tempfile::tempdir().unwrap();
+    let verify = |p: &Path, strict: bool| silo::verify::verify_tree_with(p, strict);
+    let a = finished_smoke(&root.path().join("a"));
+    let b = finished_smoke(&root.path().join("b"));
+    assert!(verify(root.path(), true).1);
+    // (a) One of two tier folders loses its SHA256SUMS and records.
+    std::fs::remove_file(b.join("SHA256SUMS")).unwrap();
+    std::fs::remove_dir_all(b.join("realisations")).unwrap();
+    let (text, ok) = verify(root.path(), false);
+    assert!(
+        !ok && text.contains("no SHA256SUMS and no ledger/: nothing vouches"),
+        "{text}"
+    );
+    assert!(text.contains(&b.display().to_string()), "{text}");
+
+    // (b) run.json deleted with its line, then a record with its line.
+    let pinned = sums(&a);
+    let drop_lines = |text: &str, ends: &[&str]| -> String {
+        text.lines()
+            .filter(|l| !ends.iter().any(|e| l.ends_with(e)))
+            .map(|l| format!("{l}\n"))
+            .collect()
+    };
+    let rec = "realisations/hopper-D5.5-a45-r000.json";
+    std::fs::remove_file(a.join("run.json")).unwrap();
+    std::fs::write(a.join("SHA256SUMS"), drop_lines(&pinned, &["run.json"])).unwrap();
+    let (text, ok) = verify(&a, false);
+    assert!(!ok && text.contains("run.json: not listed"), "{text}");
+    std::fs::remove_file(a.join(rec)).unwrap();
+    std::fs::write(
+        a.join("SHA256SUMS"),
+        drop_lines(&pinned, &["run.json", rec]),
+    )
+    .unwrap();
+    let (text, ok) = verify(&a, false);
+    assert!(
+        !ok && text.contains(&format!("{rec}: planned realisation #")),
+        "{text}"
+    );
+
+    // (c) Only the trajectories' lines left, everything else deleted.
+    let only_mcap: String = pinned
+        .lines()
+        .filter(|l| l.ends_with(".mcap"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_eq!(only_mcap.lines().count(), 4);
+    for f in ["manifest.ron", "summary.csv"] {
+        std::fs::remove_file(a.join(f)).unwrap();
+    }
+    std::fs::remove_dir_all(a.join("realisations")).unwrap();
+    std::fs::remove_dir_all(a.join("trajectories")).unwrap();
+    std::fs::write(a.join("SHA256SUMS"), only_mcap).unwrap();
+    let (text, ok) = verify(&a, false);
+    assert!(!ok && text.contains("SHA256SUMS lists no record"), "{text}");
+
+    // Unlisted files are named, and fail under --strict; a link that leaves the folder
+    // fails either way.
+    let c = finished_smoke(&root.path().join("c"));
+    std::fs::write(c.join("junk.txt"), b"x").unwrap();
+    let extra = c.join("realisations/silo-D5.5-a30-r000.json");
+    std::fs::copy(c.join("realisations/silo-D5.5-a0-r000.json"), &extra).unwrap();
+    let (text, ok) = verify(&c, false);
+    assert!(ok, "{text}");
+    assert!(text.contains("unlisted: junk.txt"), "{text}");
+    assert!(
+        text.contains("unlisted: realisations/silo-D5.5-a30-r000.json"),
+        "{text}"
+    );
+    let (text, ok) = verify(&c, true);
+    assert!(
+        !ok && text.contains("junk.txt: listed in no SHA256SUMS"),
+        "{text}"
+    );
+    std::fs::remove_file(&extra).unwrap();
+    std::fs::remove_file(c.join("junk.txt")).unwrap();
+    let copy = root.path().join("copy.json");
+    let r0 = c.join("realisations/silo-D5.5-a0-r000.json");
+    std::fs::copy(&r0, &copy).unwrap();
+    std::fs::remove_file(&r0).unwrap();
+    std::os::unix::fs::symlink(&copy, &r0).unwrap();
+    let (text, ok) = verify(&c, false);
+    assert!(
+        !ok && text.contains("a symbolic link, not a regular file"),
+        "{text}"
+    );
+    assert!(text.contains("leaves the folder"), "{text}");
+}
+
+/// Issue #38, item 7: the lower cases, each with a clear message or a repair.
+#[test]
+fn the_lower_cases_are_refused_clearly_or_repaired() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = finished_smoke(out.path());
+    let rec = dir.join("realisations/silo-D5.5-a0-r000.json");
+    let good = std::fs::read(&rec).unwrap();
+
+    // A no-op resume writes nothing: no ledger/ made, no file replaced (so it works on
+    // a read-only mount).
+    let inodes = |d: &Path| -> Vec<(PathBuf, u64)> {
+        let mut v = vec![];
+        for sub in ["", "realisations", "trajectories"] {
+            for e in std::fs::read_dir(d.join(sub)).unwrap() {
+                let e = e.unwrap();
+                if e.file_type().unwrap().is_file() && e.file_name() != ".lock" {
+                    let m = e.metadata().unwrap();
+                    v.push((e.path(), std::os::unix::fs::MetadataExt::ino(&m)));
+                }
+            }
+        }
+        v.sort();
+        v
+    };
+    let before = inodes(&dir);
+    let r = smoke(out.path()).unwrap();
+    assert_eq!(r.ran, 0);
+    assert!(!dir.join("ledger").exists(), "a no-op resume made ledger/");
+    assert_eq!(inodes(&dir), before, "a no-op resume rewrote a file");
+
+    // A record replaced by a folder: a clear refusal, nothing left behind.
+    std::fs::remove_file(&rec).unwrap();
+    std::fs::create_dir(&rec).unwrap();
+    let e = smoke(out.path()).unwrap_err().to_string();
+    assert!(e.contains("a folder where silo writes a file"), "{e}");
+    assert!(!dir.join("ledger").exists());
+    let tmp = std::fs::read_dir(dir.join("realisations"))
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .ends_with(".tmp")
+        })
+        .count();
+    assert_eq!(tmp, 0, "a temporary file left");
+    std::fs::remove_dir(&rec).unwrap();
+    std::fs::write(&rec, &good).unwrap();
+
+    // The Slurm finish step (`--only 0..0`), with no shard running, removes what a
+    // killed shard left.
+    let orphan = dir.join("realisations/.x.json.4242.tmp");
+    std::fs::write(&orphan, b"half").unwrap();
+    let loaded = load(Path::new(FIG3)).unwrap();
+    let finish = RunOptions {
+        tier: "smoke".into(),
+        out: out.path().to_path_buf(),
+        jobs: 1,
+        only: Some(0..0),
+        progress: false,
+    };
+    run(&loaded, &finish).unwrap();
+    assert!(!orphan.exists());
+
+    // `.lock` deleted under a running run: a second run is still refused.
+    let held = silo::record::lock_folder(&dir, true).unwrap();
+    std::fs::remove_file(dir.join(".lock")).unwrap();
+    match smoke(out.path()) {
+        Err(RunnerError::Lock(e)) => assert!(e.contains("another silo run"), "{e}"),
+        other => panic!("expected a lock refusal, got {other:?}"),
+    }
+    drop(held);
+
+    // `peer-run --parts 2048` is a refusal like the others: exit status 2.
+    let (code, text) = silo_within(
+        &[
+            os("peer-run"),
+            os("benches/fixtures/silo_5k_flowing.bin"),
+            os("--parts"),
+            os("2048"),
+        ],
+        60,
+    );
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("silo peer-run:"), "{text}");
+
+    // 1e300 in an error is 1e300, not 301 digits.
+    let huge = d_manifest("grain_diameter: 1e-3", "grain_diameter: 1e300");
+    let e = load(&huge.1).unwrap_err().to_string();
+    assert!(e.contains("grain_diameter = 1e300 is out of range"), "{e}");
+
+    // `campaign slurm --time 0` is Slurm's "no limit": not warned as too short.
+    let d = tempfile::tempdir().unwrap();
+    let opts = silo::campaign::SlurmOptions {
+        tier: "paper".into(),
+        out: d.path().to_path_buf(),
+        tasks: 4,
+        partition: None,
+        time: "0".into(),
+        extra: vec![],
+    };
+    let s = silo::campaign::write_slurm(&loaded, &opts, Path::new("/bin/silo")).unwrap();
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+/// A manifest like fig3's with `from` replaced by `to`, in a folder of its own.
+fn d_manifest(from: &str, to: &str) -> (tempfile::TempDir, PathBuf) {
+    let d = tempfile::tempdir().unwrap();
+    let p = write(d.path(), "m.ron", &fig3_with(from, to));
+    (d, p)
 }

@@ -8,7 +8,7 @@
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
-use std::os::unix::fs::OpenOptionsExt;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 /// A held lock; dropping it releases it.
@@ -66,6 +66,14 @@ fn open_lock(path: &Path) -> Result<(File, bool), String> {
         Err(e) => return Err(format!("{}: {e}", path.display())),
     };
     match file.metadata() {
+        // A second name for the file (a hard link to a file elsewhere) would have that
+        // file truncated and written with the pid.
+        Ok(m) if m.is_file() && m.nlink() > 1 => Err(format!(
+            "{}: a hard link to another file (it has {} names) where silo keeps its lock \
+             file: remove it",
+            path.display(),
+            m.nlink()
+        )),
         Ok(m) if m.is_file() => Ok((file, writable)),
         Ok(_) => Err(format!(
             "{}: not a regular file (a pipe, device or folder) where silo keeps its lock \
@@ -226,6 +234,11 @@ mod tests {
             .success());
         let e = lock_folder(&dir, true).unwrap_err();
         assert!(e.contains("not a regular file"), "{e}");
+        std::fs::remove_file(lock_path(&dir)).unwrap();
+        std::fs::hard_link(&decoy, lock_path(&dir)).unwrap();
+        let e = lock_folder(&dir, true).unwrap_err();
+        assert!(e.contains("a hard link"), "{e}");
+        assert_eq!(std::fs::read(&decoy).unwrap(), b"keep\n");
     }
 
     #[test]

@@ -392,8 +392,10 @@ pub fn status(dir: &Path) -> Result<String, String> {
             stack.extend(
                 entries
                     .flatten()
+                    // Links not followed: a loop cannot make the walk run for ever.
+                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
                     .map(|e| e.path())
-                    .filter(|p| p.is_dir() && !p.ends_with("realisations")),
+                    .filter(|p| !p.ends_with("realisations")),
             );
         }
     }
@@ -413,7 +415,7 @@ pub fn status(dir: &Path) -> Result<String, String> {
         let manifest = PathBuf::from(v["manifest"].as_str().unwrap_or_default());
         let tier = v["tier"].as_str().unwrap_or_default().to_string();
         let out = PathBuf::from(v["out"].as_str().unwrap_or_default());
-        let loaded = crate::manifest::load_from_folder(&manifest).map_err(|e| e.to_string())?;
+        let loaded = crate::manifest::load_named(&manifest).map_err(|e| e.to_string())?;
         let plan = loaded.plan(&tier).map_err(|e| e.to_string())?;
         let tdir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
         let (mut done, mut jammed, mut missing) = (0, 0, vec![]);

@@ -324,6 +324,16 @@ pub fn load_from_folder(path: &Path) -> Result<Loaded, ManifestError> {
     )
 }
 
+/// [`load`] for a manifest that a results folder names (`slurm/campaign.json`): a link
+/// is followed, but only a regular file is read (see
+/// [`crate::record::read_named_regular_at_most`]), so a pipe cannot block the reader.
+pub fn load_named(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(
+        path,
+        crate::record::read_named_regular_at_most(path, MAX_MANIFEST_BYTES),
+    )
+}
+
 fn load_bytes(path: &Path, bytes: std::io::Result<Vec<u8>>) -> Result<Loaded, ManifestError> {
     let io = |source| ManifestError::Io {
         file: path.to_path_buf(),

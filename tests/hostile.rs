@@ -1427,3 +1427,41 @@ fn d_manifest(from: &str, to: &str) -> (tempfile::TempDir, PathBuf) {
     let p = write(d.path(), "m.ron", &fig3_with(from, to));
     (d, p)
 }
+
+/// `campaign status` walked its folder following links (a loop ran it for ever) and
+/// read the manifest that `campaign.json` names with a blocking open (a pipe hung it).
+/// A link to the manifest is followed; a pipe is refused at once.
+#[test]
+fn campaign_status_ends_on_a_link_loop_and_refuses_a_piped_manifest() {
+    let d = tempfile::tempdir().unwrap();
+    let real = d.path().join("real.ron");
+    std::fs::copy(FIG3, &real).unwrap();
+    let named = d.path().join("named.ron");
+    std::os::unix::fs::symlink(&real, &named).unwrap();
+    let out = d.path().join("out");
+    let loaded = load(&named).unwrap();
+    let opts = silo::campaign::SlurmOptions {
+        tier: "smoke".into(),
+        out: out.clone(),
+        tasks: 2,
+        partition: None,
+        time: "1:00:00".into(),
+        extra: vec![],
+    };
+    silo::campaign::write_slurm(&loaded, &opts, Path::new("/bin/silo")).unwrap();
+    // Two links to `.`: followed, the walk has 2^40 paths.
+    std::os::unix::fs::symlink(".", out.join("loop1")).unwrap();
+    std::os::unix::fs::symlink(".", out.join("loop2")).unwrap();
+    let (code, text) = silo_within(&[os("campaign"), os("status"), out.as_os_str()], 30);
+    assert_eq!(code, Some(0), "{text}");
+    assert_eq!(text.matches("0 of 4 done").count(), 1, "{text}");
+    std::fs::remove_file(&real).unwrap();
+    assert!(Command::new("mkfifo")
+        .arg(&real)
+        .status()
+        .unwrap()
+        .success());
+    let (code, text) = silo_within(&[os("campaign"), os("status"), out.as_os_str()], 30);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("a named pipe, not a regular file"), "{text}");
+}

@@ -49,12 +49,14 @@ fn invalid(why: String) -> io::Error {
 }
 
 /// `path` opened for reading if it is a regular file, without following a link at its
-/// name and without waiting for a writer (a pipe opened with `O_NONBLOCK` returns at
-/// once, and the `fstat` that follows refuses it). Returns the file and its size.
-fn open_regular(path: &Path) -> io::Result<(File, u64)> {
+/// name (unless `follow`) and without waiting for a writer (a pipe opened with
+/// `O_NONBLOCK` returns at once, and the `fstat` that follows refuses it). Returns the
+/// file and its size.
+fn open_regular(path: &Path, follow: bool) -> io::Result<(File, u64)> {
+    let nofollow = if follow { 0 } else { libc::O_NOFOLLOW };
     let file = OpenOptions::new()
         .read(true)
-        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .custom_flags(nofollow | libc::O_NONBLOCK | libc::O_CLOEXEC)
         .open(path);
     let file = match file {
         Ok(f) => f,
@@ -82,7 +84,18 @@ fn open_regular(path: &Path) -> io::Result<(File, u64)> {
 /// a longer one is refused with [`io::ErrorKind::InvalidData`]. A missing file is
 /// [`io::ErrorKind::NotFound`], as from [`std::fs::read`].
 pub fn read_regular_at_most(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
-    let (file, len) = open_regular(path)?;
+    read_bounded(open_regular(path, false)?, limit)
+}
+
+/// [`read_regular_at_most`] for a file that a folder names rather than holds (the
+/// manifest a campaign's `campaign.json` points to): a link at its name is followed,
+/// but only a regular file is read, without waiting on a pipe.
+pub fn read_named_regular_at_most(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
+    read_bounded(open_regular(path, true)?, limit)
+}
+
+/// At most `limit` bytes of an opened regular file of size `len`.
+fn read_bounded((file, len): (File, u64), limit: u64) -> io::Result<Vec<u8>> {
     if len > limit {
         return Err(invalid(format!("longer than {limit} bytes")));
     }
@@ -123,7 +136,7 @@ pub fn read_at_most(path: &Path, limit: u64) -> io::Result<Vec<u8>> {
 /// The SHA-256 of a file (a regular one, opened as [`read_file`] opens it), as
 /// lowercase hex, streamed: a large trajectory is not held in memory.
 pub fn file_sha256(path: &Path) -> io::Result<String> {
-    let (mut file, _) = open_regular(path)?;
+    let (mut file, _) = open_regular(path, false)?;
     let (mut hasher, mut buf) = (Sha256::new(), vec![0u8; 1 << 16]);
     loop {
         match file.read(&mut buf) {

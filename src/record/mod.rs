@@ -15,8 +15,8 @@ pub use self::mcap::{
 };
 pub use folder::{
     check_real_dir, check_writable_name, create_new, file_sha256, link_in, make_dirs, read_at_most,
-    read_file, read_regular_at_most, read_text, temporary_name, write_atomic,
-    MAX_FOLDER_FILE_BYTES,
+    read_file, read_named_regular_at_most, read_regular_at_most, read_text, temporary_name,
+    write_atomic, MAX_FOLDER_FILE_BYTES,
 };
 pub use lock::{lock_folder, lock_for_run, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};

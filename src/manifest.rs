@@ -330,14 +330,48 @@ pub struct Loaded {
 /// stops there, so a device named as a manifest (`/dev/zero`) cannot make it run forever.
 pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 
+/// A value as an error shows it: a number longer than 24 characters (Rust writes 1e300
+/// as 301 digits) in exponent form, `1e300`; anything else as it is.
+fn shown(value: &dyn std::fmt::Display) -> String {
+    let text = value.to_string();
+    match text.parse::<f64>() {
+        Ok(x) if text.len() > 24 => format!("{x:e}"),
+        _ => text,
+    }
+}
+
 /// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
-/// validates a manifest.
+/// validates a manifest named on the command line.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(path, crate::record::read_at_most(path, MAX_MANIFEST_BYTES))
+}
+
+/// [`load`] for the `manifest.ron` a results folder holds: only a regular file is read
+/// (not a link, a pipe or a device, whose open or read could block for ever; see
+/// [`crate::record::read_file`]), at most [`MAX_MANIFEST_BYTES`].
+pub fn load_from_folder(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(
+        path,
+        crate::record::read_regular_at_most(path, MAX_MANIFEST_BYTES),
+    )
+}
+
+/// [`load`] for a manifest that a results folder names (`slurm/campaign.json`): a link
+/// is followed, but only a regular file is read (see
+/// [`crate::record::read_named_regular_at_most`]), so a pipe cannot block the reader.
+pub fn load_named(path: &Path) -> Result<Loaded, ManifestError> {
+    load_bytes(
+        path,
+        crate::record::read_named_regular_at_most(path, MAX_MANIFEST_BYTES),
+    )
+}
+
+fn load_bytes(path: &Path, bytes: std::io::Result<Vec<u8>>) -> Result<Loaded, ManifestError> {
     let io = |source| ManifestError::Io {
         file: path.to_path_buf(),
         source,
     };
-    let bytes = crate::record::read_at_most(path, MAX_MANIFEST_BYTES).map_err(io)?;
+    let bytes = bytes.map_err(io)?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| io(std::io::Error::new(std::io::ErrorKind::InvalidData, e)))?;
     let manifest = parse(text, path)?;
@@ -535,7 +569,7 @@ impl Check<'_> {
         Err(ManifestError::Value {
             file: self.path.to_path_buf(),
             field: field.to_string(),
-            value: value.to_string(),
+            value: shown(value),
             range: range.to_string(),
         })
     }

@@ -637,7 +637,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     }
     let io = |p: PathBuf| move |e| AnalysisError::Io(p, e);
     for sub in ["figures", "tables"] {
-        std::fs::create_dir_all(root.join(sub)).map_err(io(root.join(sub)))?;
+        crate::record::make_dirs(root, &[sub]).map_err(io(root.to_path_buf()))?;
     }
     let svg = crate::plot::render(&panels, 2, 1400, 560)
         .map_err(|e| AnalysisError::Format(root.join("figures/scale.svg"), e))?;
@@ -716,12 +716,12 @@ fn diameter(records: &[Record]) -> Real {
 fn planned_in(dir: &Path) -> Option<usize> {
     let tier = dir.file_name()?.to_str()?.to_string();
     let own = dir.join("manifest.ron");
-    let path = if own.is_file() {
-        own
+    let loaded = if std::fs::symlink_metadata(&own).is_ok() {
+        crate::manifest::load_from_folder(&own)
     } else {
-        PathBuf::from("experiments/scale.ron")
+        crate::manifest::load(Path::new("experiments/scale.ron"))
     };
-    let plan = crate::manifest::load(&path).ok()?.plan(&tier).ok()?;
+    let plan = loaded.ok()?.plan(&tier).ok()?;
     Some(plan.realisations.len())
 }
 

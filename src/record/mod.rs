@@ -14,13 +14,13 @@ pub use self::mcap::{
     speed_colour, McapRecorder, GRAINS_TOPIC, METADATA_NAME, REMAINING_TOPIC, STATE_SCHEMA,
     STATE_TOPIC, WALLS_TOPIC,
 };
-pub use layout::{
-    column_height, contrast, foxglove_layout, hex_colour, BACKGROUND, COLUMN_PACKING,
-};
 pub use folder::{
     check_real_dir, check_writable_name, create_new, file_sha256, link_in, make_dirs, read_at_most,
     read_file, read_named_regular_at_most, read_regular_at_most, read_text, temporary_name,
     write_atomic, MAX_FOLDER_FILE_BYTES,
+};
+pub use layout::{
+    column_height, contrast, foxglove_layout, hex_colour, BACKGROUND, COLUMN_PACKING,
 };
 pub use lock::{lock_folder, lock_for_run, lock_path, remove_orphans, FolderLock};
 pub use profiles::{Profiles, SLICES_D};

@@ -257,6 +257,74 @@ fn jam_start_up_probability_and_rate_cover_at_their_rates() {
     assert!(at_least(hq, 0.95), "P(jam, 5000 grains): {hq} of {trials}");
 }
 
+/// Draws a discharge of `grains` grains from a Weibull hazard of shape `k` and scale
+/// `theta` (grains): (jammed, grains discharged), the jam after ⌊g⌋ grains.
+fn weibull_discharge(rng: &mut Stream, k: f64, theta: f64, grains: u32) -> (bool, u32) {
+    let u: f64 = rng.range(0.0..1.0);
+    let at = theta * (-(-u).ln_1p()).powf(1.0 / k);
+    if at < grains as f64 {
+        (true, at as u32)
+    } else {
+        (false, grains)
+    }
+}
+
+/// The jam hazard (`analysis::jams::Hazard`): discharges drawn with a known hazard.
+/// With a constant rate (Weibull k = 1) the two likelihood-ratio tests reject at about
+/// their 5% and the profile interval of k covers 1 at 95%; with a falling hazard (k =
+/// 0.4, the quick tier's) the interval covers 0.4 at 95%; the start-up and later rates'
+/// Garwood intervals cover the true mean rates over their grains at 95% or more.
+#[test]
+fn the_jam_hazard_fit_covers_and_its_tests_hold_their_size() {
+    use silo::analysis::jams::{Hazard, STARTUP_GRAINS};
+    let mut rng = Stream::new(37);
+    let trials = 400;
+    let (grains, runs) = (500u32, 200);
+    // Constant: λ = 1e-4 per grain (10 jams expected per trial).
+    let (mut rej_w, mut rej_p, mut cover1, mut cover_l) = (0, 0, 0, 0);
+    for _ in 0..trials {
+        let h = Hazard::of_counts((0..runs).map(|_| weibull_discharge(&mut rng, 1.0, 1e4, grains)));
+        rej_w += usize::from(h.weibull_test.1 < 0.05);
+        rej_p += usize::from(h.piecewise_test.1 < 0.05);
+        cover1 += usize::from(h.shape.1 <= 1.0 && 1.0 <= h.shape.2);
+        cover_l += usize::from(h.later.2 <= 1e-4 && 1e-4 <= h.later.3);
+    }
+    let near = |hits: usize, p: f64| covers(hits, trials, p);
+    assert!(near(rej_w, 0.05), "Weibull test size: {rej_w} of {trials}");
+    assert!(
+        (rej_p as f64) < 0.05 * trials as f64 + 3.0 * (0.05 * 0.95 * trials as f64).sqrt(),
+        "start-up/later test size: {rej_p} of {trials}"
+    );
+    assert!(near(cover1, 0.95), "k = 1 covered {cover1} of {trials}");
+    let at_least = |hits: usize, p: f64| {
+        hits as f64 / trials as f64 >= p - 3.0 * (p * (1.0 - p) / trials as f64).sqrt()
+    };
+    assert!(at_least(cover_l, 0.95), "λ₂ covered {cover_l} of {trials}");
+    // Falling: k = 0.4, θ such that ~6% of 500-grain discharges jam.
+    let (k, theta) = (0.4, 500.0 / (-(0.94f64).ln()).powf(1.0 / 0.4));
+    let (mut cover_k, mut power, mut cover_s) = (0, 0, 0);
+    // The true mean rate over the first STARTUP_GRAINS grains: H(B)/B per grain at risk
+    // (every run is at risk over them but the few that jam inside).
+    let b = STARTUP_GRAINS as f64;
+    let lambda1 = (b / theta).powf(k) / b;
+    for _ in 0..trials {
+        let h = Hazard::of_counts((0..runs).map(|_| weibull_discharge(&mut rng, k, theta, grains)));
+        cover_k += usize::from(h.shape.1 <= k && k <= h.shape.2);
+        power += usize::from(h.changes() < 0.05);
+        cover_s += usize::from(h.startup.2 <= lambda1 && lambda1 <= h.startup.3);
+    }
+    assert!(near(cover_k, 0.95), "k = 0.4 covered {cover_k} of {trials}");
+    assert!(at_least(cover_s, 0.95), "λ₁ covered {cover_s} of {trials}");
+    assert!(
+        power > trials / 2,
+        "a falling hazard found in {power} of {trials}"
+    );
+    println!(
+        "constant: Weibull rejects {rej_w}, split {rej_p}, k = 1 covered {cover1}, λ₂ {cover_l}; \
+         k = 0.4: covered {cover_k}, λ₁ {cover_s}, found {power} (of {trials})"
+    );
+}
+
 #[test]
 fn fisher_exact_matches_published_values() {
     use silo::analysis::speed::fisher_exact;

@@ -426,7 +426,7 @@ fn equal_openings_verdicts_follow_from_the_data() {
     let mut rng = Stream::new(8);
     // Six realisations; L1 inside |x| < D/2 scaled by `inner`, the layers above 4 d by
     // `upper`, 1% noise per realisation.
-    let mut make = |outlet: f64, angle: f64, inner: f64, upper: f64, n: usize| {
+    let mut make = |outlet: f64, angle: f64, inner: f64, upper: f64, n: usize, l2: f64| {
         let each: Vec<Vec<Vec<f64>>> = (0..n)
             .map(|_| {
                 (0..5)
@@ -437,6 +437,9 @@ fn equal_openings_verdicts_follow_from_the_data() {
                                 let base = 0.1 * f;
                                 if s == 0 && xx < 0.5 * 5.5 * d {
                                     base * inner
+                                } else if s == 1 && xx < 0.5 * 5.5 * d {
+                                    // L2 inside: `inner` raised to `l2` (0: no difference).
+                                    base * inner.powf(l2)
                                 } else if s >= 2 {
                                     base * upper
                                 } else {
@@ -461,16 +464,58 @@ fn equal_openings_verdicts_follow_from_the_data() {
             window: Some((0.2, 0.8)),
         }
     };
-    let q = make(6.0, 0.0, 1.0, 1.0, 6);
-    let differ_inside = make(5.5, 45.0, 0.85, 1.0, 6);
-    let same = make(5.5, 45.0, 1.0, 1.0, 6);
-    let differ_above = make(5.5, 45.0, 0.85, 1.2, 6);
-    let one = make(5.5, 45.0, 0.85, 1.0, 1);
+    let q = make(6.0, 0.0, 1.0, 1.0, 6, 0.0);
+    let differ_inside = make(5.5, 45.0, 0.85, 1.0, 6, 0.0);
+    let same = make(5.5, 45.0, 1.0, 1.0, 6, 0.0);
+    let differ_above = make(5.5, 45.0, 0.85, 1.2, 6, 0.0);
+    let one = make(5.5, 45.0, 0.85, 1.0, 1, 0.0);
     let v = |p: &Profile| equal_openings(p, &q, d).unwrap().verdict;
     assert_eq!(v(&differ_inside), Verdict::Reproduced);
     assert_eq!(v(&same), Verdict::Contradicted);
     assert_eq!(v(&differ_above), Verdict::Contradicted);
     assert_eq!(v(&one), Verdict::NotTestable);
+    // L2 (issue #37 item 8): the L1 difference (× 0.85) remaining in L2 reproduces "it
+    // remains"; none in L2 (1% noise) contradicts it, equivalent within ±5%; a smaller
+    // one (× 0.92) is still resolved at 1% noise.
+    let l2 = |p: &Profile| equal_openings(p, &q, d).unwrap().l2_verdict;
+    assert_eq!(l2(&make(5.5, 45.0, 0.85, 1.0, 6, 1.0)), Verdict::Reproduced);
+    assert_eq!(l2(&differ_inside), Verdict::Contradicted);
+    assert_eq!(l2(&make(5.5, 45.0, 0.85, 1.0, 6, 0.5)), Verdict::Reproduced);
+    assert_eq!(l2(&one), Verdict::NotTestable);
+    // A 2% difference in L2 at 6% noise per realisation cannot be told either way.
+    let noisy = |l2f: f64, rng: &mut Stream| {
+        let each: Vec<Vec<Vec<f64>>> = (0..6)
+            .map(|_| {
+                (0..5)
+                    .map(|s| {
+                        let f = 1.0 + 0.06 * rng.normal();
+                        x.iter()
+                            .map(|&xx| 0.1 * f * if s == 1 && xx < 2.75 * d { l2f } else { 1.0 })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Profile {
+            system: System::of_parts(Container::Silo, 5.5, 45.0),
+            realisations: 6,
+            x: x.clone(),
+            slices: (0..6).map(|s| 2.0 * s as f64 * d).collect(),
+            vz: each[0].clone(),
+            vx: each[0].clone(),
+            vz_se: each[0].clone(),
+            vx_se: each[0].clone(),
+            each_vz: each,
+            window: Some((0.2, 0.8)),
+        }
+    };
+    let mut rng2 = Stream::new(9);
+    let wide = noisy(0.98, &mut rng2);
+    let qn = noisy(1.0, &mut rng2);
+    assert_eq!(
+        equal_openings(&wide, &qn, d).unwrap().l2_verdict,
+        Verdict::Consistent
+    );
 }
 
 /// The paired interval of ΔW/W (issue #35): pairs of rates that share a packing, drawn

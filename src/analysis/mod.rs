@@ -3,6 +3,7 @@
 
 pub mod beverloo;
 pub mod figures;
+pub mod findings;
 pub mod jams;
 pub mod paired;
 pub mod profiles;
@@ -295,9 +296,17 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
             }
         })
         .collect();
-    let samples: Vec<&[Real]> = out.iter().map(|s| s.rates.as_slice()).collect();
+    pool(&mut out);
+    out
+}
+
+/// Sets every system's pooled scatter, its degrees of freedom and each SE (mean × s_p
+/// / √n; NaN without a rate) from the rates of all of them
+/// ([`stats::pooled_relative_sd`]): what [`system_rates`] does after counting.
+pub fn pool(systems: &mut [SystemRates]) {
+    let samples: Vec<&[Real]> = systems.iter().map(|s| s.rates.as_slice()).collect();
     let (rel_sd, df) = stats::pooled_relative_sd(&samples);
-    for s in &mut out {
+    for s in systems.iter_mut() {
         s.rel_sd = rel_sd;
         s.df = df;
         s.se = if s.rates.is_empty() {
@@ -306,7 +315,28 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
             s.mean * rel_sd / (s.rates.len() as Real).sqrt()
         };
     }
-    out
+}
+
+impl SystemRates {
+    /// A system of finished realisations with the given rates, its mean and own SE set
+    /// and its pooled fields empty (for [`pool`]): synthetic data as the analysis sees
+    /// real ones.
+    pub fn of_rates(system: System, rates: Vec<Real>) -> SystemRates {
+        let (mean, se_own) = mean_se(&rates);
+        SystemRates {
+            system,
+            realisations: rates.len(),
+            finished: rates.len(),
+            jammed: 0,
+            other: 0,
+            se_own: if rates.len() < 2 { Real::NAN } else { se_own },
+            rates,
+            mean,
+            se: Real::NAN,
+            rel_sd: Real::NAN,
+            df: 0,
+        }
+    }
 }
 
 /// A float in scientific notation with 4 decimals, "—" when not finite.

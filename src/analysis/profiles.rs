@@ -197,7 +197,15 @@ pub struct Minimum {
     pub interval: (Real, Real),
     /// Share of draws whose quadratic curves upward (c > 0).
     pub upward: Real,
-    /// The verdict on "a minimum near 30°".
+    /// The bootstrap's p-values: for "a minimum near 30°", the largest of 2 × the share
+    /// of draws lowest below 15°, 2 × the share lowest above 45° and the share that does
+    /// not curve upward (below 0.05 when the 95% interval lies inside [15°, 45°] and
+    /// more than 95% of draws curve upward); against it, 2 × the smaller of the shares
+    /// lowest at or above 20° and at or below 40° (below 0.05 when the interval misses
+    /// [20°, 40°]).
+    pub evidence: super::stats::Evidence,
+    /// The verdict on "a minimum near 30°" from `evidence` at 5%, before any correction
+    /// for the other findings.
     pub verdict: super::stats::Verdict,
 }
 
@@ -272,12 +280,11 @@ fn lowest(q: [Real; 3], centre: Real, lo: Real, hi: Real) -> Real {
 /// realisations; infinite for known errors — `MINIMUM_DRAWS` times, seeded by `seed`).
 /// Needs 4 or more angles with finite, positive errors, some below and some above 30°.
 ///
-/// Verdict on "a minimum near 30°": *reproduced* when the interval lies inside
-/// [15°, 45°] and 95% of the draws curve upward; *contradicted* when the interval misses
-/// [20°, 40°] altogether (the lowest point is elsewhere, an end included); otherwise
-/// *consistent*.
+/// Verdict on "a minimum near 30°" (see [`Minimum::evidence`]): *reproduced* when the
+/// interval lies inside [15°, 45°] and over 95% of the draws curve upward;
+/// *contradicted* when the interval misses [20°, 40°] altogether (the lowest point is
+/// elsewhere, an end included); otherwise *consistent*.
 pub fn fitted_minimum(points: &[(Real, Real, Real)], df: Real, seed: u64) -> Option<Minimum> {
-    use super::stats::Verdict;
     let pts: Vec<(Real, Real, Real)> = points
         .iter()
         .copied()
@@ -314,71 +321,101 @@ pub fn fitted_minimum(points: &[(Real, Real, Real)], df: Real, seed: u64) -> Opt
     let pick = |p: Real| ats[((p * (ats.len() - 1) as Real).round() as usize).min(ats.len() - 1)];
     let interval = (pick(0.025), pick(0.975));
     let upward = up as Real / ats.len() as Real;
-    let verdict = if interval.0 >= 15.0 && interval.1 <= 45.0 && upward >= 0.95 {
-        Verdict::Reproduced
-    } else if interval.1 < 20.0 || interval.0 > 40.0 {
-        Verdict::Contradicted
-    } else {
-        Verdict::Consistent
+    let share = |f: &dyn Fn(Real) -> bool| {
+        ats.iter().filter(|&&a| f(a)).count() as Real / ats.len() as Real
+    };
+    let evidence = super::stats::Evidence {
+        for_claim: (2.0 * share(&|a| a < 15.0))
+            .max(2.0 * share(&|a| a > 45.0))
+            .max(1.0 - upward)
+            .min(1.0),
+        against: (2.0 * share(&|a| a >= 20.0).min(share(&|a| a <= 40.0))).min(1.0),
     };
     Some(Minimum {
         angles: pts.len(),
         at,
         interval,
         upward,
-        verdict,
+        evidence,
+        verdict: evidence.verdict(0.05),
     })
 }
 
 /// The equal-openings comparison of (D₁ at 45°) `p` with (D₂ at 0°) `q`: the mean |v_z|
-/// in L1 inside |x| < D₁/2 (the paper: they differ there) and over the layers above 4 d
-/// to |x| = 10 d (the paper: they agree there), each per realisation, then averaged.
+/// in L1 and in L2 inside |x| < D₁/2 (the paper: they differ there, and the difference
+/// remains in L2) and over the layers above 4 d to |x| = 10 d (the paper: they agree
+/// there), each per realisation, then averaged.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EqualOpenings {
     /// (D₁, D₂) in d.
     pub pair: (Real, Real),
     /// p − q in L1 inside D₁/2 (m/s).
     pub inside: Estimate,
+    /// p − q in L2 inside D₁/2 (m/s).
+    pub l2: Estimate,
+    /// The same relative to q's L2 value.
+    pub l2_rel: Estimate,
     /// p/q − 1 above 4 d.
     pub above: Estimate,
-    /// The verdict: *reproduced* when the inside difference excludes 0 (95%) and the
+    /// The tests of "differ inside in L1, agree above 4 d": for, the larger of the
+    /// two-sided p of the L1 difference (0) and the two one-sided tests' p of the
+    /// layers above within ±[`PROFILE_MARGIN`]; against, 2 × the smaller of the two
+    /// one-sided tests' p of the L1 difference within the margin (relative to q) and the
+    /// two-sided p of the layers above. None without errors.
+    pub evidence: Option<super::stats::Evidence>,
+    /// The tests of "the difference remains in L2": for, the two-sided p of the L2
+    /// difference; against, the two one-sided tests' p of it within the margin.
+    pub l2_evidence: Option<super::stats::Evidence>,
+    /// The verdict on the L1 and above claim at 5%, before any correction for the
+    /// other findings: *reproduced* when the inside difference excludes 0 (95%) and the
     /// layers above are equivalent within ±[`PROFILE_MARGIN`]; *contradicted* when the
     /// inside is equivalent within the margin (relative to q) or the layers above differ
-    /// (95% excludes 0); otherwise *consistent*; *not testable* without errors.
+    /// (95% excludes 0; either at 2.5%); otherwise *consistent*; *not testable* without
+    /// errors.
     pub verdict: super::stats::Verdict,
+    /// The verdict on the L2 claim at 5%.
+    pub l2_verdict: super::stats::Verdict,
 }
 
 /// See [`EqualOpenings`]; `d` is the grain diameter (m). None without both profiles.
 pub fn equal_openings(p: &Profile, q: &Profile, d: Real) -> Option<EqualOpenings> {
-    use super::stats::{difference, ratio, Equivalence, Verdict};
+    use super::stats::{difference, p_equivalent, p_two_sided, ratio, testable, Evidence, Verdict};
     let d1 = p.system.outlet_d;
     let ns = p.vz.len();
     let inner = |x: Real| x < 0.5 * d1 * d;
     let upper = |x: Real| x <= 10.0 * d;
     let (pi, qi) = (p.region_vz(0..1, inner)?, q.region_vz(0..1, inner)?);
+    let (p2, q2) = (p.region_vz(1..2, inner)?, q.region_vz(1..2, inner)?);
     let (pa, qa) = (p.region_vz(2..ns, upper)?, q.region_vz(2..ns, upper)?);
     let inside = difference(pi, qi);
+    let l2 = difference(p2, q2);
     let mut above = ratio(pa, qa);
     above.value -= 1.0;
-    let inside_rel = Estimate {
-        value: inside.value / qi.value,
-        se: inside.se / qi.value,
-        df: inside.df,
+    let rel = |e: Estimate, base: Estimate| Estimate {
+        value: e.value / base.value,
+        se: e.se / base.value,
+        df: e.df,
     };
-    let verdict = match (inside.equivalence(0.0), above.equivalence(PROFILE_MARGIN)) {
-        (Equivalence::NotTestable, _) | (_, Equivalence::NotTestable) => Verdict::NotTestable,
-        (Equivalence::Different, Equivalence::Equivalent) => Verdict::Reproduced,
-        _ if inside_rel.equivalence(PROFILE_MARGIN) == Equivalence::Equivalent => {
-            Verdict::Contradicted
-        }
-        (_, Equivalence::Different) => Verdict::Contradicted,
-        _ => Verdict::Consistent,
-    };
+    let (inside_rel, l2_rel) = (rel(inside, qi), rel(l2, q2));
+    let evidence = (testable(&inside) && testable(&above)).then(|| Evidence {
+        for_claim: p_two_sided(inside).max(p_equivalent(above, PROFILE_MARGIN)),
+        against: (2.0 * p_equivalent(inside_rel, PROFILE_MARGIN).min(p_two_sided(above))).min(1.0),
+    });
+    let l2_evidence = testable(&l2).then(|| Evidence {
+        for_claim: p_two_sided(l2),
+        against: p_equivalent(l2_rel, PROFILE_MARGIN),
+    });
+    let verdict = |e: Option<Evidence>| e.map_or(Verdict::NotTestable, |e| e.verdict(0.05));
     Some(EqualOpenings {
         pair: (d1, q.system.outlet_d),
         inside,
+        l2,
+        l2_rel,
         above,
-        verdict,
+        evidence,
+        l2_evidence,
+        verdict: verdict(evidence),
+        l2_verdict: verdict(l2_evidence),
     })
 }
 

@@ -4,6 +4,7 @@
 use super::beverloo::{analyse_container as beverloo, Beverloo, BOOTSTRAP, BOOTSTRAP_SEED};
 use super::distinct;
 use super::figures::{figure3, figure4, figure5, figures678, find};
+use super::findings::{Power, Row};
 use super::profiles::{average, Profile};
 use super::{
     container_name, fmt_e, fmt_f, load_runs, system_rates, AnalysisError, RunSet, SystemRates,
@@ -12,6 +13,7 @@ use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::record::{write_atomic, write_sums};
+use crate::runner::Record;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -25,10 +27,15 @@ struct Findings<'a> {
     rates: Vec<(String, SystemRates)>,
     silo: Beverloo,
     hopper: Beverloo,
-    /// The runs whose records entered the Beverloo fit.
+    /// The runs whose records entered the Beverloo fit: the Figs. 4–5 scene's.
     fit_runs: Vec<String>,
+    /// Every realisation of that scene, once (variants left out).
+    scene: Vec<Record>,
+    /// Its rates per system (pooled over the scene): what the Beverloo fit and the
+    /// findings on W use.
+    scene_rates: Vec<SystemRates>,
     /// The findings table's rows on the profiles: the 30° minimum, equal openings.
-    profile_rows: String,
+    profile_rows: Vec<Row>,
 }
 
 /// Runs the whole analysis on `root` (a folder holding run folders, e.g.
@@ -57,14 +64,16 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         written: vec![],
     };
     let d = 1e-3;
-    let rates = rate_tables(&mut out, &sets)?;
+    // Beverloo, the findings on W and the jams on every run of the Figs. 4–5 run's
+    // scene (#15 item 2, #37 items 2 and 5).
+    let (scene, fit_runs) = same_scene_records(&sets, "fig4_5_rates");
+    let fit_rates = system_rates(&scene);
+    let rates = rate_tables(&mut out, &sets, &scene)?;
     let fig45: Vec<SystemRates> = rates
         .iter()
         .filter(|(e, _)| e == "fig4_5_rates")
         .map(|(_, r)| r.clone())
         .collect();
-    // Beverloo on every outlet size of the Figs. 4–5 run's scene (#15 item 2).
-    let (fit_rates, fit_runs) = same_scene_rates(&sets, "fig4_5_rates");
     let silo = beverloo(&fit_rates, Container::Silo, d);
     let hopper = beverloo(&fit_rates, Container::Hopper, d);
     beverloo_table(&mut out, &silo, &hopper)?;
@@ -94,6 +103,8 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         silo,
         hopper,
         fit_runs,
+        scene,
+        scene_rates: fit_rates,
         profile_rows,
     };
     let mut report = report(&findings, &profile_notes, &out.written);
@@ -141,11 +152,12 @@ impl Outputs<'_> {
     }
 }
 
-/// `tables/rates.csv` (every run set's systems) and `tables/jams.csv`; the rates, by
-/// experiment.
+/// `tables/rates.csv` (every run set's systems) and `tables/jams.csv` (the Figs. 4–5
+/// scene's realisations per outlet); the rates, by experiment.
 fn rate_tables(
     out: &mut Outputs<'_>,
     sets: &[RunSet],
+    scene: &[Record],
 ) -> Result<Vec<(String, SystemRates)>, AnalysisError> {
     // Rates of every run set.
     let mut rates = vec![];
@@ -172,9 +184,25 @@ fn rate_tables(
         }
     }
     out.put("tables/rates.csv", csv.as_bytes())?;
-    let mut csv = String::from("outlet_d,realisations,jammed,grains_discharged\n");
-    for (d, n, j, out) in jams_by_outlet(sets) {
-        let _ = writeln!(csv, "{d},{n},{j},{out}");
+    let mut csv = String::from(
+        "outlet_d,realisations,jammed,startup_jams,grains_discharged,grains_at_risk\n",
+    );
+    let done: Vec<&Record> = scene
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Finished | Outcome::Jammed))
+        .collect();
+    for d in distinct(done.iter().map(|r| r.outlet_d)) {
+        let mine: Vec<&Record> = done.iter().copied().filter(|r| r.outlet_d == d).collect();
+        let h = super::jams::Hazard::of(mine.iter().copied());
+        let out: u64 = mine
+            .iter()
+            .map(|r| super::scale::discharged(r) as u64)
+            .sum();
+        let _ = writeln!(
+            csv,
+            "{d},{},{},{},{out},{}",
+            h.runs, h.jams, h.startup.0, h.exposure
+        );
     }
     out.put("tables/jams.csv", csv.as_bytes())?;
 
@@ -220,7 +248,7 @@ fn profile_outputs(
     out: &mut Outputs<'_>,
     set: &RunSet,
     d: Real,
-) -> Result<(String, String), AnalysisError> {
+) -> Result<(String, Vec<Row>), AnalysisError> {
     let profiles: Vec<Profile> = system_rates(&set.records)
         .iter()
         .filter_map(|r| average(&set.records, r.system, PROFILE_REALISATIONS))
@@ -274,11 +302,27 @@ fn profile_outputs(
 const MINIMUM_SEED: u64 = 30;
 
 /// The findings rows on the profiles: a fitted minimum of v_z(x = 0) in L1 against α
-/// per outlet with 4 or more angles around 30°, and each pair of equal effective
-/// openings the paper names.
-fn profile_rows(profiles: &[Profile], d: Real) -> String {
+/// per outlet with 4 or more angles around 30°, and for each pair of equal effective
+/// openings the paper names its L1-and-above claim and its L2 claim.
+fn profile_rows(profiles: &[Profile], d: Real) -> Vec<Row> {
     use super::profiles::{equal_openings, fitted_minimum, MINIMUM_DRAWS, PROFILE_MARGIN};
-    let mut rows = String::new();
+    let mut rows = vec![];
+    let row = |finding: String, paper: &str, ours: String, test: String| Row {
+        finding,
+        paper: paper.into(),
+        ours,
+        test,
+        power: Power::Text("—".into()),
+        evidence: None,
+        why: String::new(),
+    };
+    let min_test = |df: Real| {
+        format!(
+            "weighted quadratic in α, parametric bootstrap ({MINIMUM_DRAWS} draws, t errors \
+             with {df} df); for: 95% interval inside [15°, 45°] and over 95% of draws \
+             upward; against: interval misses [20°, 40°]"
+        )
+    };
     let outlets = distinct(profiles.iter().map(|p| p.system.outlet_d));
     let mut tested = 0;
     for o in outlets {
@@ -300,52 +344,100 @@ fn profile_rows(profiles: &[Profile], d: Real) -> String {
             continue;
         };
         tested += 1;
-        let _ = writeln!(
-            rows,
-            "| minimum of v_z(x = 0) in L1 near α ≈ 30°, D = {o} d | yes (Fig. 7a) | lowest at {}° ({} – {}); {}% of draws curve upward; {} angles | weighted quadratic in α, parametric bootstrap ({MINIMUM_DRAWS} draws, t errors with {} df); inside [15°, 45°] and ≥ 95% upward | — (the paper gives no depth) | {} |",
-            fmt_f(m.at, 0),
-            fmt_f(m.interval.0, 0),
-            fmt_f(m.interval.1, 0),
-            fmt_f(100.0 * m.upward, 0),
-            m.angles,
-            df,
-            m.verdict.word()
+        let mut r = row(
+            format!("minimum of v_z(x = 0) in L1 near α ≈ 30°, D = {o} d"),
+            "yes (Fig. 7a)",
+            format!(
+                "lowest at {}° ({} – {}); {}% of draws curve upward; {} angles",
+                fmt_f(m.at, 0),
+                fmt_f(m.interval.0, 0),
+                fmt_f(m.interval.1, 0),
+                fmt_f(100.0 * m.upward, 0),
+                m.angles
+            ),
+            min_test(df),
         );
+        r.power = Power::Text("— (the paper gives no depth)".into());
+        r.evidence = Some(m.evidence);
+        rows.push(r);
     }
     if tested == 0 {
-        let _ = writeln!(
-            rows,
-            "| minimum of v_z(x = 0) in L1 near α ≈ 30° | yes (Fig. 7a) | — | — | — | not testable: needs 4 or more angles around 30° with errors (2 or more realisations each) |"
+        let mut r = row(
+            "minimum of v_z(x = 0) in L1 near α ≈ 30°".into(),
+            "yes (Fig. 7a)",
+            "—".into(),
+            "—".into(),
         );
+        r.why =
+            "needs 4 or more angles around 30° with errors (2 or more realisations each)".into();
+        rows.push(r);
     }
+    let margin = fmt_f(100.0 * PROFILE_MARGIN, 0);
     for (d1, d2) in super::figures::EQUAL_PAIRS {
         let claim = format!(
             "equal effective openings (D = {d1} d, 45°) and ({d2} d, 0°): differ inside x < D/2 in L1, agree above 4 d"
         );
-        let (Some(p), Some(q)) = (find(profiles, d1, 45.0), find(profiles, d2, 0.0)) else {
-            let _ = writeln!(
-                rows,
-                "| {claim} | yes | — | — | — | not testable: a system is not run in this tier |"
-            );
-            continue;
+        let l2_claim = format!(
+            "equal effective openings (D = {d1} d, 45°) and ({d2} d, 0°): the difference inside x < D/2 remains in L2 (2–4 d)"
+        );
+        let test = format!(
+            "for: the L1 difference's 95% interval excludes 0 and the layers above are \
+             equivalent (two one-sided tests, margin ±{margin}%); against: the L1 difference \
+             equivalent within ±{margin}% or the layers above differing (95%), each at 2.5%"
+        );
+        let l2_test = format!(
+            "for: the L2 difference's 95% interval excludes 0; against: it is equivalent \
+             within ±{margin}% of the (D₂, 0°) value (two one-sided tests)"
+        );
+        let e = match (find(profiles, d1, 45.0), find(profiles, d2, 0.0)) {
+            (Some(p), Some(q)) => equal_openings(p, q, d),
+            _ => None,
         };
-        let Some(e) = equal_openings(p, q, d) else {
+        let Some(e) = e else {
+            for (c, t) in [(claim, test), (l2_claim, l2_test)] {
+                let mut r = row(c, "yes", "—".into(), t);
+                r.why = "a system is not run in this tier".into();
+                rows.push(r);
+            }
             continue;
         };
         let i95 = e.inside.half_width(0.95);
         let a90 = e.above.half_width(0.90);
-        let _ = writeln!(
-            rows,
-            "| {claim} | yes (Fig. 8) | inside: Δv_z = {} m/s ({} – {}); above 4 d: {}% (90%: {} – {}) | inside: 95% interval excludes 0; above: two one-sided tests, margin ±{}% | — | {} |",
-            fmt_f(e.inside.value, 4),
-            fmt_f(e.inside.value - i95, 4),
-            fmt_f(e.inside.value + i95, 4),
-            fmt_f(100.0 * e.above.value, 1),
-            fmt_f(100.0 * (e.above.value - a90), 1),
-            fmt_f(100.0 * (e.above.value + a90), 1),
-            fmt_f(100.0 * PROFILE_MARGIN, 0),
-            e.verdict.word()
+        let mut r = row(
+            claim,
+            "yes (Fig. 8)",
+            format!(
+                "inside: Δv_z = {} m/s ({} – {}); above 4 d: {}% (90%: {} – {})",
+                fmt_f(e.inside.value, 4),
+                fmt_f(e.inside.value - i95, 4),
+                fmt_f(e.inside.value + i95, 4),
+                fmt_f(100.0 * e.above.value, 1),
+                fmt_f(100.0 * (e.above.value - a90), 1),
+                fmt_f(100.0 * (e.above.value + a90), 1)
+            ),
+            test,
         );
+        r.evidence = e.evidence;
+        r.why = "no errors (one realisation)".into();
+        rows.push(r);
+        let (h95, h90) = (e.l2.half_width(0.95), e.l2_rel.half_width(0.90));
+        let mut r = row(
+            l2_claim,
+            "yes (Fig. 8b)",
+            format!(
+                "L2 inside: Δv_z = {} m/s ({} – {}); relative {}% (90%: {} – {})",
+                fmt_f(e.l2.value, 4),
+                fmt_f(e.l2.value - h95, 4),
+                fmt_f(e.l2.value + h95, 4),
+                fmt_f(100.0 * e.l2_rel.value, 1),
+                fmt_f(100.0 * (e.l2_rel.value - h90), 1),
+                fmt_f(100.0 * (e.l2_rel.value + h90), 1)
+            ),
+            l2_test,
+        );
+        r.evidence = e.l2_evidence;
+        r.why = "no errors (one realisation)".into();
+        rows.push(r);
     }
     rows
 }
@@ -390,9 +482,9 @@ fn scene_key(set: &RunSet) -> Option<(Vec<String>, u32, u32, u64, u64)> {
     ))
 }
 
-/// Rates per system over every run (variants left out) in the same scene as `experiment`'s,
-/// each realisation once (by system and seed), and the runs that entered.
-fn same_scene_rates(sets: &[RunSet], experiment: &str) -> (Vec<SystemRates>, Vec<String>) {
+/// Every realisation (variants left out) of the runs in the same scene as
+/// `experiment`'s, each once (by system, seed and replica), and the runs that entered.
+fn same_scene_records(sets: &[RunSet], experiment: &str) -> (Vec<Record>, Vec<String>) {
     let Some(key) = sets
         .iter()
         .find(|s| s.experiment == experiment)
@@ -400,7 +492,7 @@ fn same_scene_rates(sets: &[RunSet], experiment: &str) -> (Vec<SystemRates>, Vec
     else {
         return (vec![], vec![]);
     };
-    let mut records: Vec<crate::runner::Record> = vec![];
+    let mut records: Vec<Record> = vec![];
     let mut runs = vec![];
     for set in sets.iter().filter(|s| scene_key(s).as_ref() == Some(&key)) {
         runs.push(set.experiment.clone());
@@ -415,7 +507,7 @@ fn same_scene_rates(sets: &[RunSet], experiment: &str) -> (Vec<SystemRates>, Vec
             }
         }
     }
-    (system_rates(&records), runs)
+    (records, runs)
 }
 
 fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
@@ -424,9 +516,10 @@ fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     figure_links(&mut r, written);
     rates_section(&mut r, f);
     beverloo_section(&mut r, f);
-    findings_section(&mut r, f, profile_notes);
-    power_section(&mut r, f);
-    r.push_str(&jams_section(f.sets));
+    let rows = finding_rows(f);
+    findings_section(&mut r, &rows, profile_notes);
+    power_section(&mut r, f, &rows);
+    r.push_str(&jam_report(&f.scene).1);
     r
 }
 
@@ -650,166 +743,58 @@ fn beverloo_section(r: &mut String, f: &Findings) {
     );
 }
 
-/// The paper's findings beside ours: one row per finding, each a test with its verdict.
-fn findings_section(r: &mut String, f: &Findings, profile_notes: &str) {
-    // Claims, each as a test with its interval (pooled errors, t quantiles).
+/// The paper's findings beside ours: one row per finding, each a test with its verdict
+/// ([`super::findings`]).
+fn findings_section(r: &mut String, rows: &[Row], profile_notes: &str) {
     let _ = writeln!(r, "## The paper's findings beside ours\n");
-    let _ = writeln!(
-        r,
-        "Verdicts from a fixed set: *reproduced* (the interval supports the paper's claim), \
-         *consistent* (the data do not contradict it, but cannot confirm it), *contradicted* \
-         (the interval excludes it), *not testable* (and why). Steps and differences are \
-         one-sided tests at 95% with the pooled errors (t quantile, the run's df); a value is \
-         tested by its 95% interval; power is the probability of a *reproduced* verdict if \
-         the paper's value were true, where the paper gives one.\n"
-    );
-    let _ = writeln!(
-        r,
-        "| finding | paper | ours (95% interval) | test | power | verdict |"
-    );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
-    beverloo_findings(r, &f.silo);
-    let fig45 = fig45_rates(f);
-    rate_findings(r, &fig45, RateModel::of(f).as_ref());
-    jam_finding(r, f);
-    r.push_str(&f.profile_rows);
+    let _ = writeln!(r, "{}", super::findings::table(rows));
     if !profile_notes.is_empty() {
-        let _ = writeln!(r, "\n{profile_notes}");
+        let _ = writeln!(r, "{profile_notes}");
     }
 }
 
-/// The rates of the Figs. 4–5 run.
-fn fig45_rates<'a>(f: &'a Findings) -> Vec<&'a SystemRates> {
-    f.rates
-        .iter()
-        .filter(|(e, _)| e == "fig4_5_rates")
-        .map(|(_, s)| s)
-        .collect()
+/// Every row of the findings table, in its order.
+fn finding_rows(f: &Findings) -> Vec<Row> {
+    use super::findings::{beverloo_rows, rate_rows, RateModel};
+    let mut rows = beverloo_rows(&f.silo);
+    let model = RateModel::of(&f.scene_rates, &f.silo);
+    rows.extend(rate_rows(
+        &f.scene_rates,
+        &f.fit_runs.join(", "),
+        model.as_ref(),
+    ));
+    rows.push(jam_report(&f.scene).0);
+    rows.extend(f.profile_rows.iter().cloned());
+    rows
 }
 
-/// Standard normal distribution function.
-fn phi(x: Real) -> Real {
-    0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2))
-}
-
-/// The smallest n per system (≤ 400) at which `power(n)` reaches 80%.
-fn n_for_80(power: impl Fn(Real) -> Real) -> String {
-    (1..=400)
-        .find(|&n| power(n as Real) >= 0.8)
-        .map_or("> 400".into(), |n| n.to_string())
-}
-
-/// The probability that δk's 95% interval (error `e`, `df` degrees of freedom) contains
-/// the paper's value and excludes 0 if the paper is right, v ~ N(paper, e): v in
-/// [max(t e, paper − t e), paper + t e] (normal approximation).
-fn dk_power(e: Real, paper: Real, df: Real) -> Real {
-    let t = super::stats::t_quantile(0.975, df);
-    (phi(t) - phi((t * e).max(paper - t * e) / e - paper / e)).max(0.0)
-}
-
-/// The paper's effects on W through Beverloo's law with our k(0) (W ∝ (D − k d)^1.5,
-/// δk(45°) = 0.5 d, δk(70°) = 0.9 d), and the power of the one-sided steps that test
-/// them at n realisations per system, from the measured scatter (normal
-/// approximations; errors scale as 1/√n).
-struct RateModel {
-    /// Pooled relative scatter of one realisation's W, and its df.
-    sp: Real,
-    df: usize,
-    /// The median of finished realisations per silo system.
-    n_now: Real,
-    k0: Real,
-    /// Silo outlet sizes (d).
-    outlets: Vec<Real>,
-    /// Whether the silo's angles are exactly 0°, 45° and 70° (the steps whose effects
-    /// the paper's δk give); the rise's power is only stated then.
-    paper_steps: bool,
-}
-
-impl RateModel {
-    fn of(f: &Findings) -> Option<RateModel> {
-        let silo: Vec<&SystemRates> = fig45_rates(f)
-            .into_iter()
-            .filter(|s| s.system.container == Container::Silo && !s.rates.is_empty())
-            .collect();
-        let b = &f.silo;
-        let k0 = b.angles.iter().position(|&a| a == 0.0).map(|i| b.k[i].0)?;
-        let first = silo.first()?;
-        if !(first.rel_sd.is_finite() && first.df > 0) {
-            return None;
-        }
-        let mut ns: Vec<usize> = silo.iter().map(|s| s.rates.len()).collect();
-        ns.sort_unstable();
-        let outlets = distinct(silo.iter().map(|s| s.system.outlet_d));
-        let angles = distinct(silo.iter().map(|s| s.system.angle_deg));
-        if !(angles.contains(&0.0) && angles.contains(&70.0)) {
-            return None;
-        }
-        Some(RateModel {
-            paper_steps: angles == [0.0, 45.0, 70.0],
-            sp: first.rel_sd,
-            df: first.df,
-            n_now: ns[ns.len() / 2] as Real,
-            k0,
-            outlets,
-        })
-    }
-    fn w(&self, dd: Real, dk: Real) -> Real {
-        (dd - self.k0 + dk).max(0.0).powf(1.5)
-    }
-    fn t95(&self) -> Real {
-        super::stats::t_quantile(0.95, self.df as Real)
-    }
-    /// The relative steps 0° → 45° → 70° at every outlet.
-    fn steps(&self) -> Vec<Real> {
-        self.outlets
-            .iter()
-            .flat_map(|&dd| {
-                [
-                    self.w(dd, 0.5) / self.w(dd, 0.0) - 1.0,
-                    self.w(dd, 0.9) / self.w(dd, 0.5) - 1.0,
-                ]
-            })
-            .collect()
-    }
-    /// Every step up at 95% one-sided: the product of the steps' powers.
-    fn rise(&self, n: Real) -> Real {
-        self.steps()
-            .iter()
-            .map(|&e| phi(e / (self.sp * (2.0 / n).sqrt()) - self.t95()))
-            .product()
-    }
-    /// W(70°)/W(0) at outlet `dd`.
-    fn ratio(&self, dd: Real) -> Real {
-        self.w(dd, 0.9) / self.w(dd, 0.0)
-    }
-    fn pairs(&self) -> Vec<(Real, Real)> {
-        self.outlets.windows(2).map(|p| (p[0], p[1])).collect()
-    }
-    /// The ratio falling at each step in D, 95% one-sided each.
-    fn larger(&self, n: Real) -> Real {
-        self.pairs()
-            .iter()
-            .map(|&(a, c)| {
-                let (ra, rc) = (self.ratio(a), self.ratio(c));
-                let se = (ra * ra + rc * rc).sqrt() * self.sp * (2.0 / n).sqrt();
-                phi((ra - rc) / se - self.t95())
-            })
-            .product()
-    }
-}
-
-/// How many realisations this tier needs: for each finding with an effect size in the
-/// paper, the power at this tier's n and the n per system for 80%.
-fn power_section(r: &mut String, f: &Findings) {
-    let Some(m) = RateModel::of(f) else {
+/// How many realisations this tier needs: for each finding for which the paper gives
+/// an effect size, the power at this tier's design and the n per system for 80%.
+fn power_section(r: &mut String, f: &Findings, rows: &[Row]) {
+    use super::findings::{dk_power, larger_test, rise_ratios, Power, RateModel, PAPER_DK};
+    use super::stats::FAMILY_ALPHA;
+    let Some(m) = RateModel::of(&f.scene_rates, &f.silo) else {
         return;
     };
+    let family = rows.iter().filter(|x| x.evidence.is_some()).count().max(1);
+    let strict = FAMILY_ALPHA / family as Real;
     let b = &f.silo;
-    let n_now = m.n_now;
+    let mut ns: Vec<usize> = m
+        .design
+        .iter()
+        .filter(|x| x.0.container == Container::Silo)
+        .map(|x| x.1)
+        .collect();
+    ns.sort_unstable();
+    let n_now = ns.get(ns.len() / 2).copied().unwrap_or(0) as Real;
     let _ = writeln!(r, "## Power of this tier\n");
     let _ = writeln!(
         r,
-        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict at this tier's n (the median of finished realisations per silo system of fig4_5_rates, {}) if the paper's effect were true, and the n per system that gives 80%. Normal approximations with the measured scatter (s_p = {}% of W per realisation, df = {}; errors scale as 1/√n); the paper's steps in W come from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5). The findings table's power column gives the same numbers at this n.\n",
+        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict if the paper's effect were true, at the row's own 5% and with its test for the claim at 5%/{family} (what Holm asks of a row of the {family}-row family when no other row rejects: a lower bound on the power in the findings table), and the n per system that gives 80%. For the steps in W, by simulation of the test as the findings table runs it ({} seeded draws, seed {}): every system of the scene ({} systems, {} silo ones with a median of {} runs each) drawn again with its own runs and the measured scatter (s_p = {}% of W per realisation, df = {}), pooled as the analysis pools, the row's test applied; the paper's W from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5); n for 80% with every system at n. For δk, the normal approximation of its interval test (the bootstrap fit is too slow to simulate). The findings table's power column gives the same numbers.\n",
+        super::findings::POWER_DRAWS,
+        super::findings::POWER_SEED,
+        m.design.len(),
+        ns.len(),
         n_now,
         fmt_f(100.0 * m.sp, 1),
         m.df,
@@ -817,10 +802,10 @@ fn power_section(r: &mut String, f: &Findings) {
     );
     let _ = writeln!(
         r,
-        "| finding | paper's effect | power at n = {n_now} | n per system for 80% |"
+        "| finding | paper's effect | power (5% / 5%/{family}) | n per system for 80% at 5% (5%/{family}) |"
     );
     let _ = writeln!(r, "| --- | --- | --- | --- |");
-    for (a, paper) in [(45.0, 0.5), (70.0, 0.9)] {
+    for (a, paper) in PAPER_DK {
         let Some(e) = b
             .angles
             .iter()
@@ -830,481 +815,262 @@ fn power_section(r: &mut String, f: &Findings) {
         else {
             continue;
         };
-        let power = |n: Real| dk_power(e * (n_now / n).sqrt(), paper, b.df as Real);
+        let power = |n: Real, alpha: Real| {
+            dk_power(
+                e * (n_now / n).sqrt(),
+                paper,
+                b.df as Real,
+                alpha,
+                FAMILY_ALPHA,
+            )
+        };
+        let n80 = |alpha: Real| {
+            (1..=400)
+                .find(|&n| power(n as Real, alpha) >= 0.8)
+                .map_or("> 400".into(), |n| n.to_string())
+        };
         let _ = writeln!(
             r,
-            "| δk({a}°), silo: interval contains {paper} and excludes 0 | {paper} d | {}% | {} |",
-            fmt_f(100.0 * power(n_now), 0),
-            n_for_80(power)
+            "| δk({a}°), silo: interval contains {paper} and excludes 0 | {paper} d | {}% / {}% | {} ({}; errors scaled as 1/√n from the median {n_now}) |",
+            fmt_f(100.0 * power(n_now, FAMILY_ALPHA), 0),
+            fmt_f(100.0 * power(n_now, strict), 0),
+            n80(FAMILY_ALPHA),
+            n80(strict)
         );
     }
-    if m.paper_steps {
+    let test = larger_test(Container::Silo);
+    let (ratios, _) = rise_ratios(&f.scene_rates, Container::Silo);
+    if ratios.len() >= 2 && ratios.iter().all(|x| x.1 == 70.0) {
+        let outlets: Vec<Real> = ratios.iter().map(|x| x.0).collect();
+        // The same draws as the findings table's row.
+        let sim = rows
+            .iter()
+            .find(|x| x.finding == "the relative rise is larger for smaller D, silo")
+            .map(|x| x.power.clone())
+            .unwrap_or_else(|| {
+                Power::Draws(m.simulate(
+                    &test,
+                    None,
+                    super::findings::POWER_DRAWS,
+                    super::findings::POWER_SEED,
+                ))
+            });
+        let n80 = m
+            .n_for_80(&test, FAMILY_ALPHA)
+            .map_or("> 400".into(), |n| n.to_string());
         let _ = writeln!(
             r,
-            "| W rises with α, silo: every step 0° → 45° → 70° up at D = {} d | steps of {}% | {}% | {} |",
-            m.outlets.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", "),
-            m.steps().iter().map(|e| fmt_f(100.0 * e, 0)).collect::<Vec<_>>().join(", "),
-            fmt_f(100.0 * m.rise(n_now), 0),
-            n_for_80(|n| m.rise(n))
-        );
-    }
-    if !m.pairs().is_empty() {
-        let _ = writeln!(
-            r,
-            "| the relative rise is larger for smaller D, silo: W(70°)/W(0) falls at each step in D | {} | {}% | {} |",
-            m.pairs()
-                .iter()
-                .map(|&(a, c)| format!(
+            "| the relative rise is larger for smaller D, silo: W(70°)/W(0) falls at each step in D = {} d | {} | {}% / {}% (the product of the steps' powers, as if they were independent: {}% at 5%) | {} (simulated at 5% only) |",
+            outlets.iter().map(|o| o.to_string()).collect::<Vec<_>>().join(", "),
+            outlets
+                .windows(2)
+                .map(|p| format!(
                     "{} − {} = {}",
-                    fmt_f(m.ratio(a), 3),
-                    fmt_f(m.ratio(c), 3),
-                    fmt_f(m.ratio(a) - m.ratio(c), 3)
+                    fmt_f(m.ratio(p[0]), 3),
+                    fmt_f(m.ratio(p[1]), 3),
+                    fmt_f(m.ratio(p[0]) - m.ratio(p[1]), 3)
                 ))
                 .collect::<Vec<_>>()
                 .join("; "),
-            fmt_f(100.0 * m.larger(n_now), 0),
-            n_for_80(|n| m.larger(n))
+            fmt_f(100.0 * sim.at(FAMILY_ALPHA).unwrap_or(Real::NAN), 0),
+            fmt_f(100.0 * sim.at(strict).unwrap_or(Real::NAN), 0),
+            fmt_f(100.0 * m.larger_formula(&outlets, n_now), 0),
+            n80
         );
     }
     let _ = writeln!(
         r,
-        "\nNot in the table: the hopper's findings and the jam fraction (the paper gives no effect size for the hopper's steps; its ≈ 25% of 5000-grain discharges is compared through the jam model, whose interval above is the measure), the minimum near 30° (the paper gives no depth) and equal openings (an equivalence margin of ±5%, not an effect: its power is the chance that the 90% interval falls inside the margin if the profiles above 4 d are equal, which needs their between-realisation error well under 3%). Each tier's realisations per system are in its manifest (`experiments/*.ron`, the tier's `realisations`).\n"
+        "\nNot in the table: the monotonic rise when its steps run over angles where the paper gives no δk (the power column says so), the hopper's findings (the paper gives no effect size for the hopper's steps), the jam fraction (not testable in this tier: see Jams), the minimum near 30° (the paper gives no depth) and equal openings (an equivalence margin of ±5%, not an effect: its power is the chance that the 90% interval falls inside the margin if the profiles above 4 d are equal, which needs their between-realisation error well under 3%). Each tier's realisations per system are in its manifest (`experiments/*.ron`, the tier's `realisations`).\n"
     );
 }
 
-/// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
-fn beverloo_findings(r: &mut String, b: &Beverloo) {
-    // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
-    // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
-    let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
-    let row = if b.error.is_none() && b.c_common.1.is_finite() && b.df > 0 {
-        let (v, e) = (b.c_common.0 * paper_units, b.c_common.1 * paper_units);
-        let (verdict, lo, hi) = super::stats::value(v, e, b.df, 1.32, Some(0.1));
-        let (verdict, h) = (verdict.word(), 0.5 * (hi - lo));
+/// The jam finding and the Jams section from the same numbers: the runs of the Figs.
+/// 4–5 scene only (a scene's jams are its own), the fraction per outlet, the hazard
+/// along the discharge and its tests against a constant rate, and why this tier cannot
+/// test the paper's fraction of 5000-grain discharges.
+fn jam_report(scene: &[Record]) -> (Row, String) {
+    use super::jams::{clopper_pearson, Hazard, PAPER_FRACTION, PAPER_GRAINS, STARTUP_GRAINS};
+    use super::scale::{discharged, fmt_p, p_is};
+    let done: Vec<&Record> = scene
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Finished | Outcome::Jammed))
+        .collect();
+    let small: Vec<&Record> = done.iter().copied().filter(|r| r.outlet_d <= 6.0).collect();
+    let h = Hazard::of(small.iter().copied());
+    let jammed = |v: &[&Record]| v.iter().filter(|r| r.outcome == Outcome::Jammed).count() as u64;
+    let (k, n) = (jammed(&small), small.len() as u64);
+    let (lo, hi) = clopper_pearson(k, n.max(1), 0.95);
+    let mut lengths: Vec<u32> = done
+        .iter()
+        .filter(|r| r.outcome == Outcome::Finished)
+        .map(|r| discharged(r))
+        .collect();
+    lengths.sort_unstable();
+    let length = lengths.get(lengths.len() / 2).copied().unwrap_or(0);
+    let latest = small
+        .iter()
+        .filter(|r| r.outcome == Outcome::Jammed)
+        .map(|r| discharged(r))
+        .max()
+        .unwrap_or(0);
+    let ci = |x: (Real, Real, Real)| {
         format!(
-            "{} \"cm\" ({} – {}); {} m in SI | interval contains 1.32 and is within ±10% | — | {verdict}",
-            fmt_f(v, 3),
-            fmt_f(v - h, 2),
-            fmt_f(v + h, 2),
-            fmt_e(b.c_common.0)
+            "{} [{}, {}]",
+            fmt_f(x.0 * 1e4, 2),
+            fmt_f(x.1 * 1e4, 2),
+            fmt_f(x.2 * 1e4, 2)
         )
-    } else {
-        "no fit | — | — | not testable: no Beverloo fit in this tier".into()
     };
-    let _ = writeln!(
-        r,
-        "| common C̃ | 1.32(1) \"cm\" (units read as W in mm³/s, D in mm, g in m/s²) | {row} |"
-    );
-    for (a, paper) in [(45.0, 0.5), (70.0, 0.9)] {
-        let ours = b
-            .angles
-            .iter()
-            .position(|&x| x == a)
-            .and_then(|i| b.dk.get(i).copied());
-        let row = match ours {
-            Some((v, e)) if e.is_finite() && e > 0.0 && b.df > 0 => {
-                let (verdict, lo, hi) = super::stats::value(v, e, b.df, paper, None);
-                // Reproduced needs the interval to contain the paper's value and to
-                // exclude 0: its probability if the paper is right.
-                let power = dk_power(e, paper, b.df as Real);
-                format!(
-                    "{} d ({} – {}) | interval contains {paper} and excludes 0 | {}% | {}",
-                    fmt_f(v, 2),
-                    fmt_f(lo, 2),
-                    fmt_f(hi, 2),
-                    fmt_f(100.0 * power, 0),
-                    verdict.word()
-                )
-            }
-            _ => "— | — | — | not testable: no Beverloo fit with an error in this tier".into(),
-        };
-        let _ = writeln!(r, "| δk({a}°), silo | ≈ {paper} d | {row} |");
-    }
-}
-
-/// The findings on W: monotone in α, hopper above silo beyond 50°, the relative rise
-/// larger for smaller D; each a set of one-sided steps.
-fn rate_findings(r: &mut String, fig45: &[&SystemRates], model: Option<&RateModel>) {
-    let power = |c: Container, p: &dyn Fn(&RateModel) -> Real| match model {
-        Some(m) if c == Container::Silo => format!("{}%", fmt_f(100.0 * p(m), 0)),
-        _ => "—".to_string(),
-    };
-    let tq = |p: Real, df: usize| super::stats::t_quantile(p, df as Real);
-    use super::stats::{all_up, step};
-    let claim = |steps: &[Option<i8>]| -> String {
-        match all_up(steps) {
-            super::stats::Verdict::NotTestable => {
-                "not testable: fewer than two systems with errors to compare".into()
-            }
-            v => v.word().into(),
-        }
-    };
-    for c in [Container::Silo, Container::Hopper] {
-        let mut steps = vec![];
-        let mut parts = vec![];
-        let outlets = distinct(
-            fig45
-                .iter()
-                .filter(|s| s.system.container == c)
-                .map(|s| s.system.outlet_d),
-        );
-        for o in &outlets {
-            let ws: Vec<&&SystemRates> = fig45
-                .iter()
-                .filter(|s| {
-                    s.system.container == c && s.system.outlet_d == *o && !s.rates.is_empty()
-                })
-                .collect();
-            for w in ws.windows(2) {
-                let st = step(w[1].mean - w[0].mean, w[1].se.hypot(w[0].se), w[0].df);
-                parts.push(format!(
-                    "D = {o}: {}°→{}° {}",
-                    w[0].system.angle_deg,
-                    w[1].system.angle_deg,
-                    match st {
-                        Some(1) => "up",
-                        Some(-1) => "down",
-                        Some(_) => "unclear",
-                        None => "no error",
-                    }
-                ));
-                steps.push(st);
-            }
-        }
-        let _ =
-            writeln!(
-            r,
-            "| W rises monotonically with α, {} | yes | {} | each step up, one-sided | {} | {} |",
-            container_name(c),
-            if parts.is_empty() { "—".into() } else { parts.join("; ") },
-            match model {
-                Some(m) if m.paper_steps => power(c, &|m| m.rise(m.n_now)),
-                _ => "—".into(),
-            },
-            claim(&steps)
-        );
-    }
-    // Hopper above silo for α > 50°.
-    let mut steps = vec![];
-    let mut parts = vec![];
-    for s in fig45.iter().filter(|s| {
-        s.system.container == Container::Hopper && s.system.angle_deg > 50.0 && !s.rates.is_empty()
-    }) {
-        if let Some(t) = fig45.iter().find(|t| {
-            t.system.container == Container::Silo
-                && t.system.outlet_d == s.system.outlet_d
-                && t.system.angle_deg == s.system.angle_deg
-                && !t.rates.is_empty()
-        }) {
-            steps.push(step(s.mean - t.mean, s.se.hypot(t.se), s.df));
-            parts.push(format!(
-                "D = {}, {}°: hopper/silo = {}",
-                s.system.outlet_d,
-                s.system.angle_deg,
-                fmt_f(s.mean / t.mean, 2)
-            ));
-        }
-    }
-    let _ = writeln!(
-        r,
-        "| for α > 50° the hopper's W exceeds the bevelled silo's | yes | {} | hopper − silo > 0, one-sided, each D | — | {} |",
-        if parts.is_empty() { "—".into() } else { parts.join("; ") },
-        claim(&steps)
-    );
-    // Relative rise larger for smaller D: the difference of the ratios, step by step.
-    for c in [Container::Silo, Container::Hopper] {
-        let mut rise = vec![];
-        let outlets = distinct(
-            fig45
-                .iter()
-                .filter(|s| s.system.container == c)
-                .map(|s| s.system.outlet_d),
-        );
-        for o in outlets {
-            let w = |a: Real| {
-                fig45.iter().find(|s| {
-                    s.system.container == c
-                        && s.system.outlet_d == o
-                        && s.system.angle_deg == a
-                        && !s.rates.is_empty()
-                })
-            };
-            let top = fig45
-                .iter()
-                .filter(|s| s.system.container == c && s.system.outlet_d == o)
-                .map(|s| s.system.angle_deg)
-                .fold(0.0, Real::max);
-            if let (Some(w0), Some(w1)) = (w(0.0), w(top)) {
-                if top > 0.0 {
-                    let ratio = w1.mean / w0.mean;
-                    let se = ratio * (w1.se / w1.mean).hypot(w0.se / w0.mean);
-                    rise.push((o, top, ratio, se, w0.df));
-                }
-            }
-        }
-        let steps: Vec<Option<i8>> = rise
-            .windows(2)
-            .map(|x| step(x[0].2 - x[1].2, x[0].3.hypot(x[1].3), x[0].4))
-            .collect();
-        let ours = rise
-            .iter()
-            .map(|x| {
-                let h = tq(0.975, x.4) * x.3;
-                format!(
-                    "D = {}: W({}°)/W(0) = {} ({} – {})",
-                    x.0,
-                    x.1,
-                    fmt_f(x.2, 3),
-                    fmt_f(x.2 - h, 2),
-                    fmt_f(x.2 + h, 2)
-                )
-            })
-            .collect::<Vec<_>>()
-            .join("; ");
-        let _ = writeln!(
-            r,
-            "| the relative rise is larger for smaller D, {} | yes | {} | ratio(smaller D) − ratio(larger D) > 0, one-sided, each step | {} | {} |",
-            container_name(c),
-            if ours.is_empty() { "—".into() } else { ours },
-            power(c, &|m| m.larger(m.n_now)),
-            claim(&steps)
-        );
-    }
-}
-
-/// The jam fraction for D ≤ 6 d predicted for the paper's discharge by the jam model.
-fn jam_finding(r: &mut String, f: &Findings) {
-    // Jam fractions.
-    let mut by_d: Vec<(Real, usize, usize)> = vec![];
-    for (_, s) in &f.rates {
-        match by_d.iter_mut().find(|x| x.0 == s.system.outlet_d) {
-            Some(x) => {
-                x.1 += s.jammed;
-                x.2 += s.realisations;
-            }
-            None => by_d.push((s.system.outlet_d, s.jammed, s.realisations)),
-        }
-    }
-    by_d.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // The jam model over D ≤ 6 d, predicted for the paper's discharge.
-    let fit = crate::analysis::jams::JamFit::of(
-        f.sets
-            .iter()
-            .flat_map(|s| &s.records)
-            .filter(|rec| rec.variant.is_none() && rec.outlet_d <= 6.0),
-    );
-    let (p, lo, hi) = fit.predict(crate::analysis::jams::PAPER_GRAINS);
-    let paper = crate::analysis::jams::PAPER_FRACTION;
-    let verdict = if !(lo.is_finite() && hi.is_finite()) {
-        crate::analysis::stats::Verdict::NotTestable
-    } else if paper < lo || paper > hi {
-        crate::analysis::stats::Verdict::Contradicted
-    } else {
-        // Inside an interval this wide: no power to confirm ≈ 25%.
-        crate::analysis::stats::Verdict::Consistent
-    };
-    let _ = writeln!(
-        r,
-        "| jam fraction, D ≤ 6 d | ≈ 25% of 5000-grain discharges | {}% [{}, {}] predicted for \
-         5000 grains by P = 1 − (1 − p₀)e^(−λN) fitted to {} runs ({}) | p₀ and λ by maximum \
-         likelihood, exact intervals at 97.5% each | low: the interval spans {} points | {} |",
-        fmt_f(p * 100.0, 0),
-        fmt_f(lo * 100.0, 0),
-        fmt_f(hi * 100.0, 0),
-        fit.runs(),
-        by_d.iter()
-            .filter(|x| x.0 <= 6.0)
-            .map(|x| format!("D = {}: {}/{} jammed", x.0, x.1, x.2))
-            .collect::<Vec<_>>()
-            .join(", "),
-        fmt_f((hi - lo) * 100.0, 0),
-        verdict.word()
-    );
-}
-
-/// The paper's jams as a rate per grain discharged: about 25% of discharges of
-/// 6000 − 1000 grains jammed for D ≤ 6 d, so λ = −ln(0.75)/5000 per grain.
-pub const PAPER_JAMS_PER_GRAIN: Real = 5.753641449035618e-5;
-
-/// Jams per outlet size (the manifests' own values, every run), and as a rate per grain
-/// discharged, the one number that compares a small tier with the paper's: a jam is an
-/// arch forming while grains pass, so the chance grows with the grains discharged.
-pub(crate) fn jams_by_outlet(sets: &[RunSet]) -> Vec<(Real, usize, usize, u64)> {
-    let mut by_d: Vec<(Real, usize, usize, u64)> = vec![];
-    for rec in sets.iter().flat_map(|s| &s.records) {
-        if rec.variant.is_some() || !matches!(rec.outcome, Outcome::Finished | Outcome::Jammed) {
-            continue;
-        }
-        let out = match (rec.remaining.first(), rec.remaining.last()) {
-            (Some(a), Some(b)) => a.1.saturating_sub(b.1) as u64,
-            _ => 0,
-        };
-        let jam = (rec.outcome == Outcome::Jammed) as usize;
-        match by_d.iter_mut().find(|x| x.0 == rec.outlet_d) {
-            Some(x) => {
-                x.1 += 1;
-                x.2 += jam;
-                x.3 += out;
-            }
-            None => by_d.push((rec.outlet_d, 1, jam, out)),
-        }
-    }
-    by_d.sort_by(|a, b| a.0.total_cmp(&b.0));
-    by_d
-}
-
-/// The jam model per outlet size ([`crate::analysis::jams`]): start-up probability p₀,
-/// rate λ per grain and the predicted jam fraction of the paper's 5000-grain discharge.
-fn jam_model_table(sets: &[RunSet]) -> String {
-    use crate::analysis::jams::{JamFit, PAPER_FRACTION, PAPER_GRAINS, STARTUP_GRAINS};
-    let mut r = String::new();
-    let mut outlets: Vec<Real> = vec![];
-    for rec in sets.iter().flat_map(|s| &s.records) {
-        if rec.variant.is_none() && !outlets.contains(&rec.outlet_d) {
-            outlets.push(rec.outlet_d);
-        }
-    }
-    outlets.sort_by(|a, b| a.total_cmp(b));
-    let _ = writeln!(
-        r,
-        "\nThe same runs fitted with P(jam) = 1 − (1 − p₀)·exp(−λN) \
-         (`analysis::jams`: p₀ a start-up jam, before {STARTUP_GRAINS} grains have left; λ \
-         per grain discharged after that; maximum likelihood, Clopper–Pearson and Garwood \
-         intervals at 97.5% each, so the prediction from the pair holds at ≥ 95%), and the \
-         jam fraction they predict for the paper's discharge of {PAPER_GRAINS} grains \
-         against its ≈ {:.0}% for D ≤ 6 d:\n",
-        PAPER_FRACTION * 100.0
-    );
-    let _ = writeln!(
-        r,
-        "| D (d) | runs | start-up jams | later jams | p₀ | λ (per 10⁴ grains) | P(jam), 5000 grains | grains exposed | paper |"
-    );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
-    for d in outlets {
-        let fit = JamFit::of(
-            sets.iter()
-                .flat_map(|s| &s.records)
-                .filter(|rec| rec.variant.is_none() && rec.outlet_d == d),
-        );
-        let (_, lo, hi) = fit.predict(PAPER_GRAINS);
-        let paper = if d <= 6.0 {
-            let verdict = if PAPER_FRACTION < lo || PAPER_FRACTION > hi {
-                "outside our interval"
-            } else {
-                "inside our interval"
-            };
-            format!("≈ {:.0}%: {verdict}", PAPER_FRACTION * 100.0)
+    let changes = h.changes();
+    let hazard_words = format!(
+        "the rate per grain {} along the discharge (start-up/later likelihood ratio {}, \
+         Weibull k = {} [{}, {}] against k = 1, {}; both tests together, Bonferroni: {})",
+        if changes < 0.05 {
+            "is not constant: it falls"
         } else {
-            "no jams".into()
-        };
-        let _ = writeln!(
-            r,
-            "| {d} | {} | {} | {paper} |",
-            fit.cells(PAPER_GRAINS),
-            fit.exposure,
-        );
-    }
-    r
-}
-
-fn jams_section(sets: &[RunSet]) -> String {
+            "is not shown to change"
+        },
+        p_is(h.piecewise_test.1),
+        fmt_f(h.shape.0, 2),
+        fmt_f(h.shape.1, 2),
+        fmt_f(h.shape.2, 2),
+        p_is(h.weibull_test.1),
+        p_is(changes)
+    );
+    let why = format!(
+        "its discharges are {length} grains (median), the paper's \
+         {PAPER_GRAINS:.0}, so its fraction needs a model of the hazard over 10 times \
+         further than observed, and {hazard_words}; the paper's scene is compared directly \
+         in the scale study (`results/scale/REPORT.md`, Jams)"
+    );
+    let row = Row {
+        finding: "jam fraction, D ≤ 6 d".into(),
+        paper: format!(
+            "≈ {:.0}% of {PAPER_GRAINS:.0}-grain discharges",
+            PAPER_FRACTION * 100.0
+        ),
+        ours: format!(
+            "{k} of {n} discharges of ≈ {length} grains jammed ({}%, {} – {}%); the last at \
+             {latest} grains",
+            fmt_f(100.0 * k as Real / n.max(1) as Real, 0),
+            fmt_f(100.0 * lo, 0),
+            fmt_f(100.0 * hi, 0)
+        ),
+        test: "the paper's fraction, of discharges of the paper's length".into(),
+        power: super::findings::Power::Text("—".into()),
+        evidence: None,
+        why: why.clone(),
+    };
     let mut r = String::new();
-    let by_d = jams_by_outlet(sets);
-    if by_d.is_empty() {
-        return r;
+    if done.is_empty() {
+        return (row, r);
     }
     let _ = writeln!(r, "\n## Jams against outlet size\n");
     let _ = writeln!(
         r,
-        "Every finished or jammed realisation of every run (variants left out). The paper saw \
-         about 25% of its discharges of 5000 grains jam for D ≤ 6 d, that is \
-         λ = −ln(0.75)/5000 = {} jams per 10⁴ grains discharged; a tier that discharges fewer \
-         grains per realisation should see proportionally fewer. With no jam, the bound is \
-         the 95% upper limit 3/N.\n",
-        fmt_f(PAPER_JAMS_PER_GRAIN * 1e4, 2)
+        "Every finished or jammed realisation of the Figs. 4–5 scene's runs (600 grains \
+         and their end count; the speed–accuracy runs are another scene, with their own \
+         section), variants left out, each realisation once. Fractions with Clopper–Pearson \
+         95% intervals; start-up jams are those before {STARTUP_GRAINS} grains had left. \
+         The hazard (`analysis::jams::Hazard`) is the rate per grain at risk: constant \
+         (Garwood 95%), split at {STARTUP_GRAINS} grains (λ₁ before, λ₂ after), and \
+         Weibull of shape k (k < 1: a rate that falls along the discharge; 95% \
+         profile-likelihood interval), each tested against the constant rate by \
+         likelihood ratio (χ², 1 df). Per outlet, so that a mixture of outlets with \
+         different rates does not make a falling hazard by itself.\n"
     );
     let _ = writeln!(
         r,
-        "| D (d) | realisations | jammed | fraction | grains discharged | jams per 10⁴ grains |"
+        "| D (d) | realisations | jammed | fraction | start-up / later jams | grains at risk | λ (per 10⁴ grains) | λ₁ / λ₂ (per 10⁴ grains) | LR p | Weibull k | LR p |"
     );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
-    for &(d, n, j, out) in &by_d {
-        let rate = if j == 0 {
-            format!("< {} (95%)", fmt_f(3e4 / out.max(1) as Real, 2))
-        } else {
-            fmt_f(j as Real * 1e4 / out.max(1) as Real, 2)
-        };
+    let _ = writeln!(
+        r,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for d in distinct(done.iter().map(|r| r.outlet_d)) {
+        let mine: Vec<&Record> = done.iter().copied().filter(|r| r.outlet_d == d).collect();
+        let hd = Hazard::of(mine.iter().copied());
+        let j = jammed(&mine);
+        let (lo, hi) = clopper_pearson(j, mine.len() as u64, 0.95);
         let _ = writeln!(
             r,
-            "| {d} | {n} | {j} | {}% | {out} | {rate} |",
-            fmt_f(100.0 * j as Real / n as Real, 0)
+            "| {d} | {} | {j} | {}% [{}, {}] | {} / {} | {} | {} | {} / {} | {} | {} | {} |",
+            mine.len(),
+            fmt_f(100.0 * j as Real / mine.len() as Real, 0),
+            fmt_f(100.0 * lo, 0),
+            fmt_f(100.0 * hi, 0),
+            hd.startup.0,
+            hd.later.0,
+            fmt_f(hd.exposure, 0),
+            ci(hd.constant),
+            fmt_f(hd.startup.1 * 1e4, 1),
+            fmt_f(hd.later.1 * 1e4, 2),
+            fmt_p(hd.piecewise_test.1),
+            fmt_f(hd.shape.0, 2),
+            fmt_p(hd.weibull_test.1)
         );
     }
-    let (n, j, out) = by_d
-        .iter()
-        .filter(|x| x.0 <= 6.0)
-        .fold((0, 0, 0), |a, x| (a.0 + x.1, a.1 + x.2, a.2 + x.3));
-    r.push_str(&jam_model_table(sets));
-    if n > 0 {
-        let expected = PAPER_JAMS_PER_GRAIN * out as Real;
-        // Poisson probability of seeing at most j jams when `expected` are due.
-        let mut term = (-expected).exp();
-        let mut cdf = term;
-        for k in 1..=j {
-            term *= expected / k as Real;
-            cdf += term;
-        }
-        let _ = writeln!(
-            r,
-            "\nFor D ≤ 6 d: {j} jams in {n} realisations that discharged {out} grains; at the \
-             paper's rate {} were due, and at most {j} has probability {}: {}.",
-            fmt_f(expected, 1),
-            fmt_f(cdf, 3),
-            if cdf < 0.05 {
-                "fewer jams than the paper's rate (p < 0.05)"
-            } else if 1.0 - cdf + term < 0.05 {
-                "more jams than the paper's rate (p < 0.05)"
-            } else {
-                "consistent with the paper's rate; this tier is too small to tell more"
-            }
-        );
-    }
-    r
+    let _ = writeln!(
+        r,
+        "\nFor D ≤ 6 d together: {k} jams in {n} realisations, {} grains at risk; constant \
+         λ = {} per 10⁴ grains; λ₁ = {} over the first {STARTUP_GRAINS} grains ({} jams), \
+         λ₂ = {} after ({} jams); the last jam came at {latest} grains of discharges of \
+         {length}: {hazard_words}.\n",
+        fmt_f(h.exposure, 0),
+        ci(h.constant),
+        ci((h.startup.1, h.startup.2, h.startup.3)),
+        h.startup.0,
+        ci((h.later.1, h.later.2, h.later.3)),
+        h.later.0,
+    );
+    let _ = writeln!(
+        r,
+        "The paper's ≈ {:.0}% of {PAPER_GRAINS:.0}-grain discharges: **{}** in this tier: \
+         {why}. No \
+         prediction for {PAPER_GRAINS:.0} grains is made from these runs.",
+        PAPER_FRACTION * 100.0,
+        super::stats::Verdict::NotTestable.word()
+    );
+    (row, r)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// The power table's normal approximation for a one-sided step (RateModel::rise,
-    /// ::larger) against a simulation of the test the findings table runs: two systems
-    /// of n realisations with the pooled relative scatter, their SEs as
-    /// `system_rates` sets them, `stats::step` at 95%.
+    /// One verdict in both places: the jam row of the findings table and the Jams
+    /// section's conclusion come from one function and say the same.
     #[test]
-    fn the_step_power_approximation_matches_a_simulation() {
-        let (sp, df) = (0.041, 96usize);
-        let t95 = crate::analysis::stats::t_quantile(0.95, df as Real);
-        let mut rng = crate::rng::Stream::new(11);
-        for (n, effect) in [(4usize, 0.06), (8, 0.05), (8, 0.10), (24, 0.03)] {
-            let trials = 4000;
-            let mut up = 0;
-            for _ in 0..trials {
-                let mean = |w: Real, rng: &mut crate::rng::Stream| {
-                    (0..n).map(|_| w * (1.0 + sp * rng.normal())).sum::<Real>() / n as Real
-                };
-                let (a, b) = (mean(1.0, &mut rng), mean(1.0 + effect, &mut rng));
-                let se = |w: Real| w * sp / (n as Real).sqrt();
-                if crate::analysis::stats::step(b - a, se(a).hypot(se(b)), df) == Some(1) {
-                    up += 1;
-                }
-            }
-            let simulated = up as Real / trials as Real;
-            let predicted = phi(effect / (sp * (2.0 / n as Real).sqrt()) - t95);
-            // Binomial error of the simulation (≤ 0.008) plus the approximation's.
-            assert!(
-                (simulated - predicted).abs() < 0.03,
-                "n = {n}, effect {effect}: simulated {simulated}, predicted {predicted}"
-            );
-        }
+    fn the_jam_row_and_section_agree() {
+        let rec = |jammed: bool, out: u32, d: Real| -> Record {
+            serde_json::from_value(serde_json::json!({
+                "format": "t", "engine_version": "t", "spec_sha256": "t", "container": "silo",
+                "outlet_d": d, "angle_deg": 0.0, "replica": 0, "seed": 0, "grains": 600,
+                "grain_volume": 1.0, "end_count": 100, "dt": 1.0,
+                "outcome": if jammed { "jammed" } else { "finished" },
+                "error": null, "settling": null, "steps": 0, "grain_steps": 0,
+                "discharge_time": 0.0, "remaining": [[0.0, 600], [1.0, 600 - out]],
+                "rate": null, "profiles": null, "frames": 0, "frames_sha256": null,
+                "final_state_hash": null, "trajectory": null
+            }))
+            .unwrap()
+        };
+        let mut scene: Vec<Record> = (0..60).map(|_| rec(false, 500, 5.0)).collect();
+        scene.extend([4, 9, 12, 40, 150].map(|g| rec(true, g, 5.0)));
+        scene.extend((0..30).map(|_| rec(false, 500, 7.0)));
+        let (row, section) = jam_report(&scene);
+        assert!(row.evidence.is_none());
+        assert!(
+            row.why.starts_with("its discharges are 500 grains"),
+            "{}",
+            row.why
+        );
+        assert!(section.contains(&row.why), "{section}");
+        assert!(section.contains("**not testable**"));
+        assert!(row.ours.starts_with("5 of 65 discharges"), "{}", row.ours);
+        assert!(
+            !section.contains("5000 grains:"),
+            "no prediction for the paper's length"
+        );
     }
 }

@@ -362,6 +362,27 @@ pub fn report(scenes: &[Scene], planned: Option<usize>) -> String {
     md
 }
 
+/// A p-value for the report: 3 decimals, or "< 0.001".
+pub(crate) fn fmt_p(p: Real) -> String {
+    if !p.is_finite() {
+        "—".into()
+    } else if p < 0.001 {
+        "< 0.001".into()
+    } else {
+        fmt_f(p, 3)
+    }
+}
+
+/// "p = x" with [`fmt_p`]'s x, or "p < 0.001".
+pub(crate) fn p_is(p: Real) -> String {
+    let x = fmt_p(p);
+    if x.starts_with('<') {
+        format!("p {x}")
+    } else {
+        format!("p = {x}")
+    }
+}
+
 /// Bins of |x| compared in the profile table: centres within this many d of the axis.
 pub const PROFILE_HALF_WIDTH_D: Real = 5.0;
 

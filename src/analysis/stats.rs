@@ -165,66 +165,6 @@ impl Verdict {
     }
 }
 
-/// A one-sided step at 95%: +1 when `diff` > t(0.95, df)·se, −1 when below
-/// −t(0.95, df)·se, 0 when neither; None without an error to test against.
-pub fn step(diff: Real, se: Real, df: usize) -> Option<i8> {
-    if !(se.is_finite() && se > 0.0 && df > 0 && diff.is_finite()) {
-        return None;
-    }
-    let c = t_quantile(0.95, df as Real);
-    Some(if diff > c * se {
-        1
-    } else if diff < -c * se {
-        -1
-    } else {
-        0
-    })
-}
-
-/// The verdict on a claim that every step goes up: reproduced when each does at 95%,
-/// contradicted when any goes down at 95%, else consistent; not testable without steps
-/// or with one that has no error.
-pub fn all_up(steps: &[Option<i8>]) -> Verdict {
-    if steps.is_empty() || steps.iter().any(|s| s.is_none()) {
-        Verdict::NotTestable
-    } else if steps.contains(&Some(-1)) {
-        Verdict::Contradicted
-    } else if steps.iter().all(|s| *s == Some(1)) {
-        Verdict::Reproduced
-    } else {
-        Verdict::Consistent
-    }
-}
-
-/// The verdict on "the value is about `paper`" from an estimate `v` with error `e` and
-/// `df` degrees of freedom: contradicted when the 95% interval excludes `paper`,
-/// reproduced when it contains it and lies within ±`margin` of it (or, with `margin`
-/// None, excludes 0), else consistent. The interval is returned with it.
-pub fn value(
-    v: Real,
-    e: Real,
-    df: usize,
-    paper: Real,
-    margin: Option<Real>,
-) -> (Verdict, Real, Real) {
-    if !(e.is_finite() && e > 0.0 && df > 0 && v.is_finite()) {
-        return (Verdict::NotTestable, Real::NAN, Real::NAN);
-    }
-    let h = t_quantile(0.975, df as Real) * e;
-    let (lo, hi) = (v - h, v + h);
-    let verdict = if paper < lo || paper > hi {
-        Verdict::Contradicted
-    } else if match margin {
-        Some(m) => h <= m * paper.abs(),
-        None => lo > 0.0 || hi < 0.0,
-    } {
-        Verdict::Reproduced
-    } else {
-        Verdict::Consistent
-    };
-    (verdict, lo, hi)
-}
-
 /// The regularised upper incomplete gamma function Q(a, x) = Γ(a, x)/Γ(a): a series
 /// below x = a + 1, Lentz's continued fraction above (as `beta_cf`).
 pub fn gamma_q(a: Real, x: Real) -> Real {
@@ -647,53 +587,6 @@ mod tests {
         assert!((t_quantile(0.025, 4.0) + 2.7764).abs() < 2e-4);
         assert!((t_cdf(0.0, 7.0) - 0.5).abs() < 1e-15);
         assert!(t_quantile(0.5, 0.0).is_nan());
-    }
-
-    /// Synthetic data: a real effect gives reproduced, a null consistent (or, rarely,
-    /// contradicted), no error not testable; a claimed value far from the data
-    /// contradicted.
-    #[test]
-    fn verdicts_follow_from_their_tests() {
-        let mut rng = crate::rng::Stream::new(15);
-        let draw = |rng: &mut crate::rng::Stream, effect: Real| {
-            // Two systems of 3 realisations with 4% scatter: a step of `effect`.
-            let a: Vec<Real> = (0..3).map(|_| 1.0 + 0.04 * rng.normal()).collect();
-            let b: Vec<Real> = (0..3).map(|_| 1.0 + effect + 0.04 * rng.normal()).collect();
-            let (s, df) = pooled_relative_sd(&[&a, &b]);
-            let m = |v: &[Real]| v.iter().sum::<Real>() / v.len() as Real;
-            step(m(&b) - m(&a), s * (2.0 / 3.0 as Real).sqrt(), df)
-        };
-        let (mut up, mut null_ok) = (0, 0);
-        for _ in 0..200 {
-            up += (all_up(&[draw(&mut rng, 0.3)]) == Verdict::Reproduced) as usize;
-            null_ok += (all_up(&[draw(&mut rng, 0.0)]) != Verdict::Reproduced) as usize;
-        }
-        assert!(
-            up > 190,
-            "a 30% effect at 4% scatter: reproduced {up} of 200"
-        );
-        assert!(
-            null_ok > 180,
-            "a null: not reproduced {null_ok} of 200 (about 95%)"
-        );
-        assert_eq!(all_up(&[None]), Verdict::NotTestable);
-        assert_eq!(all_up(&[]), Verdict::NotTestable);
-        assert_eq!(all_up(&[Some(1), Some(-1)]), Verdict::Contradicted);
-        assert_eq!(all_up(&[Some(1), Some(0)]), Verdict::Consistent);
-        // Values.
-        assert_eq!(value(0.51, 0.07, 12, 0.5, None).0, Verdict::Reproduced);
-        assert_eq!(value(0.51, 0.3, 12, 0.5, None).0, Verdict::Consistent);
-        assert_eq!(value(0.1, 0.03, 12, 0.5, None).0, Verdict::Contradicted);
-        assert_eq!(
-            value(1.27, 0.075, 12, 1.32, Some(0.1)).0,
-            Verdict::Consistent
-        );
-        assert_eq!(
-            value(1.31, 0.02, 12, 1.32, Some(0.1)).0,
-            Verdict::Reproduced
-        );
-        assert_eq!(value(0.5, Real::NAN, 12, 0.5, None).0, Verdict::NotTestable);
-        assert_eq!(value(0.5, 0.1, 0, 0.5, None).0, Verdict::NotTestable);
     }
 
     /// Synthetic data: a real effect gives reproduced, a null not (at about its 5%),

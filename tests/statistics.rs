@@ -218,45 +218,6 @@ fn scale_differences_and_ratios_cover_at_their_rates() {
     println!("5% off: different {called_different} of {m}; W 90% {w90}/{n}, ratio 95% {r95}/{nr}");
 }
 
-/// The jam model (`analysis::jams`): discharges of 500 grains drawn with a start-up
-/// probability p₀ and a rate λ per grain; the 97.5% intervals of p₀ and λ cover the
-/// truth at least at that rate, and the prediction for the paper's 5000 grains at 95%.
-#[test]
-fn jam_start_up_probability_and_rate_cover_at_their_rates() {
-    use silo::analysis::jams::JamFit;
-    let (p0, lambda, grains) = (0.08, 3e-4, 500u32);
-    let truth5000 = 1.0 - (1.0 - p0) * (-lambda * 5000.0f64).exp();
-    let mut rng = Stream::new(4);
-    let (mut hp, mut hl, mut hq, trials) = (0, 0, 0, 400);
-    for _ in 0..trials {
-        let runs: Vec<(bool, u32)> = (0..60)
-            .map(|_| {
-                if rng.range(0.0..1.0) < p0 {
-                    return (true, 5);
-                }
-                // The grain at which an arch forms: exponential in grains discharged.
-                let at = -(-rng.range(0.0..1.0f64)).ln_1p() / lambda;
-                if at < grains as f64 {
-                    (true, (at as u32).max(silo::analysis::jams::STARTUP_GRAINS))
-                } else {
-                    (false, grains)
-                }
-            })
-            .collect();
-        let fit = JamFit::of_counts(runs);
-        hp += (fit.p0.1 <= p0 && p0 <= fit.p0.2) as usize;
-        hl += (fit.lambda.1 <= lambda && lambda <= fit.lambda.2) as usize;
-        let (_, lo, hi) = fit.predict(5000.0);
-        hq += (lo <= truth5000 && truth5000 <= hi) as usize;
-    }
-    let at_least = |hits: usize, p: f64| {
-        hits as f64 / trials as f64 >= p - 3.0 * (p * (1.0 - p) / trials as f64).sqrt()
-    };
-    assert!(at_least(hp, 0.975), "p0: {hp} of {trials}");
-    assert!(at_least(hl, 0.975), "lambda: {hl} of {trials}");
-    assert!(at_least(hq, 0.95), "P(jam, 5000 grains): {hq} of {trials}");
-}
-
 /// Draws a discharge of `grains` grains from a Weibull hazard of shape `k` and scale
 /// `theta` (grains): (jammed, grains discharged), the jam after ⌊g⌋ grains.
 fn weibull_discharge(rng: &mut Stream, k: f64, theta: f64, grains: u32) -> (bool, u32) {
@@ -323,6 +284,141 @@ fn the_jam_hazard_fit_covers_and_its_tests_hold_their_size() {
         "constant: Weibull rejects {rej_w}, split {rej_p}, k = 1 covered {cover1}, λ₂ {cover_l}; \
          k = 0.4: covered {cover_k}, λ₁ {cover_s}, found {power} (of {trials})"
     );
+}
+
+/// The scale study's joint bias (`analysis::scale::bias`): synthetic records of a paper
+/// scene (4 replicas, five silo systems sharing each replica's packing with ρ = 0.8,
+/// two hoppers on their own, a fifth of the runs jammed) and a reduced scene (24
+/// replicas, uncorrelated) with a known bias of −2%: the jackknife's 95% interval
+/// covers the bias at 95% or more, and the W(α)/W(0) ratios of a scene, paired within
+/// the packing, cover theirs.
+#[test]
+fn the_joint_bias_and_paired_ratios_cover_with_shared_packings() {
+    use silo::analysis::scale::{bias, scenes};
+    use silo::runner::Record;
+    let silo_systems = [(5.0, 0.0), (5.5, 0.0), (5.5, 45.0), (5.5, 70.0), (6.0, 0.0)];
+    let truth = |c: &str, d: f64, a: f64| {
+        let base = (d - 1.3f64).powf(1.5) * 1e-8;
+        match (c, a) {
+            ("silo", a) => base * (1.0 + 0.003 * a),
+            (_, a) => base * (1.0 + 0.006 * a),
+        }
+    };
+    let record = |variant: Option<&str>, c: &str, d: f64, a: f64, replica: u32, w: Option<f64>| {
+        let mut v = serde_json::json!({
+            "format": "t", "engine_version": "t", "spec_sha256": "t", "container": c,
+            "outlet_d": d, "angle_deg": a, "replica": replica,
+            "seed": if c == "silo" { replica as u64 } else { 1000 + replica as u64 },
+            "grains": 600, "grain_volume": 1.0, "end_count": 100, "dt": 1.0,
+            "outcome": if w.is_some() { "finished" } else { "jammed" },
+            "error": null, "settling": null, "steps": 0, "grain_steps": 0,
+            "discharge_time": 0.0, "remaining": [[0.0, 600], [1.0, 100]],
+            "rate": w.map(|w| serde_json::json!({"rate": w, "t_start": 0.0, "t_end": 1.0, "points": 10})),
+            "profiles": null, "frames": 0, "frames_sha256": null,
+            "final_state_hash": null, "trajectory": null
+        });
+        if let Some(name) = variant {
+            v["variant"] = serde_json::json!(name);
+        }
+        serde_json::from_value::<Record>(v).unwrap()
+    };
+    let mut rng = Stream::new(3737);
+    let trials = 400;
+    let (mut hits, mut n, mut ratio_hits, mut ratio_n) = (0, 0, 0, 0);
+    for _ in 0..trials {
+        let mut recs = vec![];
+        for (variant, reps, rho, sigma, shift) in [
+            (None, 4u32, 0.8, 0.014, 1.0),
+            (Some("quick"), 24, 0.0, 0.045, 0.98),
+        ] {
+            for r in 0..reps {
+                let common: f64 = rng.normal();
+                let mut draw = |shared: bool| {
+                    let z = if shared {
+                        rho * common + (1.0f64 - rho * rho).sqrt() * rng.normal()
+                    } else {
+                        rng.normal()
+                    };
+                    let jam = variant.is_none() && rng.range(0.0..1.0) < 0.2;
+                    (1.0 + sigma * z, jam)
+                };
+                for &(d, a) in &silo_systems {
+                    let (f, jam) = draw(true);
+                    let w = truth("silo", d, a) * shift * f;
+                    recs.push(record(variant, "silo", d, a, r, (!jam).then_some(w)));
+                }
+                for a in [45.0, 70.0] {
+                    let (f, jam) = draw(false);
+                    let w = truth("hopper", 5.5, a) * shift * f;
+                    recs.push(record(variant, "hopper", 5.5, a, r, (!jam).then_some(w)));
+                }
+            }
+        }
+        if let Some(b) = bias(&recs, "quick") {
+            let e = b.estimate;
+            n += 1;
+            hits += usize::from((e.value + 0.02).abs() <= e.half_width(0.95));
+        }
+        // Paired ratios of the paper scene against their truth.
+        let sc = scenes(&recs);
+        for s in &sc[0].systems {
+            let (Some(e), Some((pairs, _))) = (s.ratio, s.ratio_pairs) else {
+                continue;
+            };
+            if pairs < 2 {
+                continue;
+            }
+            let sys = s.rates.system;
+            let want =
+                truth("silo", sys.outlet_d, sys.angle_deg) / truth("silo", sys.outlet_d, 0.0);
+            ratio_n += 1;
+            ratio_hits += usize::from((e.value - want).abs() <= e.half_width(0.95));
+        }
+    }
+    let at_least = |hits: usize, n: usize, p: f64| {
+        hits as f64 / n as f64 >= p - 3.0 * (p * (1.0 - p) / n as f64).sqrt()
+    };
+    assert!(n > trials * 9 / 10, "bias estimated in {n} of {trials}");
+    assert!(at_least(hits, n, 0.95), "bias 95%: {hits} of {n}");
+    assert!(
+        (hits as f64) < 0.995 * n as f64,
+        "bias 95% not useless: {hits} of {n}"
+    );
+    assert!(ratio_n > trials, "{ratio_n} paired ratios");
+    println!("bias 95%: {hits} of {n}; paired ratio 95%: {ratio_hits} of {ratio_n}");
+    assert!(
+        at_least(ratio_hits, ratio_n, 0.95),
+        "paired ratio 95%: {ratio_hits} of {ratio_n}"
+    );
+}
+
+/// Bartlett's test of equal scatter (`stats::bartlett`): equal scatters reject at about
+/// 5%, scatters of 6% against 3.5% (the quick scene's flat and bevelled outlets) with
+/// 24 runs each nearly always.
+#[test]
+fn bartletts_test_holds_its_size_and_sees_unequal_scatter() {
+    use silo::analysis::stats::bartlett;
+    let mut rng = Stream::new(7);
+    let trials = 1000;
+    let (mut equal, mut unequal) = (0, 0);
+    for _ in 0..trials {
+        let mut draw = |sd: f64| {
+            (0..24)
+                .map(|_| 1.0 + sd * rng.normal())
+                .collect::<Vec<f64>>()
+        };
+        let same: Vec<Vec<f64>> = (0..7).map(|_| draw(0.045)).collect();
+        let diff: Vec<Vec<f64>> = (0..7)
+            .map(|k| draw(if k < 3 { 0.06 } else { 0.035 }))
+            .collect();
+        let same_refs: Vec<&[f64]> = same.iter().map(|x| x.as_slice()).collect();
+        let diff_refs: Vec<&[f64]> = diff.iter().map(|x| x.as_slice()).collect();
+        equal += usize::from(bartlett(&same_refs).unwrap().2 < 0.05);
+        unequal += usize::from(bartlett(&diff_refs).unwrap().2 < 0.05);
+    }
+    println!("Bartlett: equal rejected {equal}, unequal {unequal} of {trials}");
+    assert!(covers(equal, trials, 0.05), "size: {equal} of {trials}");
+    assert!(unequal > trials * 9 / 10, "power: {unequal} of {trials}");
 }
 
 #[test]

@@ -16,7 +16,7 @@
 //! spares the drift that test while it shows that none is near the limit: the same
 //! answer, so the same builds.
 
-use crate::engine::periodic::wrap_dx;
+use crate::engine::geometry::periodic::{wrap_cell, wrap_dx};
 use crate::engine::team::Team;
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
@@ -451,7 +451,7 @@ impl Cells<'_> {
                     }
                     let mut x = cx as i64 + dx;
                     if periodic.is_some() {
-                        x = x.rem_euclid(nx as i64);
+                        x = wrap_cell(x, nx);
                     } else if x < 0 || x >= nx as i64 {
                         continue;
                     }

@@ -4,10 +4,10 @@
 //! registers), `kick_each` over grains of any masses with the same operations per
 //! grain; the step's stage order is [`crate::engine::pipeline`]'s.
 
+use crate::engine::geometry::periodic::wrap_x;
 use crate::engine::grid::{self, Reference};
 use crate::engine::isa::multiversion;
 use crate::engine::particles::Particles;
-use crate::engine::periodic::wrap_x;
 use crate::engine::staging::weigh;
 use crate::math::{Real, Vec3};
 
@@ -233,7 +233,7 @@ pub(crate) fn kick_drift(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::engine::periodic::wrap_dx;
+    use crate::engine::geometry::periodic::wrap_dx;
 
     /// The drift's staleness answer is the exact test's whether it came from the travel
     /// bound or from the test: grains already up to the limit from their reference

@@ -8,10 +8,9 @@
 //! | [`material`] | material constants and the law's constants derived once | |
 //! | [`contact`] | the Hertz–Mindlin law (written once), wall springs, the worst overlap | loop over contacts |
 //! | [`kernel`] | the law over a batch of contacts, in vector registers | change an operation of the law |
-//! | [`geometry`] | walls as exact planes and profiles, the cell | |
+//! | [`geometry`] | walls as exact planes and profiles, the cell; the periodic wrap ([`geometry::periodic`], in one form) | |
 //! | [`grid`] | the Verlet pair list and its springs | compute forces |
-//! | [`periodic`] | the periodic wrap of positions and separations | |
-//! | [`integrate`] | velocity Verlet's kick and drift, each written once | compute forces |
+//! //! | [`integrate`] | velocity Verlet's kick and drift, each written once | compute forces |
 //! | [`pipeline`] | the stage order of a step, in one function | hold state of its own |
 //! | [`parts`] | the step of equal grains cut into parts for threads | decide the stage order |
 //! | [`staging`] | batching contacts into the kernel and adding its results to the grains | |
@@ -30,7 +29,6 @@ pub mod kernel;
 pub mod material;
 pub mod particles;
 pub mod parts;
-pub mod periodic;
 pub mod pipeline;
 pub mod scene;
 pub mod simd;
@@ -38,3 +36,6 @@ pub mod staging;
 pub mod team;
 pub mod timers;
 pub mod workspace;
+
+/// The periodic wrap lives with the geometry; `engine::periodic` stays its path.
+pub use geometry::periodic;

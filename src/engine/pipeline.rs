@@ -1,9 +1,9 @@
 //! One time step, in one place.
 
 use crate::engine::contact::{hertz_mindlin, torque, Kinematics, WallSpring, Worst};
+use crate::engine::geometry::periodic::wrap_dx;
 use crate::engine::integrate::{self, kick_drift, kick_each, Moves};
 use crate::engine::parts::Forces;
-use crate::engine::periodic::wrap_dx;
 use crate::engine::scene::Scene;
 use crate::engine::timers::StageTimes;
 use crate::math::{rsqrt, Real, Vec3};

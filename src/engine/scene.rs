@@ -1,22 +1,26 @@
 //! The scene: grains, walls, material and parameters — the state that is hashed.
 
 use crate::engine::contact::WallSpring;
+use crate::engine::geometry::periodic::{wrap_dx, wrap_x};
 use crate::engine::geometry::Wall;
 use crate::engine::grid::Neighbours;
 use crate::engine::material::{ContactParams, Material};
 use crate::engine::particles::Particles;
 use crate::engine::parts::Parts;
-use crate::engine::periodic::{wrap_dx, wrap_x};
 use crate::engine::workspace::Workspace;
 use crate::math::{Real, Vec3};
 use sha2::{Digest, Sha256};
+
+/// Standard gravity g₀ (m/s²), the paper's g: the one value of g in the
+/// program ([`Params::for_grains`] points it down z).
+pub const STANDARD_GRAVITY: Real = 9.81;
 
 /// Numerical parameters of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
     /// Time step Δt (s).
     pub dt: Real,
-    /// Gravitational acceleration (m/s²); (0, 0, −9.81) in the paper.
+    /// Gravitational acceleration (m/s²); (0, 0, −[`STANDARD_GRAVITY`]) in the paper.
     pub gravity: Vec3,
     /// Neighbour-list skin (m).
     pub skin: Real,
@@ -28,11 +32,11 @@ pub struct Params {
 
 impl Params {
     /// The defaults of SPEC §4 for grains of diameter `d` with material `m`:
-    /// Δt = `fraction`·T_R, skin 0.2 d, overlap bound 5% of d, g = 9.81 m/s².
+    /// Δt = `fraction`·T_R, skin 0.2 d, overlap bound 5% of d, g = [`STANDARD_GRAVITY`] down z.
     pub fn for_grains(m: &Material, d: Real, fraction: Real) -> Params {
         Params {
             dt: fraction * m.rayleigh_time(0.5 * d),
-            gravity: Vec3::new(0.0, 0.0, -9.81),
+            gravity: Vec3::new(0.0, 0.0, -STANDARD_GRAVITY),
             skin: 0.2 * d,
             max_overlap: 0.05 * d,
             remove_below: None,

@@ -209,6 +209,7 @@ pub(crate) mod x86 {
             let dy = _mm512_loadu_pd(sep[1].as_ptr().add(k));
             let dz = _mm512_loadu_pd(sep[2].as_ptr().add(k));
             if PERIODIC {
+                // `periodic::image_dx`, lane by lane.
                 let up = _mm512_mask_blend_pd(
                     _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dx, neg_half),
                     dx,
@@ -497,6 +498,7 @@ pub(crate) mod x86 {
             let dy = _mm256_loadu_pd(sep[1].as_ptr().add(k));
             let dz = _mm256_loadu_pd(sep[2].as_ptr().add(k));
             if PERIODIC {
+                // `periodic::image_dx`, lane by lane.
                 let up = _mm256_blendv_pd(
                     dx,
                     _mm256_add_pd(dx, w),

@@ -9,6 +9,7 @@
 //! added to the part's grains in the order of the one-contact loop.
 
 use crate::engine::contact::{WallSpring, Worst};
+use crate::engine::geometry::periodic::image_dx;
 use crate::engine::geometry::{TwoPlanes, Wall};
 use crate::engine::isa::{multiversion, Isa};
 use crate::engine::kernel::{law, Batch, Shape, CHUNK};
@@ -332,7 +333,6 @@ fn stage_pairs<const PERIODIC: bool>(
     let (block, base) = (&block[done..], base + done);
     let springs = &mut springs[done..];
     let n = ctx.pos.len();
-    let half = 0.5 * width;
     let mut len = b.len;
     for (k, (&[i, j], spring)) in block.iter().zip(springs.iter_mut()).enumerate() {
         let s = *spring;
@@ -340,10 +340,8 @@ fn stage_pairs<const PERIODIC: bool>(
         assert!(i < j && j < n, "pair list out of date");
         let mut d = ctx.pos[i] - ctx.pos[j];
         if PERIODIC {
-            // wrap_dx without branches: the same operation on the same value.
-            let dx = d.x;
-            let up = if dx < -half { dx + width } else { dx };
-            d.x = if dx > half { dx - width } else { up };
+            // The one form of the wrap, without branches.
+            d.x = image_dx(d.x, width);
         }
         let r2 = d.length_squared();
         let touching = r2 < reach2;
@@ -659,7 +657,7 @@ mod tests {
         for i in 0..n as u32 {
             for j in i + 1..n as u32 {
                 let mut d = pos[i as usize] - pos[j as usize];
-                d.x = crate::engine::periodic::wrap_dx(d.x, Some(width));
+                d.x = crate::engine::geometry::periodic::wrap_dx(d.x, Some(width));
                 if d.length() < 2.6 * r {
                     pairs.push([i, j]);
                 }

@@ -16,6 +16,7 @@
 //! two different walls, and a grain in such a corner correctly touches both.
 
 mod cell;
+pub mod periodic;
 mod profile;
 
 pub use cell::{Cell, Container, GeometryError};

@@ -183,31 +183,48 @@ impl Neighbours {
         let rmax = radius.iter().copied().fold(0.0, Real::max);
         let range = 2.0 * rmax + self.skin;
 
-        // Cells of side >= range in x and z (the gap holds one cell in y).
-        let (mut xmin, mut xmax, mut zmin, mut zmax) = (Real::MAX, Real::MIN, Real::MAX, Real::MIN);
-        for p in pos {
-            xmin = xmin.min(p.x);
-            xmax = xmax.max(p.x);
-            zmin = zmin.min(p.z);
-            zmax = zmax.max(p.z);
-        }
-        let (x0, nx, cw) = match periodic {
-            Some(w) => {
-                let nx = ((w / range).floor() as usize).max(1);
-                // Fewer than 3 cells would visit a cell twice; fall back to one cell.
-                let nx = if nx < 3 { 1 } else { nx };
-                (-0.5 * w, nx, w / nx as Real)
-            }
-            None => {
-                let nx = (((xmax - xmin) / range).floor() as usize).max(1);
-                (xmin, nx, ((xmax - xmin) / nx as Real).max(range))
-            }
+        let layout = Layout::of(pos, range, periodic);
+        self.sort_into_cells(pos, &layout);
+        let cells = Cells {
+            nx: layout.nx,
+            nz: layout.nz,
+            periodic,
+            skin: self.skin,
+            cell_of: &self.cell_of,
+            cell_start: &self.cell_start,
+            cell_items: &self.cell_items,
+            pos,
+            radius,
+            old_pairs: &self.pairs,
+            old_springs: &self.springs,
         };
-        let nz = (((zmax - zmin) / range).floor() as usize).max(1);
-        let ch = ((zmax - zmin) / nz as Real).max(range);
-        let ncell = nx * nz;
+        match team.filter(|t| t.parts() > 1 && n >= 2 * t.parts()) {
+            None => cells.rows(
+                0..n,
+                &mut self.row,
+                &mut self.new_pairs,
+                &mut self.new_springs,
+            ),
+            Some(team) => rows_on_team(
+                team,
+                &cells,
+                n,
+                &mut self.part_rows,
+                &mut self.new_pairs,
+                &mut self.new_springs,
+            ),
+        }
+        std::mem::swap(&mut self.pairs, &mut self.new_pairs);
+        std::mem::swap(&mut self.springs, &mut self.new_springs);
+        self.span = span(&self.pairs);
+    }
 
-        // Counting sort of slots into cells; within a cell, slots stay ascending.
+    /// Counting sort of slots into `layout`'s cells; within a cell, slots stay
+    /// ascending (`cell_of`, `cell_start`, `cell_items`).
+    fn sort_into_cells(&mut self, pos: &[Vec3], layout: &Layout) {
+        let (x0, cw, zmin, ch) = (layout.x0, layout.cw, layout.zmin, layout.ch);
+        let (nx, nz) = (layout.nx, layout.nz);
+        let (n, ncell) = (pos.len(), nx * nz);
         self.cell_of.clear();
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
@@ -230,70 +247,6 @@ impl Neighbours {
             self.cell_items[*f as usize] = i as u32;
             *f += 1;
         }
-
-        let cells = Cells {
-            nx,
-            nz,
-            periodic,
-            skin: self.skin,
-            cell_of: &self.cell_of,
-            cell_start: &self.cell_start,
-            cell_items: &self.cell_items,
-            pos,
-            radius,
-            old_pairs: &self.pairs,
-            old_springs: &self.springs,
-        };
-        match team.filter(|t| t.parts() > 1 && n >= 2 * t.parts()) {
-            None => cells.rows(
-                0..n,
-                &mut self.row,
-                &mut self.new_pairs,
-                &mut self.new_springs,
-            ),
-            Some(team) => {
-                // Each part its range of grains i (even), into its own lists; then
-                // each copies its lists to their place in the new list.
-                let t = team.parts();
-                self.part_rows.resize_with(t, Default::default);
-                let outs: Vec<Mutex<&mut PartRows>> =
-                    self.part_rows.iter_mut().map(Mutex::new).collect();
-                team.run(t, &|k| {
-                    let mut out = outs[k].lock().unwrap_or_else(|e| e.into_inner());
-                    let PartRows {
-                        row,
-                        pairs,
-                        springs,
-                    } = &mut **out;
-                    pairs.clear();
-                    springs.clear();
-                    cells.rows(n * k / t..n * (k + 1) / t, row, pairs, springs);
-                });
-                drop(outs);
-                let total = self.part_rows.iter().map(|o| o.pairs.len()).sum();
-                self.new_pairs.resize(total, [0, 0]);
-                self.new_springs.resize(total, Vec3::ZERO);
-                let mut pairs_rest = &mut self.new_pairs[..];
-                let mut springs_rest = &mut self.new_springs[..];
-                let mut jobs = Vec::with_capacity(t);
-                for o in &self.part_rows {
-                    let (p, rest) = std::mem::take(&mut pairs_rest).split_at_mut(o.pairs.len());
-                    pairs_rest = rest;
-                    let (s, rest) = std::mem::take(&mut springs_rest).split_at_mut(o.pairs.len());
-                    springs_rest = rest;
-                    jobs.push(Mutex::new((p, s, o)));
-                }
-                team.run(t, &|k| {
-                    let mut job = jobs[k].lock().unwrap_or_else(|e| e.into_inner());
-                    let (p, s, o) = &mut *job;
-                    p.copy_from_slice(&o.pairs);
-                    s.copy_from_slice(&o.springs);
-                });
-            }
-        }
-        std::mem::swap(&mut self.pairs, &mut self.new_pairs);
-        std::mem::swap(&mut self.springs, &mut self.new_springs);
-        self.span = span(&self.pairs);
     }
 
     /// The pairs and their springs (in list order), for a force evaluation to advance
@@ -397,6 +350,102 @@ impl Neighbours {
         }
         self.reference.truncate(w);
     }
+}
+
+/// The cells of a build: side at least the pair range in x and z (the gap holds one
+/// cell in y), `nx` × `nz` of them from (`x0`, `zmin`), `cw` wide and `ch` high.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    x0: Real,
+    nx: usize,
+    cw: Real,
+    zmin: Real,
+    nz: usize,
+    ch: Real,
+}
+
+impl Layout {
+    /// The cells for grains at `pos` and pairs closer than `range`: across the
+    /// periodic width where there is one, else across the grains' extent.
+    fn of(pos: &[Vec3], range: Real, periodic: Option<Real>) -> Layout {
+        let (mut xmin, mut xmax, mut zmin, mut zmax) = (Real::MAX, Real::MIN, Real::MAX, Real::MIN);
+        for p in pos {
+            xmin = xmin.min(p.x);
+            xmax = xmax.max(p.x);
+            zmin = zmin.min(p.z);
+            zmax = zmax.max(p.z);
+        }
+        let (x0, nx, cw) = match periodic {
+            Some(w) => {
+                let nx = ((w / range).floor() as usize).max(1);
+                // Fewer than 3 cells would visit a cell twice; fall back to one cell.
+                let nx = if nx < 3 { 1 } else { nx };
+                (-0.5 * w, nx, w / nx as Real)
+            }
+            None => {
+                let nx = (((xmax - xmin) / range).floor() as usize).max(1);
+                (xmin, nx, ((xmax - xmin) / nx as Real).max(range))
+            }
+        };
+        let nz = (((zmax - zmin) / range).floor() as usize).max(1);
+        let ch = ((zmax - zmin) / nz as Real).max(range);
+        Layout {
+            x0,
+            nx,
+            cw,
+            zmin,
+            nz,
+            ch,
+        }
+    }
+}
+
+/// The rows of the pair list of grains `0..n` found by `team`'s parts, each its range
+/// of grains i (even), into its own lists (`part_rows`); then each copies its lists
+/// to their place in `new_pairs`, `new_springs`: the list [`Cells::rows`] makes on one
+/// thread.
+fn rows_on_team(
+    team: &Team,
+    cells: &Cells<'_>,
+    n: usize,
+    part_rows: &mut Vec<PartRows>,
+    new_pairs: &mut Vec<[u32; 2]>,
+    new_springs: &mut Vec<Vec3>,
+) {
+    let t = team.parts();
+    part_rows.resize_with(t, Default::default);
+    let outs: Vec<Mutex<&mut PartRows>> = part_rows.iter_mut().map(Mutex::new).collect();
+    team.run(t, &|k| {
+        let mut out = outs[k].lock().unwrap_or_else(|e| e.into_inner());
+        let PartRows {
+            row,
+            pairs,
+            springs,
+        } = &mut **out;
+        pairs.clear();
+        springs.clear();
+        cells.rows(n * k / t..n * (k + 1) / t, row, pairs, springs);
+    });
+    drop(outs);
+    let total = part_rows.iter().map(|o| o.pairs.len()).sum();
+    new_pairs.resize(total, [0, 0]);
+    new_springs.resize(total, Vec3::ZERO);
+    let mut pairs_rest = &mut new_pairs[..];
+    let mut springs_rest = &mut new_springs[..];
+    let mut jobs = Vec::with_capacity(t);
+    for o in part_rows.iter() {
+        let (p, rest) = std::mem::take(&mut pairs_rest).split_at_mut(o.pairs.len());
+        pairs_rest = rest;
+        let (s, rest) = std::mem::take(&mut springs_rest).split_at_mut(o.pairs.len());
+        springs_rest = rest;
+        jobs.push(Mutex::new((p, s, o)));
+    }
+    team.run(t, &|k| {
+        let mut job = jobs[k].lock().unwrap_or_else(|e| e.into_inner());
+        let (p, s, o) = &mut *job;
+        p.copy_from_slice(&o.pairs);
+        s.copy_from_slice(&o.springs);
+    });
 }
 
 /// What the rows of the pair list are found from: the cells, the grains and the old

@@ -75,36 +75,8 @@ pub(crate) mod x86 {
         if far != 0xff {
             return false;
         }
-        // dist = n·x − offset, glam's dot: (nx x + ny y) + nz z; touching: 0 ≤ dist < R.
-        // (No closure: see `stage_pairs`.)
-        let mut touch = [(0u8, _mm512_setzero_pd()); 2];
-        for (to, &(_, n, off)) in touch.iter_mut().zip(two.planes.iter()) {
-            let dot = _mm512_add_pd(
-                _mm512_add_pd(
-                    _mm512_mul_pd(_mm512_set1_pd(n.x), x),
-                    _mm512_mul_pd(_mm512_set1_pd(n.y), y),
-                ),
-                _mm512_mul_pd(_mm512_set1_pd(n.z), z),
-            );
-            let dist = _mm512_sub_pd(dot, _mm512_set1_pd(off));
-            let m = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(dist, _mm512_setzero_pd())
-                & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dist, rv);
-            *to = (m, _mm512_sub_pd(rv, dist));
-        }
-        let [(ma, oa), (mb, ob)] = touch;
-        // The worst: only if some touching candidate beats it, in candidate order.
-        let beat = _mm512_set1_pd(worst.overlap);
-        let beats = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(ma, oa, beat)
-            | _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(mb, ob, beat);
-        if beats != 0 {
-            let (mut va, mut vb) = ([0.0; 8], [0.0; 8]);
-            _mm512_storeu_pd(va.as_mut_ptr(), _mm512_maskz_mov_pd(ma, oa));
-            _mm512_storeu_pd(vb.as_mut_ptr(), _mm512_maskz_mov_pd(mb, ob));
-            for t in 0..8 {
-                worst.see(va[t], i + t, true, two.planes[0].0);
-                worst.see(vb[t], i + t, true, two.planes[1].0);
-            }
-        }
+        let [(ma, oa), (mb, ob)] = plane_touches(x, y, z, rv, two);
+        see_planes_worst(worst, (ma, oa), (mb, ob), i, two);
         // Candidates in (grain, wall) order: a and b interleaved, four grains a register.
         let lo = _mm512_setr_epi64(0, 8, 1, 9, 2, 10, 3, 11);
         let hi = _mm512_setr_epi64(4, 12, 5, 13, 6, 14, 7, 15);
@@ -186,15 +158,9 @@ pub(crate) mod x86 {
         let reach2 = _mm512_set1_pd(reach2);
         let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
         // No closures here: one that takes a vector or a mask and is not inlined would
-        // lack AVX-512 (LLVM then fails to build it, as in the doc tests' builds).
-        const IDX: [([i64; 8], [i64; 8]); 3] = [deinterleave(0), deinterleave(1), deinterleave(2)];
-        let mut idx = [(_mm512_setzero_si512(), _mm512_setzero_si512()); 3];
-        for (to, (f, s)) in idx.iter_mut().zip(IDX.iter()) {
-            *to = (
-                _mm512_loadu_si512(f.as_ptr().cast()),
-                _mm512_loadu_si512(s.as_ptr().cast()),
-            );
-        }
+        // lack AVX-512 (LLVM then fails to build it, as in the doc tests' builds); the
+        // helpers are `#[inline(always)]`.
+        let idx = deinterleave_indices();
         separations(&mut b.scratch, pos, &block[..8 * groups]);
         let sep = &b.scratch;
         for g in 0..groups {
@@ -226,22 +192,7 @@ pub(crate) mod x86 {
                 _mm512_mul_pd(dz, dz),
             );
             let m = _mm512_cmp_pd_mask::<_CMP_LT_OQ>(r2, reach2);
-            // The springs, kept where touching, zero elsewhere, in place (all three
-            // vectors loaded before any store); x y z x y z ….
-            let to: *mut f64 = springs.as_mut_ptr().add(k).cast();
-            let sp: *const f64 = to;
-            let s = [
-                _mm512_loadu_pd(sp),
-                _mm512_loadu_pd(sp.add(8)),
-                _mm512_loadu_pd(sp.add(16)),
-            ];
-            // Bit t of m to bits 3t, 3t + 1 and 3t + 2.
-            let once = _pdep_u32(m as u32, 0x0024_9249);
-            let spread = once | once << 1 | once << 2;
-            for (q, s) in s.iter().enumerate() {
-                let keep = (spread >> (8 * q)) as u8;
-                _mm512_storeu_pd(to.add(8 * q), _mm512_maskz_mov_pd(keep, *s));
-            }
+            let s = keep_springs(springs.as_mut_ptr().add(k).cast(), m);
             let e = len;
             let mut put = [dx, dy, dz, r2, dx, dx, dx];
             for (c, (a, z)) in idx.iter().enumerate() {
@@ -286,6 +237,95 @@ pub(crate) mod x86 {
             sep[1][k] = d.y;
             sep[2][k] = d.z;
         }
+    }
+
+    /// The two planes' tests of eight grains (x, y, z lanes), `rv` = R: for each plane,
+    /// the touching lanes and R − dist, with dist = n·x − offset as glam's dot,
+    /// (nx x + ny y) + nz z; touching: 0 ≤ dist < R. (Part of [`stage_walls`], inlined
+    /// into it; no closure: see [`stage_pairs`].)
+    #[inline(always)]
+    unsafe fn plane_touches(
+        x: __m512d,
+        y: __m512d,
+        z: __m512d,
+        rv: __m512d,
+        two: &TwoPlanes,
+    ) -> [(u8, __m512d); 2] {
+        let mut touch = [(0u8, _mm512_setzero_pd()); 2];
+        for (to, &(_, n, off)) in touch.iter_mut().zip(two.planes.iter()) {
+            let dot = _mm512_add_pd(
+                _mm512_add_pd(
+                    _mm512_mul_pd(_mm512_set1_pd(n.x), x),
+                    _mm512_mul_pd(_mm512_set1_pd(n.y), y),
+                ),
+                _mm512_mul_pd(_mm512_set1_pd(n.z), z),
+            );
+            let dist = _mm512_sub_pd(dot, _mm512_set1_pd(off));
+            let m = _mm512_cmp_pd_mask::<_CMP_GE_OQ>(dist, _mm512_setzero_pd())
+                & _mm512_cmp_pd_mask::<_CMP_LT_OQ>(dist, rv);
+            *to = (m, _mm512_sub_pd(rv, dist));
+        }
+        touch
+    }
+
+    /// The worst overlap of [`stage_walls`]' candidates of grains `i..i + 8` (touching
+    /// lanes and overlaps of plane a and of plane b): seen only if some touching
+    /// candidate beats it, then in candidate order. Inlined into [`stage_walls`].
+    #[inline(always)]
+    unsafe fn see_planes_worst(
+        worst: &mut Worst,
+        (ma, oa): (u8, __m512d),
+        (mb, ob): (u8, __m512d),
+        i: usize,
+        two: &TwoPlanes,
+    ) {
+        let beat = _mm512_set1_pd(worst.overlap);
+        let beats = _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(ma, oa, beat)
+            | _mm512_mask_cmp_pd_mask::<_CMP_GT_OQ>(mb, ob, beat);
+        if beats != 0 {
+            let (mut va, mut vb) = ([0.0; 8], [0.0; 8]);
+            _mm512_storeu_pd(va.as_mut_ptr(), _mm512_maskz_mov_pd(ma, oa));
+            _mm512_storeu_pd(vb.as_mut_ptr(), _mm512_maskz_mov_pd(mb, ob));
+            for t in 0..8 {
+                worst.see(va[t], i + t, true, two.planes[0].0);
+                worst.see(vb[t], i + t, true, two.planes[1].0);
+            }
+        }
+    }
+
+    /// The index registers of [`deinterleave`] for x, y and z, loaded.
+    #[inline(always)]
+    unsafe fn deinterleave_indices() -> [(__m512i, __m512i); 3] {
+        const IDX: [([i64; 8], [i64; 8]); 3] = [deinterleave(0), deinterleave(1), deinterleave(2)];
+        let mut idx = [(_mm512_setzero_si512(), _mm512_setzero_si512()); 3];
+        for (to, (f, s)) in idx.iter_mut().zip(IDX.iter()) {
+            *to = (
+                _mm512_loadu_si512(f.as_ptr().cast()),
+                _mm512_loadu_si512(s.as_ptr().cast()),
+            );
+        }
+        idx
+    }
+
+    /// Eight springs at `to` (x y z x y z …), kept where `m` says the pair touches,
+    /// zero elsewhere, in place (all three vectors loaded before any store); returns
+    /// them as loaded. Inlined into [`stage_pairs`].
+    #[inline(always)]
+    unsafe fn keep_springs(to: *mut f64, m: u8) -> [__m512d; 3] {
+        let sp: *const f64 = to;
+        let s = [
+            _mm512_loadu_pd(sp),
+            _mm512_loadu_pd(sp.add(8)),
+            _mm512_loadu_pd(sp.add(16)),
+        ];
+        // Bit t of m to bits 3t, 3t + 1 and 3t + 2.
+        let once = _pdep_u32(m as u32, 0x0024_9249);
+        let spread = once | once << 1 | once << 2;
+        for (q, s) in s.iter().enumerate() {
+            let keep = (spread >> (8 * q)) as u8;
+            _mm512_storeu_pd(to.add(8 * q), _mm512_maskz_mov_pd(keep, *s));
+        }
+        s
     }
 
     /// For each mask of four lanes, the 32-bit lanes that move the kept 64-bit lanes
@@ -355,6 +395,27 @@ pub(crate) mod x86 {
             _mm256_permute4x64_pd::<0b10_11_00_01>(y),
             _mm256_permute4x64_pd::<0b11_00_01_10>(z),
         ]
+    }
+
+    /// Four springs at `to` (x y z x y z …), kept where `touching` (a lane mask of the
+    /// four pairs), zero elsewhere, in place; returns their x, y and z lanes, read
+    /// again after the stores (a kept lane's bits are unchanged, and only kept lanes
+    /// are staged). Inlined into [`stage_pairs_avx2`].
+    #[inline(always)]
+    unsafe fn keep_springs_avx2(to: *mut f64, touching: __m256d) -> [__m256d; 3] {
+        let sp: *const f64 = to;
+        let keep = [
+            _mm256_permute4x64_pd::<0b01_00_00_00>(touching),
+            _mm256_permute4x64_pd::<0b10_10_01_01>(touching),
+            _mm256_permute4x64_pd::<0b11_11_11_10>(touching),
+        ];
+        for (q, keep) in keep.into_iter().enumerate() {
+            _mm256_storeu_pd(
+                to.add(4 * q),
+                _mm256_and_pd(keep, _mm256_loadu_pd(sp.add(4 * q))),
+            );
+        }
+        deinterleave4(sp)
     }
 
     /// [`stage_walls`] four grains at a time in AVX2 registers: grains `i..i + 4`, the
@@ -516,23 +577,7 @@ pub(crate) mod x86 {
             );
             let touching = _mm256_cmp_pd::<_CMP_LT_OQ>(r2, reach2);
             let m = _mm256_movemask_pd(touching) as usize;
-            // The springs, kept where touching, zero elsewhere, in place; x y z x y z ….
-            // (Read again below after the stores: a kept lane's bits are unchanged,
-            // and only kept lanes are staged.)
-            let to: *mut f64 = springs.as_mut_ptr().add(k).cast();
-            let sp: *const f64 = to;
-            let keep = [
-                _mm256_permute4x64_pd::<0b01_00_00_00>(touching),
-                _mm256_permute4x64_pd::<0b10_10_01_01>(touching),
-                _mm256_permute4x64_pd::<0b11_11_11_10>(touching),
-            ];
-            for (q, keep) in keep.into_iter().enumerate() {
-                _mm256_storeu_pd(
-                    to.add(4 * q),
-                    _mm256_and_pd(keep, _mm256_loadu_pd(sp.add(4 * q))),
-                );
-            }
-            let [sx, sy, sz] = deinterleave4(sp);
+            let [sx, sy, sz] = keep_springs_avx2(springs.as_mut_ptr().add(k).cast(), touching);
             let e = len;
             let to = [
                 b.d[0].as_mut_ptr(),

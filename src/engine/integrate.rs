@@ -18,11 +18,30 @@ multiversion! {
         omega: &mut [Vec3],
         force: &mut [Vec3],
         torque: &mut [Vec3],
-        k: (Real, Real),
+        k: Kick,
     ) {
-        kick(vel, k.0, force);
-        kick(omega, k.1, torque);
+        kick(vel, k.vel, force);
+        kick(omega, k.omega, torque);
     }
+}
+
+/// The half kick of grains of one mass and inertia: Δt/2 · (1/m, 1/I).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Kick {
+    /// Δt/2 · (1/m) (s/kg).
+    pub(crate) vel: Real,
+    /// Δt/2 · (1/I) (s/(kg m²)).
+    pub(crate) omega: Real,
+}
+
+/// The kicks the drift takes before x moves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Kicks {
+    /// Stage 1 alone: v(t+Δt/2) = v(t) + Δt/2·F(t)/m.
+    Opening(Kick),
+    /// The last step's stage 7, carried here, then this step's stage 1 (the same
+    /// Δt/2·F/m, the forces being those of the same state): (v + a·F) + a·F.
+    ClosingAndOpening(Kick),
 }
 
 /// The kick of grains of one mass, y += a·x over the flat components (v += (Δt/2·(1/m))·F
@@ -49,14 +68,12 @@ pub(crate) fn kick_twice(y: &mut [Vec3], a: Real, x: &[Vec3]) {
     }
 }
 
-/// The drift's constants: Δt/2 · (1/m, 1/I), whether to kick twice (see
+/// The drift's constants: its kicks (see
 /// [`Parts::drift`](crate::engine::parts::Parts::drift)), Δt, the periodic width, the
 /// removal height, the weight.
 pub(crate) struct Moves {
-    /// Δt/2 · (1/m, 1/I).
-    pub(crate) kick: (Real, Real),
-    /// Whether to kick twice (the last step's closing kick and this one's).
-    pub(crate) twice: bool,
+    /// The kicks before the drift, of Δt/2 · (1/m, 1/I) each.
+    pub(crate) kicks: Kicks,
     /// Δt (s).
     pub(crate) dt: Real,
     /// The periodic width, if periodic (m).
@@ -103,12 +120,15 @@ multiversion! {
             let k1 = (k0 + DRIFT_BLOCK).min(n);
             let (x, v, w) = (&mut pos[k0..k1], &mut vel[k0..k1], &mut omega[k0..k1]);
             let (f, t) = (&mut force[k0..k1], &mut torque[k0..k1]);
-            if m.twice {
-                kick_twice(v, m.kick.0, f);
-                kick_twice(w, m.kick.1, t);
-            } else {
-                kick(v, m.kick.0, f);
-                kick(w, m.kick.1, t);
+            match m.kicks {
+                Kicks::ClosingAndOpening(k) => {
+                    kick_twice(v, k.vel, f);
+                    kick_twice(w, k.omega, t);
+                }
+                Kicks::Opening(k) => {
+                    kick(v, k.vel, f);
+                    kick(w, k.omega, t);
+                }
             }
             weigh(f, t, m.weight);
             drift(x, m.dt, v);
@@ -287,8 +307,10 @@ mod tests {
                 vec![Vec3::ZERO; n],
             );
             let moves = Moves {
-                kick: (0.0, 0.0),
-                twice: false,
+                kicks: Kicks::Opening(Kick {
+                    vel: 0.0,
+                    omega: 0.0,
+                }),
                 dt,
                 periodic,
                 below: Real::NEG_INFINITY,

@@ -33,19 +33,20 @@
 //! the first of its own pairs and walls, the parts are merged front to back with a
 //! strict comparison). A part count of one runs every stage on the calling thread.
 //!
-//! This file is the executor: the cuts, the threads, and what each stage hands to its
-//! parts. The contact stage of one part is [`crate::engine::staging`]'s, the kicks and
-//! the drift [`crate::engine::integrate`]'s.
+//! This file is the machinery of `Executor::Parts` ([`crate::engine::executor`]): the
+//! cuts, the threads, and what each stage hands to its parts. The contact stage of one
+//! part is [`crate::engine::staging`]'s, the kicks and the drift
+//! [`crate::engine::integrate`]'s.
 
 use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::{TwoPlanes, Wall};
 use crate::engine::grid::Reference;
-use crate::engine::integrate::{drift_part, half_kick, Moves};
+use crate::engine::integrate::{drift_part, half_kick, Kick, Moves};
 use crate::engine::isa::Isa;
 use crate::engine::kernel::Shape;
 use crate::engine::material::ContactParams;
 use crate::engine::particles::Particles;
-use crate::engine::staging::{contacts, gather_incoming, Ctx, Part};
+use crate::engine::staging::{contacts, gather_incoming, Ctx, ForcesStart, Part};
 use crate::engine::team::{self, Team};
 use crate::math::{Real, Vec3};
 use std::sync::Mutex;
@@ -63,11 +64,22 @@ pub struct Parts {
     team: OnceLock<Team>,
     /// The grain count and list version the cuts were made for (`None`: grains only).
     cut_for: Option<(usize, u64)>,
-    /// Each part's new wall springs of the last force evaluation, when the scene's
-    /// list has not been made from them yet (`walls_pending`): each part then walks
-    /// its own, in its own thread's cache, as long as the cuts stay the same.
+    /// Each part's new wall springs of the last force evaluation, where
+    /// [`WallsAt::Parts`] (else buffers): each part then walks its own, in its own
+    /// thread's cache, as long as the cuts stay the same.
     wall_prev: Vec<Vec<WallSpring>>,
-    walls_pending: bool,
+    /// Where the last force evaluation's wall springs are.
+    walls_at: WallsAt,
+}
+
+/// Where the newest wall springs are: in the scene's list, or still with the parts
+/// that made them (`Parts::wall_prev`), until [`Parts::settle_walls`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum WallsAt {
+    /// The scene's list is the newest.
+    Scene,
+    /// The parts' lists are.
+    Parts,
 }
 
 impl Default for Parts {
@@ -78,7 +90,7 @@ impl Default for Parts {
             team: OnceLock::new(),
             cut_for: None,
             wall_prev: vec![vec![]],
-            walls_pending: false,
+            walls_at: WallsAt::Scene,
         }
     }
 }
@@ -94,7 +106,7 @@ impl Clone for Parts {
             team: OnceLock::new(),
             cut_for: None,
             wall_prev: vec![vec![]; parts],
-            walls_pending: false,
+            walls_at: WallsAt::Scene,
         }
     }
 }
@@ -126,7 +138,7 @@ impl Parts {
             team,
             cut_for: None,
             wall_prev: vec![vec![]; parts],
-            walls_pending: false,
+            walls_at: WallsAt::Scene,
         })
     }
 
@@ -258,12 +270,11 @@ pub(crate) struct Forces<'a> {
     /// The one radius and mass of every grain.
     pub r: Real,
     pub m: Real,
-    /// Whether the grains' forces already hold their weights (see
-    /// [`Moves::weight`]).
-    pub weighed: bool,
+    /// What the grains' forces hold (see [`Moves::weight`]).
+    pub start: ForcesStart,
     pub pos: &'a [Vec3],
-    pub vel: &'a mut [Vec3],
-    pub omega: &'a mut [Vec3],
+    pub vel: &'a [Vec3],
+    pub omega: &'a [Vec3],
     pub force: &'a mut [Vec3],
     pub torque: &'a mut [Vec3],
     pub pairs: &'a [[u32; 2]],
@@ -279,18 +290,10 @@ pub(crate) struct Forces<'a> {
 }
 
 impl Parts {
-    /// Stages 5–7 of the step for grains of one size: F, T at the current state, the
-    /// springs advanced, and, if `kick` = Δt/2 · (1/m, 1/I) and no overlap exceeds
-    /// `max_overlap` (the guard will pass), the closing half kick, unless `defer` leaves
-    /// it to the caller. Returns the largest overlap and whether it kicked (or would
-    /// have).
-    pub(crate) fn forces(
-        &mut self,
-        s: Forces<'_>,
-        kick: Option<(Real, Real)>,
-        defer: bool,
-        max_overlap: Real,
-    ) -> (Worst, bool) {
+    /// Stage 5 of the step for grains of one size: F, T at the current state, the
+    /// springs advanced. The new wall springs stay with the parts (see
+    /// [`Parts::settle_walls`]). Returns the largest overlap.
+    pub(crate) fn forces(&mut self, s: Forces<'_>) -> Worst {
         let n = s.pos.len();
         if self.cut_for != Some((n, s.version)) {
             // The parts' wall springs were made for the old cuts.
@@ -304,7 +307,7 @@ impl Parts {
             periodic: s.periodic,
             r: s.r,
             weight: s.m * s.gravity,
-            weighed: s.weighed,
+            start: s.start,
             // R* = RR/(R+R), m* = mm/(m+m): the one-contact loop's expressions.
             pair_shape: Shape {
                 r_eff: s.r * s.r / (s.r + s.r),
@@ -321,14 +324,14 @@ impl Parts {
                 reach: None,
             },
             pos: s.pos,
-            vel: &*s.vel,
-            omega: &*s.omega,
+            vel: s.vel,
+            omega: s.omega,
             pairs: s.pairs,
             isa: Isa::detect(),
             two_planes: TwoPlanes::of(s.walls),
             walls: s.walls,
             wall_springs: &s.wall_springs[..],
-            wall_prev: self.walls_pending.then_some(&self.wall_prev[..]),
+            wall_prev: (self.walls_at == WallsAt::Parts).then_some(&self.wall_prev[..]),
         };
         // Each part advances its own pairs' springs in place: the incoming pairs' are
         // copied first.
@@ -348,38 +351,40 @@ impl Parts {
         for (part, prev) in self.parts.iter_mut().zip(self.wall_prev.iter_mut()) {
             std::mem::swap(&mut part.wall_next, prev);
         }
-        self.walls_pending = true;
-        if !defer {
-            self.settle_walls(s.wall_springs);
-        }
+        self.walls_at = WallsAt::Parts;
         let mut pairs = Worst::default();
         let mut walls = Worst::default();
         for part in &self.parts {
             pairs.merge(part.worst_pairs);
             walls.merge(part.worst_walls);
         }
-        let worst = if walls.overlap > pairs.overlap {
+        if walls.overlap > pairs.overlap {
             walls
         } else {
             pairs
-        };
-        // A step the guard stops is left unkicked, as the one-contact step leaves it.
-        let kick = kick.filter(|_| worst.overlap <= max_overlap);
-        if let Some(kick) = kick.filter(|_| !defer) {
-            self.run(
-                [&mut *s.force, &mut *s.torque, &mut *s.vel, &mut *s.omega],
-                &mut [],
-                &|_, [f, t, v, w], _| half_kick(v, w, f, t, kick),
-            );
         }
-        (worst, kick.is_some())
+    }
+
+    /// Stage 7 for grains of one mass, each part its grains: v += (Δt/2)(1/m) F,
+    /// ω += (Δt/2)(1/I) T, with `kick` = Δt/2 · (1/m, 1/I).
+    pub(crate) fn kick(&mut self, p: &mut Particles, kick: Kick) {
+        self.run(
+            [
+                &mut p.force[..],
+                &mut p.torque[..],
+                &mut p.vel[..],
+                &mut p.omega[..],
+            ],
+            &mut [],
+            &|_, [f, t, v, w], _| half_kick(v, w, f, t, kick),
+        );
     }
 
     /// Makes `scene`'s wall springs, sorted by (slot, wall), the parts' new ones if
-    /// these are pending (the first part's list becomes the scene's, the others' are
-    /// appended); else leaves it.
+    /// these are still with them (the first part's list becomes the scene's, the
+    /// others' are appended); else leaves it.
     pub(crate) fn settle_walls(&mut self, scene: &mut Vec<WallSpring>) {
-        if !std::mem::take(&mut self.walls_pending) {
+        if std::mem::replace(&mut self.walls_at, WallsAt::Scene) == WallsAt::Scene {
             return;
         }
         std::mem::swap(scene, &mut self.wall_prev[0]);
@@ -389,8 +394,8 @@ impl Parts {
     }
 
     /// Stages 1–2 for grains of one mass, with the constants `moves`: v += (Δt/2)(1/m) F,
-    /// ω += (Δt/2)(1/I) T (`twice`: two such additions, the last step's closing kick and
-    /// this one's), x += Δt v, x wrapped; F then the weight and T zero
+    /// ω += (Δt/2)(1/I) T ([`Kicks::ClosingAndOpening`](crate::engine::integrate::Kicks): two such additions, the last
+    /// step's closing kick and this one's), x += Δt v, x wrapped; F then the weight and T zero
     /// ([`Moves::weight`]). Returns whether a grain is below the removal height and the
     /// list's new travel bound
     /// ([`crate::engine::grid::Neighbours::travel`]), `None` where a grain moved farther

@@ -44,6 +44,16 @@ impl Params {
     }
 }
 
+/// Whether the force and torque arrays hold F, T of the scene's current state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ForceState {
+    /// They do: the last step (or its first force evaluation) computed them.
+    Current,
+    /// They do not (a new scene, new walls): the next step computes them before its
+    /// first kick.
+    Outdated,
+}
+
 /// Everything a step needs and changes: the state [`Scene::state_hash`] hashes, the
 /// constants it is computed with, and a [`Workspace`] that is never hashed.
 #[derive(Clone, Debug)]
@@ -71,8 +81,8 @@ pub struct Scene {
     pub(crate) neighbours: Neighbours,
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
-    /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
-    pub(crate) forces_current: bool,
+    /// Whether `particles.force`/`torque` hold F(t), T(t) of the current state.
+    pub(crate) forces: ForceState,
     /// What the step uses but does not hash: scratch, the parts and their threads.
     pub(crate) work: Workspace,
 }
@@ -99,7 +109,7 @@ impl Scene {
             removed: 0,
             grain_steps: 0,
             wall_springs: vec![],
-            forces_current: false,
+            forces: ForceState::Outdated,
             work: Workspace::default(),
         };
         if let Some(w) = periodic_x {
@@ -164,7 +174,7 @@ impl Scene {
         let n = walls.len() as u32;
         self.walls = walls;
         self.wall_springs.retain(|w| w.wall < n);
-        self.forces_current = false;
+        self.forces = ForceState::Outdated;
     }
 
     /// Number of pairs in the neighbour list and number of list builds so far.

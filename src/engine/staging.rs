@@ -78,9 +78,8 @@ pub(crate) struct Ctx<'a> {
     pub(crate) r: Real,
     /// m·g, each grain's gravity.
     pub(crate) weight: Vec3,
-    /// Whether the grains' forces already hold their weights and their torques zero
-    /// (the drift left them so: [`crate::engine::integrate::Moves::weight`]).
-    pub(crate) weighed: bool,
+    /// What the grains' forces and torques hold when the stage starts.
+    pub(crate) start: ForcesStart,
     pub(crate) pair_shape: Shape,
     pub(crate) wall_shape: Shape,
     pub(crate) pos: &'a [Vec3],
@@ -97,6 +96,17 @@ pub(crate) struct Ctx<'a> {
     /// kept theirs, each part's (`wall_prev`, made for the same cuts).
     pub(crate) wall_springs: &'a [WallSpring],
     pub(crate) wall_prev: Option<&'a [Vec<WallSpring>]>,
+}
+
+/// What the force and torque arrays hold when the contact stage starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ForcesStart {
+    /// Each grain's weight and zero: the batched drift left them so
+    /// ([`crate::engine::integrate::Moves::weight`]); nothing has run since but a
+    /// removal or a renumbering, which move each grain's force with it.
+    Weighed,
+    /// Anything (the last evaluation's): the stage writes the weights first.
+    Unset,
 }
 
 /// Each grain's force its weight, its torque zero: the start of its contact sums.
@@ -143,7 +153,7 @@ multiversion! {
         torque: &mut [Vec3],
         springs: &mut [Vec3],
     ) {
-        if !ctx.weighed {
+        if ctx.start == ForcesStart::Unset {
             weigh(force, torque, ctx.weight);
         }
         let reach2 = {
@@ -502,7 +512,7 @@ mod tests {
             periodic,
             r: shape.r_torque,
             weight: Vec3::ZERO,
-            weighed: false,
+            start: ForcesStart::Unset,
             pair_shape: shape,
             wall_shape: shape,
             pos,

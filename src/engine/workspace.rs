@@ -1,9 +1,10 @@
 //! What a step uses but does not hash: scratch buffers, the parts and their threads,
-//! the choice of the one-contact path and the stage timers. Nothing here changes a bit
+//! the executor asked for and the stage timers. Nothing here changes a bit
 //! of the state; a scene's clone gets a workspace of its own (empty buffers, the same
 //! number of parts, threads started when it first steps).
 
 use crate::engine::contact::WallSpring;
+use crate::engine::executor::Path;
 use crate::engine::particles::Scratch;
 use crate::engine::parts::Parts;
 use crate::engine::timers::StageTimes;
@@ -23,9 +24,9 @@ pub struct Workspace {
     pub(crate) scratch: Scratch,
     /// The batched step's parts and threads.
     pub(crate) parts: Parts,
-    /// Use the one-contact law for every contact (see
+    /// The executor asked for (see
     /// [`Scene::set_one_by_one`](crate::engine::scene::Scene::set_one_by_one)).
-    pub(crate) one_by_one: bool,
+    pub(crate) path: Path,
     /// Wall time per stage of the step, when profiling; never hashed.
     pub(crate) profile: Option<Box<StageTimes>>,
 }
@@ -36,7 +37,7 @@ impl Clone for Workspace {
     fn clone(&self) -> Self {
         Workspace {
             parts: self.parts.clone(),
-            one_by_one: self.one_by_one,
+            path: self.path,
             profile: self.profile.clone(),
             ..Workspace::default()
         }

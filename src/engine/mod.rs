@@ -10,12 +10,12 @@
 //! | [`kernel`] | the law over a batch of contacts, in vector registers | change an operation of the law |
 //! | [`geometry`] | walls as exact planes and profiles, the cell; the periodic wrap ([`geometry::periodic`], in one form) | |
 //! | [`grid`] | the Verlet pair list and its springs | compute forces |
-//! //! | [`integrate`] | velocity Verlet's kick and drift, each written once | compute forces |
+//! | [`integrate`] | velocity Verlet's kick and drift, each written once | compute forces |
 //! | [`pipeline`] | the stage order of a step, in one function; the guard, tested once; where the closing kick goes, decided once | hold state of its own; run a grain stage itself |
 //! | [`executor`] | who runs the grain stages (drift, contacts, kick): one by one, or in parts | decide the stage order |
 //! | [`one_by_one`] | the contact stage one contact at a time | |
 //! | [`parts`] | the step of equal grains cut into parts for threads | decide the stage order; test the guard |
-//! | [`slots`] | which slot holds which grain: removal and renumbering | change the state |
+//! | [`slots`] | which slot holds which grain: removal and renumbering into spatial order | compute forces; change a surviving grain's state |
 //! | [`staging`] | batching contacts into the kernel and adding its results to the grains | |
 //! | [`simd`] | the AVX-512 and AVX2 staging intrinsics (the same operations as [`staging`]) | run a path where [`isa`] does not report its instruction set |
 //! | [`isa`] | which instruction sets this processor has; compiling a loop for each | |

@@ -1,22 +1,26 @@
 //! The scene: grains, walls, material and parameters — the state that is hashed.
 
 use crate::engine::contact::WallSpring;
+use crate::engine::geometry::periodic::{wrap_dx, wrap_x};
 use crate::engine::geometry::Wall;
 use crate::engine::grid::Neighbours;
 use crate::engine::material::{ContactParams, Material};
 use crate::engine::particles::Particles;
 use crate::engine::parts::Parts;
-use crate::engine::periodic::{wrap_dx, wrap_x};
 use crate::engine::workspace::Workspace;
 use crate::math::{Real, Vec3};
 use sha2::{Digest, Sha256};
+
+/// Standard gravity g₀ (m/s²), the paper's g: the one value of g in the
+/// program ([`Params::for_grains`] points it down z).
+pub const STANDARD_GRAVITY: Real = 9.81;
 
 /// Numerical parameters of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Params {
     /// Time step Δt (s).
     pub dt: Real,
-    /// Gravitational acceleration (m/s²); (0, 0, −9.81) in the paper.
+    /// Gravitational acceleration (m/s²); (0, 0, −[`STANDARD_GRAVITY`]) in the paper.
     pub gravity: Vec3,
     /// Neighbour-list skin (m).
     pub skin: Real,
@@ -28,16 +32,26 @@ pub struct Params {
 
 impl Params {
     /// The defaults of SPEC §4 for grains of diameter `d` with material `m`:
-    /// Δt = `fraction`·T_R, skin 0.2 d, overlap bound 5% of d, g = 9.81 m/s².
+    /// Δt = `fraction`·T_R, skin 0.2 d, overlap bound 5% of d, g = [`STANDARD_GRAVITY`] down z.
     pub fn for_grains(m: &Material, d: Real, fraction: Real) -> Params {
         Params {
             dt: fraction * m.rayleigh_time(0.5 * d),
-            gravity: Vec3::new(0.0, 0.0, -9.81),
+            gravity: Vec3::new(0.0, 0.0, -STANDARD_GRAVITY),
             skin: 0.2 * d,
             max_overlap: 0.05 * d,
             remove_below: None,
         }
     }
+}
+
+/// Whether the force and torque arrays hold F, T of the scene's current state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ForceState {
+    /// They do: the last step (or its first force evaluation) computed them.
+    Current,
+    /// They do not (a new scene, new walls): the next step computes them before its
+    /// first kick.
+    Outdated,
 }
 
 /// Everything a step needs and changes: the state [`Scene::state_hash`] hashes, the
@@ -67,8 +81,8 @@ pub struct Scene {
     pub(crate) neighbours: Neighbours,
     /// Grain–wall springs, sorted by (slot, wall).
     pub(crate) wall_springs: Vec<WallSpring>,
-    /// Whether `particles.force`/`torque` hold F(t), T(t) for the current state.
-    pub(crate) forces_current: bool,
+    /// Whether `particles.force`/`torque` hold F(t), T(t) of the current state.
+    pub(crate) forces: ForceState,
     /// What the step uses but does not hash: scratch, the parts and their threads.
     pub(crate) work: Workspace,
 }
@@ -95,7 +109,7 @@ impl Scene {
             removed: 0,
             grain_steps: 0,
             wall_springs: vec![],
-            forces_current: false,
+            forces: ForceState::Outdated,
             work: Workspace::default(),
         };
         if let Some(w) = periodic_x {
@@ -160,7 +174,7 @@ impl Scene {
         let n = walls.len() as u32;
         self.walls = walls;
         self.wall_springs.retain(|w| w.wall < n);
-        self.forces_current = false;
+        self.forces = ForceState::Outdated;
     }
 
     /// Number of pairs in the neighbour list and number of list builds so far.

@@ -9,6 +9,7 @@
 //! added to the part's grains in the order of the one-contact loop.
 
 use crate::engine::contact::{WallSpring, Worst};
+use crate::engine::geometry::periodic::image_dx;
 use crate::engine::geometry::{TwoPlanes, Wall};
 use crate::engine::isa::{multiversion, Isa};
 use crate::engine::kernel::{law, Batch, Shape, CHUNK};
@@ -77,9 +78,8 @@ pub(crate) struct Ctx<'a> {
     pub(crate) r: Real,
     /// m·g, each grain's gravity.
     pub(crate) weight: Vec3,
-    /// Whether the grains' forces already hold their weights and their torques zero
-    /// (the drift left them so: [`crate::engine::integrate::Moves::weight`]).
-    pub(crate) weighed: bool,
+    /// What the grains' forces and torques hold when the stage starts.
+    pub(crate) start: ForcesStart,
     pub(crate) pair_shape: Shape,
     pub(crate) wall_shape: Shape,
     pub(crate) pos: &'a [Vec3],
@@ -96,6 +96,17 @@ pub(crate) struct Ctx<'a> {
     /// kept theirs, each part's (`wall_prev`, made for the same cuts).
     pub(crate) wall_springs: &'a [WallSpring],
     pub(crate) wall_prev: Option<&'a [Vec<WallSpring>]>,
+}
+
+/// What the force and torque arrays hold when the contact stage starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum ForcesStart {
+    /// Each grain's weight and zero: the batched drift left them so
+    /// ([`crate::engine::integrate::Moves::weight`]); nothing has run since but a
+    /// removal or a renumbering, which move each grain's force with it.
+    Weighed,
+    /// Anything (the last evaluation's): the stage writes the weights first.
+    Unset,
 }
 
 /// Each grain's force its weight, its torque zero: the start of its contact sums.
@@ -142,7 +153,7 @@ multiversion! {
         torque: &mut [Vec3],
         springs: &mut [Vec3],
     ) {
-        if !ctx.weighed {
+        if ctx.start == ForcesStart::Unset {
             weigh(force, torque, ctx.weight);
         }
         let reach2 = {
@@ -332,7 +343,6 @@ fn stage_pairs<const PERIODIC: bool>(
     let (block, base) = (&block[done..], base + done);
     let springs = &mut springs[done..];
     let n = ctx.pos.len();
-    let half = 0.5 * width;
     let mut len = b.len;
     for (k, (&[i, j], spring)) in block.iter().zip(springs.iter_mut()).enumerate() {
         let s = *spring;
@@ -340,10 +350,8 @@ fn stage_pairs<const PERIODIC: bool>(
         assert!(i < j && j < n, "pair list out of date");
         let mut d = ctx.pos[i] - ctx.pos[j];
         if PERIODIC {
-            // wrap_dx without branches: the same operation on the same value.
-            let dx = d.x;
-            let up = if dx < -half { dx + width } else { dx };
-            d.x = if dx > half { dx - width } else { up };
+            // The one form of the wrap, without branches.
+            d.x = image_dx(d.x, width);
         }
         let r2 = d.length_squared();
         let touching = r2 < reach2;
@@ -504,7 +512,7 @@ mod tests {
             periodic,
             r: shape.r_torque,
             weight: Vec3::ZERO,
-            weighed: false,
+            start: ForcesStart::Unset,
             pair_shape: shape,
             wall_shape: shape,
             pos,
@@ -659,7 +667,7 @@ mod tests {
         for i in 0..n as u32 {
             for j in i + 1..n as u32 {
                 let mut d = pos[i as usize] - pos[j as usize];
-                d.x = crate::engine::periodic::wrap_dx(d.x, Some(width));
+                d.x = crate::engine::geometry::periodic::wrap_dx(d.x, Some(width));
                 if d.length() < 2.6 * r {
                     pairs.push([i, j]);
                 }

@@ -20,7 +20,7 @@ pub fn shards(plan: &Plan, tasks: usize) -> Vec<Range<usize>> {
         .realisations
         .iter()
         .map(|r| {
-            let (settle, discharge) = expected_times(r);
+            let (settle, discharge) = r.protocol.expected_times(r.outlet_d);
             settle + discharge
         })
         .collect();
@@ -43,27 +43,6 @@ pub fn shards(plan: &Plan, tasks: usize) -> Vec<Range<usize>> {
         out.push(start..n);
     }
     out
-}
-
-/// A realisation's expected simulated times (s): settling (its limit) and discharge,
-/// from Beverloo's law with the paper's constants, (N − end) / (1.3 √g (D − 1.4 d)^{3/2}
-/// / v_grain), at most its limit. Close enough to balance shards and to drive an ETA.
-pub fn expected_times(r: &crate::manifest::RealisationSpec) -> (Real, Real) {
-    let d = r.protocol.diameter;
-    let open = ((r.outlet_d - 1.4) * d).max(0.5 * d);
-    let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
-    let vg = std::f64::consts::PI * d * d * d / 6.0;
-    let leave = (r.protocol.grains - r.protocol.end_count.min(r.protocol.grains)) as Real * vg / w;
-    (
-        r.protocol.settle_time_max,
-        leave.min(r.protocol.discharge_time_max),
-    )
-}
-
-/// A realisation's expected cost in grain-steps: [`expected_times`] × grains / Δt.
-pub fn expected_grain_steps(r: &crate::manifest::RealisationSpec) -> Real {
-    let (s, t) = expected_times(r);
-    (s + t) * r.protocol.grains as Real / r.protocol.params(&r.material).dt
 }
 
 /// Options of `silo campaign slurm`.
@@ -193,17 +172,70 @@ fn check_sbatch(opts: &SlurmOptions, dir: &Path) -> Result<(), String> {
 pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<Scripts, String> {
     let plan = loaded.plan(&opts.tier).map_err(|e| e.to_string())?;
     let out = absolute(&opts.out);
-    let tier_dir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
+    let tier_dir = crate::record::tier_dir(&out, &loaded.manifest.name, &plan.tier);
     let dir = tier_dir.join("slurm");
     let manifest = absolute(&loaded.path);
     let silo = absolute(silo);
+    check_paths(&out, &manifest, &silo)?;
+    check_sbatch(opts, &dir)?;
+    if plan.realisations.is_empty() {
+        return Err(format!("tier `{}` plans no realisation", plan.tier));
+    }
+    crate::record::make_dirs(&out, &[&loaded.manifest.name, &plan.tier, "slurm"])
+        .map_err(|e| e.to_string())?;
+    let shards = shards(&plan, opts.tasks);
+    let (array, finish) = scripts(
+        loaded,
+        &plan,
+        opts,
+        &shards,
+        &Places {
+            dir: &dir,
+            tier_dir: &tier_dir,
+            out: &out,
+            manifest: &manifest,
+            silo: &silo,
+        },
+    );
+    // As strings (checked UTF-8 above): `json!` would panic on a path that is not.
+    let path_text = |p: &Path| p.to_str().unwrap_or_default().to_string();
+    let meta = serde_json::json!({
+        "format": "silo-campaign-v1",
+        "manifest": path_text(&manifest),
+        "tier": plan.tier,
+        "out": path_text(&out),
+        "realisations": plan.realisations.len(),
+        "shards": shards.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
+    });
+    for (f, text) in [
+        ("array.sbatch", array.clone()),
+        ("finish.sbatch", finish.clone()),
+        (
+            "campaign.json",
+            serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())? + "\n",
+        ),
+    ] {
+        crate::record::write_atomic(&dir.join(f), text.as_bytes())
+            .map_err(|e| format!("{}: {e}", dir.join(f).display()))?;
+    }
+    let warnings = time_warning(&plan, &shards, &opts.time)
+        .into_iter()
+        .collect();
+    Ok(Scripts {
+        dir,
+        array,
+        finish,
+        shards,
+        warnings,
+    })
+}
+
+/// Checks the paths the scripts and `campaign.json` hold as text: each must be UTF-8
+/// and free of control characters.
+fn check_paths(out: &Path, manifest: &Path, silo: &Path) -> Result<(), String> {
     // The scripts and campaign.json hold the paths as text: each must be UTF-8, checked
     // before anything is written.
-    for (what, p) in [
-        ("--out", &out),
-        ("the manifest", &manifest),
-        ("silo", &silo),
-    ] {
+    for (what, p) in [("--out", out), ("the manifest", manifest), ("silo", silo)] {
         let Some(text) = p.to_str() else {
             return Err(format!(
                 "{what}: `{}` is not valid UTF-8, which a Slurm script and campaign.json \
@@ -219,13 +251,38 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
             ));
         }
     }
-    check_sbatch(opts, &dir)?;
-    if plan.realisations.is_empty() {
-        return Err(format!("tier `{}` plans no realisation", plan.tier));
-    }
-    crate::record::make_dirs(&out, &[&loaded.manifest.name, &plan.tier, "slurm"])
-        .map_err(|e| e.to_string())?;
-    let shards = shards(&plan, opts.tasks);
+    Ok(())
+}
+
+/// The paths the scripts name, absolute.
+struct Places<'a> {
+    /// The scripts' folder, `<tier folder>/slurm`.
+    dir: &'a Path,
+    /// The tier folder.
+    tier_dir: &'a Path,
+    /// The output root.
+    out: &'a Path,
+    /// The manifest.
+    manifest: &'a Path,
+    /// The `silo` binary.
+    silo: &'a Path,
+}
+
+/// The array job's and the final job's scripts.
+fn scripts(
+    loaded: &Loaded,
+    plan: &Plan,
+    opts: &SlurmOptions,
+    shards: &[Range<usize>],
+    at: &Places,
+) -> (String, String) {
+    let Places {
+        dir,
+        tier_dir,
+        out,
+        manifest,
+        silo,
+    } = *at;
     // Both are words (checked by the manifest's validation), safe in #SBATCH lines.
     let name = format!("silo-{}-{}", loaded.manifest.name, plan.tier);
     let mut header = format!(
@@ -264,10 +321,10 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     let _ = writeln!(
         array,
         "exec {} run {} --tier {} --out {} --jobs 1 --only \"${{RANGES[$SLURM_ARRAY_TASK_ID]}}\"",
-        quote(&silo),
-        quote(&manifest),
+        quote(silo),
+        quote(manifest),
         shell_quote(&plan.tier),
-        quote(&out)
+        quote(out)
     );
     let mut finish = header;
     let _ = writeln!(finish, "#SBATCH --job-name={name}-finish");
@@ -281,67 +338,44 @@ pub fn write_slurm(loaded: &Loaded, opts: &SlurmOptions, silo: &Path) -> Result<
     let _ = writeln!(
         finish,
         "{} run {} --tier {} --out {} --jobs 1 --only 0..0",
-        quote(&silo),
-        quote(&manifest),
+        quote(silo),
+        quote(manifest),
         shell_quote(&plan.tier),
-        quote(&out)
+        quote(out)
     );
-    let _ = writeln!(finish, "{} verify {}", quote(&silo), quote(&tier_dir));
-    let _ = writeln!(finish, "{} analyse {}", quote(&silo), quote(&out));
-    // As strings (checked UTF-8 above): `json!` would panic on a path that is not.
-    let path_text = |p: &Path| p.to_str().unwrap_or_default().to_string();
-    let meta = serde_json::json!({
-        "format": "silo-campaign-v1",
-        "manifest": path_text(&manifest),
-        "tier": plan.tier,
-        "out": path_text(&out),
-        "realisations": plan.realisations.len(),
-        "shards": shards.iter().map(|r| [r.start, r.end]).collect::<Vec<_>>(),
-    });
-    for (f, text) in [
-        ("array.sbatch", array.clone()),
-        ("finish.sbatch", finish.clone()),
-        (
-            "campaign.json",
-            serde_json::to_string_pretty(&meta).map_err(|e| e.to_string())? + "\n",
-        ),
-    ] {
-        crate::record::write_atomic(&dir.join(f), text.as_bytes())
-            .map_err(|e| format!("{}: {e}", dir.join(f).display()))?;
-    }
+    let _ = writeln!(finish, "{} verify {}", quote(silo), quote(tier_dir));
+    let _ = writeln!(finish, "{} analyse {}", quote(silo), quote(out));
+    (array, finish)
+}
+
+/// The warning when the longest shard's expected time at [`ASSUMED_RATE`] is longer
+/// than the time limit `time`.
+fn time_warning(plan: &Plan, shards: &[Range<usize>], time: &str) -> Option<String> {
     // The longest shard's expected time at ASSUMED_RATE, against the limit.
     let longest = shards
         .iter()
         .map(|r| {
             plan.realisations[r.clone()]
                 .iter()
-                .map(expected_grain_steps)
+                .map(|r| r.protocol.expected_grain_steps(&r.material, r.outlet_d))
                 .sum::<Real>()
         })
         .fold(0.0, Real::max)
         / ASSUMED_RATE;
-    let mut warnings = vec![];
     // `--time 0` is Slurm's "no limit": nothing to warn of.
-    let limit = match slurm_seconds(&opts.time) {
+    let limit = match slurm_seconds(time) {
         Some(0) => Real::INFINITY,
         s => s.unwrap_or(0) as Real,
     };
-    if longest > limit {
-        warnings.push(format!(
+    (longest > limit).then(|| {
+        format!(
             "--time {} is shorter than the longest shard's estimate, {:.1} h at {:.0} M \
              grain-steps/s per core: raise --time or --tasks (a task that runs out is \
              resumed by resubmitting; finished realisations are kept)",
-            opts.time,
+            time,
             longest / 3600.0,
             ASSUMED_RATE / 1e6
-        ));
-    }
-    Ok(Scripts {
-        dir,
-        array,
-        finish,
-        shards,
-        warnings,
+        )
     })
 }
 
@@ -417,10 +451,10 @@ pub fn status(dir: &Path) -> Result<String, String> {
         let out = PathBuf::from(v["out"].as_str().unwrap_or_default());
         let loaded = crate::manifest::load_named(&manifest).map_err(|e| e.to_string())?;
         let plan = loaded.plan(&tier).map_err(|e| e.to_string())?;
-        let tdir = crate::runner::tier_dir(&out, &loaded.manifest.name, &plan.tier);
+        let tdir = crate::record::tier_dir(&out, &loaded.manifest.name, &plan.tier);
         let (mut done, mut jammed, mut missing) = (0, 0, vec![]);
         for s in &plan.realisations {
-            match crate::runner::read_record(&tdir, s, &crate::runner::spec_sha256(&plan, s)) {
+            match crate::record::read_record(&tdir, s, &crate::record::spec_sha256(&plan, s)) {
                 Some(r) => {
                     done += 1;
                     if r.outcome == crate::protocol::Outcome::Jammed {

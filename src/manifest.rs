@@ -505,8 +505,8 @@ pub fn in_range(field: &str, x: Real) -> Result<(), String> {
 /// A realisation's estimated cost in grain-steps: grains × (longest settling +
 /// longest discharge) / Δt.
 pub fn estimated_grain_steps(protocol: &Protocol, material: &Material) -> Real {
-    let dt = protocol.params(material).dt;
-    protocol.grains as Real * (protocol.settle_time_max + protocol.discharge_time_max) / dt
+    let p = protocol;
+    p.grain_steps(material, p.settle_time_max + p.discharge_time_max)
 }
 
 /// Reads a `BTreeMap` and refuses a key given twice (RON's maps keep the last).

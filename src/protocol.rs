@@ -28,7 +28,7 @@ use crate::record::{Frame, Recorder};
 use serde::{Deserialize, Serialize};
 
 /// Values that drive one realisation. Serialised whole into a realisation's key
-/// ([`crate::runner::spec_sha256`]): a field added here changes every key.
+/// ([`crate::record::spec_sha256`]): a field added here changes every key.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Protocol {
     /// Grains poured.
@@ -96,6 +96,37 @@ impl Protocol {
             max_overlap: self.max_overlap,
             ..Params::for_grains(material, self.diameter, self.dt_fraction)
         }
+    }
+
+    /// The time step Δt = `dt_fraction`·T_R at `material` ([`Params::for_grains`]): the
+    /// one derivation that records, estimates and progress bars read.
+    pub fn dt(&self, material: &Material) -> Real {
+        self.params(material).dt
+    }
+
+    /// Grain-steps of `time` simulated seconds at `material`: grains × `time` / Δt.
+    pub fn grain_steps(&self, material: &Material, time: Real) -> Real {
+        self.grains as Real * time / self.dt(material)
+    }
+
+    /// A realisation's expected simulated times (s) through an outlet of `outlet_d`
+    /// grain diameters: settling (its limit) and discharge, from Beverloo's law with the
+    /// paper's constants, (N − end) / (1.3 √g (D − 1.4 d)^{3/2} / v_grain), at most its
+    /// limit. Close enough to balance shards and to drive an ETA.
+    pub fn expected_times(&self, outlet_d: Real) -> (Real, Real) {
+        let d = self.diameter;
+        let open = ((outlet_d - 1.4) * d).max(0.5 * d);
+        let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
+        let vg = crate::analysis::rate::grain_volume(d);
+        let leave = (self.grains - self.end_count.min(self.grains)) as Real * vg / w;
+        (self.settle_time_max, leave.min(self.discharge_time_max))
+    }
+
+    /// A realisation's expected cost in grain-steps: [`Self::expected_times`] as
+    /// [`Self::grain_steps`].
+    pub fn expected_grain_steps(&self, material: &Material, outlet_d: Real) -> Real {
+        let (s, t) = self.expected_times(outlet_d);
+        self.grain_steps(material, s + t)
     }
 }
 
@@ -269,7 +300,7 @@ pub fn run_realisation(
 /// Pour and settle (SPEC §6.1–6.2). The closed silo is the same flat box for every D
 /// and α, so with the same seed and protocol the result is the same for all of them:
 /// one settled packing can be cloned into every silo system (see
-/// [`crate::runner::packing_key`]).
+/// [`crate::record::packing_key`]).
 pub fn settle(
     cell: &Cell,
     material: &Material,
@@ -405,41 +436,12 @@ pub fn discharge(
     }
     let frame_steps = steps_of(frames.interval);
     let mut frames_written = 0;
-    let emit = |scene: &Scene,
-                t: Real,
-                left: u32,
-                recorders: &mut [&mut dyn Recorder]|
-     -> std::io::Result<()> {
-        let f = Frame {
-            time: t,
-            scene,
-            remaining: left,
-            lip_z: lip,
-        };
-        for r in recorders.iter_mut() {
-            r.write(&f)?;
-        }
-        Ok(())
-    };
     if frames.count > 0 {
-        emit(&scene, 0.0, remaining[0].1, recorders)?;
+        emit(&scene, 0.0, remaining[0].1, lip, recorders)?;
         frames_written = 1;
     }
-    let per_jam = ((pr.jam_interval / pr.record_interval).round() as usize).max(1);
-    // The first jam check waits one jam interval plus the free-fall time from one
-    // diameter above the floor to the lip: before that no grain can have left, and a
-    // deep bevel (α → 90°) would otherwise look jammed at the first check. For the
-    // paper's angles (ζ ≤ 1.4 d) this moves the first check from 0.05 s to 0.1 s.
-    let jam_from =
-        pr.jam_interval + (2.0 * (cell.depth() + pr.diameter) / params.gravity.length()).sqrt();
+    let stops = Stops::new(pr, cell, &params, remaining[0].1);
     let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
-    let n0 = remaining[0].1;
-    let grain_volume = crate::analysis::rate::grain_volume(pr.diameter);
-    let (_, hi) = crate::analysis::rate::RATE_WINDOW;
-    let window_closed = |left: u32| {
-        pr.stop_at_window
-            && crate::analysis::rate::past_window(n0, left, pr.end_count as u32, grain_volume, hi)
-    };
     while phase == Phase::Discharging {
         // Advance to the next record or frame step, whichever comes first.
         let elapsed = scene.steps - open_step;
@@ -454,7 +456,7 @@ pub fn discharge(
         let t = time_since_open(&scene);
         let left = count(&scene);
         if target == next_frame {
-            emit(&scene, t, left, recorders)?;
+            emit(&scene, t, left, lip, recorders)?;
             frames_written += 1;
         }
         if target != next_record {
@@ -462,21 +464,7 @@ pub fn discharge(
         }
         remaining.push((t, left));
         progress(phase, t);
-        let k = remaining.len() - 1;
-        let transition = if (left as usize) < pr.end_count || window_closed(left) {
-            Some(Transition::Finished)
-        } else if k % per_jam == 0
-            && t >= jam_from
-            && remaining[k - per_jam].1 == left
-            && scene.particles.kinetic_energy() < pr.settle_energy
-        {
-            Some(Transition::Jammed)
-        } else if t >= pr.discharge_time_max {
-            Some(Transition::TimedOut)
-        } else {
-            None
-        };
-        if let Some(tr) = transition {
+        if let Some(tr) = stops.check(&remaining, t, left, &scene) {
             phase = phase.next(tr);
         }
     }
@@ -495,4 +483,105 @@ pub fn discharge(
         grain_steps: scene.grain_steps,
         final_hash: scene.state_hash(),
     })
+}
+
+/// Hands the frame of `scene` at `t` (s since the opening), with `left` grains above
+/// the lip at `lip` (m), to every recorder.
+fn emit(
+    scene: &Scene,
+    t: Real,
+    left: u32,
+    lip: Real,
+    recorders: &mut [&mut dyn Recorder],
+) -> std::io::Result<()> {
+    let f = Frame {
+        time: t,
+        scene,
+        remaining: left,
+        lip_z: lip,
+    };
+    for r in recorders.iter_mut() {
+        r.write(&f)?;
+    }
+    Ok(())
+}
+
+/// When a discharge ends (SPEC §6.4–6.6), tested at every count of the remaining grains:
+/// finished below the end count (or once the rate window has closed, with
+/// [`Protocol::stop_at_window`]), jammed when the count stood still over a jam interval
+/// with the kinetic energy below the threshold, timed out after `discharge_time_max`.
+struct Stops<'a> {
+    pr: &'a Protocol,
+    /// Counts per jam interval.
+    per_jam: usize,
+    /// The first jam check (s since the opening).
+    jam_from: Real,
+    /// Grains above the lip at the opening.
+    n0: u32,
+    /// πd³/6 (m³).
+    grain_volume: Real,
+    /// The upper end of the rate window.
+    hi: Real,
+}
+
+impl<'a> Stops<'a> {
+    /// The stops of `pr` in `cell` with `params`, `n0` grains above the lip at the opening.
+    fn new(pr: &'a Protocol, cell: &Cell, params: &Params, n0: u32) -> Stops<'a> {
+        let per_jam = ((pr.jam_interval / pr.record_interval).round() as usize).max(1);
+        // The first jam check waits one jam interval plus the free-fall time from one
+        // diameter above the floor to the lip: before that no grain can have left, and a
+        // deep bevel (α → 90°) would otherwise look jammed at the first check. For the
+        // paper's angles (ζ ≤ 1.4 d) this moves the first check from 0.05 s to 0.1 s.
+        let jam_from =
+            pr.jam_interval + (2.0 * (cell.depth() + pr.diameter) / params.gravity.length()).sqrt();
+        let grain_volume = crate::analysis::rate::grain_volume(pr.diameter);
+        let (_, hi) = crate::analysis::rate::RATE_WINDOW;
+        Stops {
+            pr,
+            per_jam,
+            jam_from,
+            n0,
+            grain_volume,
+            hi,
+        }
+    }
+
+    /// Whether the rate window has closed at `left` grains, where the protocol stops there.
+    fn window_closed(&self, left: u32) -> bool {
+        let pr = self.pr;
+        pr.stop_at_window
+            && crate::analysis::rate::past_window(
+                self.n0,
+                left,
+                pr.end_count as u32,
+                self.grain_volume,
+                self.hi,
+            )
+    }
+
+    /// The transition due at the count just taken, `left` grains at `t` (the last entry
+    /// of `remaining`), if any.
+    fn check(
+        &self,
+        remaining: &[(Real, u32)],
+        t: Real,
+        left: u32,
+        scene: &Scene,
+    ) -> Option<Transition> {
+        let (pr, per_jam) = (self.pr, self.per_jam);
+        let k = remaining.len() - 1;
+        if (left as usize) < pr.end_count || self.window_closed(left) {
+            Some(Transition::Finished)
+        } else if k.is_multiple_of(per_jam)
+            && t >= self.jam_from
+            && remaining[k - per_jam].1 == left
+            && scene.particles.kinetic_energy() < pr.settle_energy
+        {
+            Some(Transition::Jammed)
+        } else if t >= pr.discharge_time_max {
+            Some(Transition::TimedOut)
+        } else {
+            None
+        }
+    }
 }

@@ -292,12 +292,12 @@ fn check_complete(
         }
         let Some(rec) = crate::record::read_text(&dir.join(&rel))
             .ok()
-            .and_then(|t| serde_json::from_str::<crate::runner::Record>(&t).ok())
+            .and_then(|t| serde_json::from_str::<crate::record::Record>(&t).ok())
         else {
             r.bad.push(format!("{rel}: not a record"));
             continue;
         };
-        if rec.spec_sha256 != crate::runner::spec_sha256(&plan, spec) {
+        if rec.spec_sha256 != crate::record::spec_sha256(&plan, spec) {
             r.bad
                 .push(format!("{rel}: made from another spec than the plan's"));
         }

@@ -3,7 +3,8 @@
 //! `snapshots/`.
 
 use silo::manifest::load;
-use silo::runner::{run, Record, RunOptions};
+use silo::record::Record;
+use silo::runner::{run, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -422,7 +423,7 @@ fn speed_accuracy_smoke_skin_is_exact_packings_are_shared_and_the_chart_is_stabl
             .iter()
             .find(|r| r.variant.as_deref() == v && r.angle_deg == angle && r.container == c)
             .unwrap();
-        silo::runner::packing_key(spec)
+        silo::record::packing_key(spec)
     };
     use silo::engine::geometry::Container::{Hopper, Silo};
     assert_eq!(key(Some("crn"), 0.0, Silo), key(Some("crn"), 45.0, Silo));
@@ -569,7 +570,8 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
 /// very W of the discharge that goes on; a softer material is settled again first.
 #[test]
 fn paired_variants_start_from_the_reference_packing_and_the_window_stop_keeps_w() {
-    use silo::runner::{packing_key, run_one, spec_sha256};
+    use silo::record::{packing_key, spec_sha256};
+    use silo::runner::run_one;
     let loaded = load(&manifest("speed_accuracy")).unwrap();
     let plan = loaded.plan("smoke-full").unwrap();
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("paired-smoke");

@@ -200,7 +200,7 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         .realisations
         .iter()
         .filter(|r| r.protocol.grains == 6000)
-        .map(silo::runner::packing_key)
+        .map(silo::record::packing_key)
         .collect();
     assert_eq!(packings.len(), 4, "one packing per replica at full width");
 }

@@ -295,7 +295,7 @@ fn the_jam_hazard_fit_covers_and_its_tests_hold_their_size() {
 #[test]
 fn the_joint_bias_and_paired_ratios_cover_with_shared_packings() {
     use silo::analysis::scale::{bias, scenes};
-    use silo::runner::Record;
+    use silo::record::Record;
     let silo_systems = [(5.0, 0.0), (5.5, 0.0), (5.5, 45.0), (5.5, 70.0), (6.0, 0.0)];
     let truth = |c: &str, d: f64, a: f64| {
         let base = (d - 1.3f64).powf(1.5) * 1e-8;

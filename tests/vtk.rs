@@ -4,7 +4,8 @@
 mod common;
 
 use silo::manifest::load;
-use silo::runner::{run, Record, RunOptions};
+use silo::record::Record;
+use silo::runner::{run, RunOptions};
 use std::path::Path;
 
 /// The numbers of a data array `name` in a .vtp file.

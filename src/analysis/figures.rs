@@ -8,7 +8,7 @@ use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::plot::{render, Panel, Series, Shape};
 use crate::protocol::Outcome;
-use crate::runner::Record;
+use crate::record::Record;
 use std::fmt::Write as _;
 
 /// The bevel's run τ in grain diameters: the paper's d/2 (SPEC §2, `cell.bevel_run_d`

@@ -14,7 +14,7 @@ use crate::analysis::scale::discharged;
 use crate::analysis::stats::{bisect, inc_beta, poisson_interval};
 use crate::math::Real;
 use crate::protocol::Outcome;
-use crate::runner::Record;
+use crate::record::Record;
 
 /// A jam with fewer grains discharged counts as a start-up jam. **(choice)**: the first
 /// check that can see a stopped flow is one jam interval (0.05 s) after the first

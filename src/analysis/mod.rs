@@ -17,7 +17,7 @@ pub mod stats;
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
-use crate::runner::Record;
+use crate::record::Record;
 use std::path::{Path, PathBuf};
 
 /// The records of one tier folder, with what the tier reduced.
@@ -95,7 +95,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
             let t = crate::record::read_text(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
             let r: Record = serde_json::from_str(&t)
                 .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
-            if r.spec_sha256 != crate::runner::spec_sha256(&plan, spec) {
+            if r.spec_sha256 != crate::record::spec_sha256(&plan, spec) {
                 return Err(AnalysisError::Format(
                     p,
                     "made from another spec than the folder's plan (rerun `silo run`)".into(),

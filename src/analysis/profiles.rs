@@ -4,7 +4,7 @@
 use super::stats::Estimate;
 use super::System;
 use crate::math::Real;
-use crate::runner::Record;
+use crate::record::Record;
 
 /// Mean |v_z| and |v_x| per |x| bin and slice, over the grain-frames of up to
 /// `max_realisations` finished realisations of one system.

@@ -12,8 +12,8 @@ use super::{
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
+use crate::record::Record;
 use crate::record::{write_atomic, write_sums};
-use crate::runner::Record;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

@@ -41,8 +41,8 @@ use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::plot::{Panel, Series};
 use crate::protocol::Outcome;
+use crate::record::Record;
 use crate::record::{write_atomic, write_sums};
-use crate::runner::Record;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
 

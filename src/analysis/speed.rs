@@ -12,7 +12,7 @@ use crate::engine::geometry::Container;
 use crate::manifest::{Manifest, Variant};
 use crate::math::Real;
 use crate::protocol::Outcome;
-use crate::runner::Record;
+use crate::record::Record;
 
 /// The experiment whose run folders this module reads.
 pub const EXPERIMENT: &str = "speed_accuracy";

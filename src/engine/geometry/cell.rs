@@ -32,7 +32,7 @@ pub enum GeometryError {
 }
 
 /// The cell: container, sizes and outlet shape, in SI units. Serialised whole into a
-/// realisation's key ([`crate::runner::spec_sha256`]).
+/// realisation's key ([`crate::record::spec_sha256`]).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Cell {
     /// Silo or hopper.

@@ -8,19 +8,21 @@
 //! ([`engine::grid`]), transcendental functions come from `libm` ([`math`]), and
 //! [`engine::scene::Scene::state_hash`] pins the bits. Around it: the experiment
 //! protocol ([`pour`], [`protocol`]), the manifests and their runner ([`manifest`],
-//! [`runner`], [`campaign`]), the outputs ([`record`], [`verify`]) and the
-//! [`analysis`].
+//! [`runner`], [`campaign`]), the outputs ([`record`], [`verify`]), the discharge
+//! rate ([`rate`]) and the [`analysis`].
 #![warn(missing_docs)]
 
 pub mod analysis;
 pub mod campaign;
 pub mod engine;
 pub mod fixture;
+pub mod folder;
 pub mod manifest;
 pub mod math;
 pub mod plot;
 pub mod pour;
 pub mod protocol;
+pub mod rate;
 pub mod record;
 pub mod rng;
 pub mod runner;

@@ -343,7 +343,7 @@ fn shown(value: &dyn std::fmt::Display) -> String {
 /// Reads (at most [`MAX_MANIFEST_BYTES`]; a pipe is read like a file), parses and
 /// validates a manifest named on the command line.
 pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
-    load_bytes(path, crate::record::read_at_most(path, MAX_MANIFEST_BYTES))
+    load_bytes(path, crate::folder::read_at_most(path, MAX_MANIFEST_BYTES))
 }
 
 /// [`load`] for the `manifest.ron` a results folder holds: only a regular file is read
@@ -352,7 +352,7 @@ pub fn load(path: &Path) -> Result<Loaded, ManifestError> {
 pub fn load_from_folder(path: &Path) -> Result<Loaded, ManifestError> {
     load_bytes(
         path,
-        crate::record::read_regular_at_most(path, MAX_MANIFEST_BYTES),
+        crate::folder::read_regular_at_most(path, MAX_MANIFEST_BYTES),
     )
 }
 
@@ -362,7 +362,7 @@ pub fn load_from_folder(path: &Path) -> Result<Loaded, ManifestError> {
 pub fn load_named(path: &Path) -> Result<Loaded, ManifestError> {
     load_bytes(
         path,
-        crate::record::read_named_regular_at_most(path, MAX_MANIFEST_BYTES),
+        crate::folder::read_named_regular_at_most(path, MAX_MANIFEST_BYTES),
     )
 }
 

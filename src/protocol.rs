@@ -24,7 +24,6 @@ use crate::engine::pipeline::StepError;
 use crate::engine::scene::{Params, Scene};
 use crate::math::Real;
 use crate::pour::pour;
-use crate::record::{Frame, Recorder};
 use serde::{Deserialize, Serialize};
 
 /// Values that drive one realisation. Serialised whole into a realisation's key
@@ -60,7 +59,7 @@ pub struct Protocol {
     /// Grains are removed this far below the lip (m).
     pub removal_depth: Real,
     /// Whether the discharge stops once the rate window has closed (see
-    /// [`crate::analysis::rate::past_window`]) instead of at the end count. In the key
+    /// [`crate::rate::past_window`]) instead of at the end count. In the key
     /// only where set, so every key made before it existed is unchanged.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stop_at_window: bool,
@@ -117,7 +116,7 @@ impl Protocol {
         let d = self.diameter;
         let open = ((outlet_d - 1.4) * d).max(0.5 * d);
         let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
-        let vg = crate::analysis::rate::grain_volume(d);
+        let vg = crate::rate::grain_volume(d);
         let leave = (self.grains - self.end_count.min(self.grains)) as Real * vg / w;
         (self.settle_time_max, leave.min(self.discharge_time_max))
     }
@@ -263,6 +262,31 @@ pub enum RunError {
     /// A recorder failed.
     #[error("recording failed: {0}")]
     Record(#[from] std::io::Error),
+}
+
+/// One frame of the discharge.
+pub struct Frame<'a> {
+    /// Time since the opening (s).
+    pub time: Real,
+    /// The scene at that time.
+    pub scene: &'a Scene,
+    /// Grains remaining above the lip.
+    pub remaining: u32,
+    /// Height of the lip (m).
+    pub lip_z: Real,
+}
+
+/// Something that consumes the frames of a discharge: the one recorder interface that
+/// the trajectory hasher, the velocity-profile accumulator and the MCAP and VTK writers
+/// ([`crate::record`]) implement. The discharge defines it, so that the protocol needs
+/// none of the outputs.
+pub trait Recorder {
+    /// Called once, at the opening, before the first frame.
+    fn setup(&mut self, cell: &Cell, scene: &Scene) -> std::io::Result<()>;
+    /// Called for every frame, in time order.
+    fn write(&mut self, frame: &Frame) -> std::io::Result<()>;
+    /// Called once, after the last frame.
+    fn finish(&mut self) -> std::io::Result<()>;
 }
 
 /// When to hand frames to the recorders during the discharge.
@@ -534,8 +558,8 @@ impl<'a> Stops<'a> {
         // paper's angles (ζ ≤ 1.4 d) this moves the first check from 0.05 s to 0.1 s.
         let jam_from =
             pr.jam_interval + (2.0 * (cell.depth() + pr.diameter) / params.gravity.length()).sqrt();
-        let grain_volume = crate::analysis::rate::grain_volume(pr.diameter);
-        let (_, hi) = crate::analysis::rate::RATE_WINDOW;
+        let grain_volume = crate::rate::grain_volume(pr.diameter);
+        let (_, hi) = crate::rate::RATE_WINDOW;
         Stops {
             pr,
             per_jam,
@@ -550,7 +574,7 @@ impl<'a> Stops<'a> {
     fn window_closed(&self, left: u32) -> bool {
         let pr = self.pr;
         pr.stop_at_window
-            && crate::analysis::rate::past_window(
+            && crate::rate::past_window(
                 self.n0,
                 left,
                 pr.end_count as u32,

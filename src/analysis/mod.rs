@@ -7,7 +7,7 @@ pub mod findings;
 pub mod jams;
 pub mod paired;
 pub mod profiles;
-pub mod rate;
+pub use crate::rate;
 pub mod report;
 pub mod scale;
 pub mod speed;

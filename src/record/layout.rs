@@ -18,7 +18,7 @@ pub const BACKGROUND: &str = "#7c7f86";
 /// The height (m) of a settled column of `grains` grains of diameter `d` in a cell
 /// `width` wide with a gap `gap` between the plates, at [`COLUMN_PACKING`].
 pub fn column_height(grains: usize, d: Real, width: Real, gap: Real) -> Real {
-    grains as Real * super::super::analysis::rate::grain_volume(d) / (COLUMN_PACKING * width * gap)
+    grains as Real * crate::rate::grain_volume(d) / (COLUMN_PACKING * width * gap)
 }
 
 /// The layout (JSON) for a cell `width` wide (m) holding a column `height` tall (m) above

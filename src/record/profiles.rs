@@ -75,7 +75,7 @@ impl Profiles {
     }
 
     /// The same profiles, taking only the frames inside `window` (fractions of the
-    /// grains that leave before `end_count`, as [`crate::analysis::rate::in_window`]
+    /// grains that leave before `end_count`, as [`crate::rate::in_window`]
     /// counts them: the rate fit's test).
     pub fn in_window(mut self, window: (Real, Real), end_count: u32, grain_volume: Real) -> Self {
         self.window = Some(window);
@@ -95,14 +95,7 @@ impl Profiles {
             (Some((lo, hi)), Some(g)) => {
                 let n0 = *g.n0.get_or_insert(f.remaining);
                 past_skip
-                    && crate::analysis::rate::in_window(
-                        n0,
-                        f.remaining,
-                        g.end_count,
-                        g.grain_volume,
-                        lo,
-                        hi,
-                    )
+                    && crate::rate::in_window(n0, f.remaining, g.end_count, g.grain_volume, lo, hi)
             }
             _ => past_skip,
         }

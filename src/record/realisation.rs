@@ -4,10 +4,10 @@
 //! its key, [`spec_sha256`](super::spec_sha256).
 
 use super::{write_atomic, Profiles};
-use crate::analysis::rate::RateFit;
 use crate::manifest::RealisationSpec;
 use crate::math::Real;
 use crate::protocol::{Outcome, Settling};
+use crate::rate::RateFit;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

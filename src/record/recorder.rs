@@ -1,33 +1,11 @@
-//! The one recorder interface (`setup`, `write`, `finish`) the discharge hands its
-//! frames to, and the recorder that hashes them.
+//! The recorder that hashes a discharge's frames (the recorder interface is the
+//! discharge's, [`crate::protocol::Recorder`]).
 
 use crate::engine::geometry::Cell;
 use crate::engine::scene::Scene;
-use crate::math::Real;
+use crate::protocol::{Frame, Recorder};
 use sha2::{Digest, Sha256};
 use std::io;
-
-/// One frame of the discharge.
-pub struct Frame<'a> {
-    /// Time since the opening (s).
-    pub time: Real,
-    /// The scene at that time.
-    pub scene: &'a Scene,
-    /// Grains remaining above the lip.
-    pub remaining: u32,
-    /// Height of the lip (m).
-    pub lip_z: Real,
-}
-
-/// Something that consumes the frames of a discharge.
-pub trait Recorder {
-    /// Called once, at the opening, before the first frame.
-    fn setup(&mut self, cell: &Cell, scene: &Scene) -> io::Result<()>;
-    /// Called for every frame, in time order.
-    fn write(&mut self, frame: &Frame) -> io::Result<()>;
-    /// Called once, after the last frame.
-    fn finish(&mut self) -> io::Result<()>;
-}
 
 /// Hashes every frame's full state: SHA-256 over, per frame, the time (f64 LE), the
 /// remaining count (u32 LE) and the scene's [`Scene::state_hash`]. Two runs with the

@@ -4,7 +4,7 @@
 //! path relative and inside the folder (no `/` at the start, no `..`), no path twice,
 //! at least one line. Hex is accepted in either case and compared in lower case.
 
-use super::folder::{file_sha256, read_text, write_atomic};
+use crate::folder::{file_sha256, read_text, write_atomic};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::io;
@@ -125,7 +125,7 @@ pub fn verify_sums_with(
     let mut v = Verified::default();
     for (path, hash) in &entries {
         // A link on the way (a folder of the path) could lead anywhere: not followed.
-        if let Some(link) = super::folder::link_in(dir, path) {
+        if let Some(link) = crate::folder::link_in(dir, path) {
             v.bad.push(format!(
                 "{path}: FAILED: `{link}` is a symbolic link (a results folder holds its files \
                  itself; silo does not follow links in it)"

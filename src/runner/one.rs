@@ -1,11 +1,11 @@
 //! One realisation: run from its spec (or from its group's settled packing) into its
 //! record, and rerun from a finished folder as VTK frames.
 
-use crate::analysis::rate::fit_rate;
 use crate::engine::material::Material;
 use crate::manifest::{Loaded, Plan, RealisationSpec};
 use crate::math::Real;
 use crate::protocol::{discharge, settle, FrameSchedule, Outcome, Phase, Settled};
+use crate::rate::fit_rate;
 use crate::record::{
     packing_key, spec_sha256, FrameHasher, McapRecorder, Profiles, Record, Recorder,
 };
@@ -112,7 +112,7 @@ pub(super) fn run_one_from(
     let m = &loaded.manifest;
     let material: Material = spec.material;
     let d = m.grain_diameter;
-    let grain_volume = crate::analysis::rate::grain_volume(d);
+    let grain_volume = crate::rate::grain_volume(d);
     let frames = frame_schedule(plan);
     let mut hasher = FrameHasher::default();
     let mut profiles = spec
@@ -158,7 +158,7 @@ pub(super) fn run_one_from(
         Ok(Ok(rep)) => {
             rec.outcome = rep.outcome;
             if rep.outcome == Outcome::Finished {
-                let (lo, hi) = crate::analysis::rate::RATE_WINDOW;
+                let (lo, hi) = crate::rate::RATE_WINDOW;
                 rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, lo, hi);
             }
             rec.settling = Some(rep.settling);

@@ -53,7 +53,7 @@ pub fn in_window(n0: u32, n: u32, end_count: u32, grain_volume: Real, lo: Real, 
 /// `remaining` is (t, n(t)) with n₀ = n(0). None with fewer than 3 points.
 ///
 /// ```
-/// # use silo::analysis::rate::fit_rate;
+/// # use silo::rate::fit_rate;
 /// // 100 grains leave at 50 grains/s; each has volume 1e-9 m³.
 /// let n: Vec<(f64, u32)> = (0..=200).map(|k| (0.01 * k as f64, 100 - (k / 2).min(100) as u32)).collect();
 /// let fit = fit_rate(&n, 1e-9, 0, 0.2, 0.8).unwrap();

@@ -1,3 +1,5 @@
+//! Reading and writing the files of a folder (a results folder, a manifest, a fixture).
+//!
 //! A results folder is hostile ground: whoever prepared it may have put a symbolic link,
 //! a named pipe or a device where a file or folder should be. Every file `silo` reads
 //! from such a folder or writes into it goes through this module:

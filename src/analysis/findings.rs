@@ -20,7 +20,7 @@ use super::distinct;
 use super::stats::{
     about, holm, p_above, steps_up, testable, within, Estimate, Evidence, Verdict, FAMILY_ALPHA,
 };
-use super::{container_name, fmt_e, fmt_f, pool, System, SystemRates};
+use super::{container_name, fmt_e, fmt_f, fmt_p, pool, System, SystemRates};
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use std::fmt::Write as _;
@@ -126,11 +126,6 @@ pub fn verdicts(rows: &[Row]) -> Vec<Verdict> {
         .iter()
         .map(|e| e.map_or(Verdict::NotTestable, |e| e.verdict(FAMILY_ALPHA)))
         .collect()
-}
-
-/// A p-value for the table: three decimals, "< 0.001" below.
-fn fmt_p(p: Real) -> String {
-    super::scale::fmt_p(p)
 }
 
 /// The findings table in Markdown, with its family and adjustment stated.

@@ -10,7 +10,6 @@
 //! fraction is compared only with discharges of the paper's own length
 //! ([`fraction_test`]: the full-scale runs of the scale study).
 
-use crate::analysis::scale::discharged;
 use crate::analysis::stats::{bisect, inc_beta, poisson_interval};
 use crate::math::Real;
 use crate::protocol::Outcome;
@@ -30,6 +29,12 @@ pub const PAPER_GRAINS: Real = 5000.0;
 /// points is about the 95% half-width that 75 discharges give at 25%, as many as a
 /// full-scale study can hope for.
 pub const PAPER_FRACTION_MARGIN: Real = 0.10;
+
+/// Grains that left the silo in a realisation.
+pub fn discharged(r: &Record) -> u32 {
+    let left = r.remaining.last().map_or(r.grains, |x| x.1);
+    r.grains.saturating_sub(left)
+}
 
 /// Time at risk of a discharge, in grains: a finished run was at risk for every grain
 /// it discharged (censored there); a jam after g grains formed while the (g + 1)-th was

@@ -4,6 +4,7 @@
 pub mod beverloo;
 pub mod figures;
 pub mod findings;
+mod format;
 pub mod jams;
 pub mod paired;
 pub mod profiles;
@@ -13,6 +14,8 @@ pub mod scale;
 pub mod speed;
 pub mod stability;
 pub mod stats;
+
+pub(crate) use format::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k};
 
 use crate::engine::geometry::Container;
 use crate::math::Real;
@@ -336,32 +339,6 @@ impl SystemRates {
             rel_sd: Real::NAN,
             df: 0,
         }
-    }
-}
-
-/// A float in scientific notation with 4 decimals, "—" when not finite.
-pub(crate) fn fmt_e(x: Real) -> String {
-    if x.is_finite() {
-        format!("{x:.4e}")
-    } else {
-        "—".into()
-    }
-}
-
-/// A float with `p` decimals, "—" when not finite.
-pub(crate) fn fmt_f(x: Real, p: usize) -> String {
-    if x.is_finite() {
-        format!("{x:.p$}")
-    } else {
-        "—".into()
-    }
-}
-
-/// "silo" or "hopper".
-pub(crate) fn container_name(c: Container) -> &'static str {
-    match c {
-        Container::Silo => "silo",
-        Container::Hopper => "hopper",
     }
 }
 

@@ -194,10 +194,7 @@ fn rate_tables(
     for d in distinct(done.iter().map(|r| r.outlet_d)) {
         let mine: Vec<&Record> = done.iter().copied().filter(|r| r.outlet_d == d).collect();
         let h = super::jams::Hazard::of(mine.iter().copied());
-        let out: u64 = mine
-            .iter()
-            .map(|r| super::scale::discharged(r) as u64)
-            .sum();
+        let out: u64 = mine.iter().map(|r| super::jams::discharged(r) as u64).sum();
         let _ = writeln!(
             csv,
             "{d},{},{},{},{out},{}",
@@ -889,8 +886,9 @@ fn power_section(r: &mut String, f: &Findings, rows: &[Row]) {
 /// along the discharge and its tests against a constant rate, and why this tier cannot
 /// test the paper's fraction of 5000-grain discharges.
 fn jam_report(scene: &[Record]) -> (Row, String) {
+    use super::jams::discharged;
     use super::jams::{clopper_pearson, Hazard, PAPER_FRACTION, PAPER_GRAINS, STARTUP_GRAINS};
-    use super::scale::{discharged, fmt_p, p_is};
+    use super::{fmt_p, p_is, per_10k};
     let done: Vec<&Record> = scene
         .iter()
         .filter(|r| matches!(r.outcome, Outcome::Finished | Outcome::Jammed))
@@ -913,14 +911,6 @@ fn jam_report(scene: &[Record]) -> (Row, String) {
         .map(|r| discharged(r))
         .max()
         .unwrap_or(0);
-    let ci = |x: (Real, Real, Real)| {
-        format!(
-            "{} [{}, {}]",
-            fmt_f(x.0 * 1e4, 2),
-            fmt_f(x.1 * 1e4, 2),
-            fmt_f(x.2 * 1e4, 2)
-        )
-    };
     let changes = h.changes();
     let hazard_words = format!(
         "the rate per grain {} along the discharge (start-up/later likelihood ratio {}, \
@@ -1002,7 +992,7 @@ fn jam_report(scene: &[Record]) -> (Row, String) {
             hd.startup.0,
             hd.later.0,
             fmt_f(hd.exposure, 0),
-            ci(hd.constant),
+            per_10k(hd.constant),
             fmt_f(hd.startup.1 * 1e4, 1),
             fmt_f(hd.later.1 * 1e4, 2),
             fmt_p(hd.piecewise_test.1),
@@ -1017,10 +1007,10 @@ fn jam_report(scene: &[Record]) -> (Row, String) {
          λ₂ = {} after ({} jams); the last jam came at {latest} grains of discharges of \
          {length}: {hazard_words}.\n",
         fmt_f(h.exposure, 0),
-        ci(h.constant),
-        ci((h.startup.1, h.startup.2, h.startup.3)),
+        per_10k(h.constant),
+        per_10k((h.startup.1, h.startup.2, h.startup.3)),
         h.startup.0,
-        ci((h.later.1, h.later.2, h.later.3)),
+        per_10k((h.later.1, h.later.2, h.later.3)),
         h.later.0,
     );
     let _ = writeln!(

@@ -35,7 +35,8 @@
 use crate::analysis::profiles::{average, Profile};
 use crate::analysis::stats::{difference, poisson_interval, ratio, Estimate};
 use crate::analysis::{
-    container_name, fmt_e, fmt_f, system_rates_of, AnalysisError, System, SystemRates,
+    container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k, system_rates_of, AnalysisError, System,
+    SystemRates,
 };
 use crate::engine::geometry::Container;
 use crate::math::Real;
@@ -335,7 +336,10 @@ pub fn scenes(records: &[Record]) -> Vec<Scene> {
                 systems,
                 jams: mine.iter().filter(|r| r.outcome == Outcome::Jammed).count() as u64,
                 realisations: mine.len() as u64,
-                discharged: mine.iter().map(|r| discharged(r) as u64).sum(),
+                discharged: mine
+                    .iter()
+                    .map(|r| crate::analysis::jams::discharged(r) as u64)
+                    .sum(),
                 grain_steps: mine.iter().map(|r| r.grain_steps).sum(),
                 hazard: crate::analysis::jams::Hazard::of(mine.iter().copied()),
                 pooling,
@@ -468,12 +472,6 @@ pub fn bias(records: &[Record], variant: &str) -> Option<Bias> {
         left_out,
         replicas: (rp.len(), rq.len()),
     })
-}
-
-/// Grains that left the silo in a realisation.
-pub fn discharged(r: &Record) -> u32 {
-    let left = r.remaining.last().map_or(r.grains, |x| x.1);
-    r.grains.saturating_sub(left)
 }
 
 fn system_name(s: &System) -> String {
@@ -689,27 +687,6 @@ pub fn report(records: &[Record], scenes: &[Scene], planned: Option<usize>) -> S
     md
 }
 
-/// A p-value for the report: 3 decimals, or "< 0.001".
-pub(crate) fn fmt_p(p: Real) -> String {
-    if !p.is_finite() {
-        "—".into()
-    } else if p < 0.001 {
-        "< 0.001".into()
-    } else {
-        fmt_f(p, 3)
-    }
-}
-
-/// "p = x" with [`fmt_p`]'s x, or "p < 0.001".
-pub(crate) fn p_is(p: Real) -> String {
-    let x = fmt_p(p);
-    if x.starts_with('<') {
-        format!("p {x}")
-    } else {
-        format!("p = {x}")
-    }
-}
-
 fn short_name(s: &System) -> String {
     format!(
         "{} {} {}°",
@@ -745,14 +722,6 @@ fn jam_section(records: &[Record], scenes: &[Scene]) -> String {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     for sc in scenes {
         let h = &sc.hazard;
-        let ci = |x: (Real, Real, Real)| {
-            format!(
-                "{} [{}, {}]",
-                fmt_f(x.0 * 1e4, 2),
-                fmt_f(x.1 * 1e4, 2),
-                fmt_f(x.2 * 1e4, 2)
-            )
-        };
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} | {}, {} | {}, {} | {} | {} [{}, {}] | {} |",
@@ -761,11 +730,11 @@ fn jam_section(records: &[Record], scenes: &[Scene]) -> String {
             h.runs,
             h.jams,
             fmt_f(h.exposure, 0),
-            ci(h.constant),
+            per_10k(h.constant),
             h.startup.0,
-            ci((h.startup.1, h.startup.2, h.startup.3)),
+            per_10k((h.startup.1, h.startup.2, h.startup.3)),
             h.later.0,
-            ci((h.later.1, h.later.2, h.later.3)),
+            per_10k((h.later.1, h.later.2, h.later.3)),
             fmt_p(h.piecewise_test.1),
             fmt_f(h.shape.0, 2),
             fmt_f(h.shape.1, 2),

@@ -1,0 +1,107 @@
+//! The findings on the Beverloo fit: C̃ against the paper's, δk(45°) and δk(70°).
+
+use super::table::{Power, Row};
+use crate::analysis::beverloo::Beverloo;
+use crate::analysis::stats::{about, testable, within, Estimate};
+use crate::analysis::{fmt_e, fmt_f};
+use crate::math::Real;
+
+/// The paper's common C̃ in its apparent units ("cm": W in mm³/s, D in mm, g in m/s²).
+pub const PAPER_C: Real = 1.32;
+/// The margin of "C̃ ≈ 1.32" **(choice)**: ±10%, for a scene reduced from the paper's.
+pub const C_MARGIN: Real = 0.10;
+/// The paper's δk at 45° and 70° (Fig. 5b), in d.
+pub const PAPER_DK: [(Real, Real); 2] = [(45.0, 0.5), (70.0, 0.9)];
+
+/// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
+pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {
+    // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
+    // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
+    let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
+    let (lo_band, hi_band) = (PAPER_C * (1.0 - C_MARGIN), PAPER_C * (1.0 + C_MARGIN));
+    let c_test = format!(
+        "for: 95% interval inside {PAPER_C} ± {:.0}% ({} – {}; two one-sided t tests at \
+         2.5%); against: 95% interval wholly outside it",
+        100.0 * C_MARGIN,
+        fmt_f(lo_band, 4),
+        fmt_f(hi_band, 4)
+    );
+    let mut rows = vec![];
+    let c = Estimate {
+        value: b.c_common.0 * paper_units,
+        se: b.c_common.1 * paper_units,
+        df: b.df as Real,
+    };
+    let paper = "1.32(1) \"cm\" (units read as W in mm³/s, D in mm, g in m/s²)".to_string();
+    if b.error.is_none() && testable(&c) {
+        let h = c.half_width(0.95);
+        rows.push(Row {
+            finding: "common C̃".into(),
+            paper,
+            ours: format!(
+                "{} \"cm\" ({} – {}); {} m in SI",
+                fmt_f(c.value, 4),
+                fmt_f(c.value - h, 4),
+                fmt_f(c.value + h, 4),
+                fmt_e(b.c_common.0)
+            ),
+            test: c_test,
+            power: Power::Text("—".into()),
+            evidence: within(c, PAPER_C, C_MARGIN),
+            why: String::new(),
+        });
+    } else {
+        rows.push(Row {
+            finding: "common C̃".into(),
+            paper,
+            ours: "no fit".into(),
+            test: c_test,
+            power: Power::Text("—".into()),
+            evidence: None,
+            why: "no Beverloo fit with an error in this tier".into(),
+        });
+    }
+    for (a, paper) in PAPER_DK {
+        let dk = b
+            .angles
+            .iter()
+            .position(|&x| x == a)
+            .and_then(|i| b.dk.get(i).copied())
+            .map(|(v, e)| Estimate {
+                value: v,
+                se: e,
+                df: b.df as Real,
+            })
+            .filter(testable);
+        let test = format!("for: 95% interval excludes 0; against: it excludes {paper}");
+        rows.push(match dk {
+            Some(e) => {
+                let h = e.half_width(0.95);
+                Row {
+                    finding: format!("δk({a}°), silo"),
+                    paper: format!("≈ {paper} d"),
+                    ours: format!(
+                        "{} d ({} – {})",
+                        fmt_f(e.value, 2),
+                        fmt_f(e.value - h, 2),
+                        fmt_f(e.value + h, 2)
+                    ),
+                    test,
+                    power: Power::Dk(e.se, paper, e.df),
+                    evidence: about(e, paper),
+                    why: String::new(),
+                }
+            }
+            None => Row {
+                finding: format!("δk({a}°), silo"),
+                paper: format!("≈ {paper} d"),
+                ours: "—".into(),
+                test,
+                power: Power::Text("—".into()),
+                evidence: None,
+                why: "no Beverloo fit with an error in this tier".into(),
+            },
+        });
+    }
+    rows
+}

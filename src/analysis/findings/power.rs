@@ -1,0 +1,185 @@
+//! The power model of the findings: the paper's effects through Beverloo's law, the
+//! power of each row's test on the tier's design by simulation, and the normal
+//! approximation for δk.
+
+use super::beverloo::PAPER_DK;
+use crate::analysis::beverloo::Beverloo;
+use crate::analysis::stats::{Evidence, FAMILY_ALPHA};
+use crate::analysis::{pool, System, SystemRates};
+use crate::engine::geometry::Container;
+use crate::math::Real;
+
+/// Draws of the power simulation, and its seed.
+pub const POWER_DRAWS: usize = 4000;
+/// Seed of the power simulation.
+pub const POWER_SEED: u64 = 37;
+
+/// Standard normal distribution function.
+pub fn phi(x: Real) -> Real {
+    0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2))
+}
+
+/// The probability that δk's two-sided test of 0 rejects at `alpha_for` and its test
+/// of the paper's value does not at `alpha_against` (error `e`, `df` degrees of
+/// freedom) if the paper is right, v ~ N(paper, e): v in [max(t_f e, paper − t_a e),
+/// paper + t_a e] (normal approximation; the bootstrap fit is too slow to simulate a
+/// few thousand times).
+pub fn dk_power(e: Real, paper: Real, df: Real, alpha_for: Real, alpha_against: Real) -> Real {
+    let t = |a: Real| crate::analysis::stats::t_quantile(1.0 - 0.5 * a, df);
+    let (tf, ta) = (t(alpha_for), t(alpha_against));
+    (phi(ta) - phi((tf * e).max(paper - ta * e) / e - paper / e)).max(0.0)
+}
+
+/// The paper's effects on W through Beverloo's law with our k(0) (W ∝ (D − k d)^1.5,
+/// δk(45°) = 0.5 d, δk(70°) = 0.9 d), and the power of a test on the tier's design at
+/// the measured scatter, by simulation: every system of the scene drawn again with its
+/// own number of runs, pooled as the analysis pools them, and the row's own test run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RateModel {
+    /// Pooled relative scatter of one realisation's W, and its df.
+    pub sp: Real,
+    /// Its degrees of freedom.
+    pub df: usize,
+    /// Our k(0) (d).
+    pub k0: Real,
+    /// Every system of the scene with its runs that have a rate.
+    pub design: Vec<(System, usize)>,
+}
+
+impl RateModel {
+    /// From the scene's rates and its Beverloo fit (None without k(0) or a scatter).
+    pub fn of(rates: &[SystemRates], b: &Beverloo) -> Option<RateModel> {
+        let k0 = b.angles.iter().position(|&a| a == 0.0).map(|i| b.k[i].0)?;
+        let first = rates.first()?;
+        if !(first.rel_sd.is_finite() && first.df > 0 && k0.is_finite()) {
+            return None;
+        }
+        Some(RateModel {
+            sp: first.rel_sd,
+            df: first.df,
+            k0,
+            design: rates
+                .iter()
+                .filter(|s| !s.rates.is_empty())
+                .map(|s| (s.system, s.rates.len()))
+                .collect(),
+        })
+    }
+
+    /// The paper's δk at an angle (0 at 0°), where it gives one.
+    pub fn paper_dk(angle: Real) -> Option<Real> {
+        if angle == 0.0 {
+            return Some(0.0);
+        }
+        PAPER_DK.iter().find(|x| x.0 == angle).map(|x| x.1)
+    }
+
+    /// The paper's W at a silo system, up to a constant (None where the paper gives no
+    /// δk or for a hopper).
+    pub fn paper_w(&self, s: &System) -> Option<Real> {
+        if s.container != Container::Silo {
+            return None;
+        }
+        let dk = RateModel::paper_dk(s.angle_deg)?;
+        Some((s.outlet_d - self.k0 + dk).max(0.0).powf(1.5))
+    }
+
+    /// Whether the paper gives W at every silo system the test `uses`.
+    pub fn covers(&self, uses: impl Fn(&System) -> bool) -> bool {
+        self.design
+            .iter()
+            .filter(|(s, _)| uses(s))
+            .all(|(s, _)| self.paper_w(s).is_some())
+    }
+
+    /// The row's *for* p-value in each of `draws` simulated data sets (+∞ where a draw
+    /// contradicts the claim or has no test), with `n` runs per system (None: the
+    /// design's own), the systems without a paper value drawn around 1 (they enter the
+    /// pooled scatter only). Seeded: the same bits on every machine.
+    pub fn simulate(
+        &self,
+        test: &dyn Fn(&[SystemRates]) -> Option<Evidence>,
+        n: Option<usize>,
+        draws: usize,
+        seed: u64,
+    ) -> Vec<Real> {
+        let mut rng = crate::rng::Stream::new(seed);
+        (0..draws)
+            .map(|_| {
+                let mut rates: Vec<SystemRates> = self
+                    .design
+                    .iter()
+                    .map(|&(s, own)| {
+                        let w = self.paper_w(&s).unwrap_or(1.0);
+                        let rates = (0..n.unwrap_or(own))
+                            .map(|_| w * (1.0 + self.sp * rng.normal()))
+                            .collect();
+                        SystemRates::of_rates(s, rates)
+                    })
+                    .collect();
+                pool(&mut rates);
+                match test(&rates) {
+                    Some(e) if e.against >= FAMILY_ALPHA => e.for_claim,
+                    _ => Real::INFINITY,
+                }
+            })
+            .collect()
+    }
+
+    /// The smallest n per system (2 to 400) at which the simulated power at `alpha`
+    /// reaches 80% ([`POWER_DRAWS`]/4 draws each, a planning value to about ±2%), by
+    /// doubling and then bisection (power grows with n); None beyond 400.
+    pub fn n_for_80(
+        &self,
+        test: &dyn Fn(&[SystemRates]) -> Option<Evidence>,
+        alpha: Real,
+    ) -> Option<usize> {
+        let power = |n: usize| {
+            let p = self.simulate(test, Some(n), POWER_DRAWS / 4, POWER_SEED + n as u64);
+            p.iter().filter(|&&x| x < alpha).count() as Real / p.len() as Real
+        };
+        // Doubling: the first n (2, 4, …, 400) with 80%.
+        let mut hi = 2usize;
+        while power(hi) < 0.8 {
+            if hi == 400 {
+                return None;
+            }
+            hi = (2 * hi).min(400);
+        }
+        let mut lo = (hi / 2).max(1);
+        if hi == 2 {
+            return Some(2);
+        }
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if power(mid) >= 0.8 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        Some(hi.max(2))
+    }
+
+    /// W(70°)/W(0) at outlet `dd` under the paper's δk.
+    pub fn ratio(&self, dd: Real) -> Real {
+        let w = |dk: Real| (dd - self.k0 + dk).max(0.0).powf(1.5);
+        w(0.9) / w(0.0)
+    }
+
+    /// The power of "the ratio falls at each step in D" at n per system as the product
+    /// of the steps' one-sided powers (normal approximation treating the steps as
+    /// independent, which they are not where two steps share an outlet's ratio): the
+    /// formula an earlier report used, kept to compare with the simulation.
+    pub fn larger_formula(&self, outlets: &[Real], n: Real) -> Real {
+        let t95 = crate::analysis::stats::t_quantile(0.95, self.df as Real);
+        outlets
+            .windows(2)
+            .map(|p| {
+                let (ra, rc) = (self.ratio(p[0]), self.ratio(p[1]));
+                let se = (ra * ra + rc * rc).sqrt() * self.sp * (2.0 / n).sqrt();
+                phi((ra - rc) / se - t95)
+            })
+            .product()
+    }
+}

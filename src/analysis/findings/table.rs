@@ -1,0 +1,151 @@
+//! The findings table: its rows, their p-values adjusted by Holm over the family, the
+//! verdicts read from them, and the Markdown.
+
+use super::power::dk_power;
+use crate::analysis::stats::{holm, Evidence, Verdict, FAMILY_ALPHA};
+use crate::analysis::{fmt_f, fmt_p};
+use crate::math::Real;
+use std::fmt::Write as _;
+
+/// How a row's power is known.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Power {
+    /// Not stated, with the reason (or "—").
+    Text(String),
+    /// Simulated: the row's *for* p-value in each draw (+∞ where the draw contradicts
+    /// the claim or has no test), so that the power at a level α is the share below it.
+    Draws(Vec<Real>),
+    /// δk's interval test, by its normal approximation ([`dk_power`]): the error, the
+    /// paper's value and the degrees of freedom.
+    Dk(Real, Real, Real),
+}
+
+impl Power {
+    /// The probability of a *reproduced* verdict with the row's *for* test at level
+    /// `alpha` and its *against* test at 5% (None: not stated). At `alpha` = 5%/m, the
+    /// level Holm asks of the row when no other rejects, it is a lower bound on the
+    /// power in the table (Holm's adjusted p-values lie between p and m·p).
+    pub fn at(&self, alpha: Real) -> Option<Real> {
+        match self {
+            Power::Text(_) => None,
+            Power::Draws(p) => {
+                Some(p.iter().filter(|&&x| x < alpha).count() as Real / p.len().max(1) as Real)
+            }
+            Power::Dk(e, paper, df) => Some(dk_power(*e, *paper, *df, alpha, FAMILY_ALPHA)),
+        }
+    }
+
+    fn cell(&self, m: usize) -> String {
+        match self {
+            Power::Text(t) => t.clone(),
+            _ => format!(
+                "{}% ({}% at 5%/{m})",
+                fmt_f(100.0 * self.at(FAMILY_ALPHA).unwrap_or(Real::NAN), 0),
+                fmt_f(
+                    100.0
+                        * self
+                            .at(FAMILY_ALPHA / m.max(1) as Real)
+                            .unwrap_or(Real::NAN),
+                    0
+                )
+            ),
+        }
+    }
+}
+
+/// One row of the findings table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// The finding, in the paper's words.
+    pub finding: String,
+    /// What the paper says or measures.
+    pub paper: String,
+    /// Our estimate, with its interval.
+    pub ours: String,
+    /// The test, in words generated with it.
+    pub test: String,
+    /// Its power, where the paper gives an effect.
+    pub power: Power,
+    /// The row's p-values (None: not testable).
+    pub evidence: Option<Evidence>,
+    /// Why not testable, where `evidence` is None.
+    pub why: String,
+}
+
+/// The rows' Holm-adjusted evidence, in their order (None where not testable).
+pub fn adjusted(rows: &[Row]) -> Vec<Option<Evidence>> {
+    let tested: Vec<&Evidence> = rows.iter().filter_map(|r| r.evidence.as_ref()).collect();
+    let f = holm(&tested.iter().map(|e| e.for_claim).collect::<Vec<_>>());
+    let a = holm(&tested.iter().map(|e| e.against).collect::<Vec<_>>());
+    let mut k = 0;
+    rows.iter()
+        .map(|r| {
+            r.evidence.map(|_| {
+                k += 1;
+                Evidence {
+                    for_claim: f[k - 1],
+                    against: a[k - 1],
+                }
+            })
+        })
+        .collect()
+}
+
+/// The verdict of each row: from the Holm-adjusted p-values at 5%.
+pub fn verdicts(rows: &[Row]) -> Vec<Verdict> {
+    adjusted(rows)
+        .iter()
+        .map(|e| e.map_or(Verdict::NotTestable, |e| e.verdict(FAMILY_ALPHA)))
+        .collect()
+}
+
+/// The findings table in Markdown, with its family and adjustment stated.
+pub fn table(rows: &[Row]) -> String {
+    let mut r = String::new();
+    let m = rows.iter().filter(|x| x.evidence.is_some()).count();
+    let _ = writeln!(
+        r,
+        "Verdicts from a fixed set: *reproduced* (the test for the claim rejects its \
+         failure), *consistent* (neither test rejects: the data do not contradict the claim \
+         but cannot confirm it), *contradicted* (the test against the claim rejects it), \
+         *not testable* (and why). Each row states its two tests; both p-values are shown \
+         raw and adjusted for the {m} rows with a test (the family) by Holm's step-down \
+         method, each kind over the family, and the verdict uses the adjusted ones at 5%: \
+         the chance of any false *reproduced* in this table, and of any false \
+         *contradicted*, is at most 5%. Steps and differences use the pooled errors (t \
+         quantiles with the run's df); power is the probability of a *reproduced* verdict \
+         if the paper's value were true, at the row's own 5% and (in brackets) with its \
+         test for the claim at 5%/{m}, what Holm asks of a row when no other rejects: a \
+         lower bound on the power in this table.\n"
+    );
+    let _ = writeln!(
+        r,
+        "| finding | paper | ours (95% interval) | test | power | p for / against (raw) | p for / against (Holm) | verdict |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- |");
+    let adj = adjusted(rows);
+    for (row, a) in rows.iter().zip(&adj) {
+        let (raw, holm, verdict) = match (row.evidence, a) {
+            (Some(e), Some(a)) => (
+                format!("{} / {}", fmt_p(e.for_claim), fmt_p(e.against)),
+                format!("{} / {}", fmt_p(a.for_claim), fmt_p(a.against)),
+                a.verdict(FAMILY_ALPHA).word().to_string(),
+            ),
+            _ => (
+                "—".into(),
+                "—".into(),
+                format!("{}: {}", Verdict::NotTestable.word(), row.why),
+            ),
+        };
+        let _ = writeln!(
+            r,
+            "| {} | {} | {} | {} | {} | {raw} | {holm} | {verdict} |",
+            row.finding,
+            row.paper,
+            row.ours,
+            row.test,
+            row.power.cell(m)
+        );
+    }
+    r
+}

@@ -1,0 +1,353 @@
+//! The orchestration of `silo analyse`: which run folders feed which table, figure and
+//! section, the files written and their `SHA256SUMS`.
+
+use super::prose::{report, Findings};
+use crate::analysis::beverloo::{analyse_container as beverloo, Beverloo};
+use crate::analysis::distinct;
+use crate::analysis::figures::{figure3, figure4, figure5, figures678};
+use crate::analysis::findings::{profile_rows, Row};
+use crate::analysis::profiles::{average, Profile};
+use crate::analysis::{
+    container_name, fmt_e, fmt_f, load_runs, system_rates, AnalysisError, RunSet, SystemRates,
+};
+use crate::engine::geometry::Container;
+use crate::math::Real;
+use crate::protocol::Outcome;
+use crate::record::{write_atomic, write_sums};
+use crate::runner::Record;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Realisations averaged per velocity profile (SPEC §7).
+pub const PROFILE_REALISATIONS: usize = 10;
+
+/// Runs the whole analysis on `root` (a folder holding run folders, e.g.
+/// `results/quick`) and writes `figures/`, `tables/`, `REPORT.md` and `SHA256SUMS`.
+/// Returns the files written, relative to `root`.
+pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
+    if crate::analysis::scale::is_scale(root) {
+        return crate::analysis::scale::analyse(root);
+    }
+    let sets = load_runs(root)?;
+    for set in &sets {
+        for p in &set.ignored {
+            crate::say!(
+                "silo analyse: {}: not in the folder's plan (tier {}), ignored",
+                p.display(),
+                set.tier
+            );
+        }
+    }
+    for sub in ["figures", "tables"] {
+        // Never a link: the figures and tables must land in the root itself.
+        crate::record::make_dirs(root, &[sub]).map_err(|e| AnalysisError::Io(root.into(), e))?;
+    }
+    let mut out = Outputs {
+        root,
+        written: vec![],
+    };
+    let d = 1e-3;
+    // Beverloo, the findings on W and the jams on every run of the Figs. 4–5 run's
+    // scene (#15 item 2, #37 items 2 and 5).
+    let (scene, fit_runs) = same_scene_records(&sets, "fig4_5_rates");
+    let fit_rates = system_rates(&scene);
+    let rates = rate_tables(&mut out, &sets, &scene)?;
+    let fig45: Vec<SystemRates> = rates
+        .iter()
+        .filter(|(e, _)| e == "fig4_5_rates")
+        .map(|(_, r)| r.clone())
+        .collect();
+    let silo = beverloo(&fit_rates, Container::Silo, d);
+    let hopper = beverloo(&fit_rates, Container::Hopper, d);
+    beverloo_table(&mut out, &silo, &hopper)?;
+    if let Some(set) = sets.iter().find(|s| s.experiment == "fig3_discharge") {
+        out.svg("figures/fig3_discharge.svg", figure3(set))?;
+    }
+    if !fig45.is_empty() {
+        out.svg("figures/fig4_rates.svg", figure4(&fig45))?;
+        out.svg("figures/fig5_beverloo.svg", figure5(&fit_rates, &silo, d))?;
+    }
+    let (profile_notes, profile_rows) =
+        match sets.iter().find(|s| s.experiment == "fig6_8_profiles") {
+            Some(set) => profile_outputs(&mut out, set, d)?,
+            None => (String::new(), profile_rows(&[], d)),
+        };
+    let speed_section = match sets
+        .iter()
+        .find(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
+    {
+        Some(set) => speed_outputs(&mut out, set)?,
+        None => String::new(),
+    };
+    let findings = Findings {
+        root,
+        sets: &sets,
+        rates,
+        silo,
+        hopper,
+        fit_runs,
+        scene,
+        scene_rates: fit_rates,
+        profile_rows,
+    };
+    let mut report = report(&findings, &profile_notes, &out.written);
+    if !speed_section.is_empty() {
+        report.push('\n');
+        report.push_str(&speed_section);
+    }
+    out.put("REPORT.md", report.as_bytes())?;
+
+    // SHA256SUMS over the analysis outputs and every run folder's SHA256SUMS.
+    let mut written = out.written;
+    let mut files = written.clone();
+    for s in &sets {
+        if let Ok(rel) = s.dir.join("SHA256SUMS").strip_prefix(root) {
+            if s.dir.join("SHA256SUMS").is_file() {
+                files.push(rel.to_path_buf());
+            }
+        }
+    }
+    write_sums(root, &files).map_err(|e| AnalysisError::Io(root.to_path_buf(), e))?;
+    written.push("SHA256SUMS".into());
+    Ok(written)
+}
+
+/// The files an analysis writes under its root, in the order written (the ones
+/// `SHA256SUMS` lists).
+struct Outputs<'a> {
+    root: &'a Path,
+    written: Vec<PathBuf>,
+}
+
+impl Outputs<'_> {
+    /// Writes `bytes` to `rel` under the root, atomically, and lists it.
+    fn put(&mut self, rel: &str, bytes: &[u8]) -> Result<(), AnalysisError> {
+        let p = self.root.join(rel);
+        write_atomic(&p, bytes).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+        self.written.push(rel.into());
+        Ok(())
+    }
+
+    /// Writes a figure, or the error that drawing it gave.
+    fn svg(&mut self, rel: &str, svg: Result<String, String>) -> Result<(), AnalysisError> {
+        let svg = svg.map_err(|e| AnalysisError::Format(self.root.join("figures"), e))?;
+        self.put(rel, svg.as_bytes())
+    }
+}
+
+/// `tables/rates.csv` (every run set's systems) and `tables/jams.csv` (the Figs. 4–5
+/// scene's realisations per outlet); the rates, by experiment.
+fn rate_tables(
+    out: &mut Outputs<'_>,
+    sets: &[RunSet],
+    scene: &[Record],
+) -> Result<Vec<(String, SystemRates)>, AnalysisError> {
+    // Rates of every run set.
+    let mut rates = vec![];
+    let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s\n");
+    for s in sets {
+        for r in system_rates(&s.records) {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                s.experiment,
+                s.tier,
+                container_name(r.system.container),
+                r.system.outlet_d,
+                r.system.angle_deg,
+                r.realisations,
+                r.finished,
+                r.jammed,
+                r.other,
+                r.jam_fraction(),
+                fmt_e(r.mean),
+                fmt_e(r.se)
+            );
+            rates.push((s.experiment.clone(), r));
+        }
+    }
+    out.put("tables/rates.csv", csv.as_bytes())?;
+    let mut csv = String::from(
+        "outlet_d,realisations,jammed,startup_jams,grains_discharged,grains_at_risk\n",
+    );
+    let done: Vec<&Record> = scene
+        .iter()
+        .filter(|r| matches!(r.outcome, Outcome::Finished | Outcome::Jammed))
+        .collect();
+    for d in distinct(done.iter().map(|r| r.outlet_d)) {
+        let mine: Vec<&Record> = done.iter().copied().filter(|r| r.outlet_d == d).collect();
+        let h = crate::analysis::jams::Hazard::of(mine.iter().copied());
+        let out: u64 = mine
+            .iter()
+            .map(|r| crate::analysis::jams::discharged(r) as u64)
+            .sum();
+        let _ = writeln!(
+            csv,
+            "{d},{},{},{},{out},{}",
+            h.runs, h.jams, h.startup.0, h.exposure
+        );
+    }
+    out.put("tables/jams.csv", csv.as_bytes())?;
+
+    Ok(rates)
+}
+
+/// `tables/beverloo.csv`: both containers' fits, angle by angle.
+fn beverloo_table(
+    out: &mut Outputs<'_>,
+    silo: &Beverloo,
+    hopper: &Beverloo,
+) -> Result<(), AnalysisError> {
+    let mut csv = String::from("container,angle_deg,c_m,c_err_m,k_free_d,k_free_err_d,c_common_m,c_common_err_m,k_d,k_err_d,dk_d,dk_err_d\n");
+    for (c, b) in [(Container::Silo, silo), (Container::Hopper, hopper)] {
+        for i in 0..b.angles.len() {
+            let dk = b.dk.get(i).copied().unwrap_or((Real::NAN, Real::NAN));
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                container_name(c),
+                b.angles[i],
+                fmt_e(b.c[i].0),
+                fmt_e(b.c[i].1),
+                fmt_f(b.k_free[i].0, 4),
+                fmt_f(b.k_free[i].1, 4),
+                fmt_e(b.c_common.0),
+                fmt_e(b.c_common.1),
+                fmt_f(b.k[i].0, 4),
+                fmt_f(b.k[i].1, 4),
+                fmt_f(dk.0, 4),
+                fmt_f(dk.1, 4)
+            );
+        }
+    }
+    out.put("tables/beverloo.csv", csv.as_bytes())?;
+
+    Ok(())
+}
+
+/// The average profile per system of the Figs. 6–8 run, `tables/profiles.csv` and
+/// Figs. 6–8; (the notes on equal openings, the findings rows on the profiles).
+fn profile_outputs(
+    out: &mut Outputs<'_>,
+    set: &RunSet,
+    d: Real,
+) -> Result<(String, Vec<Row>), AnalysisError> {
+    let profiles: Vec<Profile> = system_rates(&set.records)
+        .iter()
+        .filter_map(|r| average(&set.records, r.system, PROFILE_REALISATIONS))
+        .collect();
+    let mut csv = String::from(
+        "container,outlet_d,angle_deg,realisations,slice_lo_d,slice_hi_d,x_d,vz_m_s,vz_se_m_s,vx_m_s,vx_se_m_s\n",
+    );
+    for p in &profiles {
+        for s in 0..p.vz.len() {
+            for b in 0..p.x.len() {
+                let _ = writeln!(
+                    csv,
+                    "{},{},{},{},{},{},{},{},{},{},{}",
+                    container_name(p.system.container),
+                    p.system.outlet_d,
+                    p.system.angle_deg,
+                    p.realisations,
+                    p.slices[s] / d,
+                    p.slices[s + 1] / d,
+                    p.x[b] / d,
+                    fmt_e(p.vz[s][b]),
+                    fmt_e(p.vz_se[s][b]),
+                    fmt_e(p.vx[s][b]),
+                    fmt_e(p.vx_se[s][b])
+                );
+            }
+        }
+    }
+    out.put("tables/profiles.csv", csv.as_bytes())?;
+    let (f6, f7, [f8, f8_text], notes) = figures678(&profiles, &set.records, d)
+        .map_err(|e| AnalysisError::Format(out.root.join("figures"), e))?;
+    out.put("figures/fig6_profiles.svg", f6.as_bytes())?;
+    out.put("figures/fig7_centre_edge.svg", f7.as_bytes())?;
+    out.put("figures/fig8_equivalent_openings.svg", f8.as_bytes())?;
+    out.put("figures/fig8_text_pair.svg", f8_text.as_bytes())?;
+    let window = match profiles.first().and_then(|p| p.window) {
+        Some((lo, hi)) => format!(
+            "the frames between the {}% and {}% points of each discharge (`frames.profile_window`: while the column is tall and the flow steady; the rate fit's window is 20–80%)",
+            fmt_f(100.0 * lo, 0),
+            fmt_f(100.0 * hi, 0)
+        ),
+        None => "every frame after the skipped ones, to the end count".into(),
+    };
+    let notes = format!(
+        "Profiles (Figs. 6–8, `tables/profiles.csv`) average {window}, over up to {PROFILE_REALISATIONS} finished realisations per system; their error bars are ± 1 standard error between realisations (the standard deviation of the realisations' own bin means over √n).\n\n{notes}"
+    );
+    Ok((notes, profile_rows(&profiles, d)))
+}
+
+/// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
+/// REPORT section.
+fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+    let path = set.dir.join("manifest.ron");
+    let text = crate::record::read_text(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
+    let manifest = crate::manifest::parse(&text, &path)
+        .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
+    let study = crate::analysis::speed::study(set, &manifest);
+    out.put(
+        "tables/speed_accuracy.csv",
+        crate::analysis::speed::table(&study).as_bytes(),
+    )?;
+    out.svg(
+        "figures/speed_accuracy.svg",
+        crate::analysis::speed::chart(&study),
+    )?;
+    if let Some(wall) = crate::analysis::speed::wall_table(&study) {
+        // Measured, so not hashed and not in `written`.
+        let p = out.root.join("tables/speed_accuracy_wall.csv");
+        write_atomic(&p, wall.as_bytes()).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+    }
+    Ok(crate::analysis::speed::report_section(&study, set))
+}
+
+/// What makes two runs' W comparable: the records' grains, end count, time step and
+/// grain volume, and the tier's reductions other than frames and the systems chosen.
+fn scene_key(set: &RunSet) -> Option<(Vec<String>, u32, u32, u64, u64)> {
+    let r = set.records.first()?;
+    let reductions = set
+        .reductions
+        .iter()
+        .filter(|x| !x.starts_with("frames") && !x.starts_with("systems["))
+        .cloned()
+        .collect();
+    Some((
+        reductions,
+        r.grains,
+        r.end_count,
+        r.dt.to_bits(),
+        r.grain_volume.to_bits(),
+    ))
+}
+
+/// Every realisation (variants left out) of the runs in the same scene as
+/// `experiment`'s, each once (by system, seed and replica), and the runs that entered.
+fn same_scene_records(sets: &[RunSet], experiment: &str) -> (Vec<Record>, Vec<String>) {
+    let Some(key) = sets
+        .iter()
+        .find(|s| s.experiment == experiment)
+        .and_then(scene_key)
+    else {
+        return (vec![], vec![]);
+    };
+    let mut records: Vec<Record> = vec![];
+    let mut runs = vec![];
+    for set in sets.iter().filter(|s| scene_key(s).as_ref() == Some(&key)) {
+        runs.push(set.experiment.clone());
+        for r in set.records.iter().filter(|r| r.variant.is_none()) {
+            let dup = records.iter().any(|o| {
+                crate::analysis::System::of(o) == crate::analysis::System::of(r)
+                    && o.seed == r.seed
+                    && o.replica == r.replica
+            });
+            if !dup {
+                records.push(r.clone());
+            }
+        }
+    }
+    (records, runs)
+}

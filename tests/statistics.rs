@@ -295,7 +295,6 @@ fn the_jam_hazard_fit_covers_and_its_tests_hold_their_size() {
 #[test]
 fn the_joint_bias_and_paired_ratios_cover_with_shared_packings() {
     use silo::analysis::scale::{bias, scenes};
-    use silo::runner::Record;
     let silo_systems = [(5.0, 0.0), (5.5, 0.0), (5.5, 45.0), (5.5, 70.0), (6.0, 0.0)];
     let truth = |c: &str, d: f64, a: f64| {
         let base = (d - 1.3f64).powf(1.5) * 1e-8;
@@ -305,22 +304,12 @@ fn the_joint_bias_and_paired_ratios_cover_with_shared_packings() {
         }
     };
     let record = |variant: Option<&str>, c: &str, d: f64, a: f64, replica: u32, w: Option<f64>| {
-        let mut v = serde_json::json!({
-            "format": "t", "engine_version": "t", "spec_sha256": "t", "container": c,
-            "outlet_d": d, "angle_deg": a, "replica": replica,
-            "seed": if c == "silo" { replica as u64 } else { 1000 + replica as u64 },
-            "grains": 600, "grain_volume": 1.0, "end_count": 100, "dt": 1.0,
-            "outcome": if w.is_some() { "finished" } else { "jammed" },
-            "error": null, "settling": null, "steps": 0, "grain_steps": 0,
-            "discharge_time": 0.0, "remaining": [[0.0, 600], [1.0, 100]],
-            "rate": w.map(|w| serde_json::json!({"rate": w, "t_start": 0.0, "t_end": 1.0, "points": 10})),
-            "profiles": null, "frames": 0, "frames_sha256": null,
-            "final_state_hash": null, "trajectory": null
-        });
-        if let Some(name) = variant {
-            v["variant"] = serde_json::json!(name);
-        }
-        serde_json::from_value::<Record>(v).unwrap()
+        let seed = if c == "silo" {
+            replica as u64
+        } else {
+            1000 + replica as u64
+        };
+        silo::analysis::synthetic::record(variant, c, d, a, replica, seed, w)
     };
     let mut rng = Stream::new(3737);
     let trials = 400;

@@ -14,6 +14,7 @@ pub mod scale;
 pub mod speed;
 pub mod stability;
 pub mod stats;
+pub mod synthetic;
 
 pub(crate) use format::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k};
 

@@ -1,0 +1,254 @@
+//! The speed–accuracy section's tables where the tier pairs its variants or shares
+//! packings.
+
+use super::ratios::RATIO_MARGIN;
+use super::report::{stops, verdict};
+use super::study::{chosen, jam_rate, Point, Study, W_MARGIN};
+use crate::analysis::{container_name, fmt_f, RunSet};
+use crate::math::Real;
+use crate::runner::Record;
+use std::fmt::Write as _;
+
+/// Where the tier pairs its variants or shares packings: the paired comparisons of W,
+/// the ratios W(α)/W(0), the jams per grain and the model the chart justifies.
+pub(super) fn paired_tables(r: &mut String, study: &Study, set: &RunSet) {
+    let paired: Vec<&Point> = study.points.iter().filter(|p| p.paired.is_some()).collect();
+    if !paired.is_empty() {
+        paired_w_table(r, &paired);
+    }
+    let independent: Vec<&Point> = study
+        .points
+        .iter()
+        .filter(|p| p.variant != "reference" && p.paired.is_none() && !p.identical)
+        .collect();
+    if !paired.is_empty() && !independent.is_empty() {
+        independent_sizes(r, &independent);
+    }
+    if !study.ratios.is_empty() {
+        ratio_table(r, study);
+    }
+    if paired.is_empty() {
+        return;
+    }
+    jam_table(r, study, set);
+    stops(r, study, set);
+    chosen_model(r, study);
+}
+
+/// The paired comparisons of W: per paired point, ΔW/W over its pairs with the paired t
+/// interval, the partners' correlation and the pairs a ±1.5% half-width needs.
+fn paired_w_table(r: &mut String, paired: &[&Point]) {
+    let _ = writeln!(
+        r,
+        "\n### Paired comparisons of W\n\n\
+         A paired variant discharges from the very packing its reference replica \
+         discharged from (the record's `packing_sha256`; a softer material is settled \
+         again from it first, its `resettling`), so ΔW/W is taken pair by pair \
+         (W_variant/W_reference − 1) and its interval is the paired t interval over the \
+         pairs (n − 1 degrees of freedom); a pair whose partner jammed or failed is \
+         dropped and counted. r is the correlation between partners: pairing leaves \
+         1 − r of the independent variance. The target is a 90% half-width of at most \
+         ±1.5%, so that ±{m}% can be decided; the last column is the pairs that would \
+         give it at the measured scatter of the differences.\n",
+        m = fmt_f(100.0 * W_MARGIN, 0)
+    );
+    let _ = writeln!(
+        r,
+        "| system | variant | pairs (dropped) | ΔW/W | 90% interval | half-width | r | verdict | pairs for ±1.5% |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    for p in paired {
+        let q = p.paired.as_ref().expect("paired");
+        let e = q.estimate;
+        let h = e.half_width(0.90);
+        let sd = e.se * (q.pairs as Real).sqrt();
+        let s = p.rates.system;
+        let _ = writeln!(
+            r,
+            "| {} D = {} α = {}° | {} | {} ({}) | {}% | [{}, {}]% | {}% | {} | {} | {} |",
+            container_name(s.container),
+            s.outlet_d,
+            s.angle_deg,
+            p.variant,
+            q.pairs,
+            q.dropped,
+            fmt_f(100.0 * e.value, 2),
+            fmt_f(100.0 * (e.value - h), 2),
+            fmt_f(100.0 * (e.value + h), 2),
+            fmt_f(100.0 * h, 2),
+            fmt_f(q.correlation, 2),
+            verdict(p),
+            crate::analysis::paired::pairs_for(sd, 0.015)
+                .map_or("—".to_string(), |n| n.to_string()),
+        );
+    }
+}
+
+/// For the independent variants, the realisations per side a ±1.5% half-width needs at
+/// the pooled scatter of one run's W.
+fn independent_sizes(r: &mut String, independent: &[&Point]) {
+    let _ = writeln!(
+        r,
+        "\nIndependent variants (scenes of their own, compared as two independent means): \
+         the realisations per side that would give a 90% half-width of ±1.5% at the \
+         pooled scatter of one run's W (s):\n"
+    );
+    for p in independent {
+        let s = p.rates.rel_sd;
+        let n = (2..=10_000).find(|&n| {
+            crate::analysis::stats::t_quantile(0.95, (2 * n - 2) as Real)
+                * s
+                * (2.0 / n as Real).sqrt()
+                <= 0.015
+        });
+        let _ = writeln!(
+            r,
+            "- `{}` on {} D = {} α = {}°: s = {}%, n = {} per side (here {}).",
+            p.variant,
+            container_name(p.rates.system.container),
+            p.rates.system.outlet_d,
+            p.rates.system.angle_deg,
+            fmt_f(100.0 * s, 2),
+            n.map_or("—".to_string(), |n| n.to_string()),
+            p.rates.rates.len()
+        );
+    }
+}
+
+/// The silo's W(α)/W(0) per variant against the reference's, with its verdict.
+fn ratio_table(r: &mut String, study: &Study) {
+    let _ = writeln!(
+        r,
+        "\n### W(α)/W(0) of the silo\n\n\
+         Both angles of a replica discharge from one packing, so the ratio is taken per \
+         replica and averaged (± its standard error over replicas). Δ is against the \
+         reference's ratio: paired replica by replica for a paired variant, else the \
+         difference of the two means (Welch). *Equivalent*: the 90% interval of Δ inside \
+         ±{} (a choice: what ±{}% on each rate gives a ratio near 1.2).\n",
+        fmt_f(RATIO_MARGIN, 2),
+        fmt_f(100.0 * W_MARGIN, 0)
+    );
+    let _ = writeln!(
+        r,
+        "| D | α | variant | replicas | W(α)/W(0) | ± SE | Δ | 90% interval | paired | verdict |"
+    );
+    let _ = writeln!(
+        r,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    for q in &study.ratios {
+        let (d, iv) = match q.delta {
+            Some(d) => {
+                let h = d.half_width(0.90);
+                (
+                    fmt_f(d.value, 4),
+                    format!("[{}, {}]", fmt_f(d.value - h, 4), fmt_f(d.value + h, 4)),
+                )
+            }
+            None => ("—".into(), "—".into()),
+        };
+        let _ = writeln!(
+            r,
+            "| {} | {}° | {} | {} | {} | {} | {} | {} | {} | {} |",
+            q.outlet_d,
+            q.angle_deg,
+            q.variant,
+            q.replicas,
+            fmt_f(q.ratio.value, 4),
+            fmt_f(q.ratio.se, 4),
+            d,
+            iv,
+            if q.paired { "yes" } else { "" },
+            if q.delta.is_some() {
+                q.equivalence().word()
+            } else {
+                "reference"
+            }
+        );
+    }
+}
+
+/// Jams per grain discharged, per point, with the exact 95% interval.
+fn jam_table(r: &mut String, study: &Study, set: &RunSet) {
+    let _ = writeln!(
+        r,
+        "\n### Jams per grain discharged\n\n\
+         Each run is exposed for every grain that left before it ended; the rate is jams \
+         over those grains, with its exact (Garwood) 95% interval. A run stopped at the \
+         rate window's end is exposed for fewer grains and cannot see a later jam.\n"
+    );
+    let _ = writeln!(
+        r,
+        "| system | variant | jams | grains discharged | per 1000 grains | 95% interval |"
+    );
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- |");
+    for p in &study.points {
+        let s = p.rates.system;
+        let name = (p.variant != "reference").then_some(p.variant.as_str());
+        let mine: Vec<&Record> = set
+            .records
+            .iter()
+            .filter(|r| r.variant.as_deref() == name && crate::analysis::System::of(r) == s)
+            .collect();
+        let (jams, grains, rate, (lo, hi)) = jam_rate(&mine);
+        let _ = writeln!(
+            r,
+            "| {} D = {} α = {}° | {} | {} | {} | {} | [{}, {}] |",
+            container_name(s.container),
+            s.outlet_d,
+            s.angle_deg,
+            p.variant,
+            jams,
+            grains,
+            fmt_f(1000.0 * rate, 3),
+            fmt_f(1000.0 * lo, 3),
+            fmt_f(1000.0 * hi, 3)
+        );
+    }
+}
+
+/// The model the chart justifies ([`chosen`]), and its cost against the default 0.1 T_R.
+fn chosen_model(r: &mut String, study: &Study) {
+    let _ = writeln!(r, "\n### The model this chart justifies\n");
+    match chosen(study) {
+        Some(p) => {
+            let _ = writeln!(
+                r,
+                "`{}` ({}): W equivalent within ±{}% on every silo system it runs, \
+                 W(α)/W(0) within ±{} wherever measured, jams not significantly different; \
+                 its cost per discharge is × {} the reference's.",
+                p.variant,
+                p.value,
+                fmt_f(100.0 * W_MARGIN, 0),
+                fmt_f(RATIO_MARGIN, 2),
+                fmt_f(p.cost_ratio, 3)
+            );
+            if let Some(default) = study
+                .points
+                .iter()
+                .find(|q| q.variant == "p-dt0.1" && q.rates.system == p.rates.system)
+            {
+                let _ = writeln!(
+                    r,
+                    "Against the paper's scene at the default 0.1 T_R (`p-dt0.1`, cost × {}), it \
+                     costs × {} per discharge, so the paper's 8820 discharges would take × {} \
+                     of their cost at 0.1 T_R (README's Cost section prices that in core-hours \
+                     at `make bench-discharge`'s rate).",
+                    fmt_f(default.cost_ratio, 3),
+                    fmt_f(p.cost_ratio / default.cost_ratio, 3),
+                    fmt_f(p.cost_ratio / default.cost_ratio, 3)
+                );
+            }
+        }
+        None => {
+            let _ = writeln!(
+                r,
+                "None yet: no variant is shown equivalent on W (±{}%) on every silo system it \
+                 runs, on W(α)/W(0) (±{}) and on the jams. Nothing cheaper than the reference \
+                 is justified by this chart at this n.",
+                fmt_f(100.0 * W_MARGIN, 0),
+                fmt_f(RATIO_MARGIN, 2)
+            );
+        }
+    }
+}

@@ -288,6 +288,18 @@ fn draw_panel<DB: DrawingBackend>(
             }
         }
     }
+    draw_legend(&legend_area, &labelled, per_row, line_h, z)
+}
+
+/// The legend strip: the labelled series, `per_row` to a row of height `line_h`, each
+/// its line sample, marker and label.
+fn draw_legend<DB: DrawingBackend>(
+    legend_area: &DrawingArea<DB, plotters::coord::Shift>,
+    labelled: &[&Series],
+    per_row: usize,
+    line_h: u32,
+    z: Sizes,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
     for (k, s) in labelled.iter().enumerate() {
         let (aw, _) = legend_area.dim_in_pixel();
         let col_w = (aw / per_row as u32) as i32;

@@ -159,6 +159,9 @@ struct Point {
 /// One Beverloo estimate: free (C̃, k) per angle, the common C̃, k(α) with it.
 type Estimate = (Vec<(Real, Real)>, Real, Vec<Real>);
 
+/// Per angle, (D, mean W) of each system: what an estimate is fitted to.
+type Means = [Vec<(Real, Real)>];
+
 /// Fits every angle with rates at ≥ 3 sizes (the others are listed in
 /// [`Beverloo::skipped`]). Errors by a parametric bootstrap: each system's
 /// mean W is drawn again from N(W̄, (W̄ s_p)²/n) with the pooled relative scatter s_p
@@ -167,32 +170,7 @@ type Estimate = (Vec<(Real, Real)>, Real, Vec<Real>);
 /// three realisations per system has only a few distinct resamples and its variance is
 /// biased low by (n−1)/n.) Its coverage is checked on synthetic data in the tests.
 pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -> Beverloo {
-    let mut angles: Vec<Real> = rates
-        .iter()
-        .filter(|s| s.system.container == container && !s.rates.is_empty())
-        .map(|s| s.system.angle_deg)
-        .collect();
-    angles.sort_by(|a, b| a.total_cmp(b));
-    angles.dedup();
-    // Only the angles with rates at 3 or more sizes can be fitted (2 parameters); the
-    // others are named in `skipped`.
-    let sizes = |a: Real| {
-        let mut d: Vec<Real> = rates
-            .iter()
-            .filter(|s| s.system.container == container && s.system.angle_deg == a)
-            .filter(|s| !s.rates.is_empty())
-            .map(|s| s.system.outlet_d)
-            .collect();
-        d.sort_by(|x, y| x.total_cmp(y));
-        d.dedup();
-        d
-    };
-    let skipped: Vec<(Real, Vec<Real>)> = angles
-        .iter()
-        .map(|&a| (a, sizes(a)))
-        .filter(|(_, d)| d.len() < 3)
-        .collect();
-    angles.retain(|&a| sizes(a).len() >= 3);
+    let (angles, skipped) = fittable(rates, container);
     if angles.is_empty() && !skipped.is_empty() {
         return Beverloo {
             error: Some(format!(
@@ -207,24 +185,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             ..Default::default()
         };
     }
-    let data: Vec<Vec<Point>> = angles
-        .iter()
-        .map(|&a| {
-            rates
-                .iter()
-                .filter(|s| {
-                    s.system.container == container
-                        && s.system.angle_deg == a
-                        && !s.rates.is_empty()
-                })
-                .map(|s| Point {
-                    d: s.system.outlet_d * d,
-                    rates: s.rates.clone(),
-                    rel_sd: s.rel_sd,
-                })
-                .collect()
-        })
-        .collect();
+    let data = points(rates, container, &angles, d);
     // One estimate from per-system means (resampled or not).
     let estimate = |means: &[Vec<(Real, Real)>]| -> Result<Estimate, String> {
         let mut free = vec![];
@@ -260,25 +221,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             }
         },
     };
-    let mut rng = crate::rng::Stream::new(BOOTSTRAP_SEED);
-    let mut samples = vec![];
-    for _ in 0..BOOTSTRAP {
-        let resampled: Vec<Vec<(Real, Real)>> = data
-            .iter()
-            .map(|pts| {
-                pts.iter()
-                    .map(|p| {
-                        let n = p.rates.len() as Real;
-                        let m = mean_se(&p.rates).0;
-                        (p.d, m * (1.0 + p.rel_sd / n.sqrt() * rng.normal()))
-                    })
-                    .collect()
-            })
-            .collect();
-        if let Ok(e) = estimate(&resampled) {
-            samples.push(e);
-        }
-    }
+    let samples = bootstrap(&data, &estimate);
     let sd = |f: &dyn Fn(&Estimate) -> Real| {
         let v: Vec<Real> = samples.iter().map(f).collect();
         let (m, _) = mean_se(&v);
@@ -308,6 +251,93 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             .find(|s| s.system.container == container)
             .map_or(0, |s| s.df),
     }
+}
+
+/// The angles of `container` with rates at 3 or more outlet sizes (2 parameters), in
+/// order, and the others with the sizes they have.
+fn fittable(rates: &[SystemRates], container: Container) -> (Vec<Real>, Vec<(Real, Vec<Real>)>) {
+    let mut angles: Vec<Real> = rates
+        .iter()
+        .filter(|s| s.system.container == container && !s.rates.is_empty())
+        .map(|s| s.system.angle_deg)
+        .collect();
+    angles.sort_by(|a, b| a.total_cmp(b));
+    angles.dedup();
+    // Only the angles with rates at 3 or more sizes can be fitted (2 parameters); the
+    // others are named in `skipped`.
+    let sizes = |a: Real| {
+        let mut d: Vec<Real> = rates
+            .iter()
+            .filter(|s| s.system.container == container && s.system.angle_deg == a)
+            .filter(|s| !s.rates.is_empty())
+            .map(|s| s.system.outlet_d)
+            .collect();
+        d.sort_by(|x, y| x.total_cmp(y));
+        d.dedup();
+        d
+    };
+    let skipped: Vec<(Real, Vec<Real>)> = angles
+        .iter()
+        .map(|&a| (a, sizes(a)))
+        .filter(|(_, d)| d.len() < 3)
+        .collect();
+    angles.retain(|&a| sizes(a).len() >= 3);
+    (angles, skipped)
+}
+
+/// Per angle, its systems with rates as fit points (D in metres).
+fn points(
+    rates: &[SystemRates],
+    container: Container,
+    angles: &[Real],
+    d: Real,
+) -> Vec<Vec<Point>> {
+    angles
+        .iter()
+        .map(|&a| {
+            rates
+                .iter()
+                .filter(|s| {
+                    s.system.container == container
+                        && s.system.angle_deg == a
+                        && !s.rates.is_empty()
+                })
+                .map(|s| Point {
+                    d: s.system.outlet_d * d,
+                    rates: s.rates.clone(),
+                    rel_sd: s.rel_sd,
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The estimates of [`BOOTSTRAP`] parametric draws (seed [`BOOTSTRAP_SEED`]): each
+/// system's mean W drawn again from N(W̄, (W̄ s_p)²/n), the fits that succeed.
+fn bootstrap(
+    data: &[Vec<Point>],
+    estimate: &dyn Fn(&Means) -> Result<Estimate, String>,
+) -> Vec<Estimate> {
+    let mut rng = crate::rng::Stream::new(BOOTSTRAP_SEED);
+    let mut samples = vec![];
+    for _ in 0..BOOTSTRAP {
+        let resampled: Vec<Vec<(Real, Real)>> = data
+            .iter()
+            .map(|pts| {
+                pts.iter()
+                    .map(|p| {
+                        let n = p.rates.len() as Real;
+                        let m = mean_se(&p.rates).0;
+                        (p.d, m * (1.0 + p.rel_sd / n.sqrt() * rng.normal()))
+                    })
+                    .collect()
+            })
+            .collect();
+        if let Ok(e) = estimate(&resampled) {
+            samples.push(e);
+        }
+    }
+    samples
 }
 
 #[cfg(test)]

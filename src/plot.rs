@@ -314,7 +314,7 @@ fn draw_legend<DB: DrawingBackend>(
             ))?;
         }
         if let Some(filled) = s.markers {
-            draw_marker(&legend_area, (x + sample / 2, y), s.shape, filled, col, z)?;
+            draw_marker(legend_area, (x + sample / 2, y), s.shape, filled, col, z)?;
         }
         legend_area.draw(&Text::new(
             s.label.clone(),

@@ -9,7 +9,7 @@ use crate::manifest::Manifest;
 use crate::math::Real;
 
 /// The equivalence margin on the ratio W(α)/W(0) against the reference's: ±0.05
-/// **(choice)**, what ±[`W_MARGIN`] on each of the two rates gives a ratio near 1.2
+/// **(choice)**, what ±[`super::W_MARGIN`] on each of the two rates gives a ratio near 1.2
 /// (1.2 × √2 × 3% ≈ 0.05).
 pub const RATIO_MARGIN: Real = 0.05;
 

@@ -152,7 +152,7 @@ pub fn jam_rate(records: &[&Record]) -> (usize, u64, Real, (Real, Real)) {
 
 /// The model the chart justifies: the cheapest variant whose W is equivalent to the
 /// reference's on every silo system it runs (±[`W_MARGIN`]), whose W(α)/W(0) is
-/// equivalent (±[`RATIO_MARGIN`]) wherever measured, and whose jams are not
+/// equivalent (±[`super::RATIO_MARGIN`]) wherever measured, and whose jams are not
 /// significantly more or less frequent (Fisher p ≥ 0.05, a weak check at these
 /// counts); `None` when no variant is.
 pub fn chosen(study: &Study) -> Option<&Point> {

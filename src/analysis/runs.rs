@@ -1,0 +1,155 @@
+//! The run folders an analysis reads: their records, checked against the folder's plan,
+//! and what each record cost.
+
+use super::System;
+use crate::math::Real;
+use crate::runner::Record;
+use std::path::{Path, PathBuf};
+
+/// The records of one tier folder, with what the tier reduced.
+#[derive(Clone, Debug)]
+pub struct RunSet {
+    /// Experiment name.
+    pub experiment: String,
+    /// Tier.
+    pub tier: String,
+    /// The tier folder.
+    pub dir: PathBuf,
+    /// The tier's reductions, from `run.json`.
+    pub reductions: Vec<String>,
+    /// Every record the plan names, sorted by system, variant and replica.
+    pub records: Vec<Record>,
+    /// Record files in `realisations/` that the plan does not name (not analysed).
+    pub ignored: Vec<PathBuf>,
+}
+
+/// Why the analysis could not be done.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// A file could not be read or written.
+    #[error("{0}: {1}")]
+    Io(PathBuf, std::io::Error),
+    /// A file is not what it should be.
+    #[error("{0}: {1}")]
+    Format(PathBuf, String),
+    /// Nothing to analyse.
+    #[error("{0}: no finished run folders (run.json) found")]
+    Empty(PathBuf),
+}
+
+/// Finds every finished tier folder (one with `run.json`) under `root`, without
+/// following symbolic links, and reads the records its plan names (from the folder's
+/// own `manifest.ron` and `run.json`): a record left over from an earlier plan is not
+/// analysed, and is named in [`RunSet::ignored`].
+pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
+    let dirs = find_folders(root, |d| d.join("run.json").is_file());
+    if dirs.is_empty() {
+        return Err(AnalysisError::Empty(root.to_path_buf()));
+    }
+    let mut sets = vec![];
+    for dir in dirs {
+        let run_path = dir.join("run.json");
+        let text = crate::record::read_text(&run_path)
+            .map_err(|e| AnalysisError::Io(run_path.clone(), e))?;
+        let run: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| AnalysisError::Format(run_path.clone(), e.to_string()))?;
+        let field = |k: &str| run[k].as_str().map(str::to_string);
+        let (Some(experiment), Some(tier)) = (field("experiment"), field("tier")) else {
+            return Err(AnalysisError::Format(
+                run_path,
+                "no experiment or tier".into(),
+            ));
+        };
+        let reductions = run["reductions"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|v| v.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let manifest_path = dir.join("manifest.ron");
+        let plan = crate::manifest::load_from_folder(&manifest_path)
+            .and_then(|l| l.plan(&tier))
+            .map_err(|e| AnalysisError::Format(manifest_path.clone(), e.to_string()))?;
+        let rdir = dir.join("realisations");
+        let mut records = vec![];
+        let mut planned = std::collections::BTreeSet::new();
+        for spec in &plan.realisations {
+            let p = rdir.join(format!("{}.json", spec.stem()));
+            planned.insert(p.clone());
+            let t = crate::record::read_text(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
+            let r: Record = serde_json::from_str(&t)
+                .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
+            if r.spec_sha256 != crate::runner::spec_sha256(&plan, spec) {
+                return Err(AnalysisError::Format(
+                    p,
+                    "made from another spec than the folder's plan (rerun `silo run`)".into(),
+                ));
+            }
+            records.push(r);
+        }
+        let mut ignored: Vec<PathBuf> = std::fs::read_dir(&rdir)
+            .map_err(|e| AnalysisError::Io(rdir.clone(), e))?
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.extension().is_some_and(|x| x == "json") && !planned.contains(p))
+            .collect();
+        ignored.sort();
+        records.sort_by_key(|r| (System::of(r).sort_key(), r.variant.clone(), r.replica));
+        sets.push(RunSet {
+            experiment,
+            tier,
+            dir,
+            reductions,
+            records,
+            ignored,
+        });
+    }
+    Ok(sets)
+}
+
+/// The folders under `root` (itself included) for which `is_leaf` holds, not looking
+/// inside them, in path order, without following symbolic links.
+pub(crate) fn find_folders(root: &Path, is_leaf: impl Fn(&Path) -> bool) -> Vec<PathBuf> {
+    let mut found = vec![];
+    let mut stack = vec![root.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        if is_leaf(&d) {
+            found.push(d);
+            continue;
+        }
+        if let Ok(entries) = std::fs::read_dir(&d) {
+            stack.extend(
+                entries
+                    .flatten()
+                    .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+                    .map(|e| e.path()),
+            );
+        }
+    }
+    found.sort();
+    found
+}
+
+/// Grain-steps of a record's pour and settling: its settling time in steps × grains.
+pub(crate) fn settle_steps(r: &Record) -> Real {
+    r.settling
+        .as_ref()
+        .map_or(0.0, |s| (s.time / r.dt).round() * r.grains as Real)
+}
+
+/// The wall time of a record (s), from `timings/<stem>.json` of its tier folder `dir`,
+/// if present (measured, so outside the hashes).
+pub(crate) fn wall_time(dir: &Path, r: &Record) -> Option<Real> {
+    let stem = crate::manifest::stem(
+        r.variant.as_deref(),
+        r.container,
+        r.outlet_d,
+        r.angle_deg,
+        r.replica,
+    );
+    let p = dir.join("timings").join(format!("{stem}.json"));
+    let v: serde_json::Value = serde_json::from_str(&crate::record::read_text(&p).ok()?).ok()?;
+    v["wall_time_s"].as_f64()
+}

@@ -1,5 +1,6 @@
 //! The findings on the Beverloo fit: C̃ against the paper's, δk(45°) and δk(70°).
 
+use super::power::PAPER_DK;
 use super::table::{Power, Row};
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::stats::{about, testable, within, Estimate};
@@ -10,8 +11,6 @@ use crate::math::Real;
 pub const PAPER_C: Real = 1.32;
 /// The margin of "C̃ ≈ 1.32" **(choice)**: ±10%, for a scene reduced from the paper's.
 pub const C_MARGIN: Real = 0.10;
-/// The paper's δk at 45° and 70° (Fig. 5b), in d.
-pub const PAPER_DK: [(Real, Real); 2] = [(45.0, 0.5), (70.0, 0.9)];
 
 /// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
 pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {

@@ -23,8 +23,8 @@ mod table;
 #[cfg(test)]
 mod tests;
 
-pub use beverloo::{beverloo_rows, C_MARGIN, PAPER_C, PAPER_DK};
-pub use power::{dk_power, phi, RateModel, POWER_DRAWS, POWER_SEED};
+pub use beverloo::{beverloo_rows, C_MARGIN, PAPER_C};
+pub use power::{dk_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
 pub(crate) use profiles::profile_rows;
 pub use rates::{
     all_up, hopper_above_steps, larger_test, rate_rows, rise_ratios, rise_steps, rise_test, Step,

@@ -2,13 +2,14 @@
 //! power of each row's test on the tier's design by simulation, and the normal
 //! approximation for δk.
 
-use super::beverloo::PAPER_DK;
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::stats::{Evidence, FAMILY_ALPHA};
 use crate::analysis::{pool, System, SystemRates};
 use crate::engine::geometry::Container;
 use crate::math::Real;
 
+/// The paper's δk at 45° and 70° (Fig. 5b), in d.
+pub const PAPER_DK: [(Real, Real); 2] = [(45.0, 0.5), (70.0, 0.9)];
 /// Draws of the power simulation, and its seed.
 pub const POWER_DRAWS: usize = 4000;
 /// Seed of the power simulation.

@@ -1,7 +1,8 @@
 //! The orchestration of `silo analyse`: which run folders feed which table, figure and
 //! section, the files written and their `SHA256SUMS`.
 
-use super::prose::{report, Findings};
+use super::found::Findings;
+use super::prose::report;
 use crate::analysis::beverloo::{analyse_container as beverloo, Beverloo};
 use crate::analysis::distinct;
 use crate::analysis::figures::{figure3, figure4, figure5, figures678};

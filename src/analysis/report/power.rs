@@ -1,7 +1,7 @@
 //! The power section of REPORT.md: how many realisations the tier needs, from the power
 //! model of the findings ([`crate::analysis::findings::RateModel`]).
 
-use super::prose::Findings;
+use super::found::Findings;
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::findings::{
     dk_power, larger_test, rise_ratios, Power, RateModel, Row, PAPER_DK, POWER_DRAWS, POWER_SEED,

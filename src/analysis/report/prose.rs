@@ -1,35 +1,19 @@
 //! REPORT.md in words: the header, the figures, the rates, the Beverloo fit and the
 //! findings table, from what the analysis found.
 
+use super::found::Findings;
 use super::jams::jam_report;
 use super::power::power_section;
-use crate::analysis::beverloo::{Beverloo, BOOTSTRAP, BOOTSTRAP_SEED};
+use crate::analysis::beverloo::{BOOTSTRAP, BOOTSTRAP_SEED};
 use crate::analysis::findings::Row;
-use crate::analysis::{container_name, fmt_e, fmt_f, RunSet, SystemRates};
+use crate::analysis::{container_name, fmt_e, fmt_f};
 use crate::math::Real;
 use crate::protocol::Outcome;
-use crate::runner::Record;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// Everything the analysis found, for the report.
-pub(super) struct Findings<'a> {
-    pub(super) root: &'a Path,
-    pub(super) sets: &'a [RunSet],
-    pub(super) rates: Vec<(String, SystemRates)>,
-    pub(super) silo: Beverloo,
-    pub(super) hopper: Beverloo,
-    /// The runs whose records entered the Beverloo fit: the Figs. 4–5 scene's.
-    pub(super) fit_runs: Vec<String>,
-    /// Every realisation of that scene, once (variants left out).
-    pub(super) scene: Vec<Record>,
-    /// Its rates per system (pooled over the scene): what the Beverloo fit and the
-    /// findings on W use.
-    pub(super) scene_rates: Vec<SystemRates>,
-    /// The findings table's rows on the profiles: the 30° minimum, equal openings.
-    pub(super) profile_rows: Vec<Row>,
-}
-
+/// REPORT.md: the header, the figures, the rates, the Beverloo fit, the findings table,
+/// the power of the tier and the jams, in that order.
 pub(super) fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let mut r = String::new();
     header(&mut r, f);

@@ -2,8 +2,8 @@
 //! `SHA256SUMS` written, and what the runs cost.
 
 use super::profiles::profile_section;
-use super::report::{report, system_name, table};
-use super::scenes::{scenes, Scene, SceneSystem};
+use super::report::{report, table};
+use super::scenes::{scenes, system_name, Scene, SceneSystem};
 use crate::analysis::stats::Estimate;
 use crate::analysis::{fmt_e, fmt_f, AnalysisError};
 use crate::engine::geometry::Container;

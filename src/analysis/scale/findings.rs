@@ -2,8 +2,7 @@
 //! joint bias, and what the measured scatter lets a difference of W resolve.
 
 use super::bias::bias;
-use super::report::short_name;
-use super::scenes::{Scene, SceneSystem, RATIO_MARGIN, W_MARGIN};
+use super::scenes::{short_name, Scene, SceneSystem, RATIO_MARGIN, W_MARGIN};
 use crate::analysis::stats::Estimate;
 use crate::analysis::{fmt_f, p_is};
 use crate::math::Real;

@@ -1,8 +1,7 @@
 //! The scale study's profile comparison: each reduced scene's mean |v_z| profile
 //! against the paper scene's, beside the distance noise alone gives.
 
-use super::report::system_name;
-use super::scenes::Scene;
+use super::scenes::{system_name, Scene};
 use crate::analysis::fmt_f;
 use crate::analysis::profiles::{average, Profile};
 use crate::math::Real;

@@ -2,22 +2,13 @@
 //! scene, the scatter per scene, the jams.
 
 use super::findings::findings;
-use super::scenes::{Scene, RATIO_MARGIN, W_MARGIN};
+use super::scenes::{short_name, system_name, Scene, RATIO_MARGIN, W_MARGIN};
 use crate::analysis::stats::Estimate;
 use crate::analysis::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k, System};
 use crate::math::Real;
 use crate::protocol::Outcome;
 use crate::runner::Record;
 use std::fmt::Write;
-
-pub(super) fn system_name(s: &System) -> String {
-    format!(
-        "{} D = {} d, α = {}°",
-        container_name(s.container),
-        s.outlet_d,
-        s.angle_deg
-    )
-}
 
 fn interval(e: Option<Estimate>, scale: Real, p: usize) -> String {
     match e {
@@ -232,15 +223,6 @@ fn scatter_lines(md: &mut String, scenes: &[Scene]) {
             p.df_runs,
         );
     }
-}
-
-pub(super) fn short_name(s: &System) -> String {
-    format!(
-        "{} {} {}°",
-        container_name(s.container),
-        s.outlet_d,
-        s.angle_deg
-    )
 }
 
 /// The jams of each scene: the hazard per grain and its tests against a constant

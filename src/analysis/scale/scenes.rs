@@ -2,7 +2,7 @@
 //! pooling of the scatter between runs, and the differences from the paper scene.
 
 use crate::analysis::stats::{difference, poisson_interval, ratio, Estimate};
-use crate::analysis::{system_rates_of, System, SystemRates};
+use crate::analysis::{container_name, system_rates_of, System, SystemRates};
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::protocol::Outcome;
@@ -326,4 +326,24 @@ pub fn scenes(records: &[Record]) -> Vec<Scene> {
         }
     }
     out
+}
+
+/// A system in the tables: "silo D = 5.5 d, α = 45°".
+pub(super) fn system_name(s: &System) -> String {
+    format!(
+        "{} D = {} d, α = {}°",
+        container_name(s.container),
+        s.outlet_d,
+        s.angle_deg
+    )
+}
+
+/// A system in lists: "silo 5.5 45°".
+pub(super) fn short_name(s: &System) -> String {
+    format!(
+        "{} {} {}°",
+        container_name(s.container),
+        s.outlet_d,
+        s.angle_deg
+    )
 }

@@ -9,6 +9,7 @@
 
 mod output;
 mod paired;
+mod point;
 mod ratios;
 mod report;
 mod study;
@@ -16,8 +17,9 @@ mod study;
 mod tests;
 
 pub use output::{chart, table, wall_table};
+pub use point::Point;
 pub use ratios::{RatioPoint, RATIO_MARGIN};
 pub use report::{report_section, QUICK_USES};
 pub use study::{
-    chosen, fisher_exact, jam_rate, study, Point, SharedPackings, Study, EXPERIMENT, W_MARGIN,
+    chosen, fisher_exact, jam_rate, study, SharedPackings, Study, EXPERIMENT, W_MARGIN,
 };

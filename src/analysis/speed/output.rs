@@ -1,8 +1,8 @@
 //! The speed–accuracy chart and tables: `figures/speed_accuracy.svg`,
 //! `tables/speed_accuracy.csv` and the measured wall times.
 
-use super::report::verdict;
-use super::study::{Point, Study};
+use super::point::{verdict, Point};
+use super::study::Study;
 use crate::engine::geometry::Container;
 use crate::math::Real;
 

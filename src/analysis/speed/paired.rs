@@ -1,11 +1,12 @@
 //! The speed–accuracy section's tables where the tier pairs its variants or shares
 //! packings.
 
+use super::point::{verdict, Point};
 use super::ratios::RATIO_MARGIN;
-use super::report::{stops, verdict};
-use super::study::{chosen, jam_rate, Point, Study, W_MARGIN};
+use super::study::{chosen, jam_rate, Study, W_MARGIN};
 use crate::analysis::{container_name, fmt_f, RunSet};
 use crate::math::Real;
+use crate::protocol::Outcome;
 use crate::runner::Record;
 use std::fmt::Write as _;
 
@@ -250,5 +251,85 @@ fn chosen_model(r: &mut String, study: &Study) {
                 fmt_f(RATIO_MARGIN, 2)
             );
         }
+    }
+}
+
+/// For each variant that stops at the rate window's end, whether its W is, replica by
+/// replica and bit for bit, the W of the variant that differs from it only by going on
+/// to the end count.
+fn stops(r: &mut String, study: &Study, set: &RunSet) {
+    use std::fmt::Write as _;
+    let all = &study.variants;
+    for v in all.iter().filter(|v| v.stop_at_window == Some(true)) {
+        let Some(twin) = all.iter().find(|w| {
+            w.stop_at_window != Some(true)
+                && w.set == v.set
+                && w.paired == v.paired
+                && w.young_factor == v.young_factor
+                && w.width_factor == v.width_factor
+                && w.grains_factor == v.grains_factor
+                && w.systems == v.systems
+        }) else {
+            continue;
+        };
+        type Run = (
+            crate::analysis::System,
+            u32,
+            Option<crate::analysis::rate::RateFit>,
+            Outcome,
+        );
+        let rates = |name: &str| -> Vec<Run> {
+            set.records
+                .iter()
+                .filter(|q| q.variant.as_deref() == Some(name))
+                .map(|q| (crate::analysis::System::of(q), q.replica, q.rate, q.outcome))
+                .collect()
+        };
+        let (mine, theirs) = (rates(&v.name), rates(&twin.name));
+        let both: Vec<_> = mine
+            .iter()
+            .filter_map(|a| {
+                let b = theirs.iter().find(|b| b.0 == a.0 && b.1 == a.1)?;
+                (b.3 == Outcome::Finished && a.2.is_some()).then_some((a.2, b.2))
+            })
+            .collect();
+        let same = both.iter().filter(|(a, b)| a == b).count();
+        let saved: Vec<Real> = study
+            .points
+            .iter()
+            .filter(|p| p.variant == v.name)
+            .filter_map(|p| {
+                let t = study
+                    .points
+                    .iter()
+                    .find(|q| q.variant == twin.name && q.rates.system == p.rates.system)?;
+                Some(1.0 - p.cost_ratio / t.cost_ratio)
+            })
+            .collect();
+        let _ = writeln!(
+            r,
+            "\nStopping at the rate window's end: `{}` against `{}` (the same but for the \
+             stop), W the same bit for bit in {} of {} replicas where `{}` finished{}; cost \
+             saved per discharge {}.",
+            v.name,
+            twin.name,
+            same,
+            both.len(),
+            twin.name,
+            if same == both.len() {
+                ""
+            } else {
+                " (NOT in every one)"
+            },
+            if saved.is_empty() {
+                "—".to_string()
+            } else {
+                saved
+                    .iter()
+                    .map(|x| format!("{}%", crate::analysis::fmt_f(100.0 * x, 1)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! The silo's W(α)/W(0) under each variant that runs both angles from one packing per
 //! replica, against the reference's.
 
-use super::study::Point;
+use super::point::Point;
 use crate::analysis::stats::Equivalence;
 use crate::analysis::RunSet;
 use crate::engine::geometry::Container;

@@ -2,11 +2,11 @@
 //! conclusion.
 
 use super::paired::paired_tables;
-use super::study::{Point, SharedPackings, Study, W_MARGIN};
+use super::point::{verdict, Point};
+use super::study::{SharedPackings, Study, W_MARGIN};
 use crate::analysis::stats::Equivalence;
 use crate::analysis::RunSet;
 use crate::math::Real;
-use crate::protocol::Outcome;
 
 /// What the `quick` tier of the figure manifests reduces, and the variant that measures
 /// each reduction on its own: (variant, what the quick tier does).
@@ -18,27 +18,6 @@ pub const QUICK_USES: [(&str, &str); 3] = [
     ),
     ("settle0.4", "settling for at most 0.4 s"),
 ];
-
-pub(super) fn verdict(p: &Point) -> &'static str {
-    if p.variant == "reference" {
-        "reference"
-    } else if p.identical {
-        "identical"
-    } else if p.rates.rates.is_empty() {
-        "failed"
-    } else if !p.deviation.1.is_finite() || p.equivalence == Equivalence::NotTestable {
-        // One realisation in every system of the point: no scatter to compare with.
-        "not testable at this n"
-    } else if p.usable() {
-        "equivalent"
-    } else {
-        match p.equivalence {
-            Equivalence::Different => "W differs",
-            Equivalence::Unresolved => "not resolved at this n",
-            _ => "jams differ",
-        }
-    }
-}
 
 /// The REPORT.md section: the chart, the table in words and the conclusion.
 pub fn report_section(study: &Study, set: &RunSet) -> String {
@@ -70,86 +49,6 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
     paired_tables(&mut r, study, set);
     conclusion(&mut r, study);
     r
-}
-
-/// For each variant that stops at the rate window's end, whether its W is, replica by
-/// replica and bit for bit, the W of the variant that differs from it only by going on
-/// to the end count.
-pub(super) fn stops(r: &mut String, study: &Study, set: &RunSet) {
-    use std::fmt::Write as _;
-    let all = &study.variants;
-    for v in all.iter().filter(|v| v.stop_at_window == Some(true)) {
-        let Some(twin) = all.iter().find(|w| {
-            w.stop_at_window != Some(true)
-                && w.set == v.set
-                && w.paired == v.paired
-                && w.young_factor == v.young_factor
-                && w.width_factor == v.width_factor
-                && w.grains_factor == v.grains_factor
-                && w.systems == v.systems
-        }) else {
-            continue;
-        };
-        type Run = (
-            crate::analysis::System,
-            u32,
-            Option<crate::analysis::rate::RateFit>,
-            Outcome,
-        );
-        let rates = |name: &str| -> Vec<Run> {
-            set.records
-                .iter()
-                .filter(|q| q.variant.as_deref() == Some(name))
-                .map(|q| (crate::analysis::System::of(q), q.replica, q.rate, q.outcome))
-                .collect()
-        };
-        let (mine, theirs) = (rates(&v.name), rates(&twin.name));
-        let both: Vec<_> = mine
-            .iter()
-            .filter_map(|a| {
-                let b = theirs.iter().find(|b| b.0 == a.0 && b.1 == a.1)?;
-                (b.3 == Outcome::Finished && a.2.is_some()).then_some((a.2, b.2))
-            })
-            .collect();
-        let same = both.iter().filter(|(a, b)| a == b).count();
-        let saved: Vec<Real> = study
-            .points
-            .iter()
-            .filter(|p| p.variant == v.name)
-            .filter_map(|p| {
-                let t = study
-                    .points
-                    .iter()
-                    .find(|q| q.variant == twin.name && q.rates.system == p.rates.system)?;
-                Some(1.0 - p.cost_ratio / t.cost_ratio)
-            })
-            .collect();
-        let _ = writeln!(
-            r,
-            "\nStopping at the rate window's end: `{}` against `{}` (the same but for the \
-             stop), W the same bit for bit in {} of {} replicas where `{}` finished{}; cost \
-             saved per discharge {}.",
-            v.name,
-            twin.name,
-            same,
-            both.len(),
-            twin.name,
-            if same == both.len() {
-                ""
-            } else {
-                " (NOT in every one)"
-            },
-            if saved.is_empty() {
-                "—".to_string()
-            } else {
-                saved
-                    .iter()
-                    .map(|x| format!("{}%", crate::analysis::fmt_f(100.0 * x, 1)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            }
-        );
-    }
 }
 
 /// One row per system and variant: W, ΔW/W, jams, verdict, cost.

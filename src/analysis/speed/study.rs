@@ -1,6 +1,7 @@
 //! The study of one speed–accuracy run folder: every variant on every system against the
 //! reference, its cost, its Pareto front, and what shared packings buy.
 
+use super::point::Point;
 use super::ratios::{ratios, RatioPoint};
 use crate::analysis::stats::{Equivalence, Estimate};
 use crate::analysis::{
@@ -16,65 +17,6 @@ use crate::runner::Record;
 pub const EXPERIMENT: &str = "speed_accuracy";
 
 pub use crate::analysis::stats::W_MARGIN;
-
-/// One variant (or the reference) on one system.
-#[derive(Clone, Debug)]
-pub struct Point {
-    /// Variant name; `reference` for the manifest's own values.
-    pub variant: String,
-    /// The knob it turns (`reference` for the reference).
-    pub knob: String,
-    /// The knob's value, in words.
-    pub value: String,
-    /// Rates and outcomes.
-    pub rates: SystemRates,
-    /// (W − W_ref)/W_ref and its standard error (both means independent).
-    pub deviation: (Real, Real),
-    /// The deviation as an estimate with its Welch degrees of freedom, and its
-    /// equivalence verdict against ±[`W_MARGIN`] (two one-sided tests at 5%).
-    pub equivalence: Equivalence,
-    /// Half-width of the deviation's 90% interval (NaN without one).
-    pub deviation_h90: Real,
-    /// Median grain-steps per discharge, pour to end, over the finished realisations
-    /// (all, when none finished).
-    pub cost: Real,
-    /// Median grain-steps of the pour and settling alone.
-    pub settle_cost: Real,
-    /// Median grain-steps per realisation as run (before sharing packings).
-    pub run_cost: Real,
-    /// Median over replicas of this point's grain-steps over the reference's for the
-    /// same replica (same seed), over the replicas that finished in both (a jammed
-    /// discharge ends early): the cost relative to the reference; NaN when none did.
-    pub cost_ratio: Real,
-    /// Two-sided Fisher exact p-value of "jams as often as the reference".
-    pub jam_p: Real,
-    /// Median wall time per realisation (s), when timings are present.
-    pub wall: Option<Real>,
-    /// Whether what is measured equals the reference's bit for bit, replica by replica:
-    /// the same remaining count n(t) at every record time and the same W.
-    pub identical: bool,
-    /// On the Pareto front of (cost, |ΔW|/W) among the points of its system.
-    pub pareto: bool,
-    /// A paired variant's comparison with the reference, replica by replica (both
-    /// discharged from one packing): ΔW/W = W_variant/W_reference − 1 per pair, its
-    /// paired t interval and the partners' correlation. `deviation` and `equivalence`
-    /// are then this comparison's.
-    pub paired: Option<crate::analysis::paired::Paired>,
-}
-
-impl Point {
-    /// Whether W is shown equivalent to the reference's within ±[`W_MARGIN`].
-    pub fn within_margin(&self) -> bool {
-        self.equivalence == Equivalence::Equivalent
-    }
-
-    /// Whether the variant may replace the reference on this evidence: identical, or
-    /// W equivalent within the margin and jams not significantly more (or less)
-    /// frequent (Fisher p ≥ 0.05, a weak check at these counts).
-    pub fn usable(&self) -> bool {
-        self.identical || (self.within_margin() && self.jam_p >= 0.05)
-    }
-}
 
 /// Two-sided Fisher exact test of a 2×2 table: `a` of `n` against `c` of `m`. The
 /// p-value sums the probabilities of every table with the same margins that is at

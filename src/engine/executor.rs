@@ -10,17 +10,8 @@ use crate::engine::integrate::{self, kick_drift, kick_each, Kick, Kicks, Moves};
 use crate::engine::parts::Forces;
 use crate::engine::scene::Scene;
 use crate::engine::staging::ForcesStart;
+use crate::engine::workspace::Path;
 use crate::math::{Real, Vec3};
-
-/// Which executor a scene asks for (see [`Scene::set_one_by_one`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Path {
-    /// The batched law in parts, wherever the grains are of one size (the default).
-    #[default]
-    Batched,
-    /// One contact at a time always: for tests that the two agree bit for bit.
-    OneByOne,
-}
 
 /// The executor of one step's grain stages.
 #[derive(Clone, Copy, Debug)]

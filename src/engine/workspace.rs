@@ -4,10 +4,20 @@
 //! number of parts, threads started when it first steps).
 
 use crate::engine::contact::WallSpring;
-use crate::engine::executor::Path;
 use crate::engine::particles::Scratch;
 use crate::engine::parts::Parts;
 use crate::engine::timers::StageTimes;
+
+/// Which executor a scene asks for (see
+/// [`Scene::set_one_by_one`](crate::engine::scene::Scene::set_one_by_one)).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Path {
+    /// The batched law in parts, wherever the grains are of one size (the default).
+    #[default]
+    Batched,
+    /// One contact at a time always: for tests that the two agree bit for bit.
+    OneByOne,
+}
 
 /// The step's working memory (see the module docs).
 #[derive(Debug, Default)]

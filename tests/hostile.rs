@@ -329,7 +329,7 @@ fn variant_errors_name_their_own_field() {
             "young_factor: 1e300",
             format!("variants[{idx}].young_factor"),
         ),
-        ("skin_d: 1e300", format!("variants[{idx}].skin_d")),
+        ("set: (skin_d: 1e300)", format!("variants[{idx}].skin_d")),
     ] {
         let text = format!(
             "{}        (name: \"hostile\", knob: \"k\", value: \"v\", {v}),\n{}",

@@ -212,11 +212,16 @@ fn tiers_and_variants_set_the_same_values_variants_last() {
     // variant's value wins where both set one.
     let path = Path::new("experiments/speed_accuracy.ron");
     let text = std::fs::read_to_string(path).unwrap();
-    let tier_dt = "\"smoke\": (\n            dt_fraction: 0.07,";
-    let text = text.replacen("\"smoke\": (", tier_dt, 1);
+    // The smoke tier is the one of 150 grains.
+    let tier_dt = "set: (\n                dt_fraction: 0.07,\n                grains: 150,";
+    assert!(
+        text.contains("set: (\n                grains: 150,"),
+        "the smoke tier moved"
+    );
+    let text = text.replacen("set: (\n                grains: 150,", tier_dt, 1);
     let text = text.replacen(
-        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", dt_fraction: 0.2",
-        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", dt_fraction: 0.2, grains: 140, end_count: 50",
+        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", systems: [0], realisations: 4, set: (dt_fraction: 0.2",
+        "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\", systems: [0], realisations: 4, set: (dt_fraction: 0.2, grains: 140, end_count: 50",
         1,
     );
     assert!(
@@ -271,9 +276,6 @@ fn the_manifest_reference_is_generated_and_names_every_field() {
     let check = |section: &str, names: Vec<String>| {
         let listed = silo::manifest::reference_fields(section);
         for k in names {
-            if k == "set" {
-                continue;
-            }
             assert!(
                 listed.contains(&k.as_str()),
                 "{section}: {k} is not in docs/manifest.md"
@@ -292,12 +294,38 @@ fn the_manifest_reference_is_generated_and_names_every_field() {
     check("Tiers", keys(&v["tiers"]["quick"]));
     check("Variants", keys(&v["variants"][0]));
     // Every override is a protocol field, or the cell's width, under the same name.
-    for o in silo::manifest::Overrides::FIELDS {
+    for o in silo::manifest::Overrides::fields() {
         let both = [
             silo::manifest::reference_fields("Protocol"),
             silo::manifest::reference_fields("Cell"),
         ]
         .concat();
-        assert!(both.contains(o), "override {o}");
+        assert!(both.contains(&o), "override {o}");
+    }
+}
+
+/// Campaign folders hold version-1 copies of their manifests (`manifest.ron`) and resume
+/// from them: `tests/manifests/v1/` keeps each experiment as it was before version 2,
+/// and each reads as the very manifest its version-2 file in `experiments/` is.
+#[test]
+fn a_version_1_manifest_reads_as_its_version_2_form() {
+    for name in [
+        "fig3_discharge",
+        "fig4_5_rates",
+        "fig6_8_profiles",
+        "scale",
+        "speed_accuracy",
+    ] {
+        let file = format!("{name}.ron");
+        let v1 = load(&Path::new("tests/manifests/v1").join(&file)).unwrap();
+        let v2 = load(&Path::new("experiments").join(&file)).unwrap();
+        assert!(String::from_utf8_lossy(&v1.bytes).contains("version: 1,"));
+        assert!(String::from_utf8_lossy(&v2.bytes).contains("version: 2,"));
+        assert_eq!(v1.manifest, v2.manifest, "{name}");
+        for tier in v2.manifest.tiers.keys() {
+            let (a, b) = (v1.plan(tier).unwrap(), v2.plan(tier).unwrap());
+            assert_eq!(a.realisations, b.realisations, "{name} {tier}");
+            assert_eq!(a.reductions, b.reductions, "{name} {tier}");
+        }
     }
 }

@@ -31,7 +31,7 @@ const SECTIONS: &[Section] = &[
         "Top level",
         "`Experiment(...)`; every field required unless a default is named.",
         &[
-            ("version", "", Text("1"), "schema version"),
+            ("version", "", Text("2 (version 1 is read too)"), "schema version: 2 nests a tier's or a variant's overrides in `set`; version 1 wrote them flat beside its own fields"),
             ("name", "", Text("a word (letters, digits, '.', '_', '-')"), "the experiment: its output folder's name"),
             ("description", "", Text("text"), "what the experiment is (which figure)"),
             ("seed", "", Text("an integer in [0, 2⁶⁴)"), "master seed: each realisation's seed is derived from it and the realisation"),
@@ -62,14 +62,14 @@ const SECTIONS: &[Section] = &[
         "Cell",
         "`cell: (width_d: …, gap_d: …, bevel_run_d: …)`, in grain diameters d.",
         &[
-            ("width_d", "d", Range("cell.width_d"), "periodic length of the silo; distance between the hopper's walls (at least D + 2τ + 4 for every D)"),
+            ("width_d", "d", Range("cell.width_d"), "periodic length of the silo; distance between the hopper's walls (at least D + 2τ + 4 for every D); *override*"),
             ("gap_d", "d", Text("(1, 4]"), "gap between the plates (quasi-2D)"),
             ("bevel_run_d", "d", Range("cell.bevel_run_d"), "horizontal run τ of the bevel"),
         ],
     ),
     (
         "Protocol",
-        "`protocol: (...)`, SPEC §6. A tier or a variant may set the fields marked *override* beside its own.",
+        "`protocol: (...)`, SPEC §6. A tier or a variant may set the fields marked *override*, here and in Cell, in its `set: (…)`.",
         &[
             ("grains", "", Text(COUNT), "grains poured N (*override*)"),
             ("dt_fraction", "T_R", Range("dt_fraction"), "time step as a fraction of the Rayleigh time (*override*)"),
@@ -109,7 +109,7 @@ const SECTIONS: &[Section] = &[
     ),
     (
         "Tiers",
-        "`tiers: { \"quick\": (description: …, …), … }`: each field optional; besides these, every *override* of Protocol and `width_d` of Cell.",
+        "`tiers: { \"quick\": (description: …, set: (grains: 600, width_d: 20.0)), … }`: each field optional.",
         &[
             ("description", "", Text("text"), "what the tier is for"),
             ("realisations", "", Text("an integer in [1, 100000]"), "at most this many realisations per system"),
@@ -121,12 +121,12 @@ const SECTIONS: &[Section] = &[
             ("mcap_realisations", "", Text("an integer in [0, 100000]"), "replicas per system with MCAP files"),
             ("variants", "", Text("names of variants"), "only these variants (every variant when absent)"),
             ("shared_packings", "", Text("true or false"), "common random numbers in this tier, for the reference and every variant that does not set its own"),
-            ("width_d", "d", Range("cell.width_d"), "cell width (*override*)"),
+            ("set", "", Text("`(…)`: any *override* of Protocol and `width_d` of Cell, each once; default none"), "the protocol and cell values the tier sets"),
         ],
     ),
     (
         "Variants",
-        "`variants: [(name: …, knob: …, value: …, …), …]`: besides these, every *override* of Protocol and `width_d`.",
+        "`variants: [(name: …, knob: …, value: …, …, set: (dt_fraction: 0.2)), …]`.",
         &[
             ("name", "", Text("a word, no two alike"), "the prefix of its records' names"),
             ("knob", "", Text("text, not empty"), "the knob it turns: the chart's series"),
@@ -139,6 +139,7 @@ const SECTIONS: &[Section] = &[
             ("shared_packings", "", Text("true or false"), "common random numbers for this variant"),
             ("paired", "", Text("true or false; not with the scene's or settling's fields"), "discharge from the reference replica's settled packing (re-settled at a changed material)"),
             ("stop_at_window", "", Text("true or false"), "stop the discharge once the rate window has closed: the same W, bit for bit, for less cost"),
+            ("set", "", Text("`(…)`: any *override* of Protocol and `width_d` of Cell, each once; default none"), "the protocol and cell values the variant sets, over the tier's"),
         ],
     ),
 ];

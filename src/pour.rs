@@ -80,7 +80,7 @@ pub fn pour(
             for dx in -1i64..=1 {
                 let mut xx = gx as i64 + dx;
                 if periodic.is_some() {
-                    xx = xx.rem_euclid(cx as i64);
+                    xx = crate::engine::periodic::wrap_cell(xx, cx);
                 } else if xx < 0 || xx >= cx as i64 {
                     continue;
                 }

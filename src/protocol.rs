@@ -115,7 +115,7 @@ impl Protocol {
     pub fn expected_times(&self, outlet_d: Real) -> (Real, Real) {
         let d = self.diameter;
         let open = ((outlet_d - 1.4) * d).max(0.5 * d);
-        let w = 4.1e-4 * 9.81_f64.sqrt() * open * open.sqrt();
+        let w = 4.1e-4 * crate::engine::scene::STANDARD_GRAVITY.sqrt() * open * open.sqrt();
         let vg = crate::rate::grain_volume(d);
         let leave = (self.grains - self.end_count.min(self.grains)) as Real * vg / w;
         (self.settle_time_max, leave.min(self.discharge_time_max))

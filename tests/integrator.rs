@@ -7,6 +7,7 @@ use silo::engine::geometry::{Cell, Container};
 use silo::engine::material::Material;
 use silo::engine::pipeline::StepError;
 use silo::engine::scene::{Params, Scene};
+use silo::engine::timers::Stage;
 use silo::math::{Real, Vec3};
 use silo::pour::pour;
 
@@ -196,7 +197,7 @@ fn stage_timers_change_no_bit() {
     assert_eq!(a.state_hash(), b.state_hash());
     let t = b.profile().unwrap();
     assert!(
-        t.seconds[4] > 0.0 && t.seconds.iter().all(|s| *s >= 0.0),
+        t[Stage::Contacts] > 0.0 && t.seconds.iter().all(|s| *s >= 0.0),
         "{t:?}"
     );
     assert!(a.profile().is_none());

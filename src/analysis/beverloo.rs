@@ -115,8 +115,8 @@ pub fn fit_k(points: &[(Real, Real)], c: Real, d: Real, g: Real) -> Result<Real,
     }))
 }
 
-/// g (m/s²) used by the fits.
-pub const G: Real = 9.81;
+/// g (m/s²) used by the fits: the scene's.
+pub const G: Real = crate::engine::scene::STANDARD_GRAVITY;
 /// Parametric-bootstrap draws of the Beverloo fit.
 pub const BOOTSTRAP: usize = 200;
 /// Seed of the bootstrap.

@@ -329,3 +329,40 @@ fn a_version_1_manifest_reads_as_its_version_2_form() {
         }
     }
 }
+
+/// A variant's `friction` sets μ of its own realisations' material and of no other's,
+/// so its records are new ones and the reference's stay as they were.
+#[test]
+fn a_friction_variant_changes_its_own_material_only() {
+    let path = Path::new("experiments/speed_accuracy.ron");
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\",";
+    assert!(text.contains(from), "the manifest's dt0.2 variant moved");
+    let text = text.replacen(from, &format!("{from} friction: 0.2,"), 1);
+    let m = silo::manifest::parse(&text, path).unwrap();
+    let l = silo::manifest::Loaded {
+        manifest: m,
+        path: path.into(),
+        bytes: vec![],
+    };
+    let plan = l.plan("smoke").unwrap();
+    let unchanged = silo::manifest::load(path).unwrap().plan("smoke").unwrap();
+    for (r, before) in plan.realisations.iter().zip(&unchanged.realisations) {
+        let mu = if r.variant.as_deref() == Some("dt0.2") {
+            0.2
+        } else {
+            0.5
+        };
+        assert_eq!(r.material.friction, mu, "{:?}", r.variant);
+        let (a, b) = (
+            silo::record::spec_sha256(&plan, r),
+            silo::record::spec_sha256(&unchanged, before),
+        );
+        assert_eq!(
+            a == b,
+            mu == 0.5,
+            "{:?}: the key moves with μ only",
+            r.variant
+        );
+    }
+}

@@ -417,6 +417,9 @@ fn scene(m: &Manifest, t: &Tier, variant: Option<&Variant>) -> Scene {
     }
     let mut material = m.material;
     material.young *= v.young_factor.unwrap_or(1.0);
+    if let Some(mu) = v.friction {
+        material.friction = mu;
+    }
     let shared = v
         .shared_packings
         .or(t.shared_packings)

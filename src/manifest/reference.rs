@@ -134,6 +134,7 @@ const SECTIONS: &[Section] = &[
             ("systems", "", Text("indices into `systems`, none twice"), "only these systems (all when absent)"),
             ("realisations", "", Text("an integer in [1, 100000]"), "this many per system instead of the system's (at most the tier's)"),
             ("young_factor", "", Text("[0.001, 1000]"), "Young's modulus times this; the time step follows as a fraction of the Rayleigh time"),
+            ("friction", "", Text("[0, 10]"), "the Coulomb friction μ of grains and walls instead of the material's"),
             ("grains_factor", "", Text("[0.001, 1000]"), "grains and end count times this, at the same width"),
             ("width_factor", "", Text("[0.001, 1000], leaving the width >= D + 2τ + 4"), "width times this, grains and end count alike: the same column height"),
             ("shared_packings", "", Text("true or false"), "common random numbers for this variant"),

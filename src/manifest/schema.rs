@@ -284,6 +284,10 @@ pub struct Variant {
     /// Young's modulus times this; the time step follows, as a fixed fraction of
     /// the (longer) Rayleigh time.
     pub young_factor: Option<Real>,
+    /// The Coulomb friction μ of grains and walls instead of the material's (the
+    /// knob of δk(α; μ)). The record's key holds the material, so it makes new
+    /// records only where it is set.
+    pub friction: Option<Real>,
     /// Grains poured and end count times this (rounded), at the same width.
     pub grains_factor: Option<Real>,
     /// Width times this, with grains and end count scaled alike: the same column

@@ -160,6 +160,7 @@ impl Variant {
             systems,
             realisations,
             young_factor,
+            friction: None,
             grains_factor,
             width_factor,
             shared_packings,

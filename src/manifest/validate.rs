@@ -539,6 +539,11 @@ fn check_variant(
             }
         }
     }
+    if let Some(mu) = v.friction {
+        if !(mu.is_finite() && (0.0..=10.0).contains(&mu)) {
+            return ck.bad(&f("friction"), &mu, "[0, 10]");
+        }
+    }
     Ok(())
 }
 

@@ -5,6 +5,16 @@
 use silo::manifest::load;
 use std::path::Path;
 
+/// The smoke tier's plan of a manifest's edited text.
+fn smoke_plan(text: &str, path: &Path) -> silo::manifest::Plan {
+    let l = silo::manifest::Loaded {
+        manifest: silo::manifest::parse(text, path).unwrap(),
+        path: path.into(),
+        bytes: vec![],
+    };
+    l.plan("smoke").unwrap()
+}
+
 fn message(name: &str) -> String {
     let path = Path::new("tests/bad_manifests").join(name);
     match load(&path) {
@@ -228,13 +238,7 @@ fn tiers_and_variants_set_the_same_values_variants_last() {
         text.contains("grains: 140"),
         "the manifest's dt0.2 variant moved"
     );
-    let m = silo::manifest::parse(&text, path).unwrap();
-    let l = silo::manifest::Loaded {
-        manifest: m,
-        path: path.into(),
-        bytes: vec![],
-    };
-    let plan = l.plan("smoke").unwrap();
+    let plan = smoke_plan(&text, path);
     assert!(
         plan.reductions
             .iter()
@@ -339,13 +343,7 @@ fn a_friction_variant_changes_its_own_material_only() {
     let from = "(name: \"dt0.2\", knob: \"time step\", value: \"0.2 T_R\",";
     assert!(text.contains(from), "the manifest's dt0.2 variant moved");
     let text = text.replacen(from, &format!("{from} friction: 0.2,"), 1);
-    let m = silo::manifest::parse(&text, path).unwrap();
-    let l = silo::manifest::Loaded {
-        manifest: m,
-        path: path.into(),
-        bytes: vec![],
-    };
-    let plan = l.plan("smoke").unwrap();
+    let plan = smoke_plan(&text, path);
     let unchanged = silo::manifest::load(path).unwrap().plan("smoke").unwrap();
     for (r, before) in plan.realisations.iter().zip(&unchanged.realisations) {
         let mu = if r.variant.as_deref() == Some("dt0.2") {

@@ -8,7 +8,13 @@ use silo::runner::{run, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-const MANIFESTS: [&str; 4] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles", "scale"];
+const MANIFESTS: [&str; 5] = [
+    "fig3_discharge",
+    "fig4_5_rates",
+    "fig6_8_profiles",
+    "scale",
+    "dk_curve",
+];
 
 fn manifest(name: &str) -> PathBuf {
     Path::new("experiments").join(format!("{name}.ron"))
@@ -36,7 +42,8 @@ fn smoke(
 /// The folders live in cargo's scratch space for tests (`target/tmp`) and are cleared on
 /// first use, so nothing is kept from an earlier build.
 fn shared_smoke(name: &str) -> &'static Path {
-    static DIRS: [OnceLock<PathBuf>; 4] = [const { OnceLock::new() }; 4];
+    static DIRS: [OnceLock<PathBuf>; MANIFESTS.len()] =
+        [const { OnceLock::new() }; MANIFESTS.len()];
     let k = MANIFESTS.iter().position(|m| *m == name).unwrap();
     DIRS[k].get_or_init(|| {
         let out = Path::new(env!("CARGO_TARGET_TMPDIR"))

@@ -29,7 +29,8 @@ order="${ORDER:-$pilot $a45 $rest 48..64}"
 for range in $order; do
   echo "== speed_accuracy full: --only $range ($(date -u +%FT%TZ))"
   nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \
-    --jobs "${JOBS:-2}" --only "$range" || echo "== a realisation in $range failed: see its record"
+    --jobs "${JOBS:-2}" --only "$range" ||
+    echo "== silo run --only $range exited $?: a failed realisation (see its record) or the error above"
 done
 # One last pass over everything: writes SHA256SUMS once every realisation is done.
 nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \

@@ -2,6 +2,8 @@
 
 mod common;
 use common::*;
+use silo::engine::geometry::Wall;
+use silo::engine::material::{Elasticity, Material, WallMaterial};
 use silo::math::{pow, Real, Vec3};
 
 /// Two grains approaching head-on at relative speed `v`; returns the measured
@@ -125,13 +127,170 @@ fn restitution_on_floor_and_plate_within_1_percent() {
     assert!((on_plate - 0.5).abs() <= 0.005, "plate: {on_plate}");
 }
 
+/// What a grain of material `m` dropped normally at speed `v` onto the plane z = 0,
+/// gravity off, with Δt = `fraction`·T_R, shows by the time it leaves or by 1 ms.
+struct Drop {
+    /// Time from the first step that ends touching to the first that ends apart (s);
+    /// `None` if still touching at 1 ms.
+    duration: Option<Real>,
+    /// The largest overlap R − z at the end of a step (m).
+    max_overlap: Real,
+    /// The overlap at the end (m).
+    last_overlap: Real,
+    /// −v_z at the end / v_z before: the restitution once the grain has left.
+    restitution: Real,
+    /// The time step (s).
+    dt: Real,
+}
+
+fn drop_on_plane(m: Material, v: Real, fraction: Real) -> Drop {
+    let p = params(&m, fraction, Vec3::ZERO);
+    let plane = Wall::Plane {
+        normal: Vec3::Z,
+        offset: 0.0,
+    };
+    let at = Vec3::new(0.0, 0.0, 1.01 * R);
+    let mut s = scene(&[(at, Vec3::new(0.0, 0.0, -v))], vec![plane], None, m, p);
+    let (mut start, mut end, mut max_overlap) = (None, None, 0.0);
+    let mut overlap = 0.0;
+    while end.is_none() && s.time < 1e-3 {
+        s.step().unwrap();
+        overlap = R - s.particles.pos[0].z;
+        max_overlap = Real::max(max_overlap, overlap);
+        match (start, overlap > 0.0) {
+            (None, true) => start = Some(s.time),
+            (Some(_), false) => end = Some(s.time),
+            _ => {}
+        }
+    }
+    Drop {
+        duration: end.map(|end| end - start.unwrap()),
+        max_overlap,
+        last_overlap: overlap,
+        restitution: s.particles.vel[0].z / v,
+        dt: p.dt,
+    }
+}
+
+/// Hertz's undamped normal impact at speed `v` with effective values Y*, R*, m*:
+/// (δ_max, t_c). Energy, ½ m* v² = (8/15) Y* √R* δ_max^{5/2}, gives
+/// δ_max = (15 m* v² / (16 Y* √R*))^{2/5}; the time in contact is
+/// t_c = 2 ∫₀^δmax dδ / √(v² − (16/15)(Y*√R*/m*) δ^{5/2}) = 2 (δ_max / v) I, with
+/// I = ∫₀¹ dx / √(1 − x^{5/2}) = (2/5) B(2/5, 1/2) = (2/5) Γ(2/5) Γ(1/2) / Γ(9/10)
+/// = 1.4716376: t_c = 2.9432752 δ_max / v = 2.8682657 (m*² / (R* Y*² v))^{1/5}.
+fn hertz_impact(y_eff: Real, r_eff: Real, m_eff: Real, v: Real) -> (Real, Real) {
+    let max = pow(15.0 * m_eff * v * v / (16.0 * y_eff * r_eff.sqrt()), 0.4);
+    (max, 2.0 * 1.4716376 * max / v)
+}
+
+/// Compares a drop with [`hertz_impact`] at the effective modulus `y_eff` (R* = R and
+/// m* = m on a wall). The duration is measured in whole steps, each end within one
+/// step after the true instant, so to Δt, plus the integrator's O(Δt²) error (below
+/// 1e-3 at ~500 steps a contact); the overlap's sampled maximum misses the true one by
+/// (5/8)(vΔt/δ_max)² relative (≈ 1e-6 here), so 1e-3 covers the integrator.
+fn assert_hertz(m: Material, y_eff: Real) {
+    for v in [0.5, 1.0, 2.0] {
+        let d = drop_on_plane(m, v, 0.005);
+        let (max, t_c) = hertz_impact(y_eff, R, mass(), v);
+        let t = d.duration.expect("the grain leaves");
+        assert!(
+            (t - t_c).abs() <= d.dt + 1e-3 * t_c,
+            "v = {v}: t_c {t} vs {t_c} (Δt {})",
+            d.dt
+        );
+        assert!(
+            (d.max_overlap - max).abs() <= 1e-3 * max,
+            "v = {v}: δ_max {} vs {max}",
+            d.max_overlap
+        );
+        assert!((d.restitution - 1.0).abs() < 1e-3, "e = {}", d.restitution);
+    }
+}
+
+/// The paper's grains (e = 1 on the wall, undamped) on a wall of material `wall`.
+fn on_wall(elasticity: Elasticity, restitution: Real) -> Material {
+    Material {
+        wall: Some(WallMaterial {
+            elasticity,
+            restitution,
+            friction: 0.5,
+        }),
+        // The grains' own restitution must not enter a grain–wall contact.
+        ..material(0.3, 0.5)
+    }
+}
+
 #[test]
-fn sliding_grain_starts_rolling_at_five_sevenths() {
-    // A sphere sliding at v0 without spin: friction μmg decelerates it and spins it up
-    // until v = Rω, at v = (5/7) v0 after t = 2 v0 / (7 μ g).
-    let mu = 0.5;
+fn a_sphere_on_a_rigid_plane_matches_hertz() {
+    // Rigid: Y* = Y / (1 − ν²), the grain's alone.
+    let m = Material::PAPER;
+    assert_hertz(
+        on_wall(Elasticity::Rigid, 1.0),
+        m.young / (1.0 - m.poisson * m.poisson),
+    );
+}
+
+#[test]
+fn a_sphere_on_a_wall_of_another_material_matches_hertz() {
+    // 1/Y* = (1 − ν₁²)/Y₁ + (1 − ν₂²)/Y₂, here 0.75e-8 + 0.9375e-8.
+    let (young, poisson) = (1e8, 0.25);
+    let wall = Elasticity::Elastic { young, poisson };
+    let m = Material::PAPER;
+    let y_eff = 1.0 / ((1.0 - m.poisson * m.poisson) / m.young + (1.0 - poisson * poisson) / young);
+    assert!((y_eff - 5.9259e7).abs() < 1e3);
+    assert_hertz(on_wall(wall, 1.0), y_eff);
+    // Damped, it bounces with the wall's restitution, not the grains' (0.3).
+    for v in [0.1, 1.0] {
+        let e = drop_on_plane(on_wall(wall, 0.8), v, 0.005).restitution;
+        assert!((e - 0.8).abs() <= 0.01 * 0.8, "v = {v}: e = {e}");
+    }
+}
+
+/// e = 0 is allowed, with β = −1 (the limit of ln e / √(ln²e + π²)), and the dampings
+/// stay finite; but β(e) is the linear spring–dashpot's relation, and the Hertz law
+/// with β = −1 is not perfectly plastic. Unclamped (the paper's law), the grain never
+/// leaves: the damping force turns attractive as it moves out and holds it, its overlap
+/// and outward speed fading (by 1 ms, ~30 contact times: overlap 1e-4 of its maximum,
+/// speed a few 1e-6 of the impact's). Clamped at zero, it leaves with e = 0.135 at
+/// every speed (the law has no velocity scale).
+#[test]
+fn e_zero_is_not_perfectly_plastic() {
+    let m = on_wall(Elasticity::Rigid, 0.0);
+    assert_eq!(
+        silo::engine::material::ContactParams::grain_wall(&m).beta,
+        -1.0
+    );
+    for v in [0.1, 1.0] {
+        let d = drop_on_plane(m, v, 0.005);
+        assert_eq!(d.duration, None, "v = {v}: the grain left");
+        assert!(d.last_overlap > 0.0 && d.last_overlap < 1e-3 * d.max_overlap);
+        assert!(
+            d.restitution > 0.0 && d.restitution < 1e-4,
+            "v = {v}: {}",
+            d.restitution
+        );
+    }
+    let clamped = Material {
+        clamp_normal: true,
+        ..m
+    };
+    for v in [0.1, 1.0] {
+        let d = drop_on_plane(clamped, v, 0.005);
+        assert!(d.duration.is_some(), "v = {v}: the grain stayed");
+        assert!(
+            (d.restitution - 0.135).abs() < 1e-3,
+            "v = {v}: e = {}",
+            d.restitution
+        );
+    }
+}
+
+/// A sphere sliding at v0 without spin on the floor, of material `m`: friction μmg
+/// (μ the wall's) decelerates it and spins it up until v = Rω, at v = (5/7) v0 after
+/// t = 2 v0 / (7 μ g).
+fn rolls_at_five_sevenths(m: Material) {
+    let mu = m.walls().friction;
     let g = 9.81;
-    let m = material(0.5, mu);
     let p = params(&m, 0.1, Vec3::new(0.0, 0.0, -g));
     let cell = silo(5.5, 0.0);
     let v0 = 0.5;
@@ -155,17 +314,31 @@ fn sliding_grain_starts_rolling_at_five_sevenths() {
             let v = s.particles.vel[0].x;
             assert!(
                 (s.time - t_expected).abs() <= 0.02 * t_expected,
-                "t = {}",
+                "μ = {mu}: t = {}",
                 s.time
             );
             assert!(
                 (v - 5.0 / 7.0 * v0).abs() <= 0.02 * 5.0 / 7.0 * v0,
-                "v = {v}"
+                "μ = {mu}: v = {v}"
             );
             break;
         }
         assert!(s.time < 2.0 * t_expected, "never rolled");
     }
+}
+
+#[test]
+fn sliding_grain_starts_rolling_at_five_sevenths() {
+    rolls_at_five_sevenths(material(0.5, 0.5));
+    // On a rigid wall of its own friction, the wall's μ sets the time, not the grains'.
+    rolls_at_five_sevenths(Material {
+        wall: Some(WallMaterial {
+            elasticity: Elasticity::Rigid,
+            restitution: 0.5,
+            friction: 0.2,
+        }),
+        ..material(0.5, 0.5)
+    });
 }
 
 #[test]

@@ -364,3 +364,61 @@ fn a_friction_variant_changes_its_own_material_only() {
         );
     }
 }
+
+/// A wall material (`material.wall`) is in the key of every realisation it reaches,
+/// and only there: without it the key is what it was, so every committed record keeps
+/// its key; a variant's Young's factor and friction reach an elastic wall too.
+#[test]
+fn a_wall_material_is_in_the_key_only_where_set() {
+    use silo::engine::material::{Elasticity, WallMaterial};
+    let path = Path::new("experiments/speed_accuracy.ron");
+    let text = std::fs::read_to_string(path).unwrap();
+    let from = "restitution: 0.5, friction: 0.5)";
+    assert!(text.contains(from), "the manifest's material moved");
+    let unchanged = silo::manifest::load(path).unwrap().plan("smoke").unwrap();
+    for wall in ["rigid", "elastic(young: 2e11, poisson: 0.3)"] {
+        let with = format!(
+            "restitution: 0.5, friction: 0.5, wall: (elasticity: {wall}, restitution: 0.9, friction: 0.3))"
+        );
+        let plan = smoke_plan(&text.replacen(from, &with, 1), path);
+        for (r, before) in plan.realisations.iter().zip(&unchanged.realisations) {
+            let w: WallMaterial = r.material.wall.expect("the wall material");
+            assert_eq!(before.material.wall, None);
+            assert_eq!((w.restitution, w.friction), (0.9, 0.3));
+            if let Elasticity::Elastic { young, .. } = w.elasticity {
+                let factor = r.material.young / before.material.young;
+                assert_eq!(young, 2e11 * factor, "{:?}", r.variant);
+            }
+            assert_ne!(
+                silo::record::spec_sha256(&plan, r),
+                silo::record::spec_sha256(&unchanged, before)
+            );
+            assert_ne!(
+                silo::record::packing_key(r),
+                silo::record::packing_key(before)
+            );
+        }
+    }
+    // The reference names the wall material's fields, the elastic wall's among them.
+    let w = WallMaterial {
+        elasticity: Elasticity::Elastic {
+            young: 2e11,
+            poisson: 0.3,
+        },
+        restitution: 0.9,
+        friction: 0.3,
+    };
+    let v = serde_json::to_value(w).unwrap();
+    let mut names: Vec<String> = v.as_object().unwrap().keys().cloned().collect();
+    names.extend(
+        v["elasticity"]["elastic"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .cloned(),
+    );
+    let listed = silo::manifest::reference_fields("Wall material");
+    for k in names {
+        assert!(listed.contains(&k.as_str()), "Wall material: {k}");
+    }
+}

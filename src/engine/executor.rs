@@ -159,6 +159,7 @@ impl Executor {
         let (pairs, springs) = s.neighbours.spring_buffers();
         let forces = Forces {
             c: s.contact,
+            wall_c: s.wall_contact,
             dt: s.params.dt,
             periodic: s.periodic_x,
             gravity: s.params.gravity,

@@ -1,13 +1,18 @@
 //! Material values and the contact constants derived from them once, at setup.
 //!
-//! SPEC §2–3. Every grain and every wall share one material (the paper's walls have
-//! the grains' Y and ν), so the effective moduli are the same for grain–grain and
-//! grain–wall contacts; only the effective radius and mass differ.
+//! SPEC §2–3. The grains share one material. The walls have the grains' material (the
+//! paper's walls have the grains' Y and ν) unless [`Material::wall`] gives them their
+//! own: a rigid wall, or a steel one under glass beads. The effective moduli are then
+//! mixed by the standard rules, 1/Y* = (1−ν₁²)/Y₁ + (1−ν₂²)/Y₂ and
+//! 1/G* = 2(2−ν₁)(1+ν₁)/Y₁ + 2(2−ν₂)(1+ν₂)/Y₂, a rigid body adding nothing; the
+//! restitution and friction of a grain–wall contact are the wall's own. LIGGGHTS takes
+//! e and μ from a matrix with an entry per pair of material types; here there are two
+//! types, and the grain–wall entry is what the wall material gives.
 
 use crate::math::{ln, Real};
 use serde::{Deserialize, Serialize};
 
-/// Bulk material of grains and walls.
+/// Bulk material of the grains, and of the walls unless [`Material::wall`] is set.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Material {
@@ -17,17 +22,117 @@ pub struct Material {
     pub young: Real,
     /// Poisson ratio ν.
     pub poisson: Real,
-    /// Normal coefficient of restitution e, in (0, 1].
+    /// Normal coefficient of restitution e, in [0, 1] (for e = 0 see [`damping_beta`]).
     pub restitution: Real,
     /// Coulomb friction coefficient μ ≥ 0.
     pub friction: Real,
-    /// Clamp the normal force at zero (LIGGGHTS `limitForce on`). Off in the paper.
+    /// Clamp the normal force at zero (LIGGGHTS `limitForce on`), for every contact.
+    /// Off in the paper.
     #[serde(default)]
     pub clamp_normal: bool,
+    /// The walls' own material; absent: the grains' (the paper's walls). Absent, it is
+    /// not serialised, so the key of every record made before walls had one holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall: Option<WallMaterial>,
+}
+
+/// The material of the walls, where it is not the grains' (every wall alike).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallMaterial {
+    /// How the wall deforms: `rigid`, or `elastic(young: …, poisson: …)`.
+    pub elasticity: Elasticity,
+    /// Coefficient of restitution e of a grain–wall contact, in [0, 1].
+    pub restitution: Real,
+    /// Coulomb friction μ ≥ 0 of a grain–wall contact.
+    pub friction: Real,
+}
+
+/// How a body deforms under contact.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", deny_unknown_fields)]
+pub enum Elasticity {
+    /// Does not deform: the limit Y → ∞, in which ν does not enter.
+    Rigid,
+    /// Young's modulus Y (Pa) and Poisson ratio ν.
+    Elastic {
+        /// Young's modulus Y (Pa).
+        young: Real,
+        /// Poisson ratio ν.
+        poisson: Real,
+    },
+}
+
+impl Elasticity {
+    /// The body's shares of 1/Y* and 1/G*: ((1−ν²)/Y, 2(2−ν)(1+ν)/Y), zero if rigid.
+    ///
+    /// ```
+    /// # use silo::engine::material::Elasticity;
+    /// let (cy, cg) = Elasticity::Elastic { young: 1e8, poisson: 0.5 }.compliance();
+    /// assert_eq!((cy, cg), (0.75e-8, 4.5e-8)); // (1 − 0.25)/1e8, 2·1.5·1.5/1e8
+    /// assert_eq!(Elasticity::Rigid.compliance(), (0.0, 0.0));
+    /// ```
+    pub fn compliance(&self) -> (Real, Real) {
+        match *self {
+            Elasticity::Rigid => (0.0, 0.0),
+            Elasticity::Elastic { young, poisson: nu } => (
+                (1.0 - nu * nu) / young,
+                2.0 * (2.0 - nu) * (1.0 + nu) / young,
+            ),
+        }
+    }
+}
+
+/// Why a material is refused: the field (`young`, `wall.friction`, …), its value and
+/// the allowed range in words.
+pub type Refusal = (&'static str, Real, &'static str);
+
+/// `Err((field, value, range))` unless `ok`.
+fn need(ok: bool, field: &'static str, value: Real, range: &'static str) -> Result<(), Refusal> {
+    if ok {
+        Ok(())
+    } else {
+        Err((field, value, range))
+    }
+}
+
+/// The checks of Y and ν, of the grains or (`wall`) of the walls.
+fn check_elastic(young: Real, nu: Real, wall: bool) -> Result<(), Refusal> {
+    let f = |grain, of_wall| if wall { of_wall } else { grain };
+    need(
+        young > 0.0 && young.is_finite(),
+        f("young", "wall.young"),
+        young,
+        "> 0 Pa",
+    )?;
+    need(
+        nu > -1.0 && nu < 0.5 + 1e-12,
+        f("poisson", "wall.poisson"),
+        nu,
+        "(-1, 0.5]",
+    )
+}
+
+/// The checks of e and μ, of the grains' contacts or (`wall`) of the walls'.
+fn check_contact(e: Real, mu: Real, wall: bool) -> Result<(), Refusal> {
+    let f = |grain, of_wall| if wall { of_wall } else { grain };
+    need(
+        (0.0..=1.0).contains(&e),
+        f("restitution", "wall.restitution"),
+        e,
+        "[0, 1]",
+    )?;
+    need(
+        mu >= 0.0 && mu.is_finite(),
+        f("friction", "wall.friction"),
+        mu,
+        ">= 0",
+    )
 }
 
 impl Material {
-    /// The paper's glass-like spheres: ρ = 2500, Y = 1e8, ν = 0.5, e = 0.5, μ = 0.5.
+    /// The paper's glass-like spheres: ρ = 2500, Y = 1e8, ν = 0.5, e = 0.5, μ = 0.5;
+    /// the walls of the same material.
     pub const PAPER: Material = Material {
         density: 2500.0,
         young: 1e8,
@@ -35,6 +140,7 @@ impl Material {
         restitution: 0.5,
         friction: 0.5,
         clamp_normal: false,
+        wall: None,
     };
 
     /// Shear modulus G = Y / (2(1+ν)).
@@ -59,29 +165,74 @@ impl Material {
             / (0.1631 * self.poisson + 0.8766)
     }
 
-    /// Checks that every value is physical; the message names the field and range.
-    pub fn validate(&self) -> Result<(), String> {
-        let ok = |c: bool, what: &str| if c { Ok(()) } else { Err(what.to_string()) };
-        ok(
+    /// The grains' elasticity.
+    pub fn elasticity(&self) -> Elasticity {
+        Elasticity::Elastic {
+            young: self.young,
+            poisson: self.poisson,
+        }
+    }
+
+    /// The walls' material: [`Material::wall`], or the grains' where it is absent.
+    pub fn walls(&self) -> WallMaterial {
+        self.wall.unwrap_or(WallMaterial {
+            elasticity: self.elasticity(),
+            restitution: self.restitution,
+            friction: self.friction,
+        })
+    }
+
+    /// Checks that every value is physical: Err names the field (`wall.young` for the
+    /// walls'), its value and the allowed range.
+    ///
+    /// ```
+    /// # use silo::engine::material::{Elasticity, Material, WallMaterial};
+    /// let wall = WallMaterial { elasticity: Elasticity::Rigid, restitution: 1.5, friction: 0.3 };
+    /// let m = Material { wall: Some(wall), ..Material::PAPER };
+    /// assert_eq!(m.validate(), Err(("wall.restitution", 1.5, "[0, 1]")));
+    /// ```
+    pub fn validate(&self) -> Result<(), Refusal> {
+        need(
             self.density > 0.0 && self.density.is_finite(),
-            "density must be > 0 kg/m³",
+            "density",
+            self.density,
+            "> 0 kg/m³",
         )?;
-        ok(
-            self.young > 0.0 && self.young.is_finite(),
-            "young must be > 0 Pa",
-        )?;
-        ok(
-            self.poisson > -1.0 && self.poisson < 0.5 + 1e-12,
-            "poisson must be in (-1, 0.5]",
-        )?;
-        ok(
-            self.restitution > 0.0 && self.restitution <= 1.0,
-            "restitution must be in (0, 1]",
-        )?;
-        ok(
-            self.friction >= 0.0 && self.friction.is_finite(),
-            "friction must be >= 0",
-        )
+        check_elastic(self.young, self.poisson, false)?;
+        check_contact(self.restitution, self.friction, false)?;
+        if let Some(w) = &self.wall {
+            if let Elasticity::Elastic { young, poisson } = w.elasticity {
+                check_elastic(young, poisson, true)?;
+            }
+            check_contact(w.restitution, w.friction, true)?;
+        }
+        Ok(())
+    }
+}
+
+/// β = ln e / √(ln²e + π²) of the damping (SPEC §3), in [−1, 0]; at e = 0, where the
+/// formula is −∞/∞, its limit −1.
+///
+/// The dampings γ = −2√(5/6) β √(S m*) stay finite at β = −1, so e = 0 is allowed, but
+/// β(e) is the linear spring–dashpot's relation, and with the Hertz spring β = −1 is
+/// not perfectly plastic. Unclamped (the paper's law), a grain dropped on a wall never
+/// leaves it: the damping force turns attractive as it moves out, and its overlap and
+/// speed fade without reaching zero. With [`Material::clamp_normal`] it leaves with
+/// e = 0.135 (`tests/collisions.rs`, `e_zero_is_not_perfectly_plastic`).
+///
+/// ```
+/// # use silo::engine::material::damping_beta;
+/// assert!((damping_beta(0.5) + 0.2155).abs() < 1e-4);
+/// assert_eq!(damping_beta(1.0), 0.0);
+/// assert_eq!(damping_beta(0.0), -1.0);
+/// ```
+pub fn damping_beta(e: Real) -> Real {
+    if e > 0.0 {
+        let le = ln(e);
+        let pi = std::f64::consts::PI;
+        le / (le * le + pi * pi).sqrt()
+    } else {
+        -1.0
     }
 }
 
@@ -92,11 +243,11 @@ impl Material {
 /// γ_n = −2√(5/6) β √(S_n m*) with S_n = 2Y*s, and likewise for γ_t with S_t = 8G*s.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactParams {
-    /// Effective Young's modulus Y* = 1 / (2(1−ν²)/Y) (Pa).
+    /// Effective Young's modulus Y* = 1 / ((1−ν₁²)/Y₁ + (1−ν₂²)/Y₂) (Pa).
     pub y_eff: Real,
-    /// Effective shear modulus G* = 1 / (4(2−ν)(1+ν)/Y) (Pa).
+    /// Effective shear modulus G* = 1 / (2(2−ν₁)(1+ν₁)/Y₁ + 2(2−ν₂)(1+ν₂)/Y₂) (Pa).
     pub g_eff: Real,
-    /// β = ln e / √(ln²e + π²), ≤ 0.
+    /// β = ln e / √(ln²e + π²), in [−1, 0] ([`damping_beta`]).
     pub beta: Real,
     /// (4/3) Y*.
     pub kn: Real,
@@ -113,7 +264,7 @@ pub struct ContactParams {
 }
 
 impl ContactParams {
-    /// Derives the constants from a material shared by both bodies.
+    /// The constants of a grain–grain contact, both bodies of material `m`.
     ///
     /// ```
     /// # use silo::engine::material::{ContactParams, Material};
@@ -123,12 +274,45 @@ impl ContactParams {
     /// assert!((c.beta + 0.2155).abs() < 1e-4);
     /// ```
     pub fn new(m: &Material) -> Self {
-        let nu = m.poisson;
-        let y_eff = 1.0 / (2.0 * (1.0 - nu * nu) / m.young);
-        let g_eff = 1.0 / (2.0 * 2.0 * (2.0 - nu) * (1.0 + nu) / m.young);
-        let le = ln(m.restitution);
-        let pi = std::f64::consts::PI;
-        let beta = le / (le * le + pi * pi).sqrt();
+        let body = m.elasticity();
+        Self::between(body, body, m.restitution, m.friction, m.clamp_normal)
+    }
+
+    /// The constants of a grain–wall contact: the grains' elasticity against the
+    /// walls' ([`Material::walls`]), the walls' restitution and friction. Without a
+    /// wall material, [`ContactParams::new`]'s, bit for bit.
+    ///
+    /// ```
+    /// # use silo::engine::material::{ContactParams, Elasticity, Material, WallMaterial};
+    /// let wall = WallMaterial { elasticity: Elasticity::Rigid, restitution: 0.9, friction: 0.2 };
+    /// let c = ContactParams::grain_wall(&Material { wall: Some(wall), ..Material::PAPER });
+    /// assert!((c.y_eff - 1e8 / 0.75).abs() < 1e-6); // Y* = Y/(1 − ν²) on a rigid wall
+    /// assert_eq!(c.mu, 0.2);
+    /// let same = ContactParams::grain_wall(&Material::PAPER);
+    /// assert_eq!(same, ContactParams::new(&Material::PAPER));
+    /// ```
+    pub fn grain_wall(m: &Material) -> Self {
+        let w = m.walls();
+        Self::between(
+            m.elasticity(),
+            w.elasticity,
+            w.restitution,
+            w.friction,
+            m.clamp_normal,
+        )
+    }
+
+    /// The constants of a contact between bodies `a` and `b` (not both rigid), with
+    /// restitution `e`, friction `mu` and the normal force clamped or not. For two equal
+    /// bodies the sums of the compliances are the doubled compliance, exactly (a factor
+    /// 2 rounds nothing), so the constants are bit for bit those of the one-material
+    /// formulas Y* = Y/(2(1−ν²)), G* = Y/(4(2−ν)(1+ν)).
+    pub fn between(a: Elasticity, b: Elasticity, e: Real, mu: Real, clamp_normal: bool) -> Self {
+        let (ya, ga) = a.compliance();
+        let (yb, gb) = b.compliance();
+        let y_eff = 1.0 / (ya + yb);
+        let g_eff = 1.0 / (ga + gb);
+        let beta = damping_beta(e);
         let c = -2.0 * (5.0_f64 / 6.0).sqrt() * beta;
         ContactParams {
             y_eff,
@@ -138,8 +322,8 @@ impl ContactParams {
             kt: 8.0 * g_eff,
             gn: c * (2.0 * y_eff).sqrt(),
             gt: c * (8.0 * g_eff).sqrt(),
-            mu: m.friction,
-            clamp_normal: m.clamp_normal,
+            mu,
+            clamp_normal,
         }
     }
 }

@@ -85,7 +85,7 @@ impl Scene {
     /// torque, in (slot, wall) order, merging the stored springs into the new list.
     pub(crate) fn wall_forces_one_by_one(&mut self) -> Worst {
         let dt = self.params.dt;
-        let c = self.contact;
+        let c = self.wall_contact;
         let p = &mut self.particles;
         let mut worst = Worst::default();
         let old = &self.wall_springs;

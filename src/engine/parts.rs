@@ -263,7 +263,10 @@ fn take_front<'a>(s: &mut &'a mut [Vec3], n: usize) -> &'a mut [Vec3] {
 
 /// The scene's pieces a force evaluation needs, borrowed apart.
 pub(crate) struct Forces<'a> {
+    /// The grain–grain contact constants.
     pub c: ContactParams,
+    /// The grain–wall contact constants.
+    pub wall_c: ContactParams,
     pub dt: Real,
     pub periodic: Option<Real>,
     pub gravity: Vec3,
@@ -303,6 +306,7 @@ impl Parts {
         }
         let ctx = Ctx {
             c: s.c,
+            wall_c: s.wall_c,
             dt: s.dt,
             periodic: s.periodic,
             r: s.r,

@@ -64,12 +64,15 @@ pub struct Scene {
     pub walls: Vec<Wall>,
     /// Periodic length in x, if periodic; positions are kept in [−w/2, w/2).
     pub periodic_x: Option<Real>,
-    /// Material of grains and walls.
+    /// Material of the grains and the walls.
     pub material: Material,
     /// Numerical parameters.
     pub params: Params,
-    /// Contact constants derived from `material`.
+    /// Grain–grain contact constants derived from `material`.
     pub contact: ContactParams,
+    /// Grain–wall contact constants derived from `material`
+    /// ([`ContactParams::grain_wall`]; the grain–grain ones without a wall material).
+    pub wall_contact: ContactParams,
     /// Simulated time (s).
     pub time: Real,
     /// Steps taken.
@@ -101,6 +104,7 @@ impl Scene {
             walls,
             periodic_x,
             contact: ContactParams::new(&material),
+            wall_contact: ContactParams::grain_wall(&material),
             material,
             neighbours: Neighbours::new(params.skin),
             params,
@@ -160,11 +164,12 @@ impl Scene {
         self.params.dt = dt;
     }
 
-    /// Replaces the material of grains and walls (its contact constants with it) from
+    /// Replaces the material of grains and walls (the contact constants with it) from
     /// the next step on; the springs carry over. The forces of the current state stay
     /// those of the old material until the next step computes them anew.
     pub fn set_material(&mut self, material: Material) {
         self.contact = ContactParams::new(&material);
+        self.wall_contact = ContactParams::grain_wall(&material);
         self.material = material;
     }
 
@@ -207,27 +212,32 @@ impl Scene {
 
     /// Total mechanical energy (J): kinetic (translation and rotation), gravitational
     /// potential −m g·x, and the elastic energy of the normal springs,
-    /// U = (2/5) k_n δ² = (8/15) Y* √R* δ^{5/2} per contact, plus ½ k_t |ξ|².
+    /// U = (2/5) k_n δ² = (8/15) Y* √R* δ^{5/2} per contact, plus ½ k_t |ξ|², with the
+    /// grain–grain or the grain–wall constants.
     pub fn total_energy(&self) -> Real {
         let p = &self.particles;
-        let c = &self.contact;
         let mut e = p.kinetic_energy();
         for i in 0..p.len() {
             e -= p.mass[i] * self.params.gravity.dot(p.pos[i]);
         }
-        let spring_energy = |r_eff: Real, overlap: Real, xi: Vec3| {
+        let spring_energy = |c: &ContactParams, r_eff: Real, overlap: Real, xi: Vec3| {
             let s = (r_eff * overlap).sqrt();
             0.4 * c.kn * s * overlap * overlap + 0.5 * c.kt * s * xi.length_squared()
         };
         for (k, _, overlap) in self.pair_overlaps() {
             let [i, j] = self.neighbours.pairs[k];
             let (ri, rj) = (p.radius[i as usize], p.radius[j as usize]);
-            e += spring_energy(ri * rj / (ri + rj), overlap, self.neighbours.springs[k]);
+            e += spring_energy(
+                &self.contact,
+                ri * rj / (ri + rj),
+                overlap,
+                self.neighbours.springs[k],
+            );
         }
         for ws in &self.wall_springs {
             let i = ws.slot as usize;
             if let Some(wc) = self.walls[ws.wall as usize].contact(p.pos[i], p.radius[i]) {
-                e += spring_energy(p.radius[i], wc.overlap, ws.spring);
+                e += spring_energy(&self.wall_contact, p.radius[i], wc.overlap, ws.spring);
             }
         }
         e

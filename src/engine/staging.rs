@@ -72,7 +72,10 @@ impl Part {
 
 /// Everything the contact stage reads and no part writes.
 pub(crate) struct Ctx<'a> {
+    /// The grain–grain contact constants.
     pub(crate) c: ContactParams,
+    /// The grain–wall contact constants.
+    pub(crate) wall_c: ContactParams,
     pub(crate) dt: Real,
     pub(crate) periodic: Option<Real>,
     pub(crate) r: Real,
@@ -461,7 +464,7 @@ fn flush_walls(
         b.kinematics(e, ctx.vel[i], ctx.omega[i], spring);
     }
     part.wall_at = at;
-    law(&ctx.c, &ctx.wall_shape, ctx.dt, b);
+    law(&ctx.wall_c, &ctx.wall_shape, ctx.dt, b);
     for e in 0..len {
         let slot = b.slot[e];
         let (f, t, spring) = b.out(e);
@@ -508,6 +511,7 @@ mod tests {
     ) -> Ctx<'a> {
         Ctx {
             c: ContactParams::new(&Material::PAPER),
+            wall_c: ContactParams::new(&Material::PAPER),
             dt: 1e-6,
             periodic,
             r: shape.r_torque,

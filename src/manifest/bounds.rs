@@ -2,7 +2,7 @@
 //! and costs, and what a name that becomes a path may hold. Validation, the reference
 //! (`docs/manifest.md`) and the command line's options read the same table.
 
-use crate::engine::material::Material;
+use crate::engine::material::{Elasticity, Material};
 use crate::math::Real;
 use crate::protocol::Protocol;
 
@@ -99,12 +99,18 @@ pub(super) fn check_derived(
     width_d: Real,
 ) -> Result<(), (&'static str, String, String)> {
     let p = protocol;
-    if !(material.young.is_finite() && (1e4..=1e12).contains(&material.young)) {
-        return Err((
-            "Young's modulus (Pa)",
-            material.young.to_string(),
-            "[10000, 1000000000000]".into(),
-        ));
+    let wall = match material.wall.map(|w| w.elasticity) {
+        Some(Elasticity::Elastic { young, .. }) => Some(young),
+        _ => None,
+    };
+    for (what, young) in [
+        ("Young's modulus (Pa)", Some(material.young)),
+        ("the walls' Young's modulus (Pa)", wall),
+    ] {
+        let Some(young) = young else { continue };
+        if !(young.is_finite() && (1e4..=1e12).contains(&young)) {
+            return Err((what, young.to_string(), "[10000, 1000000000000]".into()));
+        }
     }
     if !(width_d.is_finite() && width_d <= 1e4) {
         return Err(("cell width (d)", width_d.to_string(), "<= 10000".into()));

@@ -9,7 +9,7 @@ use super::{
     Tier, Variant,
 };
 use crate::engine::geometry::{Cell, Container};
-use crate::engine::material::Material;
+use crate::engine::material::{Elasticity, Material};
 use crate::math::Real;
 use crate::protocol::Protocol;
 use sha2::{Digest, Sha256};
@@ -415,11 +415,7 @@ fn scene(m: &Manifest, t: &Tier, variant: Option<&Variant>) -> Scene {
         // Per grain, as the factors scale the grains.
         vp.kinetic_energy = per_grain(vp.kinetic_energy, vp.grains, grains as Real);
     }
-    let mut material = m.material;
-    material.young *= v.young_factor.unwrap_or(1.0);
-    if let Some(mu) = v.friction {
-        material.friction = mu;
-    }
+    let material = varied_material(&m.material, &v);
     let shared = v
         .shared_packings
         .or(t.shared_packings)
@@ -434,6 +430,27 @@ fn scene(m: &Manifest, t: &Tier, variant: Option<&Variant>) -> Scene {
         shared,
         stop_at_window,
     }
+}
+
+/// The material of variant `v`: Young's modulus times its factor (an elastic wall's
+/// too, so that the walls stay as much stiffer than the grains), and its friction for
+/// grains and walls alike.
+fn varied_material(m: &Material, v: &Variant) -> Material {
+    let mut material = *m;
+    let factor = v.young_factor.unwrap_or(1.0);
+    material.young *= factor;
+    if let Some(w) = &mut material.wall {
+        if let Elasticity::Elastic { young, .. } = &mut w.elasticity {
+            *young *= factor;
+        }
+    }
+    if let Some(mu) = v.friction {
+        material.friction = mu;
+        if let Some(w) = &mut material.wall {
+            w.friction = mu;
+        }
+    }
+    material
 }
 
 /// "field: paper value → tier value" for every value tier `t` (with `frames`, its

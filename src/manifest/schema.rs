@@ -33,7 +33,7 @@ pub struct Manifest<T = Tier, V = Variant> {
     pub seed: u64,
     /// Grain diameter d (m).
     pub grain_diameter: Real,
-    /// Material of grains and walls.
+    /// Material of the grains, and of the walls unless its `wall` is set.
     pub material: Material,
     /// Cell sizes.
     pub cell: CellSpec,
@@ -281,11 +281,11 @@ pub struct Variant {
     /// This many realisations per system instead of the system's (more or fewer),
     /// at most the tier's where the tier sets a count.
     pub realisations: Option<i64>,
-    /// Young's modulus times this; the time step follows, as a fixed fraction of
-    /// the (longer) Rayleigh time.
+    /// Young's modulus times this (an elastic wall material's too); the time step
+    /// follows, as a fixed fraction of the (longer) Rayleigh time.
     pub young_factor: Option<Real>,
-    /// The Coulomb friction μ of grains and walls instead of the material's (the
-    /// knob of δk(α; μ)). The record's key holds the material, so it makes new
+    /// The Coulomb friction μ of grains and walls (a wall material's too) instead of
+    /// the material's (the knob of δk(α; μ)). The record's key holds the material, so it makes new
     /// records only where it is set.
     pub friction: Option<Real>,
     /// Grains poured and end count times this (rounded), at the same width.

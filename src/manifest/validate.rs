@@ -5,6 +5,7 @@ use super::bounds::{in_range, is_word, MAX_GRAINS, MAX_REALISATIONS, WORD};
 use super::overrides::Value;
 use super::plan::{planned_count, selection};
 use super::{Loaded, Manifest, Overrides, Tier, Variant, VERSION};
+use crate::engine::material::Elasticity;
 use crate::math::Real;
 use std::path::{Path, PathBuf};
 
@@ -148,24 +149,25 @@ fn check_names(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     Ok(())
 }
 
-/// The grain diameter and the material (SPEC §3).
+/// The grain diameter and the material (SPEC §3), the walls' own where given.
 fn check_material(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     ck.range("grain_diameter", m.grain_diameter)?;
-    if let Err(e) = m.material.validate() {
-        let (field, range) = e.split_once(" must be ").unwrap_or(("material", &e));
-        let value = match field {
-            "density" => m.material.density,
-            "young" => m.material.young,
-            "poisson" => m.material.poisson,
-            "restitution" => m.material.restitution,
-            _ => m.material.friction,
-        };
+    if let Err((field, value, range)) = m.material.validate() {
         return ck.bad(&format!("material.{field}"), &value, range);
     }
     ck.range("material.density", m.material.density)?;
     ck.range("material.young", m.material.young)?;
-    if m.material.friction > 10.0 {
-        return ck.bad("material.friction", &m.material.friction, "[0, 10]");
+    let mut friction = vec![("material.friction", m.material.friction)];
+    if let Some(w) = &m.material.wall {
+        if let Elasticity::Elastic { young, .. } = w.elasticity {
+            ck.range("material.wall.young", young)?;
+        }
+        friction.push(("material.wall.friction", w.friction));
+    }
+    for (field, mu) in friction {
+        if mu > 10.0 {
+            return ck.bad(field, &mu, "[0, 10]");
+        }
     }
     Ok(())
 }

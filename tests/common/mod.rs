@@ -61,9 +61,9 @@ pub fn floor(cell: &Cell, closed: bool) -> Wall {
 }
 
 /// Static overlap of a grain of mass `m` pressed with force `f` on a wall:
-/// f = (4/3) Y* √R δ^{3/2}.
+/// f = (4/3) Y* √R δ^{3/2}, Y* the grain–wall one.
 pub fn equilibrium_overlap(m: &Material, f: Real) -> Real {
-    let c = silo::engine::material::ContactParams::new(m);
+    let c = silo::engine::material::ContactParams::grain_wall(m);
     silo::math::pow(f / (c.kn * R.sqrt()), 2.0 / 3.0)
 }
 

@@ -187,9 +187,17 @@ fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
             std::fs::copy(e.path(), ra.dir.join(sub).join(e.file_name())).unwrap();
         }
     }
+    // Issue #40 item 7: a successful run left its `.lock` behind. A shard leaves it
+    // (shards beside it may hold it); a whole-tier run that ends well removes it.
+    let lock = |dir: &Path| std::fs::symlink_metadata(dir.join(".lock")).is_ok();
+    assert!(lock(&ra.dir), "a shard removed the lock the shards share");
     let merged = smoke(name, a.path(), 1, None);
     assert_eq!(merged.ran, 0);
     assert_eq!(sums(&merged.dir), sums(whole));
+    assert!(
+        !lock(&merged.dir) && !lock(whole),
+        "a finished run left its .lock"
+    );
 }
 
 #[test]

@@ -5,6 +5,16 @@
 //! shared, so that the tasks of a job array write into one folder side by side while
 //! no whole-tier run (or a second one) can start beside them. The exclusive holder
 //! writes its pid and host into the file, for the refusal message of the next run.
+//!
+//! A run that ends well removes `.lock` ([`FolderLock::release`]) if it holds it
+//! exclusively (shards leave it: others may hold it beside them). It unlinks the name
+//! while it still holds the lock, and only if the name still leads to the file it
+//! locked. A run that opened the old file before the unlink and locks it after the
+//! release holds a file no name leads to; [`lock_folder`] therefore checks, once it holds
+//! the lock, that `.lock` is still the file it locked (same device and inode), and
+//! starts again with the file now at the name if not. So at every moment at most one
+//! run (or a set of shards) holds the file at the name, even where the folder itself
+//! cannot be locked.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
@@ -90,10 +100,44 @@ fn open_lock(path: &Path) -> Result<(File, bool), String> {
 /// The lock is held on `.lock` and on the folder itself: a `.lock` deleted while a run
 /// holds it does not let a second run start beside it (its new `.lock` is free, the
 /// folder is not). Where the file system cannot lock a folder, `.lock` alone serves.
+/// A `.lock` removed by its holder ([`FolderLock::release`]) between this run's opening
+/// it and locking it is let go, and the file now at the name tried instead.
 pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
     let path = lock_path(dir);
+    // Each retry follows a removal by a run that ended meanwhile; runs do not end
+    // that fast for long.
+    for _ in 0..16 {
+        let (file, writable) = open_lock(&path)?;
+        if let Some(lock) = lock_opened(dir, file, writable, exclusive)? {
+            return Ok(lock);
+        }
+    }
+    Err(format!(
+        "{}: removed again and again by other runs while this one tried to lock it; try          again",
+        path.display()
+    ))
+}
+
+/// Whether `file` is the file at `path` now (same device and inode; a link there is
+/// not followed).
+fn is_at(file: &File, path: &Path) -> bool {
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Locks `file`, just opened at `dir`'s lock path, then the folder. `Ok(None)` where the
+/// file is no longer at the path once locked (its holder removed it as it ended): the
+/// caller opens the path again.
+fn lock_opened(
+    dir: &Path,
+    mut file: File,
+    writable: bool,
+    exclusive: bool,
+) -> Result<Option<FolderLock>, String> {
+    let path = lock_path(dir);
     let named = |e: std::io::Error| format!("{}: {e}", path.display());
-    let (mut file, writable) = open_lock(&path)?;
     let try_lock = |f: &File| {
         if exclusive {
             f.try_lock()
@@ -122,6 +166,9 @@ pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
         }
         Err(TryLockError::Error(e)) => return Err(named(e)),
     }
+    if !is_at(&file, &path) {
+        return Ok(None);
+    }
     let folder = File::open(dir).ok();
     if let Some(d) = &folder {
         if let Err(TryLockError::WouldBlock) = try_lock(d) {
@@ -134,12 +181,25 @@ pub fn lock_folder(dir: &Path, exclusive: bool) -> Result<FolderLock, String> {
         file.rewind().map_err(named)?;
         file.write_all(me.as_bytes()).map_err(named)?;
     }
-    Ok(FolderLock {
+    Ok(Some(FolderLock {
         _file: file,
         _dir: folder,
         path,
         exclusive,
-    })
+    }))
+}
+
+impl FolderLock {
+    /// Ends a run that went well: removes `.lock` if this lock holds it exclusively and
+    /// the name still leads to the file it locked, then releases the lock. Unlinking
+    /// removes the name only (a link planted there is removed, never its target). A
+    /// shared holder leaves the file, as do a read-only folder and a failed removal:
+    /// the next run locks it as before.
+    pub fn release(self) {
+        if self.exclusive && is_at(&self._file, &self.path) {
+            let _ = std::fs::remove_file(&self.path);
+        }
+    }
 }
 
 /// The lock a run of `only` (a `--only` range, or the whole tier) takes: a whole-tier
@@ -238,6 +298,69 @@ mod tests {
         std::fs::hard_link(&decoy, lock_path(&dir)).unwrap();
         let e = lock_folder(&dir, true).unwrap_err();
         assert!(e.contains("a hard link"), "{e}");
+        assert_eq!(std::fs::read(&decoy).unwrap(), b"keep\n");
+    }
+
+    #[test]
+    fn a_run_that_ends_removes_its_lock_and_shards_leave_theirs() {
+        let d = tempfile::tempdir().unwrap();
+        let path = lock_path(d.path());
+        let shard = lock_folder(d.path(), false).unwrap();
+        let beside = lock_folder(d.path(), false).unwrap();
+        shard.release();
+        assert!(
+            path.exists(),
+            "a shard removed the lock of the shard beside it"
+        );
+        assert!(
+            lock_folder(d.path(), true).is_err(),
+            "{beside:?} is still held"
+        );
+        beside.release();
+        let whole = lock_folder(d.path(), true).unwrap();
+        whole.release();
+        assert!(!path.exists(), "the exclusive holder left its .lock");
+        // The next run makes it again and holds it.
+        let next = lock_folder(d.path(), true).unwrap();
+        assert!(path.exists());
+        assert!(lock_folder(d.path(), true).is_err());
+        drop(next);
+    }
+
+    #[test]
+    fn a_lock_file_removed_between_open_and_lock_is_not_held() {
+        // A waiter opened `.lock`; its holder then released and removed it.
+        let d = tempfile::tempdir().unwrap();
+        let (stale, writable) = open_lock(&lock_path(d.path())).unwrap();
+        lock_folder(d.path(), true).unwrap().release();
+        assert!(lock_opened(d.path(), stale, writable, true)
+            .unwrap()
+            .is_none());
+        // The waiter opens the name again: a new file, which it holds, and a second
+        // run is refused on it.
+        let a = lock_folder(d.path(), true).unwrap();
+        assert!(is_at(&a._file, &a.path));
+        assert!(lock_folder(d.path(), true).is_err());
+        assert!(lock_folder(d.path(), false).is_err());
+    }
+
+    #[test]
+    fn release_removes_only_the_file_it_locked() {
+        let d = tempfile::tempdir().unwrap();
+        let decoy = d.path().join("decoy");
+        std::fs::write(&decoy, b"keep\n").unwrap();
+        let dir = d.path().join("tier");
+        std::fs::create_dir(&dir).unwrap();
+        let a = lock_folder(&dir, true).unwrap();
+        // Someone put a link at the name while the run held the lock.
+        std::fs::remove_file(lock_path(&dir)).unwrap();
+        std::os::unix::fs::symlink(&decoy, lock_path(&dir)).unwrap();
+        a.release();
+        let planted = std::fs::symlink_metadata(lock_path(&dir)).unwrap();
+        assert!(
+            planted.file_type().is_symlink(),
+            "the planted link was removed"
+        );
         assert_eq!(std::fs::read(&decoy).unwrap(), b"keep\n");
     }
 

@@ -14,7 +14,8 @@
 //!   a resume checks them against while the tier's `SHA256SUMS` does not exist yet
 //!   (see [`check_realisation`]); removed once `SHA256SUMS` is written, and committed
 //!   with the records of a folder that is not finished;
-//! - `.lock`: held while a run writes the folder (see [`crate::record::lock_folder`]);
+//! - `.lock`: held while a run writes the folder (see [`crate::record::lock_folder`]),
+//!   removed when a whole-tier run (or the finish of a campaign) ends well;
 //! - `SHA256SUMS`: every other file, sorted by path.
 //!
 //! Every file is written to a temporary name and renamed. The summary, `run.json` and

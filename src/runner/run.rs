@@ -135,7 +135,9 @@ pub fn run(loaded: &Loaded, opts: &RunOptions) -> Result<RunResult, RunnerError>
     if finalised {
         finalise(loaded, &plan, &dir, &checked)?;
     }
-    drop(lock);
+    // The run went well: its `.lock` is not left behind (a shard's stays, for the
+    // shards beside it).
+    lock.release();
     failed.sort();
     Ok(RunResult {
         dir,

@@ -4,6 +4,13 @@
 //! Shards write into one shared output folder; a realisation's record is its
 //! completion mark, so a failed or timed-out task is simply resubmitted and finished
 //! realisations are never rerun (see [`crate::runner`]).
+//!
+//! `silo campaign status` reports on these campaigns, and on local run folders
+//! ([`local_status`]).
+
+mod local;
+
+pub use local::{is_run_folder, local_status, run_status, RunStatus};
 
 use crate::manifest::{Loaded, Plan};
 use crate::math::Real;
@@ -412,21 +419,46 @@ pub fn submit(scripts: &Scripts) -> Result<(String, String), String> {
     Ok((a, f))
 }
 
-/// `silo campaign status`: for every campaign under `dir`, realisations done,
-/// running (from `squeue`, where available), missing, jammed, and the missing indices.
-pub fn status(dir: &Path) -> Result<String, String> {
-    let mut metas = vec![];
+/// `silo campaign status`: for every Slurm campaign under `dir`, realisations done,
+/// running (from `squeue`, where available), missing, jammed, and the missing indices;
+/// for every local run folder under it (`silo run`'s, without `slurm/campaign.json`),
+/// what [`local_status`] reports, its plan read from its own `manifest.ron`, else
+/// `manifest`, else `experiments/<experiment>.ron`.
+pub fn status(dir: &Path, manifest: Option<&Path>) -> Result<String, String> {
+    let (metas, locals) = campaign_folders(dir);
+    if metas.is_empty() && locals.is_empty() {
+        return Err(format!(
+            "{}: no campaign (slurm/campaign.json) and no run folder (realisations/) found",
+            dir.display()
+        ));
+    }
+    let mut report = String::new();
+    for meta in metas {
+        report.push_str(&slurm_status(&meta)?);
+    }
+    for d in locals {
+        report.push_str(&local_status(&d, manifest)?);
+    }
+    Ok(report)
+}
+
+/// The Slurm campaigns (their `slurm/campaign.json`) and the local run folders under
+/// `dir`, itself included, each list sorted. Links are not followed (a loop cannot make
+/// the walk run for ever), nor are `realisations/` folders walked.
+fn campaign_folders(dir: &Path) -> (Vec<PathBuf>, Vec<PathBuf>) {
+    let (mut metas, mut locals) = (vec![], vec![]);
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         let m = d.join("slurm/campaign.json");
         if m.is_file() {
             metas.push(m);
+        } else if is_run_folder(&d) {
+            locals.push(d.clone());
         }
         if let Ok(entries) = std::fs::read_dir(&d) {
             stack.extend(
                 entries
                     .flatten()
-                    // Links not followed: a loop cannot make the walk run for ever.
                     .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
                     .map(|e| e.path())
                     .filter(|p| !p.ends_with("realisations")),
@@ -434,68 +466,54 @@ pub fn status(dir: &Path) -> Result<String, String> {
         }
     }
     metas.sort();
-    if metas.is_empty() {
-        return Err(format!(
-            "{}: no campaign (slurm/campaign.json) found",
-            dir.display()
-        ));
-    }
+    locals.sort();
+    (metas, locals)
+}
+
+/// The status lines of the Slurm campaign whose `campaign.json` is `meta`.
+fn slurm_status(meta: &Path) -> Result<String, String> {
     let mut report = String::new();
-    for meta in metas {
-        let text =
-            crate::record::read_text(&meta).map_err(|e| format!("{}: {e}", meta.display()))?;
-        let v: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
-        let manifest = PathBuf::from(v["manifest"].as_str().unwrap_or_default());
-        let tier = v["tier"].as_str().unwrap_or_default().to_string();
-        let out = PathBuf::from(v["out"].as_str().unwrap_or_default());
-        let loaded = crate::manifest::load_named(&manifest).map_err(|e| e.to_string())?;
-        let plan = loaded.plan(&tier).map_err(|e| e.to_string())?;
-        let tdir = crate::record::tier_dir(&out, &loaded.manifest.name, &plan.tier);
-        let (mut done, mut jammed, mut missing) = (0, 0, vec![]);
-        for s in &plan.realisations {
-            match crate::record::read_record(&tdir, s, &crate::record::spec_sha256(&plan, s)) {
-                Some(r) => {
-                    done += 1;
-                    if r.outcome == crate::protocol::Outcome::Jammed {
-                        jammed += 1;
-                    }
-                }
-                None => missing.push(s.index),
-            }
-        }
-        let running = crate::record::read_text(&meta.with_file_name("jobs.json"))
-            .ok()
-            .and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok())
-            .and_then(|j| j["array"].as_str().map(str::to_string))
-            .and_then(|id| {
-                let o = std::process::Command::new("squeue")
-                    .args(["-h", "-j", &id, "-t", "RUNNING", "-o", "%i"])
-                    .output()
-                    .ok()?;
-                o.status
-                    .success()
-                    .then(|| String::from_utf8_lossy(&o.stdout).lines().count())
-            });
-        let _ = writeln!(
-            report,
-            "{}: {} of {} done ({} jammed), {} missing, {} array tasks running",
-            tdir.display(),
-            done,
-            plan.realisations.len(),
-            jammed,
-            missing.len(),
-            running.map_or("unknown (no squeue)".into(), |n| n.to_string())
-        );
-        if !missing.is_empty() {
-            let _ = writeln!(report, "missing indices: {}", ranges(&missing));
-        }
+    let text = crate::record::read_text(meta).map_err(|e| format!("{}: {e}", meta.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", meta.display()))?;
+    let manifest = PathBuf::from(v["manifest"].as_str().unwrap_or_default());
+    let tier = v["tier"].as_str().unwrap_or_default().to_string();
+    let out = PathBuf::from(v["out"].as_str().unwrap_or_default());
+    let loaded = crate::manifest::load_named(&manifest).map_err(|e| e.to_string())?;
+    let plan = loaded.plan(&tier).map_err(|e| e.to_string())?;
+    let tdir = crate::record::tier_dir(&out, &loaded.manifest.name, &plan.tier);
+    let s = run_status(&tdir, &plan);
+    let running = crate::record::read_text(&meta.with_file_name("jobs.json"))
+        .ok()
+        .and_then(|j| serde_json::from_str::<serde_json::Value>(&j).ok())
+        .and_then(|j| j["array"].as_str().map(str::to_string))
+        .and_then(|id| {
+            let o = std::process::Command::new("squeue")
+                .args(["-h", "-j", &id, "-t", "RUNNING", "-o", "%i"])
+                .output()
+                .ok()?;
+            o.status
+                .success()
+                .then(|| String::from_utf8_lossy(&o.stdout).lines().count())
+        });
+    let _ = writeln!(
+        report,
+        "{}: {} of {} done ({} jammed), {} missing, {} array tasks running",
+        tdir.display(),
+        s.done,
+        s.total,
+        s.jammed,
+        s.pending.len(),
+        running.map_or("unknown (no squeue)".into(), |n| n.to_string())
+    );
+    if !s.pending.is_empty() {
+        let _ = writeln!(report, "missing indices: {}", ranges(&s.pending));
     }
     Ok(report)
 }
 
 /// "0..3, 7..8" for [0, 1, 2, 7].
-fn ranges(v: &[usize]) -> String {
+pub(crate) fn ranges(v: &[usize]) -> String {
     let mut out: Vec<String> = vec![];
     let mut i = 0;
     while i < v.len() {

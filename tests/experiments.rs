@@ -717,3 +717,61 @@ fn a_run_into_a_pipe_prints_progress_lines_with_an_eta() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("SILO_PROGRESS_SECONDS=\"soon\""));
 }
+
+/// Issue #40 item 6: `silo campaign status` refused a local run folder ("no campaign
+/// (slurm/campaign.json) found"). It now reads the folder's records against its plan:
+/// a finished one from its own `manifest.ron`, an unfinished one (a shard's) from the
+/// manifest in `experiments/`, or `--manifest`; a run holding the folder is seen.
+#[test]
+fn campaign_status_reports_a_local_run_folder() {
+    let name = "fig3_discharge";
+    let whole = shared_smoke(name);
+    let status = |dir: &Path, manifest: Option<&Path>| silo::campaign::status(dir, manifest);
+    let done = status(whole, None).unwrap();
+    assert!(
+        done.contains(": local run of ")
+            && done.contains(
+                "manifest.ron: 4 of 4 done (0 jammed, 0 failed), 0 pending; no run holds it now"
+            ),
+        "{done}"
+    );
+    assert!(!done.contains("ETA"), "{done}");
+    // A shard's folder: one record, no manifest.ron yet; the output root is walked.
+    let a = tempfile::tempdir().unwrap();
+    let ra = smoke(name, a.path(), 1, Some(0..1));
+    let part = status(a.path(), None).unwrap();
+    assert!(
+        part.contains("local run of experiments/fig3_discharge.ron: 1 of 4 done")
+            && part.contains("3 pending")
+            && part.contains("pending indices: 1..4")
+            && part.contains("ETA: about "),
+        "{part}"
+    );
+    let s = silo::campaign::run_status(
+        &ra.dir,
+        &load(&manifest(name)).unwrap().plan("smoke").unwrap(),
+    );
+    assert_eq!((s.done, s.pending.clone(), s.stale), (1, vec![1, 2, 3], 0));
+    assert!(
+        s.measured.0 > 0.0 && s.measured.1 > 0.0 && s.expected > 0.0,
+        "{s:?}"
+    );
+    // A run holding the folder is seen, without the status touching the lock.
+    let held = silo::record::lock_folder(&ra.dir, true).unwrap();
+    let busy = status(&ra.dir, None).unwrap();
+    assert!(
+        busy.contains(&format!(
+            "running: a whole-tier run (pid {})",
+            std::process::id()
+        )),
+        "{busy}"
+    );
+    drop(held);
+    // Another experiment's manifest is refused, naming both.
+    let other = manifest("scale");
+    let e = status(&ra.dir, Some(&other)).unwrap_err();
+    assert!(
+        e.contains("the folder is of experiment `fig3_discharge`"),
+        "{e}"
+    );
+}

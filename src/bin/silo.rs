@@ -151,10 +151,15 @@ enum CampaignCommand {
         #[arg(long)]
         submit: bool,
     },
-    /// Realisations done, running, missing and jammed for the campaigns under DIR.
+    /// Realisations done, running, missing and jammed for the campaigns and local run
+    /// folders under DIR.
     Status {
-        /// The output root (or a tier folder) of a campaign.
+        /// The output root (or a tier folder) of a campaign or of `silo run`.
         dir: PathBuf,
+        /// The manifest a local run folder runs, where it has no `manifest.ron` yet
+        /// (default: `experiments/<experiment>.ron`).
+        #[arg(long)]
+        manifest: Option<PathBuf>,
     },
 }
 
@@ -219,16 +224,18 @@ fn campaign(what: CampaignCommand) -> ExitCode {
             }
             ExitCode::SUCCESS
         }
-        CampaignCommand::Status { dir } => match silo::campaign::status(&dir) {
-            Ok(r) => {
-                out!("{}", r.trim_end());
-                ExitCode::SUCCESS
+        CampaignCommand::Status { dir, manifest } => {
+            match silo::campaign::status(&dir, manifest.as_deref()) {
+                Ok(r) => {
+                    out!("{}", r.trim_end());
+                    ExitCode::SUCCESS
+                }
+                Err(e) => {
+                    silo::say!("silo campaign status: {e}");
+                    ExitCode::FAILURE
+                }
             }
-            Err(e) => {
-                silo::say!("silo campaign status: {e}");
-                ExitCode::FAILURE
-            }
-        },
+        }
     }
 }
 

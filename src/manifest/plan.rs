@@ -86,6 +86,19 @@ impl RealisationSpec {
         )
     }
 
+    /// Grain-steps per simulated second: grains / Δt.
+    pub fn grain_steps_per_second(&self) -> Real {
+        self.protocol.grains as Real / self.protocol.dt(&self.material)
+    }
+
+    /// The grain-steps it is expected to cost: its expected settling and discharge
+    /// times ([`Protocol::expected_times`]) at [`Self::grain_steps_per_second`]; what
+    /// progress bars and ETAs count.
+    pub fn expected_grain_steps(&self) -> Real {
+        let (settle, discharge) = self.protocol.expected_times(self.outlet_d);
+        (settle + discharge) * self.grain_steps_per_second()
+    }
+
     /// The packing it discharges from: its paired reference's ([`Self::start`]), or the
     /// one it settles itself.
     pub fn packing(&self) -> Packing {

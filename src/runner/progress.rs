@@ -71,11 +71,10 @@ impl Progress {
         let expected: BTreeMap<usize, (Real, Real, Real)> = todo
             .iter()
             .map(|(s, _)| {
-                let per_second = s.protocol.grains as Real / s.protocol.dt(&s.material);
-                let (settle, discharge) = s.protocol.expected_times(s.outlet_d);
+                let (settle, _) = s.protocol.expected_times(s.outlet_d);
                 (
                     s.index,
-                    ((settle + discharge) * per_second, per_second, settle),
+                    (s.expected_grain_steps(), s.grain_steps_per_second(), settle),
                 )
             })
             .collect();

@@ -1,0 +1,232 @@
+//! `silo campaign status` of a local run folder (`silo run`'s `OUT/<experiment>/<tier>/`,
+//! no Slurm campaign): realisations done, failed and pending from the records and the
+//! plan, whether a run is writing the folder now, and how long the pending ones should
+//! take at the finished ones' rate.
+
+use crate::manifest::{Loaded, Plan};
+use crate::math::Real;
+use crate::protocol::Outcome;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Whether `d` is a local run folder: it has a `realisations/` folder (not a link) and
+/// no Slurm campaign (`slurm/campaign.json`).
+pub fn is_run_folder(d: &Path) -> bool {
+    let real_dir = |p: &Path| std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir());
+    real_dir(&d.join("realisations")) && !d.join("slurm/campaign.json").is_file()
+}
+
+/// The manifest of the run folder `dir` and where it was found: its own `manifest.ron`
+/// (written when the tier completes), else `manifest` (the command line's), else
+/// `experiments/<experiment>.ron` of the current folder, the experiment being the
+/// name of `dir`'s parent.
+fn manifest_of(dir: &Path, manifest: Option<&Path>) -> Result<(Loaded, PathBuf), String> {
+    let own = dir.join("manifest.ron");
+    let experiment = dir
+        .parent()
+        .and_then(Path::file_name)
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    let guess = Path::new("experiments").join(format!("{experiment}.ron"));
+    let (loaded, from) = if std::fs::symlink_metadata(&own).is_ok() {
+        (crate::manifest::load_from_folder(&own), own)
+    } else if let Some(m) = manifest {
+        (crate::manifest::load(m), m.to_path_buf())
+    } else if guess.is_file() {
+        (crate::manifest::load(&guess), guess)
+    } else {
+        return Err(format!(
+            "{}: a run folder without its manifest.ron (a run writes it when the tier \
+             completes) and no {}: name the manifest it runs with --manifest",
+            dir.display(),
+            guess.display()
+        ));
+    };
+    let loaded = loaded.map_err(|e| e.to_string())?;
+    if loaded.manifest.name != experiment {
+        return Err(format!(
+            "{}: the folder is of experiment `{experiment}`, {} is of `{}`",
+            dir.display(),
+            from.display(),
+            loaded.manifest.name
+        ));
+    }
+    Ok((loaded, from))
+}
+
+/// What the records of a run folder say about its plan.
+#[derive(Debug, Default, PartialEq)]
+pub struct RunStatus {
+    /// Realisations in the plan.
+    pub total: usize,
+    /// With a record of their spec, failed ones included.
+    pub done: usize,
+    /// Of those, jammed.
+    pub jammed: usize,
+    /// Of those, failed (the record says why).
+    pub failed: Vec<usize>,
+    /// Without a record of their spec, in index order.
+    pub pending: Vec<usize>,
+    /// Of those, with a record of another spec (another manifest or engine), which a
+    /// run redoes.
+    pub stale: usize,
+    /// Grain-steps and wall time (s) of the done ones whose timing is known.
+    pub measured: (Real, Real),
+    /// The pending ones' expected grain-steps.
+    pub expected: Real,
+}
+
+/// Reads the records of `dir` against `plan`.
+pub fn run_status(dir: &Path, plan: &Plan) -> RunStatus {
+    let mut s = RunStatus {
+        total: plan.realisations.len(),
+        ..RunStatus::default()
+    };
+    for spec in &plan.realisations {
+        let key = crate::record::spec_sha256(plan, spec);
+        match crate::record::read_record(dir, spec, &key) {
+            Some(r) => {
+                s.done += 1;
+                match r.outcome {
+                    Outcome::Jammed => s.jammed += 1,
+                    Outcome::Failed => s.failed.push(spec.index),
+                    _ => {}
+                }
+                if let Some(wall) = crate::analysis::wall_time(dir, &r) {
+                    s.measured.0 += r.grain_steps as Real;
+                    s.measured.1 += wall;
+                }
+            }
+            None => {
+                let file = dir
+                    .join("realisations")
+                    .join(format!("{}.json", spec.stem()));
+                s.stale += usize::from(std::fs::symlink_metadata(file).is_ok());
+                s.pending.push(spec.index);
+                s.expected += spec.expected_grain_steps();
+            }
+        }
+    }
+    s
+}
+
+/// The runs holding `dir`'s lock now (see [`crate::record::lock_folder`]: on `.lock`
+/// and on the folder itself), read from the kernel's table of locks (`/proc/locks`),
+/// so without touching the lock (probing it could refuse a run that starts at that
+/// instant): the pids holding it exclusively (a whole-tier run) and those holding it
+/// shared (shards), each once. Empty where the table is not readable, or the holders
+/// are on another host.
+pub fn lock_holders(dir: &Path) -> (Vec<u32>, Vec<u32>) {
+    use std::os::unix::fs::MetadataExt;
+    // `MAJOR:MINOR:INODE`, the numbers of the device in hex, as the table writes them.
+    let id = |p: &Path| {
+        std::fs::symlink_metadata(p).ok().map(|m| {
+            let dev = m.dev();
+            let major = ((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff);
+            let minor = (dev & 0xff) | ((dev >> 12) & !0xff);
+            format!("{major:02x}:{minor:02x}:{}", m.ino())
+        })
+    };
+    let ids: Vec<String> = [id(dir), id(&crate::record::lock_path(dir))]
+        .into_iter()
+        .flatten()
+        .collect();
+    let table = std::fs::read_to_string("/proc/locks").unwrap_or_default();
+    let (mut exclusive, mut shared) = (vec![], vec![]);
+    for line in table.lines() {
+        // `1: FLOCK  ADVISORY  WRITE 12345 fe:00:5308418 0 EOF`; a waiter's has `->`.
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let [_, "FLOCK", _, kind, pid, file, ..] = f[..] else {
+            continue;
+        };
+        let Ok(pid) = pid.parse::<u32>() else {
+            continue;
+        };
+        if ids.iter().any(|i| i == file) {
+            let to = if kind == "WRITE" {
+                &mut exclusive
+            } else {
+                &mut shared
+            };
+            if !to.contains(&pid) {
+                to.push(pid);
+            }
+        }
+    }
+    (exclusive, shared)
+}
+
+/// [`lock_holders`] in words.
+fn running(dir: &Path) -> String {
+    let list = |p: &[u32]| {
+        p.iter()
+            .map(|p| p.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    match lock_holders(dir) {
+        (w, _) if !w.is_empty() => format!("running: a whole-tier run (pid {})", list(&w)),
+        (_, r) if !r.is_empty() => format!("running: {} shards (pids {})", r.len(), list(&r)),
+        _ => "no run holds it now".into(),
+    }
+}
+
+/// Seconds as "1 h 05 min", "4 min 10 s" or "12 s".
+fn duration(s: Real) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s} s"),
+        60..3600 => format!("{} min {:02} s", s / 60, s % 60),
+        _ => format!("{} h {:02} min", s / 3600, s % 3600 / 60),
+    }
+}
+
+/// The report of the local run folder `dir`: its plan from [`manifest_of`], then what
+/// [`run_status`] finds, the run writing it, the pending and failed indices, and the
+/// time the pending ones should take on one core at the finished ones' rate.
+pub fn local_status(dir: &Path, manifest: Option<&Path>) -> Result<String, String> {
+    let (loaded, from) = manifest_of(dir, manifest)?;
+    let tier = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .ok_or_else(|| format!("{}: no tier name", dir.display()))?;
+    let plan = loaded.plan(tier).map_err(|e| e.to_string())?;
+    let s = run_status(dir, &plan);
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{}: local run of {}: {} of {} done ({} jammed, {} failed), {} pending{}; {}",
+        dir.display(),
+        from.display(),
+        s.done,
+        s.total,
+        s.jammed,
+        s.failed.len(),
+        s.pending.len(),
+        if s.stale > 0 {
+            format!(" ({} with a record of another spec, to be redone)", s.stale)
+        } else {
+            String::new()
+        },
+        running(dir),
+    );
+    if !s.pending.is_empty() {
+        let _ = writeln!(out, "pending indices: {}", super::ranges(&s.pending));
+    }
+    if !s.failed.is_empty() {
+        let _ = writeln!(out, "failed indices: {}", super::ranges(&s.failed));
+    }
+    let (steps, wall) = s.measured;
+    if !s.pending.is_empty() && steps > 0.0 && wall > 0.0 {
+        let rate = steps / wall;
+        let _ = writeln!(
+            out,
+            "ETA: about {} of one core for the pending ones ({:.3e} expected grain-steps at \
+             the finished ones' {:.2} M grain-steps/s; divide by the jobs in parallel)",
+            duration(s.expected / rate),
+            s.expected,
+            rate / 1e6
+        );
+    }
+    Ok(out)
+}

@@ -9,7 +9,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale drain clean
+.PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale dk-curve drain clean
 
 all: build
 
@@ -89,6 +89,13 @@ scale: build
 	nice $(SILO) run experiments/scale.ron --tier paper --out results/scale/runs --jobs $(JOBS)
 	$(SILO) analyse results/scale
 	$(SILO) verify results/scale
+
+## Beyond the paper (issue #42): δk(α) to 85° at μ = 0.2, 0.5, 0.8, at the quick scene
+## (768 realisations, about 3.7 core-hours; resumable), into results/dk_curve/.
+dk-curve: build
+	nice $(SILO) run experiments/dk_curve.ron --tier quick --out results/dk_curve/runs --jobs $(JOBS)
+	$(SILO) analyse results/dk_curve
+	$(SILO) verify results/dk_curve
 
 analyse: build
 	$(SILO) analyse results/$(TIER)

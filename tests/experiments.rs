@@ -531,6 +531,29 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
     assert!((contrast([0.0; 3], [1.0; 3]) - 21.0).abs() < 1e-9);
 }
 
+/// `silo analyse` on a folder holding only `name`'s smoke runs (that experiment's own
+/// analysis): its table, figure, REPORT.md and SHA256SUMS written, the same bytes on a
+/// second analysis; returns the REPORT.
+fn analysed_alone(name: &str, out: &Path) -> String {
+    copy_smoke(name, out);
+    let files = silo::analysis::report::analyse(out).unwrap();
+    let table = format!("tables/{name}.csv");
+    let figure = format!("figures/{name}.svg");
+    for f in [table.as_str(), figure.as_str(), "REPORT.md", "SHA256SUMS"] {
+        assert!(
+            files.iter().any(|p| p.to_str() == Some(f)),
+            "{f} not written"
+        );
+    }
+    let first = std::fs::read_to_string(out.join("SHA256SUMS")).unwrap();
+    silo::analysis::report::analyse(out).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("SHA256SUMS")).unwrap(),
+        first
+    );
+    std::fs::read_to_string(out.join("REPORT.md")).unwrap()
+}
+
 /// The scale study's analysis (`silo analyse` on a folder holding only the scale runs):
 /// the smoke tier's paper and quick scenes on all seven systems give a REPORT section,
 /// `tables/scale.csv` with a row per scene and system, a figure, and the same bytes on a
@@ -538,26 +561,7 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
 #[test]
 fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     let out = tempfile::tempdir().unwrap();
-    copy_smoke("scale", out.path());
-    let files = silo::analysis::report::analyse(out.path()).unwrap();
-    for f in [
-        "tables/scale.csv",
-        "figures/scale.svg",
-        "REPORT.md",
-        "SHA256SUMS",
-    ] {
-        assert!(
-            files.iter().any(|p| p.to_str() == Some(f)),
-            "{f} not written"
-        );
-    }
-    let first = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
-    silo::analysis::report::analyse(out.path()).unwrap();
-    assert_eq!(
-        std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap(),
-        first
-    );
-    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    let report = analysed_alone("scale", out.path());
     assert!(report.contains("## Scale: the reduced scenes against the paper's scene"));
     assert!(report.contains("(all 14 planned)"), "{report}");
     let csv = std::fs::read_to_string(out.path().join("tables/scale.csv")).unwrap();
@@ -570,6 +574,34 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
         let verdict = l.split(',').nth(15).unwrap();
         assert!(verdict.is_empty() || verdict == "not testable", "{l}");
     }
+}
+
+/// The δk(α; μ) study's analysis (`silo analyse` on a folder holding only the
+/// dk_curve runs): the smoke tier has one outlet size, so no Beverloo fit and every test
+/// "not testable", said so; the stagnant zone's edge is measured for each μ from the
+/// profiles; the same bytes on a second analysis.
+#[test]
+fn dk_curve_smoke_analysis_says_what_it_cannot_fit_and_measures_the_edges() {
+    let out = tempfile::tempdir().unwrap();
+    let report = analysed_alone("dk_curve", out.path());
+    assert!(
+        report.contains("6 of 6 planned realisations present"),
+        "{report}"
+    );
+    for mu in ["0.5", "0.2", "0.8"] {
+        assert!(
+            report.contains(&format!("- μ = {mu}: no Beverloo fit")),
+            "{report}"
+        );
+        let row = format!("\n| {mu} | ");
+        let line = report
+            .split(&row)
+            .nth(1)
+            .unwrap_or_else(|| panic!("{report}"));
+        let theta: f64 = line.split(' ').next().unwrap().parse().unwrap();
+        assert!((20.0..=90.0).contains(&theta), "μ = {mu}: θ_s {theta}");
+    }
+    assert_eq!(report.matches("| not testable |").count(), 3, "{report}");
 }
 
 /// The `full` tier's design in seconds (`smoke-full`): a paired variant starts from the

@@ -140,6 +140,10 @@ pub struct Beverloo {
     /// positive and its effective opening is D + δk d (δk(45°) ≈ 0.5 ⇔ "an opening
     /// 0.5 d wider"), which is this sign.
     pub dk: Vec<(Real, Real)>,
+    /// The bootstrap's draws of δk(α), one vector over [`Beverloo::angles`] per draw
+    /// that fitted (the joint distribution, for tests across angles; empty without the
+    /// α = 0 fit).
+    pub dk_draws: Vec<Vec<Real>>,
     /// Why there is no fit, if there is none.
     pub error: Option<String>,
     /// Angles left out for having rates at fewer than 3 sizes, with those sizes (d).
@@ -170,6 +174,13 @@ type Means = [Vec<(Real, Real)>];
 /// three realisations per system has only a few distinct resamples and its variance is
 /// biased low by (n−1)/n.) Its coverage is checked on synthetic data in the tests.
 pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -> Beverloo {
+    analyse_seeded(rates, container, d, BOOTSTRAP_SEED)
+}
+
+/// [`analyse_container`] with the bootstrap drawn from `seed`: analyses whose draws
+/// are combined (the δk(α; μ) study pairs draw b of each friction) need independent
+/// streams.
+pub fn analyse_seeded(rates: &[SystemRates], container: Container, d: Real, seed: u64) -> Beverloo {
     let (angles, skipped) = fittable(rates, container);
     if angles.is_empty() && !skipped.is_empty() {
         return Beverloo {
@@ -221,7 +232,7 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
             }
         },
     };
-    let samples = bootstrap(&data, &estimate);
+    let samples = bootstrap(&data, &estimate, seed);
     let sd = |f: &dyn Fn(&Estimate) -> Real| {
         let v: Vec<Real> = samples.iter().map(f).collect();
         let (m, _) = mean_se(&v);
@@ -241,6 +252,13 @@ pub fn analyse_container(rates: &[SystemRates], container: Container, d: Real) -
         dk: match i0 {
             Some(z) => (0..n)
                 .map(|i| (ks[z] - ks[i], sd(&|s| s.2[z] - s.2[i])))
+                .collect(),
+            None => vec![],
+        },
+        dk_draws: match i0 {
+            Some(z) => samples
+                .iter()
+                .map(|s| (0..n).map(|i| s.2[z] - s.2[i]).collect())
                 .collect(),
             None => vec![],
         },
@@ -312,13 +330,14 @@ fn points(
         .collect()
 }
 
-/// The estimates of [`BOOTSTRAP`] parametric draws (seed [`BOOTSTRAP_SEED`]): each
+/// The estimates of [`BOOTSTRAP`] parametric draws from `seed`: each
 /// system's mean W drawn again from N(W̄, (W̄ s_p)²/n), the fits that succeed.
 fn bootstrap(
     data: &[Vec<Point>],
     estimate: &dyn Fn(&Means) -> Result<Estimate, String>,
+    seed: u64,
 ) -> Vec<Estimate> {
-    let mut rng = crate::rng::Stream::new(BOOTSTRAP_SEED);
+    let mut rng = crate::rng::Stream::new(seed);
     let mut samples = vec![];
     for _ in 0..BOOTSTRAP {
         let resampled: Vec<Vec<(Real, Real)>> = data

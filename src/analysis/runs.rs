@@ -2,6 +2,7 @@
 //! and what each record cost.
 
 use super::System;
+use crate::manifest::{Plan, RealisationSpec};
 use crate::math::Real;
 use crate::record::Record;
 use std::path::{Path, PathBuf};
@@ -78,16 +79,7 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
         for spec in &plan.realisations {
             let p = rdir.join(format!("{}.json", spec.stem()));
             planned.insert(p.clone());
-            let t = crate::record::read_text(&p).map_err(|e| AnalysisError::Io(p.clone(), e))?;
-            let r: Record = serde_json::from_str(&t)
-                .map_err(|e| AnalysisError::Format(p.clone(), e.to_string()))?;
-            if r.spec_sha256 != crate::record::spec_sha256(&plan, spec) {
-                return Err(AnalysisError::Format(
-                    p,
-                    "made from another spec than the folder's plan (rerun `silo run`)".into(),
-                ));
-            }
-            records.push(r);
+            records.push(read_checked(&p, &plan, spec)?);
         }
         let mut ignored: Vec<PathBuf> = std::fs::read_dir(&rdir)
             .map_err(|e| AnalysisError::Io(rdir.clone(), e))?
@@ -107,6 +99,73 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
         });
     }
     Ok(sets)
+}
+
+/// Reads the record at `p` and checks that it was made from `spec` of `plan`.
+fn read_checked(p: &Path, plan: &Plan, spec: &RealisationSpec) -> Result<Record, AnalysisError> {
+    let t = crate::record::read_text(p).map_err(|e| AnalysisError::Io(p.into(), e))?;
+    let r: Record =
+        serde_json::from_str(&t).map_err(|e| AnalysisError::Format(p.into(), e.to_string()))?;
+    if r.spec_sha256 != crate::record::spec_sha256(plan, spec) {
+        return Err(AnalysisError::Format(
+            p.into(),
+            "made from another spec than the folder's plan (rerun `silo run`)".into(),
+        ));
+    }
+    Ok(r)
+}
+
+/// The records present of a tier folder's plan `plan` (finished or not: a campaign
+/// analysed as its records land), each checked against its spec, in plan order.
+/// Files the plan does not name are not read.
+pub(crate) fn read_planned(dir: &Path, plan: &Plan) -> Result<Vec<Record>, AnalysisError> {
+    let rdir = dir.join("realisations");
+    let mut records = vec![];
+    for spec in &plan.realisations {
+        let p = rdir.join(format!("{}.json", spec.stem()));
+        match std::fs::symlink_metadata(&p) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+            _ => records.push(read_checked(&p, plan, spec)?),
+        }
+    }
+    Ok(records)
+}
+
+/// Writes an analysis's `files` (path relative to `root`, bytes) into `root` (its
+/// `figures/` and `tables/` made, never through a link) and a `SHA256SUMS` over
+/// them; returns the paths written, the sums last.
+pub(crate) fn write_outputs(
+    root: &Path,
+    files: Vec<(&str, Vec<u8>)>,
+) -> Result<Vec<PathBuf>, AnalysisError> {
+    let io = |p: PathBuf| move |e| AnalysisError::Io(p, e);
+    for sub in ["figures", "tables"] {
+        crate::record::make_dirs(root, &[sub]).map_err(io(root.to_path_buf()))?;
+    }
+    let mut written: Vec<PathBuf> = vec![];
+    for (rel, bytes) in files {
+        let p = root.join(rel);
+        crate::record::write_atomic(&p, &bytes).map_err(io(p.clone()))?;
+        written.push(rel.into());
+    }
+    crate::record::write_sums(root, &written).map_err(io(root.to_path_buf()))?;
+    written.push("SHA256SUMS".into());
+    Ok(written)
+}
+
+/// The one experiment whose runs `root/runs/` holds, if it holds exactly one: such a
+/// folder gets that experiment's own analysis (the scale study, the δk(α; μ) study).
+pub(crate) fn sole_experiment(root: &Path) -> Option<String> {
+    let names: Vec<String> = std::fs::read_dir(root.join("runs"))
+        .ok()?
+        .flatten()
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_dir()))
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    match names.as_slice() {
+        [one] => Some(one.clone()),
+        _ => None,
+    }
 }
 
 /// The folders under `root` (itself included) for which `is_leaf` holds, not looking

@@ -164,9 +164,8 @@ fn the_c_row_tests_its_interval_against_the_band() {
         c_common: (c, e),
         k: vec![(1.3, 0.1)],
         dk: vec![(0.0, 0.0)],
-        error: None,
-        skipped: vec![],
         df: 207,
+        ..Default::default()
     };
     let units = 1e9 / 1e3f64.powf(1.5) / 10.0;
     let t = crate::analysis::stats::t_quantile(0.975, 207.0);

@@ -29,6 +29,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     if crate::analysis::scale::is_scale(root) {
         return crate::analysis::scale::analyse(root);
     }
+    if crate::analysis::sole_experiment(root).as_deref()
+        == Some(crate::analysis::dk_curve::EXPERIMENT)
+    {
+        return crate::analysis::dk_curve::analyse(root);
+    }
     let sets = load_runs(root)?;
     for set in &sets {
         for p in &set.ignored {

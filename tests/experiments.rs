@@ -576,6 +576,41 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     }
 }
 
+/// An unfinished tier folder (records, no `run.json` or `manifest.ron` yet, as while
+/// `silo run` is under way) is analysed with the plan of `experiments/<name>.ron`: its
+/// records present, checked against that plan, the report saying how many are in.
+#[test]
+fn an_unfinished_folder_is_analysed_with_the_records_present() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = copy_smoke("fig3_discharge", out.path());
+    for f in ["run.json", "manifest.ron", "SHA256SUMS", "summary.csv"] {
+        std::fs::remove_file(dir.join(f)).unwrap();
+    }
+    let mut left: Vec<PathBuf> = std::fs::read_dir(dir.join("realisations"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    left.sort();
+    let planned = left.len();
+    std::fs::remove_file(&left[0]).unwrap();
+    silo::analysis::report::analyse(out.path()).unwrap();
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    let said = format!(
+        "{} of the {planned} planned realisations are in",
+        planned - 1
+    );
+    assert!(report.contains(&said), "{report}");
+    // A record that another plan made is refused, not analysed.
+    let text = std::fs::read_to_string(&left[1]).unwrap();
+    let forged = text.replacen("\"spec_sha256\": \"", "\"spec_sha256\": \"0", 1);
+    assert_ne!(forged, text);
+    std::fs::write(&left[1], forged).unwrap();
+    let err = silo::analysis::report::analyse(out.path())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another spec"), "{err}");
+}
+
 /// The δk(α; μ) study's analysis (`silo analyse` on a folder holding only the
 /// dk_curve runs): the smoke tier has one outlet size, so no Beverloo fit and every test
 /// "not testable", said so; the stagnant zone's edge is measured for each μ from the

@@ -20,7 +20,7 @@ pub mod synthetic;
 mod systems;
 
 pub(crate) use format::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k};
-pub(crate) use runs::write_outputs;
 pub(crate) use runs::{find_folders, read_planned, settle_steps, sole_experiment, wall_time};
+pub(crate) use runs::{folder_plan, write_outputs};
 pub use runs::{load_runs, AnalysisError, RunSet};
 pub use systems::{distinct, mean_se, pool, system_rates, system_rates_of, System, SystemRates};

@@ -2,7 +2,7 @@
 //! and what each record cost.
 
 use super::System;
-use crate::manifest::{Plan, RealisationSpec};
+use crate::manifest::{Loaded, Plan, RealisationSpec};
 use crate::math::Real;
 use crate::record::Record;
 use std::path::{Path, PathBuf};
@@ -18,7 +18,10 @@ pub struct RunSet {
     pub dir: PathBuf,
     /// The tier's reductions, from `run.json`.
     pub reductions: Vec<String>,
-    /// Every record the plan names, sorted by system, variant and replica.
+    /// Realisations the plan names.
+    pub planned: usize,
+    /// Every record the plan names (of an unfinished folder: those present), sorted by
+    /// system, variant and replica.
     pub records: Vec<Record>,
     /// Record files in `realisations/` that the plan does not name (not analysed).
     pub ignored: Vec<PathBuf>,
@@ -38,47 +41,36 @@ pub enum AnalysisError {
     Empty(PathBuf),
 }
 
-/// Finds every finished tier folder (one with `run.json`) under `root`, without
-/// following symbolic links, and reads the records its plan names (from the folder's
-/// own `manifest.ron` and `run.json`): a record left over from an earlier plan is not
-/// analysed, and is named in [`RunSet::ignored`].
+/// Finds every tier folder under `root` (one with `run.json`, or an unfinished one:
+/// `manifest.ron` and `realisations/` without `run.json`), without following symbolic
+/// links, and reads the records its plan names (from the folder's own `manifest.ron`;
+/// the tier is `run.json`'s, or the folder's name while unfinished): a record left over
+/// from an earlier plan is not analysed, and is named in [`RunSet::ignored`]. A finished
+/// folder must hold every planned record; an unfinished one gives those present.
 pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
-    let dirs = find_folders(root, |d| d.join("run.json").is_file());
+    let dirs = find_folders(root, |d| finished(d) || unfinished(d));
     if dirs.is_empty() {
         return Err(AnalysisError::Empty(root.to_path_buf()));
     }
     let mut sets = vec![];
     for dir in dirs {
-        let run_path = dir.join("run.json");
-        let text = crate::record::read_text(&run_path)
-            .map_err(|e| AnalysisError::Io(run_path.clone(), e))?;
-        let run: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| AnalysisError::Format(run_path.clone(), e.to_string()))?;
-        let field = |k: &str| run[k].as_str().map(str::to_string);
-        let (Some(experiment), Some(tier)) = (field("experiment"), field("tier")) else {
-            return Err(AnalysisError::Format(
-                run_path,
-                "no experiment or tier".into(),
-            ));
+        let (experiment, tier, reductions) = match finished(&dir) {
+            true => {
+                let (e, t, r) = run_json(&dir)?;
+                (Some(e), t, Some(r))
+            }
+            false => (None, tier_of(&dir)?, None),
         };
-        let reductions = run["reductions"]
-            .as_array()
-            .map(|a| {
-                a.iter()
-                    .filter_map(|v| v.as_str().map(str::to_string))
-                    .collect()
-            })
-            .unwrap_or_default();
-        let manifest_path = dir.join("manifest.ron");
-        let plan = crate::manifest::load_from_folder(&manifest_path)
-            .and_then(|l| l.plan(&tier))
-            .map_err(|e| AnalysisError::Format(manifest_path.clone(), e.to_string()))?;
+        let (loaded, plan) = folder_plan(&dir, &tier)?;
         let rdir = dir.join("realisations");
         let mut records = vec![];
         let mut planned = std::collections::BTreeSet::new();
         for spec in &plan.realisations {
             let p = rdir.join(format!("{}.json", spec.stem()));
             planned.insert(p.clone());
+            if reductions.is_none() && std::fs::symlink_metadata(&p).is_err() {
+                continue;
+            }
             records.push(read_checked(&p, &plan, spec)?);
         }
         let mut ignored: Vec<PathBuf> = std::fs::read_dir(&rdir)
@@ -90,15 +82,87 @@ pub fn load_runs(root: &Path) -> Result<Vec<RunSet>, AnalysisError> {
         ignored.sort();
         records.sort_by_key(|r| (System::of(r).sort_key(), r.variant.clone(), r.replica));
         sets.push(RunSet {
-            experiment,
+            experiment: experiment.unwrap_or_else(|| loaded.manifest.name.clone()),
             tier,
             dir,
-            reductions,
+            reductions: reductions.unwrap_or_else(|| plan.reductions.clone()),
+            planned: plan.realisations.len(),
             records,
             ignored,
         });
     }
     Ok(sets)
+}
+
+/// Whether `dir` is a finished tier folder: `silo run` wrote its `run.json`.
+fn finished(dir: &Path) -> bool {
+    dir.join("run.json").is_file()
+}
+
+/// Whether `dir` is a tier folder a run has started and not finished.
+fn unfinished(dir: &Path) -> bool {
+    !finished(dir) && dir.join("realisations").is_dir()
+}
+
+/// The manifest a tier folder `dir` (`…/runs/<experiment>/<tier>`) was run from, and
+/// its plan of `tier`: the folder's own `manifest.ron` (written when the run
+/// finishes), else, while it is unfinished, `experiments/<experiment>.ron` of the
+/// repository the analysis runs in (each record is then checked against that plan's
+/// spec, so a manifest edited since cannot pass off its records).
+pub(crate) fn folder_plan(dir: &Path, tier: &str) -> Result<(Loaded, Plan), AnalysisError> {
+    let own = dir.join("manifest.ron");
+    let (path, loaded) = if std::fs::symlink_metadata(&own).is_ok() {
+        (own.clone(), crate::manifest::load_from_folder(&own))
+    } else {
+        let experiment = dir
+            .parent()
+            .and_then(|p| p.file_name())
+            .and_then(|n| n.to_str())
+            .ok_or_else(|| {
+                AnalysisError::Format(dir.into(), "no experiment folder above".into())
+            })?;
+        let named = Path::new("experiments").join(format!("{experiment}.ron"));
+        (named.clone(), crate::manifest::load(&named))
+    };
+    let bad = |e: String| AnalysisError::Format(path.clone(), e);
+    let loaded = loaded.map_err(|e| bad(e.to_string()))?;
+    let plan = loaded.plan(tier).map_err(|e| bad(e.to_string()))?;
+    Ok((loaded, plan))
+}
+
+/// An unfinished folder's tier: its name.
+fn tier_of(dir: &Path) -> Result<String, AnalysisError> {
+    dir.file_name()
+        .and_then(|t| t.to_str())
+        .map(str::to_string)
+        .ok_or_else(|| {
+            AnalysisError::Format(dir.into(), "the tier folder's name is not text".into())
+        })
+}
+
+/// A finished folder's experiment, tier and reductions, from its `run.json`.
+fn run_json(dir: &Path) -> Result<(String, String, Vec<String>), AnalysisError> {
+    let run_path = dir.join("run.json");
+    let text =
+        crate::record::read_text(&run_path).map_err(|e| AnalysisError::Io(run_path.clone(), e))?;
+    let run: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| AnalysisError::Format(run_path.clone(), e.to_string()))?;
+    let field = |k: &str| run[k].as_str().map(str::to_string);
+    let (Some(experiment), Some(tier)) = (field("experiment"), field("tier")) else {
+        return Err(AnalysisError::Format(
+            run_path,
+            "no experiment or tier".into(),
+        ));
+    };
+    let reductions = run["reductions"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|v| v.as_str().map(str::to_string))
+                .collect()
+        })
+        .unwrap_or_default();
+    Ok((experiment, tier, reductions))
 }
 
 /// Reads the record at `p` and checks that it was made from `spec` of `plan`.

@@ -3,7 +3,7 @@
 
 use super::report::{figure, report, table};
 use super::study::study;
-use crate::analysis::{find_folders, read_planned, write_outputs, AnalysisError};
+use crate::analysis::{find_folders, folder_plan, read_planned, write_outputs, AnalysisError};
 use crate::manifest::Plan;
 use crate::math::Real;
 use std::path::{Path, PathBuf};
@@ -19,14 +19,10 @@ struct Design {
 }
 
 fn design(dir: &Path) -> Result<Design, AnalysisError> {
-    let path = dir.join("manifest.ron");
-    let bad = |e: String| AnalysisError::Format(path.clone(), e);
-    let tier = dir
-        .file_name()
-        .and_then(|t| t.to_str())
-        .ok_or_else(|| bad("the tier folder's name is not text".into()))?;
-    let loaded = crate::manifest::load_from_folder(&path).map_err(|e| bad(e.to_string()))?;
-    let plan = loaded.plan(tier).map_err(|e| bad(e.to_string()))?;
+    let tier = dir.file_name().and_then(|t| t.to_str()).ok_or_else(|| {
+        AnalysisError::Format(dir.into(), "the tier folder's name is not text".into())
+    })?;
+    let (loaded, plan) = folder_plan(dir, tier)?;
     let mut frictions: Vec<(Option<String>, Real)> = vec![];
     for spec in &plan.realisations {
         if !frictions.iter().any(|f| f.0 == spec.variant) {

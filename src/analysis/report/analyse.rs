@@ -290,11 +290,8 @@ fn profile_outputs(
 /// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
 /// REPORT section.
 fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
-    let path = set.dir.join("manifest.ron");
-    let text = crate::record::read_text(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
-    let manifest = crate::manifest::parse(&text, &path)
-        .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
-    let study = crate::analysis::speed::study(set, &manifest);
+    let (loaded, _) = crate::analysis::folder_plan(&set.dir, &set.tier)?;
+    let study = crate::analysis::speed::study(set, &loaded.manifest);
     out.put(
         "tables/speed_accuracy.csv",
         crate::analysis::speed::table(&study).as_bytes(),

@@ -62,6 +62,15 @@ fn header(r: &mut String, f: &Findings) {
             outcomes(Outcome::Failed),
             s.dir.strip_prefix(f.root).unwrap_or(&s.dir).display()
         );
+        if s.records.len() < s.planned {
+            let _ = writeln!(
+                r,
+                "**Unfinished**: {} of the {} planned realisations are in; every number below \
+                 is of those (the folder verifies against its runs' ledgers).\n",
+                s.records.len(),
+                s.planned
+            );
+        }
         if s.reductions.is_empty() {
             let _ = writeln!(r, "No reductions: the paper's counts.\n");
         } else {

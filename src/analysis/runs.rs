@@ -104,29 +104,17 @@ fn unfinished(dir: &Path) -> bool {
     !finished(dir) && dir.join("realisations").is_dir()
 }
 
-/// The manifest a tier folder `dir` (`…/runs/<experiment>/<tier>`) was run from, and
-/// its plan of `tier`: the folder's own `manifest.ron` (written when the run
-/// finishes), else, while it is unfinished, `experiments/<experiment>.ron` of the
-/// repository the analysis runs in (each record is then checked against that plan's
-/// spec, so a manifest edited since cannot pass off its records).
+/// The manifest a tier folder `dir` (`…/runs/<experiment>/<tier>`) was run from
+/// ([`crate::manifest::load_for_run_folder`]: its own `manifest.ron`, written when the
+/// run finishes, else `experiments/<experiment>.ron` of the repository the analysis
+/// runs in) and its plan of `tier`. Each record is checked against that plan's spec,
+/// so a manifest edited since cannot pass off its records.
 pub(crate) fn folder_plan(dir: &Path, tier: &str) -> Result<(Loaded, Plan), AnalysisError> {
-    let own = dir.join("manifest.ron");
-    let (path, loaded) = if std::fs::symlink_metadata(&own).is_ok() {
-        (own.clone(), crate::manifest::load_from_folder(&own))
-    } else {
-        let experiment = dir
-            .parent()
-            .and_then(|p| p.file_name())
-            .and_then(|n| n.to_str())
-            .ok_or_else(|| {
-                AnalysisError::Format(dir.into(), "no experiment folder above".into())
-            })?;
-        let named = Path::new("experiments").join(format!("{experiment}.ron"));
-        (named.clone(), crate::manifest::load(&named))
-    };
-    let bad = |e: String| AnalysisError::Format(path.clone(), e);
-    let loaded = loaded.map_err(|e| bad(e.to_string()))?;
-    let plan = loaded.plan(tier).map_err(|e| bad(e.to_string()))?;
+    let (loaded, from) = crate::manifest::load_for_run_folder(dir, None)
+        .map_err(|e| AnalysisError::Format(dir.join("manifest.ron"), e))?;
+    let plan = loaded
+        .plan(tier)
+        .map_err(|e| AnalysisError::Format(from, e.to_string()))?;
     Ok((loaded, plan))
 }
 

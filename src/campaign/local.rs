@@ -3,55 +3,17 @@
 //! plan, whether a run is writing the folder now, and how long the pending ones should
 //! take at the finished ones' rate.
 
-use crate::manifest::{Loaded, Plan};
+use crate::manifest::Plan;
 use crate::math::Real;
 use crate::protocol::Outcome;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Whether `d` is a local run folder: it has a `realisations/` folder (not a link) and
 /// no Slurm campaign (`slurm/campaign.json`).
 pub fn is_run_folder(d: &Path) -> bool {
     let real_dir = |p: &Path| std::fs::symlink_metadata(p).is_ok_and(|m| m.is_dir());
     real_dir(&d.join("realisations")) && !d.join("slurm/campaign.json").is_file()
-}
-
-/// The manifest of the run folder `dir` and where it was found: its own `manifest.ron`
-/// (written when the tier completes), else `manifest` (the command line's), else
-/// `experiments/<experiment>.ron` of the current folder, the experiment being the
-/// name of `dir`'s parent.
-fn manifest_of(dir: &Path, manifest: Option<&Path>) -> Result<(Loaded, PathBuf), String> {
-    let own = dir.join("manifest.ron");
-    let experiment = dir
-        .parent()
-        .and_then(Path::file_name)
-        .and_then(|n| n.to_str())
-        .unwrap_or_default();
-    let guess = Path::new("experiments").join(format!("{experiment}.ron"));
-    let (loaded, from) = if std::fs::symlink_metadata(&own).is_ok() {
-        (crate::manifest::load_from_folder(&own), own)
-    } else if let Some(m) = manifest {
-        (crate::manifest::load(m), m.to_path_buf())
-    } else if guess.is_file() {
-        (crate::manifest::load(&guess), guess)
-    } else {
-        return Err(format!(
-            "{}: a run folder without its manifest.ron (a run writes it when the tier \
-             completes) and no {}: name the manifest it runs with --manifest",
-            dir.display(),
-            guess.display()
-        ));
-    };
-    let loaded = loaded.map_err(|e| e.to_string())?;
-    if loaded.manifest.name != experiment {
-        return Err(format!(
-            "{}: the folder is of experiment `{experiment}`, {} is of `{}`",
-            dir.display(),
-            from.display(),
-            loaded.manifest.name
-        ));
-    }
-    Ok((loaded, from))
 }
 
 /// What the records of a run folder say about its plan.
@@ -181,11 +143,11 @@ fn duration(s: Real) -> String {
     }
 }
 
-/// The report of the local run folder `dir`: its plan from [`manifest_of`], then what
+/// The report of the local run folder `dir`: its plan from [`crate::manifest::load_for_run_folder`], then what
 /// [`run_status`] finds, the run writing it, the pending and failed indices, and the
 /// time the pending ones should take on one core at the finished ones' rate.
 pub fn local_status(dir: &Path, manifest: Option<&Path>) -> Result<String, String> {
-    let (loaded, from) = manifest_of(dir, manifest)?;
+    let (loaded, from) = crate::manifest::load_for_run_folder(dir, manifest)?;
     let tier = dir
         .file_name()
         .and_then(|n| n.to_str())

@@ -32,7 +32,9 @@ pub use bounds::{
 };
 pub use overrides::Overrides;
 pub use plan::{realisation_seed, shared_seed, stem, Packing, Plan, RealisationSpec};
-pub use read::{load, load_from_folder, load_named, parse, Loaded, MAX_MANIFEST_BYTES};
+pub use read::{
+    load, load_for_run_folder, load_from_folder, load_named, parse, Loaded, MAX_MANIFEST_BYTES,
+};
 pub use reference::{fields as reference_fields, reference};
 pub use schema::{CellSpec, FrameSpec, Manifest, ProtocolSpec, SystemSpec, Tier, Variant, VERSION};
 pub use validate::ManifestError;

@@ -148,3 +148,45 @@ impl Loaded {
         crate::engine::scene::hex(&Sha256::digest(&self.bytes))
     }
 }
+
+/// The manifest of the run folder `dir` and where it was found: its own `manifest.ron`
+/// (written when the tier completes), else `manifest` (the command line's), else
+/// `experiments/<experiment>.ron` of the current folder, the experiment being the
+/// name of `dir`'s parent.
+pub fn load_for_run_folder(
+    dir: &Path,
+    manifest: Option<&Path>,
+) -> Result<(Loaded, PathBuf), String> {
+    let own = dir.join("manifest.ron");
+    let experiment = dir
+        .parent()
+        .and_then(Path::file_name)
+        .and_then(|n| n.to_str())
+        .unwrap_or_default();
+    let guess = Path::new("experiments").join(format!("{experiment}.ron"));
+    let (loaded, from) = if std::fs::symlink_metadata(&own).is_ok() {
+        (load_from_folder(&own), own)
+    } else if let Some(m) = manifest {
+        (load(m), m.to_path_buf())
+    } else if guess.is_file() {
+        (load(&guess), guess)
+    } else {
+        return Err(format!(
+            "{}: a run folder without its manifest.ron (a run writes it when the tier \
+             completes) and no {}: run from the repository's root, or name the manifest \
+             (`silo campaign status --manifest`)",
+            dir.display(),
+            guess.display()
+        ));
+    };
+    let loaded = loaded.map_err(|e| e.to_string())?;
+    if loaded.manifest.name != experiment {
+        return Err(format!(
+            "{}: the folder is of experiment `{experiment}`, {} is of `{}`",
+            dir.display(),
+            from.display(),
+            loaded.manifest.name
+        ));
+    }
+    Ok((loaded, from))
+}

@@ -566,8 +566,10 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     assert_eq!(rows.iter().filter(|l| l.starts_with("paper,")).count(), 7);
     assert_eq!(rows.iter().filter(|l| l.starts_with("quick,")).count(), 7);
     // One run per system and scene: no scatter estimate, so no verdict but "not testable".
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = head.iter().position(|h| *h == "rate_verdict").unwrap();
     for l in rows.iter().filter(|l| l.starts_with("quick,")) {
-        let verdict = l.split(',').nth(15).unwrap();
+        let verdict = l.split(',').nth(col).unwrap();
         assert!(verdict.is_empty() || verdict == "not testable", "{l}");
     }
 }

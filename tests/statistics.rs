@@ -30,6 +30,7 @@ fn draw(rng: &mut Stream, truth: &[(System, f64, usize)]) -> Vec<SystemRates> {
                 se_own: f64::NAN,
                 rel_sd: f64::NAN,
                 df: 0,
+                grain_d: f64::NAN,
             }
         })
         .collect();

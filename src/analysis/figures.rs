@@ -3,7 +3,9 @@
 use super::beverloo::{Beverloo, G};
 use super::distinct;
 use super::profiles::Profile;
-use super::{container_name, fmt_f, mean_se, system_rates, RunSet, System, SystemRates};
+use super::{
+    container_name, fmt_f, mean_se, system_rates, RunSet, System, SystemRates, CM3_PER_M3,
+};
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::plot::{render, Panel, Series, Shape};
@@ -65,7 +67,7 @@ fn mean_discharge(recs: &[&Record], bar_every: usize) -> Vec<(Real, Real, Real)>
         let vals: Vec<Real> = recs
             .iter()
             .filter(|x| j < x.remaining.len())
-            .map(|x| (x.remaining[0].1 - x.remaining[j].1) as Real * x.grain_volume * 1e6)
+            .map(|x| (x.remaining[0].1 - x.remaining[j].1) as Real * x.grain_volume * CM3_PER_M3)
             .collect();
         let t = recs
             .iter()
@@ -114,7 +116,7 @@ pub(crate) fn figure4(rates: &[SystemRates]) -> Result<String, String> {
                 label: label.clone(),
                 points: sys
                     .iter()
-                    .map(|r| (r.system.angle_deg, r.mean * 1e6, r.se * 1e6))
+                    .map(|r| (r.system.angle_deg, r.mean * CM3_PER_M3, r.se * CM3_PER_M3))
                     .collect(),
                 colour: k,
                 line: true,
@@ -152,7 +154,7 @@ pub(crate) fn figure4(rates: &[SystemRates]) -> Result<String, String> {
 
 pub(crate) fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<String, String> {
     let mut a = Panel {
-        title: "(a) silo: W against D, Beverloo with the common C".into(),
+        title: "(a) silo: W(D), Beverloo, common C".into(),
         x_label: "D (d)".into(),
         y_label: "W (cm³/s)".into(),
         ..Default::default()
@@ -170,7 +172,7 @@ pub(crate) fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<
             label: format!("α = {ang}°, k = {:.2}", bev.k[k].0),
             points: sys
                 .iter()
-                .map(|r| (r.system.outlet_d, r.mean * 1e6, r.se * 1e6))
+                .map(|r| (r.system.outlet_d, r.mean * CM3_PER_M3, r.se * CM3_PER_M3))
                 .collect(),
             colour: k,
             line: false,
@@ -185,7 +187,11 @@ pub(crate) fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<
             .map(|i| {
                 let x = lo + (hi - lo) * i as Real / 40.0;
                 let e = ((x - bev.k[k].0) * d).max(0.0);
-                (x, bev.c_common.0 * G.sqrt() * e * e.sqrt() * 1e6, 0.0)
+                (
+                    x,
+                    bev.c_common.0 * G.sqrt() * e * e.sqrt() * CM3_PER_M3,
+                    0.0,
+                )
             })
             .collect();
         a.series.push(Series {
@@ -196,7 +202,7 @@ pub(crate) fn figure5(rates: &[SystemRates], bev: &Beverloo, d: Real) -> Result<
         });
     }
     let mut b = Panel {
-        title: "(b) δk(α) = k(0) − k(α): the opening's widening".into(),
+        title: "(b) widening δk(α) = k(0) − k(α)".into(),
         x_label: "α (degrees)".into(),
         y_label: "δk (d)".into(),
         series: vec![Series {

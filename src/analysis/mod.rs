@@ -17,8 +17,10 @@ pub mod stability;
 pub mod stats;
 pub mod synthetic;
 mod systems;
+mod units;
 
 pub(crate) use format::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k};
 pub(crate) use runs::{find_folders, settle_steps, wall_time};
 pub use runs::{load_runs, AnalysisError, RunSet};
 pub use systems::{distinct, mean_se, pool, system_rates, system_rates_of, System, SystemRates};
+pub(crate) use units::{grain_diameter, CM3_PER_M3};

@@ -73,6 +73,9 @@ pub struct SystemRates {
     pub rel_sd: Real,
     /// Degrees of freedom of s_p (and of the t quantiles of [`SystemRates::ci`]).
     pub df: usize,
+    /// The grain diameter of its records (m), for W in grains/s; NaN for synthetic
+    /// rates.
+    pub grain_d: Real,
 }
 
 impl SystemRates {
@@ -85,6 +88,11 @@ impl SystemRates {
     /// t_{(1+level)/2, df} × se. NaN when nothing pools.
     pub fn ci(&self, level: Real) -> Real {
         stats::t_quantile(0.5 * (1.0 + level), self.df as Real) * self.se
+    }
+
+    /// A rate of this system (its mean, an SE, a half-width; m³/s) in grains/s.
+    pub fn grains_per_s(&self, w: Real) -> Real {
+        super::units::grains_per_s(w, self.grain_d)
     }
 }
 
@@ -155,6 +163,7 @@ pub fn system_rates_of(records: &[Record], variant: Option<&str>) -> Vec<SystemR
                 se_own,
                 rel_sd: Real::NAN,
                 df: 0,
+                grain_d: super::units::grain_diameter(mine.iter().copied()),
             }
         })
         .collect();
@@ -197,6 +206,7 @@ impl SystemRates {
             se: Real::NAN,
             rel_sd: Real::NAN,
             df: 0,
+            grain_d: Real::NAN,
         }
     }
 }

@@ -145,12 +145,12 @@ fn rate_tables(
 ) -> Result<Vec<(String, SystemRates)>, AnalysisError> {
     // Rates of every run set.
     let mut rates = vec![];
-    let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s\n");
+    let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s,rate_mean_grains_s,rate_se_grains_s\n");
     for s in sets {
         for r in system_rates(&s.records) {
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 s.experiment,
                 s.tier,
                 container_name(r.system.container),
@@ -162,7 +162,9 @@ fn rate_tables(
                 r.other,
                 r.jam_fraction(),
                 fmt_e(r.mean),
-                fmt_e(r.se)
+                fmt_e(r.se),
+                fmt_f(r.grains_per_s(r.mean), 1),
+                fmt_f(r.grains_per_s(r.se), 1)
             );
             rates.push((s.experiment.clone(), r));
         }

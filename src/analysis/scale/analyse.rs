@@ -3,12 +3,12 @@
 
 use super::profiles::profile_section;
 use super::report::{report, table};
-use super::scenes::{scenes, system_name, Scene, SceneSystem};
+use super::scenes::{scenes, short_name, Scene, SceneSystem, RATIO_MARGIN, W_MARGIN};
 use crate::analysis::stats::Estimate;
 use crate::analysis::{fmt_e, fmt_f, AnalysisError};
 use crate::engine::geometry::Container;
 use crate::math::Real;
-use crate::plot::{Panel, Series};
+use crate::plot::{Band, Panel, Series, Shape};
 use crate::record::Record;
 use crate::record::{write_atomic, write_sums};
 use std::fmt::Write;
@@ -67,7 +67,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         let rel = dir.strip_prefix(root).unwrap_or(dir);
         let _ = writeln!(md, "Folder `{}`.\n", rel.display());
         md.push_str(&report(&records, &scenes, planned));
-        md.push_str(&profile_section(&records, &scenes, diameter(&records)));
+        md.push_str(&profile_section(
+            &records,
+            &scenes,
+            crate::analysis::grain_diameter(&records),
+        ));
         md.push_str(&cost_section(dir, &records, &scenes));
         let t = table(&scenes);
         if csv.is_empty() {
@@ -77,11 +81,20 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         }
         panels.extend(figure(&scenes));
     }
+    md.push_str(
+        "\n## The figure\n\n![each system against the paper scene](figures/scale.svg)\n\n\
+         Each system's difference from the paper scene against the grains poured, with \
+         its 90% interval (the one the equivalence test reads; the table's ± above) and \
+         the equivalence margin shaded: (a) W / W_paper − 1, (b) W(α)/W(0) less the \
+         paper scene's (silo systems paired within packings). The paper scene is the \
+         point at 0; the systems are set a little apart in x; silos filled circles, \
+         hoppers open triangles.\n",
+    );
     let io = |p: PathBuf| move |e| AnalysisError::Io(p, e);
     for sub in ["figures", "tables"] {
         crate::record::make_dirs(root, &[sub]).map_err(io(root.to_path_buf()))?;
     }
-    let svg = crate::plot::render(&panels, 2, 1400, 560)
+    let svg = crate::plot::render(&panels, 2, 640, 560)
         .map_err(|e| AnalysisError::Format(root.join("figures/scale.svg"), e))?;
     let files: Vec<(&str, Vec<u8>)> = vec![
         ("tables/scale.csv", csv.into_bytes()),
@@ -146,13 +159,6 @@ pub fn cost_section(dir: &Path, records: &[Record], scenes: &[Scene]) -> String 
     md
 }
 
-/// The grain diameter of the records (from the grain volume π d³/6).
-fn diameter(records: &[Record]) -> Real {
-    records.first().map_or(1e-3, |r| {
-        crate::math::pow(6.0 * r.grain_volume / std::f64::consts::PI, 1.0 / 3.0)
-    })
-}
-
 /// Realisations the tier folder plans: from its `manifest.ron` and `run.json` when
 /// finished, else from the manifest in `experiments/` when run from the repository.
 fn planned_in(dir: &Path) -> Option<usize> {
@@ -167,88 +173,71 @@ fn planned_in(dir: &Path) -> Option<usize> {
     Some(plan.realisations.len())
 }
 
-/// The figure: W, and W(α)/W(0), of each system against the scene's grains, with the
-/// paper scene's 95% interval as a band (two dashed lines).
+/// The figure: each system's difference from the paper scene against the scene's
+/// grains, with its 90% interval (the one the equivalence test reads) and the ±3%
+/// margin shaded: (a) W / W_paper − 1 in %, (b) W(α)/W(0) less the paper scene's. The
+/// paper scene is the point at 0; the systems are set apart a little in x so that
+/// their bars do not hide each other, and not joined (each scene reduces the paper's
+/// in its own way: a line between them would read as a trend). Silos are filled
+/// circles, hoppers open triangles. Only (a) names the systems (the colours are the
+/// same in (b)).
 fn figure(scenes: &[Scene]) -> Vec<Panel> {
-    let mut w = Panel {
-        title: "W against scene size (paper scene: 95% band)".into(),
-        x_label: "grains poured".into(),
-        y_label: "W (1e-7 m³/s)".into(),
-        ..Panel::default()
-    };
-    let mut r = Panel {
-        title: "W(α)/W(0) against scene size (paper scene: 95% band)".into(),
-        x_label: "grains poured".into(),
-        y_label: "W(α)/W(0)".into(),
-        ..Panel::default()
-    };
     let (x0, x1) = (
         scenes.iter().map(|s| s.grains).min().unwrap_or(0) as Real,
         scenes.iter().map(|s| s.grains).max().unwrap_or(1) as Real,
     );
-    for (k, s0) in scenes[0].systems.iter().enumerate() {
+    let band = |m: Real, unit: &str| Band {
+        y: (-m, m),
+        label: format!("±{}{unit}: equivalent", crate::plot::tick(m, 0.01)),
+    };
+    let mut w = Panel {
+        title: "(a) W against the paper scene's".into(),
+        x_label: "grains poured".into(),
+        y_label: "W / W_paper − 1 (%), 90%".into(),
+        bands: vec![band(100.0 * W_MARGIN, "%")],
+        ..Panel::default()
+    };
+    let mut r = Panel {
+        title: "(b) W(α)/W(0) against the paper's".into(),
+        x_label: "grains poured".into(),
+        y_label: "W(α)/W(0) − paper's, 90%".into(),
+        bands: vec![band(RATIO_MARGIN, "")],
+        ..Panel::default()
+    };
+    let systems = &scenes[0].systems;
+    for (k, s0) in systems.iter().enumerate() {
         let sys = s0.rates.system;
-        let colour = k % crate::plot::PALETTE.len();
+        let dodge = (k as Real - 0.5 * (systems.len() - 1) as Real) * 0.012 * (x1 - x0);
         let pick = |f: &dyn Fn(&SceneSystem) -> Option<Estimate>, scale: Real| {
             scenes
                 .iter()
                 .filter_map(|sc| {
                     let s = sc.systems.iter().find(|s| s.rates.system == sys)?;
+                    let x = sc.grains as Real + dodge;
+                    if sc.variant.is_none() {
+                        return Some((x, 0.0, 0.0));
+                    }
                     let e = f(s)?;
-                    let h = e.half_width(0.95);
-                    Some((
-                        sc.grains as Real,
-                        e.value * scale,
-                        if h.is_finite() { h * scale } else { 0.0 },
-                    ))
+                    let h = e.half_width(0.90);
+                    let h = if h.is_finite() { h * scale } else { 0.0 };
+                    Some((x, e.value * scale, h))
                 })
                 .collect::<Vec<_>>()
         };
-        let band = |e: Option<Estimate>, scale: Real| -> Vec<Series> {
-            let Some(e) = e.filter(|e| e.half_width(0.95).is_finite()) else {
-                return vec![];
-            };
-            let h = e.half_width(0.95);
-            [e.value - h, e.value + h]
-                .into_iter()
-                .map(|y| Series {
-                    label: String::new(),
-                    points: vec![(x0, y * scale, 0.0), (x1, y * scale, 0.0)],
-                    colour,
-                    line: true,
-                    dashed: true,
-                    markers: None,
-                    shape: Default::default(),
-                })
-                .collect()
+        let silo = sys.container == Container::Silo;
+        let series = |label: String, points| Series {
+            label,
+            points,
+            colour: k % crate::plot::PALETTE.len(),
+            markers: Some(silo),
+            shape: if silo { Shape::Circle } else { Shape::Triangle },
+            ..Series::default()
         };
-        w.series.push(Series {
-            label: system_name(&sys),
-            points: pick(&|s| Some(s.w), 1e7),
-            colour,
-            line: true,
-            dashed: false,
-            markers: Some(sys.container == Container::Silo),
-            shape: Default::default(),
-        });
-        w.series.extend(band(Some(s0.w), 1e7));
-        if s0.ratio.is_some()
-            || scenes.iter().any(|sc| {
-                sc.systems
-                    .iter()
-                    .any(|s| s.rates.system == sys && s.ratio.is_some())
-            })
-        {
-            r.series.push(Series {
-                label: system_name(&sys),
-                points: pick(&|s| s.ratio, 1.0),
-                colour,
-                line: true,
-                dashed: false,
-                markers: Some(sys.container == Container::Silo),
-                shape: Default::default(),
-            });
-            r.series.extend(band(s0.ratio, 1.0));
+        w.series
+            .push(series(short_name(&sys), pick(&|s| s.w_vs_paper, 100.0)));
+        let ratio = pick(&|s| s.ratio_vs_paper, 1.0);
+        if ratio.len() > 1 {
+            r.series.push(series(String::new(), ratio));
         }
     }
     vec![w, r]

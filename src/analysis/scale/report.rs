@@ -10,14 +10,15 @@ use crate::protocol::Outcome;
 use crate::record::Record;
 use std::fmt::Write;
 
-fn interval(e: Option<Estimate>, scale: Real, p: usize) -> String {
+/// An estimate and its 95% half-width, each written by `f`: "x ± h", "x (no error)".
+fn interval(e: Option<Estimate>, f: impl Fn(Real) -> String) -> String {
     match e {
         Some(e) if e.value.is_finite() => {
             let h = e.half_width(0.95);
             if h.is_finite() {
-                format!("{} ± {}", fmt_f(e.value * scale, p), fmt_f(h * scale, p))
+                format!("{} ± {}", f(e.value), f(h))
             } else {
-                format!("{} (no error)", fmt_f(e.value * scale, p))
+                format!("{} (no error)", f(e.value))
             }
         }
         _ => "—".into(),
@@ -28,7 +29,8 @@ fn interval(e: Option<Estimate>, scale: Real, p: usize) -> String {
 pub fn table(scenes: &[Scene]) -> String {
     let mut csv = String::from(
         "scene,grains,container,outlet_d,angle_deg,realisations,finished,jammed,\
-         rate_mean_m3_s,rate_ci95_m3_s,rate_df,ratio_to_flat,ratio_ci95,\
+         rate_mean_m3_s,rate_ci95_m3_s,rate_mean_grains_s,rate_ci95_grains_s,rate_df,\
+         ratio_to_flat,ratio_ci95,\
          rate_rel_diff_vs_paper,rate_rel_diff_ci90,rate_verdict,\
          ratio_diff_vs_paper,ratio_diff_ci90,ratio_verdict,scatter,ratio_pairs\n",
     );
@@ -40,7 +42,7 @@ pub fn table(scenes: &[Scene]) -> String {
             let r = &s.rates;
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 sc.name(),
                 sc.grains,
                 container_name(r.system.container),
@@ -51,6 +53,8 @@ pub fn table(scenes: &[Scene]) -> String {
                 r.jammed,
                 fmt_e(r.mean),
                 fmt_e(s.w.half_width(0.95)),
+                fmt_f(r.grains_per_s(r.mean), 1),
+                fmt_f(r.grains_per_s(s.w.half_width(0.95)), 1),
                 r.df,
                 fmt_f(v(s.ratio), 4),
                 fmt_f(h(s.ratio, 0.95), 4),
@@ -119,9 +123,9 @@ pub fn report(records: &[Record], scenes: &[Scene], planned: Option<usize>) -> S
 fn system_rows(md: &mut String, scenes: &[Scene]) {
     let _ = writeln!(
         md,
-        "| system | scene | grains | runs (jammed) | W (1e-7 m³/s) | W(α)/W(0) | W vs paper | ratio vs paper |"
+        "| system | scene | grains | runs (jammed) | W (m³/s) | W (grains/s) | W(α)/W(0) | W vs paper | ratio vs paper |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut systems: Vec<System> = vec![];
     for sc in scenes {
         for s in &sc.systems {
@@ -155,20 +159,21 @@ fn system_rows(md: &mut String, scenes: &[Scene]) {
             let ratio = match (s.ratio, s.ratio_pairs) {
                 (Some(_), Some((n, _))) => format!(
                     "{} ({n} pair{})",
-                    interval(s.ratio, 1.0, 3),
+                    interval(s.ratio, |x| fmt_f(x, 3)),
                     if n == 1 { "" } else { "s" }
                 ),
-                _ => interval(s.ratio, 1.0, 3),
+                _ => interval(s.ratio, |x| fmt_f(x, 3)),
             };
             let _ = writeln!(
                 md,
-                "| {} | {} | {} | {} ({}) | {} | {ratio} | {} | {} |",
+                "| {} | {} | {} | {} ({}) | {} | {} | {ratio} | {} | {} |",
                 system_name(sys),
                 sc.name(),
                 sc.grains,
                 s.rates.realisations,
                 s.rates.jammed,
-                interval(Some(s.w), 1e7, 3),
+                interval(Some(s.w), fmt_e),
+                interval(Some(s.w), |x| fmt_f(s.rates.grains_per_s(x), 1)),
                 vs(s.w_vs_paper, W_MARGIN, 100.0, 1, "%"),
                 vs(s.ratio_vs_paper, RATIO_MARGIN, 1.0, 3, ""),
             );

@@ -7,11 +7,14 @@ use crate::engine::geometry::Container;
 use crate::math::Real;
 
 /// The chart: ΔW/W (signed, ± 1 SE) against the cost per discharge on the silo at α = 0
-/// (where every knob is turned), one series per knob (a colour each), the reference
-/// marked; the Pareto front (by |ΔW|) is in the table.
+/// (where every knob is turned), one series per knob (a colour each), the ±3%
+/// equivalence margin shaded, the reference drawn last as a large open diamond (points
+/// identical to it, or nearly, show inside it), and each point of a knob with several
+/// named by its value, except near the reference where they would crowd it; the
+/// Pareto front (by |ΔW|) is in the table.
 pub fn chart(study: &Study) -> Result<String, String> {
     use crate::analysis::fmt_f;
-    use crate::plot::{render, Panel, Series, Shape};
+    use crate::plot::{render, Band, Panel, Series, Shape};
     let Some(base) = study.points.iter().find(|p| {
         p.variant == "reference"
             && p.rates.system.container == Container::Silo
@@ -26,16 +29,18 @@ pub fn chart(study: &Study) -> Result<String, String> {
         .filter(|p| p.rates.system == system)
         .collect();
     let xy = |p: &Point| (p.cost_ratio, 100.0 * p.deviation.0, 100.0 * p.deviation.1);
+    let margin = 100.0 * super::W_MARGIN;
     let mut panel = Panel {
-        title: format!(
-            "silo, D = {} d, α = 0: error in W against cost per discharge",
-            system.outlet_d
-        ),
+        title: format!("silo, D = {} d, α = 0: ΔW/W against cost", system.outlet_d),
         x_label: format!(
-            "cost per discharge / the reference's ({} × 10⁹ grain-steps)",
+            "cost / reference ({} × 10⁹ grain-steps)",
             fmt_f(base.cost * 1e-9, 2)
         ),
         y_label: "ΔW / W (%), ± 1 SE".into(),
+        bands: vec![Band {
+            y: (-margin, margin),
+            label: format!("±{}%: equivalent", fmt_f(margin, 0)),
+        }],
         ..Default::default()
     };
     let mut knobs: Vec<&str> = vec![];
@@ -44,25 +49,23 @@ pub fn chart(study: &Study) -> Result<String, String> {
             knobs.push(&p.knob);
         }
     }
-    panel.series.push(Series {
-        label: "reference (0.05 T_R)".into(),
-        points: vec![xy(base)],
-        colour: 0,
-        line: false,
-        dashed: false,
-        markers: Some(true),
-        shape: Default::default(),
-    });
     for (k, knob) in knobs.iter().enumerate() {
-        let mut pts: Vec<(Real, Real, Real)> = mine
+        let mut pts: Vec<&Point> = mine
             .iter()
             .filter(|p| p.variant != "reference" && p.knob == *knob)
-            .map(|p| xy(p))
+            .copied()
             .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        pts.sort_by(|a, b| a.cost_ratio.total_cmp(&b.cost_ratio));
+        if pts.len() > 1 {
+            panel.notes.extend(
+                pts.iter()
+                    .filter(|p| (p.cost_ratio - 1.0).abs() > NEAR_REFERENCE)
+                    .map(|p| note(p, &mine)),
+            );
+        }
         panel.series.push(Series {
             label: knob.to_string(),
-            points: pts,
+            points: pts.iter().map(|p| xy(p)).collect(),
             colour: 1 + k % (crate::plot::PALETTE.len() - 1),
             line: false,
             dashed: false,
@@ -70,7 +73,60 @@ pub fn chart(study: &Study) -> Result<String, String> {
             shape: [Shape::Circle, Shape::Triangle, Shape::Square][k % 3],
         });
     }
-    render(&[panel], 1, 900, 560)
+    panel.series.push(Series {
+        label: "reference".into(),
+        points: vec![xy(base)],
+        colour: 0,
+        line: false,
+        dashed: false,
+        markers: Some(false),
+        shape: Shape::Diamond,
+    });
+    render(&[panel], 1, 640, 640)
+}
+
+/// Points within this cost ratio of the reference's are not named: they sit in its
+/// marker, and their knobs' legend entries name them.
+const NEAR_REFERENCE: Real = 0.05;
+
+/// A point's name beside it: its value up to any comma or parenthesis ("0.1 T_R"), on the side
+/// where the nearest other point at about its height (within 1.5 points of ΔW/W) is
+/// farther.
+fn note(p: &Point, all: &[&Point]) -> crate::plot::Note {
+    use crate::plot::{Note, Side};
+    let text = p
+        .value
+        .split([',', '('])
+        .next()
+        .unwrap_or(&p.value)
+        .trim_end();
+    let y = |q: &Point| 100.0 * q.deviation.0;
+    // The ends of the x range count as neighbours: there the figure ends.
+    let xs = all.iter().map(|q| q.cost_ratio).filter(|x| x.is_finite());
+    let ends = [
+        xs.clone().fold(Real::MAX, Real::min),
+        xs.fold(Real::MIN, Real::max),
+    ];
+    let nearest = |right: bool| {
+        all.iter()
+            .filter(|q| q.variant != p.variant && (y(q) - y(p)).abs() < 1.5)
+            .map(|q| q.cost_ratio)
+            .chain(ends)
+            .map(|x| x - p.cost_ratio)
+            .filter(|&dx| if right { dx >= 0.0 } else { dx <= 0.0 })
+            .map(Real::abs)
+            .fold(Real::INFINITY, Real::min)
+    };
+    let side = if nearest(true) >= nearest(false) {
+        Side::Right
+    } else {
+        Side::Left
+    };
+    Note {
+        at: (p.cost_ratio, y(p)),
+        text: text.to_string(),
+        side,
+    }
 }
 
 /// The table behind the chart, one row per point.
@@ -79,14 +135,14 @@ pub fn table(study: &Study) -> String {
     use std::fmt::Write as _;
     let mut csv = String::from(
         "variant,knob,value,container,outlet_d,angle_deg,realisations,finished,jammed,other,\
-         rate_mean_m3_s,rate_se_m3_s,deviation,deviation_se,deviation_h90,equivalence,jam_p,cost_grain_steps,\
+         rate_mean_m3_s,rate_se_m3_s,rate_mean_grains_s,rate_se_grains_s,deviation,deviation_se,deviation_h90,equivalence,jam_p,cost_grain_steps,\
          settle_grain_steps,cost_ratio,identical_to_reference,verdict,pareto\n",
     );
     for p in &study.points {
         let s = &p.rates;
         let _ = writeln!(
             csv,
-            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},\"{}\",\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             p.variant,
             p.knob,
             p.value,
@@ -99,6 +155,8 @@ pub fn table(study: &Study) -> String {
             s.other,
             fmt_e(s.mean),
             fmt_e(s.se),
+            crate::analysis::fmt_f(s.grains_per_s(s.mean), 1),
+            crate::analysis::fmt_f(s.grains_per_s(s.se), 1),
             fmt_e(p.deviation.0),
             fmt_e(p.deviation.1),
             fmt_e(p.deviation_h90),

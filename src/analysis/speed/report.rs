@@ -31,6 +31,9 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
     let _ = writeln!(
         r,
         "![error in W against cost per discharge](figures/speed_accuracy.svg)\n\n\
+         In the chart the reference is the large open diamond at (1, 0), drawn over the \
+         points that sit on it; the ±{m}% margin is shaded; the points of a knob turned \
+         more than once are named by their values (not those at the reference's cost). \
          The reference is the manifest's scene at 0.05 T_R (reduced by the tier as listed \
          under its run above); each variant turns one knob and runs on the silo at α = 0 \
          (common random numbers: on both silo angles). ΔW/W is against the reference on the \
@@ -57,17 +60,17 @@ fn points_table(r: &mut String, study: &Study) {
     use std::fmt::Write as _;
     let _ = writeln!(
         r,
-        "| system | variant | value | runs: finished, jammed, failed | W (m³/s) | ΔW/W | ± SE | jams: p | verdict | cost (10⁹ grain-steps) | × reference | Pareto |"
+        "| system | variant | value | runs: finished, jammed, failed | W (m³/s) | W (grains/s) | ΔW/W | ± SE | jams: p | verdict | cost (10⁹ grain-steps) | × reference | Pareto |"
     );
     let _ = writeln!(
         r,
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     for p in &study.points {
         let s = p.rates.system;
         let _ = writeln!(
             r,
-            "| {} D = {} α = {}° | {} | {} | {}: {}, {}, {} | {} | {}% | {}% | {} | {} | {} | {} | {} |",
+            "| {} D = {} α = {}° | {} | {} | {}: {}, {}, {} | {} | {} | {}% | {}% | {} | {} | {} | {} | {} |",
             container_name(s.container),
             s.outlet_d,
             s.angle_deg,
@@ -78,6 +81,7 @@ fn points_table(r: &mut String, study: &Study) {
             p.rates.jammed,
             p.rates.other,
             fmt_e(p.rates.mean),
+            fmt_f(p.rates.grains_per_s(p.rates.mean), 1),
             fmt_f(100.0 * p.deviation.0, 1),
             fmt_f(100.0 * p.deviation.1, 1),
             if p.variant == "reference" {

@@ -1,10 +1,12 @@
 //! Which slot holds which grain: removal below a height (stage 3 of
 //! [`Scene::step`]) and, every [`RENUMBER_EVERY`] steps, the renumbering of the grains
 //! into spatial order. Both move the storage, not the state: the pair list, its
-//! springs and the wall springs follow the grains.
+//! springs and the wall springs follow the grains. Between steps, a protocol may also
+//! move grains elsewhere ([`Scene::relocate`]: the clogging protocol's reinsertion).
 
-use crate::engine::scene::Scene;
-use crate::math::Real;
+use crate::engine::geometry::periodic::wrap_x;
+use crate::engine::scene::{ForceState, Scene};
+use crate::math::{Real, Vec3};
 
 /// Steps between renumberings of the grains into spatial order (see [`Scene::step`]).
 /// **(choice)**: grains move well under a diameter in this many steps at this study's
@@ -113,6 +115,41 @@ impl Scene {
                 None => false,
             });
         self.work.new_slot = map;
+    }
+}
+
+impl Scene {
+    /// Moves each grain `slot` to its position `to` and puts it at rest (v = ω = 0),
+    /// between steps: its grain–grain and grain–wall springs are zeroed or dropped (its
+    /// old contacts are gone), x is wrapped where periodic, and the next step rebuilds
+    /// the pair list (the grains moved farther than the skin) and computes F, T anew
+    /// before its first kick. The positions must not overlap other grains or walls;
+    /// the caller chooses them so.
+    pub fn relocate(&mut self, moves: &[(usize, Vec3)]) {
+        if moves.is_empty() {
+            return;
+        }
+        let n = self.particles.len();
+        let mut moved = vec![false; n];
+        for &(slot, to) in moves {
+            let p = &mut self.particles;
+            p.pos[slot] = match self.periodic_x {
+                Some(w) => Vec3::new(wrap_x(to.x, w), to.y, to.z),
+                None => to,
+            };
+            p.vel[slot] = Vec3::ZERO;
+            p.omega[slot] = Vec3::ZERO;
+            moved[slot] = true;
+        }
+        let nb = &mut self.neighbours;
+        for (pair, xi) in nb.pairs.iter().zip(nb.springs.iter_mut()) {
+            if moved[pair[0] as usize] || moved[pair[1] as usize] {
+                *xi = Vec3::ZERO;
+            }
+        }
+        nb.travel = None;
+        self.wall_springs.retain(|w| !moved[w.slot as usize]);
+        self.forces = ForceState::Outdated;
     }
 }
 

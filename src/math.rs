@@ -39,6 +39,11 @@ pub fn cos(x: Real) -> Real {
     libm::cos(x)
 }
 
+/// The angle of the point (x, y) from the +x axis, in (−π, π], platform-independent.
+pub fn atan2(y: Real, x: Real) -> Real {
+    libm::atan2(y, x)
+}
+
 /// Degrees to radians.
 pub fn radians(deg: Real) -> Real {
     deg * (std::f64::consts::PI / 180.0)

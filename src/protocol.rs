@@ -17,6 +17,16 @@
 //! every `record_interval`, frames go to the recorders every frame interval, and the
 //! jam check runs every `jam_interval` once the first grains could have reached the
 //! lip (see `jam_from` in [`run_realisation`]).
+//!
+//! With [`Protocol::clogging`] the discharge is the clogging protocol of [`clog`]
+//! instead: a clog is the jam test met, its arch is recorded and broken, and the flow
+//! goes on, with the grains that left put back on top of the column:
+//!
+//! ```text
+//!   Discharging ──Clogged──▶ Clogged ──Unclogged──▶ Discharging
+//!        │                      └─────Finished (the target avalanche)──▶ done
+//!        └───────TimedOut──▶ done
+//! ```
 
 use crate::engine::geometry::Cell;
 use crate::engine::material::Material;
@@ -25,6 +35,11 @@ use crate::engine::scene::{Params, Scene};
 use crate::math::Real;
 use crate::pour::pour;
 use serde::{Deserialize, Serialize};
+
+pub mod arch;
+pub mod clog;
+
+pub use clog::{Avalanche, ClogReport, Clogging};
 
 /// Values that drive one realisation. Serialised whole into a realisation's key
 /// ([`crate::record::spec_sha256`]): a field added here changes every key.
@@ -63,6 +78,11 @@ pub struct Protocol {
     /// only where set, so every key made before it existed is unchanged.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub stop_at_window: bool,
+    /// The clogging protocol ([`clog`]) instead of one discharge to the end count: its
+    /// time cap is `discharge_time_max`. In the key only where set, so every key made
+    /// before it existed is unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clogging: Option<Clogging>,
 }
 
 impl Protocol {
@@ -85,6 +105,7 @@ impl Protocol {
             discharge_time_max: 60.0,
             removal_depth: 5.0 * d,
             stop_at_window: false,
+            clogging: None,
         }
     }
 
@@ -111,8 +132,12 @@ impl Protocol {
     /// A realisation's expected simulated times (s) through an outlet of `outlet_d`
     /// grain diameters: settling (its limit) and discharge, from Beverloo's law with the
     /// paper's constants, (N − end) / (1.3 √g (D − 1.4 d)^{3/2} / v_grain), at most its
-    /// limit. Close enough to balance shards and to drive an ETA.
+    /// limit. Close enough to balance shards and to drive an ETA. A clogging run is
+    /// expected to take its time cap.
     pub fn expected_times(&self, outlet_d: Real) -> (Real, Real) {
+        if self.clogging.is_some() {
+            return (self.settle_time_max, self.discharge_time_max);
+        }
         let d = self.diameter;
         let open = ((outlet_d - 1.4) * d).max(0.5 * d);
         let w = 4.1e-4 * crate::engine::scene::STANDARD_GRAVITY.sqrt() * open * open.sqrt();
@@ -136,6 +161,8 @@ pub enum Phase {
     Settling,
     /// The lid is gone; grains are leaving.
     Discharging,
+    /// Clogging protocol: an arch holds the grains; it is recorded, then broken.
+    Clogged,
     /// Done, with this outcome.
     Done(Outcome),
 }
@@ -145,12 +172,14 @@ pub enum Phase {
 #[serde(rename_all = "snake_case")]
 pub enum Outcome {
     /// Fewer than `end_count` grains remain (or, with [`Protocol::stop_at_window`], the
-    /// rate window has closed).
+    /// rate window has closed; with [`Protocol::clogging`], its target avalanche has
+    /// ended in a clog).
     Finished,
     /// The count did not change over a jam interval while the kinetic energy was below
     /// the threshold. Kept and flagged, excluded from rates.
     Jammed,
-    /// Neither finished nor jammed within `discharge_time_max`.
+    /// Neither finished nor jammed within `discharge_time_max` (the clogging protocol:
+    /// its time cap came before its target).
     TimedOut,
     /// The realisation stopped on an error (the pour, the overlap guard, …); its record
     /// says which. The state machine never ends here: only a record does.
@@ -186,6 +215,10 @@ pub enum Transition {
     Jammed,
     /// Discharging → Done(TimedOut).
     TimedOut,
+    /// Discharging → Clogged (the clogging protocol's jam test met).
+    Clogged,
+    /// Clogged → Discharging: the arch is broken.
+    Unclogged,
 }
 
 impl Phase {
@@ -196,6 +229,9 @@ impl Phase {
             (Phase::Discharging, Transition::Finished) => Phase::Done(Outcome::Finished),
             (Phase::Discharging, Transition::Jammed) => Phase::Done(Outcome::Jammed),
             (Phase::Discharging, Transition::TimedOut) => Phase::Done(Outcome::TimedOut),
+            (Phase::Discharging, Transition::Clogged) => Phase::Clogged,
+            (Phase::Clogged, Transition::Unclogged) => Phase::Discharging,
+            (Phase::Clogged, Transition::Finished) => Phase::Done(Outcome::Finished),
             (p, t) => unreachable!("no transition {t:?} from {p:?}"),
         }
     }
@@ -248,6 +284,8 @@ pub struct Report {
     pub discharge_time: Real,
     /// State hash at the end.
     pub final_hash: String,
+    /// The clogging protocol's avalanches and arches, where it ran.
+    pub clogging: Option<ClogReport>,
 }
 
 /// Why a realisation could not be run.
@@ -274,6 +312,9 @@ pub struct Frame<'a> {
     pub remaining: u32,
     /// Height of the lip (m).
     pub lip_z: Real,
+    /// The clogging protocol's frame of its n-th clog (from 0), handed over beside the
+    /// scheduled frames (the velocity profiles leave it out); None for those.
+    pub clog: Option<u32>,
 }
 
 /// Something that consumes the frames of a discharge: the one recorder interface that
@@ -449,9 +490,15 @@ pub fn discharge(
     let mut phase = Phase::Settling;
     phase = phase.next(Transition::Settled(settling.time));
 
-    // Opened: the lid goes, t restarts at 0, grains are removed below the lip.
+    // Opened: the lid goes, t restarts at 0, grains are removed below the lip (the
+    // clogging protocol moves them back on top instead).
     scene.set_walls(cell.walls(false));
-    scene.params.remove_below = Some(lip - pr.removal_depth);
+    let mut clog = pr
+        .clogging
+        .map(|c| clog::Clogger::new(c, cell, pr.diameter, pr.removal_depth, pr.seed));
+    if clog.is_none() {
+        scene.params.remove_below = Some(lip - pr.removal_depth);
+    }
     let open_step = scene.steps;
     let count = |s: &Scene| s.particles.pos.iter().filter(|p| p.z > lip).count() as u32;
     let mut remaining = vec![(0.0, count(&scene))];
@@ -461,8 +508,11 @@ pub fn discharge(
     let frame_steps = steps_of(frames.interval);
     let mut frames_written = 0;
     if frames.count > 0 {
-        emit(&scene, 0.0, remaining[0].1, lip, recorders)?;
+        emit(&scene, 0.0, remaining[0].1, lip, None, recorders)?;
         frames_written = 1;
+    }
+    if let Some(c) = clog.as_mut() {
+        c.push(0.0, c.departed(&scene));
     }
     let stops = Stops::new(pr, cell, &params, remaining[0].1);
     let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
@@ -478,9 +528,12 @@ pub fn discharge(
         let target = next_record.min(next_frame);
         scene.run_steps(target - elapsed)?;
         let t = time_since_open(&scene);
+        if let Some(c) = clog.as_mut().filter(|_| target == next_record) {
+            c.reinsert(&mut scene);
+        }
         let left = count(&scene);
         if target == next_frame {
-            emit(&scene, t, left, lip, recorders)?;
+            emit(&scene, t, left, lip, None, recorders)?;
             frames_written += 1;
         }
         if target != next_record {
@@ -488,7 +541,9 @@ pub fn discharge(
         }
         remaining.push((t, left));
         progress(phase, t);
-        if let Some(tr) = stops.check(&remaining, t, left, &scene) {
+        if let Some(c) = clog.as_mut() {
+            phase = c.at_count(phase, &stops, t, &mut scene, left, recorders)?;
+        } else if let Some(tr) = stops.check(&remaining, t, left, &scene) {
             phase = phase.next(tr);
         }
     }
@@ -506,16 +561,18 @@ pub fn discharge(
         steps: scene.steps,
         grain_steps: scene.grain_steps,
         final_hash: scene.state_hash(),
+        clogging: clog.map(clog::Clogger::finish),
     })
 }
 
 /// Hands the frame of `scene` at `t` (s since the opening), with `left` grains above
-/// the lip at `lip` (m), to every recorder.
+/// the lip at `lip` (m), to every recorder; `clog` marks a clog's frame.
 fn emit(
     scene: &Scene,
     t: Real,
     left: u32,
     lip: Real,
+    clog: Option<u32>,
     recorders: &mut [&mut dyn Recorder],
 ) -> std::io::Result<()> {
     let f = Frame {
@@ -523,6 +580,7 @@ fn emit(
         scene,
         remaining: left,
         lip_z: lip,
+        clog,
     };
     for r in recorders.iter_mut() {
         r.write(&f)?;
@@ -570,6 +628,16 @@ impl<'a> Stops<'a> {
         }
     }
 
+    /// The jam test (SPEC §6.6) at count `k`, taken at `t`, of the counts `at(j)`: a
+    /// jam check is due, the count `at(k)` is the one a jam interval before, and the
+    /// kinetic energy is below the threshold.
+    fn still(&self, k: usize, t: Real, at: impl Fn(usize) -> u32, scene: &Scene) -> bool {
+        k.is_multiple_of(self.per_jam)
+            && t >= self.jam_from
+            && at(k - self.per_jam) == at(k)
+            && scene.particles.kinetic_energy() < self.pr.settle_energy
+    }
+
     /// Whether the rate window has closed at `left` grains, where the protocol stops there.
     fn window_closed(&self, left: u32) -> bool {
         let pr = self.pr;
@@ -592,15 +660,11 @@ impl<'a> Stops<'a> {
         left: u32,
         scene: &Scene,
     ) -> Option<Transition> {
-        let (pr, per_jam) = (self.pr, self.per_jam);
+        let pr = self.pr;
         let k = remaining.len() - 1;
         if (left as usize) < pr.end_count || self.window_closed(left) {
             Some(Transition::Finished)
-        } else if k.is_multiple_of(per_jam)
-            && t >= self.jam_from
-            && remaining[k - per_jam].1 == left
-            && scene.particles.kinetic_energy() < pr.settle_energy
-        {
+        } else if self.still(k, t, |j| remaining[j].1, scene) {
             Some(Transition::Jammed)
         } else if t >= pr.discharge_time_max {
             Some(Transition::TimedOut)

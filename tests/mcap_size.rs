@@ -43,6 +43,7 @@ fn fifty_frames_of_6000_grains_fit_in_10_mb() {
             scene: &scene,
             remaining: 6000,
             lip_z: cell.lip_z(),
+            clog: None,
         };
         w.write(&f).unwrap();
     }

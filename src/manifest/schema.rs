@@ -120,6 +120,7 @@ impl ProtocolSpec {
             discharge_time_max: self.discharge_time_max,
             removal_depth: self.removal_depth_d * d,
             stop_at_window: false,
+            clogging: None,
         }
     }
 }

@@ -175,6 +175,7 @@ impl SettleKey {
             discharge_time_max: _,
             removal_depth: _,
             stop_at_window: _,
+            clogging: _,
         } = *p;
         SettleKey {
             grains,

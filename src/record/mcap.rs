@@ -322,9 +322,15 @@ impl Recorder for McapRecorder {
         stamp(&mut self.buf, ns);
         let _ = write!(
             self.buf,
-            r#","t":{:.6},"remaining":{}}}"#,
+            r#","t":{:.6},"remaining":{}"#,
             f.time, f.remaining
         );
+        // A clog's frame (the clogging protocol) says which clog, from 0; the record
+        // holds its arch.
+        if let Some(n) = f.clog {
+            let _ = write!(self.buf, r#","clog":{n}"#);
+        }
+        self.buf.push('}');
         self.send(self.remaining, ns)?;
         self.state_message(f, ns);
         self.send(self.state, ns)?;

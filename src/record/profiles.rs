@@ -132,6 +132,10 @@ impl Recorder for Profiles {
         Ok(())
     }
     fn write(&mut self, f: &Frame) -> io::Result<()> {
+        // A clog's frame is a still arch, not a frame of the flow.
+        if f.clog.is_some() {
+            return Ok(());
+        }
         if self.takes(f) {
             self.add(f.scene);
         }

@@ -6,7 +6,7 @@
 use super::{write_atomic, Profiles};
 use crate::manifest::RealisationSpec;
 use crate::math::Real;
-use crate::protocol::{Outcome, Settling};
+use crate::protocol::{ClogReport, Outcome, Settling};
 use crate::rate::RateFit;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -83,6 +83,10 @@ pub struct Record {
     /// its own material and time step, times counted from the change.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub resettling: Option<Settling>,
+    /// The clogging protocol's avalanches, clogs and arches, where it ran (`rate` is
+    /// then absent: W is the flow between clogs, [`ClogReport::flow_rate`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clogging: Option<ClogReport>,
 }
 
 /// The tier folder of a run.

@@ -157,7 +157,7 @@ pub(super) fn run_one_from(
         }
         Ok(Ok(rep)) => {
             rec.outcome = rep.outcome;
-            if rep.outcome == Outcome::Finished {
+            if rep.outcome == Outcome::Finished && rep.clogging.is_none() {
                 let (lo, hi) = crate::rate::RATE_WINDOW;
                 rec.rate = fit_rate(&rep.remaining, grain_volume, pr.end_count as u32, lo, hi);
             }
@@ -172,6 +172,7 @@ pub(super) fn run_one_from(
             rec.frames_sha256 = hasher.digest().map(str::to_string);
             rec.final_state_hash = Some(rep.final_hash);
             rec.trajectory = trajectory;
+            rec.clogging = rep.clogging;
         }
         // Only the MCAP writer does I/O among the recorders: name its file.
         Ok(Err(crate::protocol::RunError::Record(e))) => {
@@ -263,6 +264,7 @@ fn blank_record(plan: &Plan, spec: &RealisationSpec, grain_volume: Real) -> Reco
         variant: spec.variant.clone(),
         packing_sha256: spec.start.as_ref().map(|_| packing_key(spec)),
         resettling: None,
+        clogging: None,
     }
 }
 

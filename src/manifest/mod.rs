@@ -34,5 +34,7 @@ pub use overrides::Overrides;
 pub use plan::{realisation_seed, shared_seed, stem, Packing, Plan, RealisationSpec};
 pub use read::{load, load_from_folder, load_named, parse, Loaded, MAX_MANIFEST_BYTES};
 pub use reference::{fields as reference_fields, reference};
-pub use schema::{CellSpec, FrameSpec, Manifest, ProtocolSpec, SystemSpec, Tier, Variant, VERSION};
+pub use schema::{
+    CellSpec, CloggingSpec, FrameSpec, Manifest, ProtocolSpec, SystemSpec, Tier, Variant, VERSION,
+};
 pub use validate::ManifestError;

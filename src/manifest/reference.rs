@@ -83,6 +83,7 @@ const SECTIONS: &[Section] = &[
             ("end_count", "", Text(COUNT), "finished when fewer grains than this remain (*override*)"),
             ("discharge_time_max", "s", Range("discharge_time_max"), "the discharge stops (timed out) after this long (*override*)"),
             ("removal_depth_d", "d", Range("removal_depth_d"), "grains are removed this far below the lip (*override*)"),
+            ("clogging", "", Text("`(avalanches: …)`, an integer in [1, 100000]; default none"), "the clogging protocol (SPEC §9): clogs are broken and the flow goes on, grains that left put back on top, until this many avalanches or `discharge_time_max`"),
         ],
     ),
     (

@@ -98,6 +98,19 @@ pub struct ProtocolSpec {
     pub discharge_time_max: Real,
     /// Grains are removed this far below the lip (d).
     pub removal_depth_d: Real,
+    /// The clogging protocol (SPEC §9) instead of one discharge to the end count:
+    /// absent in the figure manifests.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clogging: Option<CloggingSpec>,
+}
+
+/// The clogging protocol's values ([`crate::protocol::clog`]); its time cap is the
+/// protocol's `discharge_time_max`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CloggingSpec {
+    /// The run ends at the clog that closes this many avalanches.
+    pub avalanches: i64,
 }
 
 impl ProtocolSpec {
@@ -120,7 +133,9 @@ impl ProtocolSpec {
             discharge_time_max: self.discharge_time_max,
             removal_depth: self.removal_depth_d * d,
             stop_at_window: false,
-            clogging: None,
+            clogging: self.clogging.map(|c| crate::protocol::Clogging {
+                avalanches: c.avalanches as u32,
+            }),
         }
     }
 }

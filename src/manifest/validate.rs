@@ -211,6 +211,15 @@ fn check_protocol(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
             return ck.bad(field, &v, &format!("an integer in [{min}, {max}]"));
         }
     }
+    if let Some(c) = p.clogging {
+        if !(1..=100_000).contains(&c.avalanches) {
+            return ck.bad(
+                "protocol.clogging.avalanches",
+                &c.avalanches,
+                "an integer in [1, 100000]",
+            );
+        }
+    }
     ck.range("protocol.dt_fraction", p.dt_fraction)?;
     if let Some((lo, hi)) = m.frames.profile_window {
         if !((0.0..1.0).contains(&lo) && lo < hi && hi <= 1.0) {

@@ -290,6 +290,26 @@ mod tests {
         let mut open = spec.clone();
         open.protocol.stop_at_window = true;
         assert_eq!(packing_key(&open), base, "stop_at_window");
+        open.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 5 });
+        assert_eq!(packing_key(&open), base, "clogging");
+    }
+
+    /// The clogging protocol enters a realisation's key only where it is set: a spec
+    /// without it has the key it had before the field existed (its protocol serialises
+    /// without it), and setting it, or changing its target, changes the key.
+    #[test]
+    fn the_clogging_protocol_is_in_the_key_only_where_set() {
+        let loaded = crate::manifest::load(Path::new("experiments/fig3_discharge.ron")).unwrap();
+        let plan = loaded.plan("smoke").unwrap();
+        let mut spec = plan.realisations[0].clone();
+        let value = serde_json::to_value(&spec.protocol).unwrap();
+        assert!(value.get("clogging").is_none());
+        let base = spec_sha256(&plan, &spec);
+        spec.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 5 });
+        let five = spec_sha256(&plan, &spec);
+        spec.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 6 });
+        let six = spec_sha256(&plan, &spec);
+        assert!(base != five && five != six && base != six);
     }
 
     /// Every field of the frames' share of the key changes a realisation's key (the

@@ -8,12 +8,13 @@ use silo::runner::{run, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-const MANIFESTS: [&str; 5] = [
+const MANIFESTS: [&str; 6] = [
     "fig3_discharge",
     "fig4_5_rates",
     "fig6_8_profiles",
     "scale",
     "dk_curve",
+    "clogging",
 ];
 
 fn manifest(name: &str) -> PathBuf {

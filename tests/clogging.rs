@@ -1,0 +1,143 @@
+//! The clogging protocol (issue #41, SPEC §9): a clog is a true arch, the flow between
+//! clogs has the rate of an uninterrupted discharge, and a run is the same bits on any
+//! number of threads.
+
+use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
+use silo::protocol::{discharge, settle, Clogging, FrameSchedule, Outcome, Protocol, Report};
+
+const D: f64 = 1e-3;
+
+/// No scheduled frames (the clogs' frames go to no recorder here).
+const FRAMES: FrameSchedule = FrameSchedule {
+    interval: 0.01,
+    count: 0,
+};
+
+/// A small scene's protocol: `grains` grains, the smoke tiers' settling, the jam
+/// threshold per grain as theirs.
+fn protocol(grains: usize, seed: u64) -> Protocol {
+    let mut pr = Protocol::paper(grains, seed);
+    pr.end_count = grains / 4;
+    pr.settle_time_max = 0.15;
+    pr.settle_energy = 2.5e-5 * grains as f64 / 150.0;
+    pr
+}
+
+/// The silo 20 d wide with outlet `outlet_d` d and bevel angle `angle` (degrees).
+fn cell(outlet_d: f64, angle: f64) -> Cell {
+    Cell::new(
+        Container::Silo,
+        20.0 * D,
+        1.1 * D,
+        outlet_d * D,
+        angle,
+        0.5 * D,
+        D,
+    )
+    .unwrap()
+}
+
+/// Settles `pr` in `cell` and discharges it on `threads` threads.
+fn run(cell: &Cell, pr: &Protocol, threads: usize) -> Report {
+    let mut s = settle(cell, &Material::PAPER, pr, &mut |_, _| {}).unwrap();
+    s.scene.set_threads(threads).unwrap();
+    discharge(s, cell, pr, FRAMES, &mut [], &mut |_, _| {}).unwrap()
+}
+
+#[test]
+fn clogs_are_true_arches_and_a_run_is_the_same_bits_on_two_threads() {
+    let c = cell(2.5, 0.0);
+    let mut pr = protocol(150, 7);
+    pr.clogging = Some(Clogging { avalanches: 4 });
+    pr.discharge_time_max = 3.0;
+    let rep = run(&c, &pr, 1);
+    assert_eq!(
+        rep.outcome,
+        Outcome::Finished,
+        "4 clogs at 2.5 d within 3 s"
+    );
+    let cl = rep.clogging.as_ref().unwrap();
+    assert_eq!(cl.avalanches.len(), 4);
+    assert_eq!(
+        (cl.open_size, cl.open_start),
+        (0, cl.avalanches[3].clogged_at)
+    );
+    let per_jam = (pr.jam_interval / pr.record_interval).round() as usize;
+    let mut start = 0.0;
+    for a in &cl.avalanches {
+        // A true arch: no grain left over the jam interval before the clog was seen,
+        // and the grains were still.
+        let k = rep
+            .remaining
+            .iter()
+            .position(|r| r.0 == a.clogged_at)
+            .unwrap();
+        let window = &cl.departed[k - per_jam..=k];
+        assert!(window.iter().all(|&n| n == cl.departed[k]), "{window:?}");
+        assert!(a.kinetic_energy < pr.settle_energy);
+        assert_eq!(a.start, start);
+        assert!(a.start <= a.last_exit && a.last_exit + pr.jam_interval <= a.clogged_at + 1e-4);
+        start = a.clogged_at;
+        // Its arch spans the opening, left to right, over the lip, its grains touching.
+        let arch = a.arch.as_ref().expect("an arch spans the outlet");
+        let (first, last) = (arch.positions[0], arch.positions[arch.grains() - 1]);
+        assert!(
+            arch.grains() >= 2 && first[0] < 0.0 && last[0] > 0.0,
+            "{arch:?}"
+        );
+        for w in arch.positions.windows(2) {
+            let gap = ((w[0][0] - w[1][0]).powi(2) + (w[0][2] - w[1][2]).powi(2)).sqrt();
+            assert!(gap < 1.02 * D, "{arch:?}");
+        }
+        assert!(arch.angles_deg.iter().all(|a| (0.0..360.0).contains(a)));
+        let max = arch.angles_deg.iter().copied().fold(0.0, f64::max);
+        assert_eq!(arch.max_angle_deg, max);
+    }
+    let sizes: u32 = cl.avalanches.iter().map(|a| a.size).sum();
+    assert_eq!(sizes, *cl.departed.last().unwrap());
+    // The head stays: grains that left come back on top.
+    assert!(cl.reinserted > 0);
+    assert!(rep.remaining.iter().all(|r| r.1 as usize + 15 >= pr.grains));
+    // Two threads: the same report, bit for bit.
+    assert_eq!(run(&c, &pr, 2), rep);
+}
+
+/// Mean and standard error of `x`.
+fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
+#[test]
+fn the_flow_between_clogs_has_the_rate_of_an_uninterrupted_discharge() {
+    // Regression: reinserted grains stacked above the column's highest grain rained
+    // from ever higher and raised W by 17%; they now land from about a diameter.
+    let c = cell(5.0, 0.0);
+    let v = silo::rate::grain_volume(D);
+    let (mut plain, mut clogging) = (vec![], vec![]);
+    for seed in 1..4 {
+        // From the same settled packing: the uninterrupted discharge's W (SPEC §7) …
+        let mut pr = protocol(300, seed);
+        let s = settle(&c, &Material::PAPER, &pr, &mut |_, _| {}).unwrap();
+        let once = discharge(s.clone(), &c, &pr, FRAMES, &mut [], &mut |_, _| {}).unwrap();
+        assert_eq!(once.outcome, Outcome::Finished);
+        let fit = silo::rate::fit_rate(&once.remaining, v, pr.end_count as u32, 0.2, 0.8);
+        plain.push(fit.unwrap().rate / v);
+        // … and the clogging protocol's flow between clogs, in grains/s.
+        pr.clogging = Some(Clogging { avalanches: 100 });
+        pr.discharge_time_max = 0.8;
+        let rep = discharge(s, &c, &pr, FRAMES, &mut [], &mut |_, _| {}).unwrap();
+        let cl = rep.clogging.unwrap();
+        clogging.push(cl.flow_rate(rep.discharge_time).unwrap());
+    }
+    let ((wp, sp), (wc, sc)) = (mean_se(&plain), mean_se(&clogging));
+    // Within the 95% interval of the difference (t at 4 degrees of freedom).
+    let half = 2.78 * (sp * sp + sc * sc).sqrt();
+    assert!(
+        (wc - wp).abs() < half,
+        "W = {wp:.1} ± {sp:.1} uninterrupted, {wc:.1} ± {sc:.1} between clogs: {plain:?} {clogging:?}"
+    );
+}

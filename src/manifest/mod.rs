@@ -36,5 +36,7 @@ pub use read::{
     load, load_for_run_folder, load_from_folder, load_named, parse, Loaded, MAX_MANIFEST_BYTES,
 };
 pub use reference::{fields as reference_fields, reference};
-pub use schema::{CellSpec, FrameSpec, Manifest, ProtocolSpec, SystemSpec, Tier, Variant, VERSION};
+pub use schema::{
+    CellSpec, CloggingSpec, FrameSpec, Manifest, ProtocolSpec, SystemSpec, Tier, Variant, VERSION,
+};
 pub use validate::ManifestError;

@@ -37,7 +37,12 @@ fn records_validate_against_the_schema_and_load_in_pandas() {
     let out = tempfile::tempdir().unwrap();
     smoke(
         out.path(),
-        &["fig3_discharge", "fig6_8_profiles", "speed_accuracy"],
+        &[
+            "fig3_discharge",
+            "fig6_8_profiles",
+            "speed_accuracy",
+            "clogging",
+        ],
     );
     let py = python();
     let check = |dir: &Path| {

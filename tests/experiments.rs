@@ -8,12 +8,13 @@ use silo::runner::{run, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-const MANIFESTS: [&str; 5] = [
+const MANIFESTS: [&str; 6] = [
     "fig3_discharge",
     "fig4_5_rates",
     "fig6_8_profiles",
     "scale",
     "dk_curve",
+    "clogging",
 ];
 
 fn manifest(name: &str) -> PathBuf {
@@ -187,9 +188,17 @@ fn disjoint_shards_merged_give_the_same_sums_as_one_run() {
             std::fs::copy(e.path(), ra.dir.join(sub).join(e.file_name())).unwrap();
         }
     }
+    // Issue #40 item 7: a successful run left its `.lock` behind. A shard leaves it
+    // (shards beside it may hold it); a whole-tier run that ends well removes it.
+    let lock = |dir: &Path| std::fs::symlink_metadata(dir.join(".lock")).is_ok();
+    assert!(lock(&ra.dir), "a shard removed the lock the shards share");
     let merged = smoke(name, a.path(), 1, None);
     assert_eq!(merged.ran, 0);
     assert_eq!(sums(&merged.dir), sums(whole));
+    assert!(
+        !lock(&merged.dir) && !lock(whole),
+        "a finished run left its .lock"
+    );
 }
 
 #[test]
@@ -531,6 +540,29 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
     assert!((contrast([0.0; 3], [1.0; 3]) - 21.0).abs() < 1e-9);
 }
 
+/// `silo analyse` on a folder holding only `name`'s smoke runs (that experiment's own
+/// analysis): its table, figure, REPORT.md and SHA256SUMS written, the same bytes on a
+/// second analysis; returns the REPORT.
+fn analysed_alone(name: &str, out: &Path) -> String {
+    copy_smoke(name, out);
+    let files = silo::analysis::report::analyse(out).unwrap();
+    let table = format!("tables/{name}.csv");
+    let figure = format!("figures/{name}.svg");
+    for f in [table.as_str(), figure.as_str(), "REPORT.md", "SHA256SUMS"] {
+        assert!(
+            files.iter().any(|p| p.to_str() == Some(f)),
+            "{f} not written"
+        );
+    }
+    let first = std::fs::read_to_string(out.join("SHA256SUMS")).unwrap();
+    silo::analysis::report::analyse(out).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(out.join("SHA256SUMS")).unwrap(),
+        first
+    );
+    std::fs::read_to_string(out.join("REPORT.md")).unwrap()
+}
+
 /// The scale study's analysis (`silo analyse` on a folder holding only the scale runs):
 /// the smoke tier's paper and quick scenes on all seven systems give a REPORT section,
 /// `tables/scale.csv` with a row per scene and system, a figure, and the same bytes on a
@@ -538,26 +570,7 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
 #[test]
 fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     let out = tempfile::tempdir().unwrap();
-    copy_smoke("scale", out.path());
-    let files = silo::analysis::report::analyse(out.path()).unwrap();
-    for f in [
-        "tables/scale.csv",
-        "figures/scale.svg",
-        "REPORT.md",
-        "SHA256SUMS",
-    ] {
-        assert!(
-            files.iter().any(|p| p.to_str() == Some(f)),
-            "{f} not written"
-        );
-    }
-    let first = std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap();
-    silo::analysis::report::analyse(out.path()).unwrap();
-    assert_eq!(
-        std::fs::read_to_string(out.path().join("SHA256SUMS")).unwrap(),
-        first
-    );
-    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    let report = analysed_alone("scale", out.path());
     assert!(report.contains("## Scale: the reduced scenes against the paper's scene"));
     assert!(report.contains("(all 14 planned)"), "{report}");
     let csv = std::fs::read_to_string(out.path().join("tables/scale.csv")).unwrap();
@@ -566,10 +579,75 @@ fn scale_smoke_analysis_compares_every_scene_with_the_paper_scene() {
     assert_eq!(rows.iter().filter(|l| l.starts_with("paper,")).count(), 7);
     assert_eq!(rows.iter().filter(|l| l.starts_with("quick,")).count(), 7);
     // One run per system and scene: no scatter estimate, so no verdict but "not testable".
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = head.iter().position(|h| *h == "rate_verdict").unwrap();
     for l in rows.iter().filter(|l| l.starts_with("quick,")) {
-        let verdict = l.split(',').nth(15).unwrap();
+        let verdict = l.split(',').nth(col).unwrap();
         assert!(verdict.is_empty() || verdict == "not testable", "{l}");
     }
+}
+
+/// An unfinished tier folder (records, no `run.json` or `manifest.ron` yet, as while
+/// `silo run` is under way) is analysed with the plan of `experiments/<name>.ron`: its
+/// records present, checked against that plan, the report saying how many are in.
+#[test]
+fn an_unfinished_folder_is_analysed_with_the_records_present() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = copy_smoke("fig3_discharge", out.path());
+    for f in ["run.json", "manifest.ron", "SHA256SUMS", "summary.csv"] {
+        std::fs::remove_file(dir.join(f)).unwrap();
+    }
+    let mut left: Vec<PathBuf> = std::fs::read_dir(dir.join("realisations"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    left.sort();
+    let planned = left.len();
+    std::fs::remove_file(&left[0]).unwrap();
+    silo::analysis::report::analyse(out.path()).unwrap();
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    let said = format!(
+        "{} of the {planned} planned realisations are in",
+        planned - 1
+    );
+    assert!(report.contains(&said), "{report}");
+    // A record that another plan made is refused, not analysed.
+    let text = std::fs::read_to_string(&left[1]).unwrap();
+    let forged = text.replacen("\"spec_sha256\": \"", "\"spec_sha256\": \"0", 1);
+    assert_ne!(forged, text);
+    std::fs::write(&left[1], forged).unwrap();
+    let err = silo::analysis::report::analyse(out.path())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("another spec"), "{err}");
+}
+
+/// The δk(α; μ) study's analysis (`silo analyse` on a folder holding only the
+/// dk_curve runs): the smoke tier has one outlet size, so no Beverloo fit and every test
+/// "not testable", said so; the stagnant zone's edge is measured for each μ from the
+/// profiles; the same bytes on a second analysis.
+#[test]
+fn dk_curve_smoke_analysis_says_what_it_cannot_fit_and_measures_the_edges() {
+    let out = tempfile::tempdir().unwrap();
+    let report = analysed_alone("dk_curve", out.path());
+    assert!(
+        report.contains("6 of 6 planned realisations present"),
+        "{report}"
+    );
+    for mu in ["0.5", "0.2", "0.8"] {
+        assert!(
+            report.contains(&format!("- μ = {mu}: no Beverloo fit")),
+            "{report}"
+        );
+        let row = format!("\n| {mu} | ");
+        let line = report
+            .split(&row)
+            .nth(1)
+            .unwrap_or_else(|| panic!("{report}"));
+        let theta: f64 = line.split(' ').next().unwrap().parse().unwrap();
+        assert!((20.0..=90.0).contains(&theta), "μ = {mu}: θ_s {theta}");
+    }
+    assert_eq!(report.matches("| not testable |").count(), 3, "{report}");
 }
 
 /// The `full` tier's design in seconds (`smoke-full`): a paired variant starts from the
@@ -708,4 +786,62 @@ fn a_run_into_a_pipe_prints_progress_lines_with_an_eta() {
     let bad = run("soon");
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("SILO_PROGRESS_SECONDS=\"soon\""));
+}
+
+/// Issue #40 item 6: `silo campaign status` refused a local run folder ("no campaign
+/// (slurm/campaign.json) found"). It now reads the folder's records against its plan:
+/// a finished one from its own `manifest.ron`, an unfinished one (a shard's) from the
+/// manifest in `experiments/`, or `--manifest`; a run holding the folder is seen.
+#[test]
+fn campaign_status_reports_a_local_run_folder() {
+    let name = "fig3_discharge";
+    let whole = shared_smoke(name);
+    let status = |dir: &Path, manifest: Option<&Path>| silo::campaign::status(dir, manifest);
+    let done = status(whole, None).unwrap();
+    assert!(
+        done.contains(": local run of ")
+            && done.contains(
+                "manifest.ron: 4 of 4 done (0 jammed, 0 failed), 0 pending; no run holds it now"
+            ),
+        "{done}"
+    );
+    assert!(!done.contains("ETA"), "{done}");
+    // A shard's folder: one record, no manifest.ron yet; the output root is walked.
+    let a = tempfile::tempdir().unwrap();
+    let ra = smoke(name, a.path(), 1, Some(0..1));
+    let part = status(a.path(), None).unwrap();
+    assert!(
+        part.contains("local run of experiments/fig3_discharge.ron: 1 of 4 done")
+            && part.contains("3 pending")
+            && part.contains("pending indices: 1..4")
+            && part.contains("ETA: about "),
+        "{part}"
+    );
+    let s = silo::campaign::run_status(
+        &ra.dir,
+        &load(&manifest(name)).unwrap().plan("smoke").unwrap(),
+    );
+    assert_eq!((s.done, s.pending.clone(), s.stale), (1, vec![1, 2, 3], 0));
+    assert!(
+        s.measured.0 > 0.0 && s.measured.1 > 0.0 && s.expected > 0.0,
+        "{s:?}"
+    );
+    // A run holding the folder is seen, without the status touching the lock.
+    let held = silo::record::lock_folder(&ra.dir, true).unwrap();
+    let busy = status(&ra.dir, None).unwrap();
+    assert!(
+        busy.contains(&format!(
+            "running: a whole-tier run (pid {})",
+            std::process::id()
+        )),
+        "{busy}"
+    );
+    drop(held);
+    // Another experiment's manifest is refused, naming both.
+    let other = manifest("scale");
+    let e = status(&ra.dir, Some(&other)).unwrap_err();
+    assert!(
+        e.contains("the folder is of experiment `fig3_discharge`"),
+        "{e}"
+    );
 }

@@ -33,7 +33,7 @@ pub struct Manifest<T = Tier, V = Variant> {
     pub seed: u64,
     /// Grain diameter d (m).
     pub grain_diameter: Real,
-    /// Material of grains and walls.
+    /// Material of the grains, and of the walls unless its `wall` is set.
     pub material: Material,
     /// Cell sizes.
     pub cell: CellSpec,
@@ -98,6 +98,19 @@ pub struct ProtocolSpec {
     pub discharge_time_max: Real,
     /// Grains are removed this far below the lip (d).
     pub removal_depth_d: Real,
+    /// The clogging protocol (SPEC §9) instead of one discharge to the end count:
+    /// absent in the figure manifests.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clogging: Option<CloggingSpec>,
+}
+
+/// The clogging protocol's values ([`crate::protocol::clog`]); its time cap is the
+/// protocol's `discharge_time_max`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CloggingSpec {
+    /// The run ends at the clog that closes this many avalanches.
+    pub avalanches: i64,
 }
 
 impl ProtocolSpec {
@@ -120,6 +133,9 @@ impl ProtocolSpec {
             discharge_time_max: self.discharge_time_max,
             removal_depth: self.removal_depth_d * d,
             stop_at_window: false,
+            clogging: self.clogging.map(|c| crate::protocol::Clogging {
+                avalanches: c.avalanches as u32,
+            }),
         }
     }
 }
@@ -281,11 +297,11 @@ pub struct Variant {
     /// This many realisations per system instead of the system's (more or fewer),
     /// at most the tier's where the tier sets a count.
     pub realisations: Option<i64>,
-    /// Young's modulus times this; the time step follows, as a fixed fraction of
-    /// the (longer) Rayleigh time.
+    /// Young's modulus times this (an elastic wall material's too); the time step
+    /// follows, as a fixed fraction of the (longer) Rayleigh time.
     pub young_factor: Option<Real>,
-    /// The Coulomb friction μ of grains and walls instead of the material's (the
-    /// knob of δk(α; μ)). The record's key holds the material, so it makes new
+    /// The Coulomb friction μ of grains and walls (a wall material's too) instead of
+    /// the material's (the knob of δk(α; μ)). The record's key holds the material, so it makes new
     /// records only where it is set.
     pub friction: Option<Real>,
     /// Grains poured and end count times this (rounded), at the same width.

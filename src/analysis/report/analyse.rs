@@ -29,6 +29,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     if crate::analysis::scale::is_scale(root) {
         return crate::analysis::scale::analyse(root);
     }
+    if crate::analysis::sole_experiment(root).as_deref()
+        == Some(crate::analysis::dk_curve::EXPERIMENT)
+    {
+        return crate::analysis::dk_curve::analyse(root);
+    }
     let sets = load_runs(root)?;
     for set in &sets {
         for p in &set.ignored {
@@ -145,12 +150,12 @@ fn rate_tables(
 ) -> Result<Vec<(String, SystemRates)>, AnalysisError> {
     // Rates of every run set.
     let mut rates = vec![];
-    let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s\n");
+    let mut csv = String::from("experiment,tier,container,outlet_d,angle_deg,realisations,finished,jammed,other,jam_fraction,rate_mean_m3_s,rate_se_m3_s,rate_mean_grains_s,rate_se_grains_s\n");
     for s in sets {
         for r in system_rates(&s.records) {
             let _ = writeln!(
                 csv,
-                "{},{},{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 s.experiment,
                 s.tier,
                 container_name(r.system.container),
@@ -162,7 +167,9 @@ fn rate_tables(
                 r.other,
                 r.jam_fraction(),
                 fmt_e(r.mean),
-                fmt_e(r.se)
+                fmt_e(r.se),
+                fmt_f(r.grains_per_s(r.mean), 1),
+                fmt_f(r.grains_per_s(r.se), 1)
             );
             rates.push((s.experiment.clone(), r));
         }
@@ -285,11 +292,8 @@ fn profile_outputs(
 /// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
 /// REPORT section.
 fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
-    let path = set.dir.join("manifest.ron");
-    let text = crate::record::read_text(&path).map_err(|e| AnalysisError::Io(path.clone(), e))?;
-    let manifest = crate::manifest::parse(&text, &path)
-        .map_err(|e| AnalysisError::Format(path.clone(), e.to_string()))?;
-    let study = crate::analysis::speed::study(set, &manifest);
+    let (loaded, _) = crate::analysis::folder_plan(&set.dir, &set.tier)?;
+    let study = crate::analysis::speed::study(set, &loaded.manifest);
     out.put(
         "tables/speed_accuracy.csv",
         crate::analysis::speed::table(&study).as_bytes(),

@@ -117,22 +117,30 @@ fn the_flow_between_clogs_has_the_rate_of_an_uninterrupted_discharge() {
     // from ever higher and raised W by 17%; they now land from about a diameter.
     let c = cell(5.0, 0.0);
     let v = silo::rate::grain_volume(D);
-    let (mut plain, mut clogging) = (vec![], vec![]);
-    for seed in 1..4 {
+    // Three packings, each on its own thread (the test's cost is three discharges
+    // twice over; the results are collected in seed order).
+    let one = |seed: u64| -> (f64, f64) {
         // From the same settled packing: the uninterrupted discharge's W (SPEC §7) …
         let mut pr = protocol(300, seed);
         let s = settle(&c, &Material::PAPER, &pr, &mut |_, _| {}).unwrap();
         let once = discharge(s.clone(), &c, &pr, FRAMES, &mut [], &mut |_, _| {}).unwrap();
         assert_eq!(once.outcome, Outcome::Finished);
         let fit = silo::rate::fit_rate(&once.remaining, v, pr.end_count as u32, 0.2, 0.8);
-        plain.push(fit.unwrap().rate / v);
+        let plain = fit.unwrap().rate / v;
         // … and the clogging protocol's flow between clogs, in grains/s.
         pr.clogging = Some(Clogging { avalanches: 100 });
         pr.discharge_time_max = 0.8;
         let rep = discharge(s, &c, &pr, FRAMES, &mut [], &mut |_, _| {}).unwrap();
-        let cl = rep.clogging.unwrap();
-        clogging.push(cl.flow_rate(rep.discharge_time).unwrap());
-    }
+        (
+            plain,
+            rep.clogging.unwrap().flow_rate(rep.discharge_time).unwrap(),
+        )
+    };
+    let both: Vec<(f64, f64)> = std::thread::scope(|sc| {
+        let runs: Vec<_> = (1..4).map(|seed| sc.spawn(move || one(seed))).collect();
+        runs.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let (plain, clogging): (Vec<f64>, Vec<f64>) = both.into_iter().unzip();
     let ((wp, sp), (wc, sc)) = (mean_se(&plain), mean_se(&clogging));
     // Within the 95% interval of the difference (t at 4 degrees of freedom).
     let half = 2.78 * (sp * sp + sc * sc).sqrt();

@@ -9,7 +9,7 @@ TIER  ?= quick
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale dk-curve drain clean
+.PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale dk-curve clogging drain clean
 
 all: build
 
@@ -96,6 +96,14 @@ dk-curve: build
 	nice $(SILO) run experiments/dk_curve.ron --tier quick --out results/dk_curve/runs --jobs $(JOBS)
 	$(SILO) analyse results/dk_curve
 	$(SILO) verify results/dk_curve
+
+## Beyond the paper (issue #41): clogging by avalanche statistics, its `paper` tier (the
+## reduced scene of experiments/clogging.ron, about 7.9 core-hours; resumable), into
+## results/clogging/. The analysis of avalanche sizes is not written yet (#41 steps
+## 4-5): `silo analyse` gives only the general report of its runs.
+clogging: build
+	nice $(SILO) run experiments/clogging.ron --tier paper --out results/clogging/runs --jobs $(JOBS)
+	$(SILO) verify results/clogging/runs/clogging/paper
 
 analyse: build
 	$(SILO) analyse results/$(TIER)

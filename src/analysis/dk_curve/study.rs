@@ -129,6 +129,22 @@ fn seed_correlation(records: &[Record], frictions: &[Friction]) -> Vec<(Real, Re
         .collect()
 }
 
+/// The raw p-values of the asymptote's row from δk − 2τ: for, two one-sided tests
+/// that it lies within ±[`ASYMPTOTE_MARGIN`] (below 0.05 exactly when its 90% interval
+/// lies inside); against, the two-sided test of 0. Both 1 without an error.
+pub fn asymptote_evidence(offset: Estimate) -> Evidence {
+    if !testable(&offset) {
+        return Evidence {
+            for_claim: 1.0,
+            against: 1.0,
+        };
+    }
+    Evidence {
+        for_claim: p_equivalent(offset, ASYMPTOTE_MARGIN),
+        against: p_two_sided(offset),
+    }
+}
+
 /// The power of the asymptote's equivalence test at the error of `e`, if the truth
 /// were 2τ exactly (NaN without an error).
 pub fn equivalence_power(e: Estimate) -> Real {
@@ -250,16 +266,7 @@ pub fn study(
                 se,
                 df: f.silo.df as Real,
             };
-            let raw = match testable(&offset) {
-                true => Evidence {
-                    for_claim: p_equivalent(offset, ASYMPTOTE_MARGIN),
-                    against: p_two_sided(offset),
-                },
-                false => Evidence {
-                    for_claim: 1.0,
-                    against: 1.0,
-                },
-            };
+            let raw = asymptote_evidence(offset);
             Some(AsymptoteTest {
                 mu: f.mu,
                 angle: f.silo.angles[i],

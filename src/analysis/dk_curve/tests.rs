@@ -136,3 +136,34 @@ fn the_dk_intervals_cover_and_the_asymptote_verdicts_follow() {
     // No profiles: no edge, so no collapse test.
     assert!(s.collapse.iter().all(|c| c.1.is_none()));
 }
+
+/// The asymptote's row at its edges: a 90% interval of δk − 2τ ending just inside
+/// +0.1 d passes the equivalence test, one just outside does not; a 95% interval just
+/// excluding 0 is against the claim, one just including it is not.
+#[test]
+fn the_asymptote_row_decides_at_its_edges() {
+    use super::study::{asymptote_evidence, ASYMPTOTE_MARGIN};
+    use crate::analysis::stats::{t_quantile, Estimate};
+    let df = 200.0;
+    let (t90, t95) = (t_quantile(0.95, df), t_quantile(0.975, df));
+    let se = 0.03;
+    let e = |value| Estimate { value, se, df };
+    let inside = asymptote_evidence(e(ASYMPTOTE_MARGIN - t90 * se - 1e-4));
+    let outside = asymptote_evidence(e(ASYMPTOTE_MARGIN - t90 * se + 1e-4));
+    assert!(
+        inside.for_claim < 0.05 && outside.for_claim > 0.05,
+        "{inside:?} {outside:?}"
+    );
+    let excludes = asymptote_evidence(e(-(t95 * se + 1e-4)));
+    let includes = asymptote_evidence(e(-(t95 * se - 1e-4)));
+    assert!(
+        excludes.against < 0.05 && includes.against > 0.05,
+        "{excludes:?} {includes:?}"
+    );
+    let none = asymptote_evidence(Estimate {
+        value: 0.0,
+        se: f64::NAN,
+        df,
+    });
+    assert_eq!((none.for_claim, none.against), (1.0, 1.0));
+}

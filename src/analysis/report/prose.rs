@@ -13,12 +13,26 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// REPORT.md: the header, the figures, the rates, the Beverloo fit, the findings table,
-/// the power of the tier and the jams, in that order.
+/// the power of the tier and the jams, in that order; of a folder that holds the
+/// speed–accuracy run alone, only the header, figures and rates (its own section follows).
 pub(super) fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
     let mut r = String::new();
     header(&mut r, f);
     figure_links(&mut r, written);
     rates_section(&mut r, f);
+    if f.sets
+        .iter()
+        .all(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
+    {
+        // A speed–accuracy folder on its own: no scene of Figs. 3–8 to fit or test.
+        let _ = writeln!(
+            r,
+            "This folder holds the speed–accuracy run alone, so the Beverloo fit, the paper's \
+             findings and the jams of the Figs. 4–5 scene (which need the figure runs, as in \
+             `results/quick`) are not part of this report.\n"
+        );
+        return r;
+    }
     beverloo_section(&mut r, f);
     let rows = finding_rows(f);
     findings_section(&mut r, &rows, profile_notes);

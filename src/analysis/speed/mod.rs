@@ -7,6 +7,7 @@
 //! rate converts one into the other); measured wall times go to a separate table that
 //! is not hashed (`speed_accuracy_wall.csv`), because they differ from run to run.
 
+mod decision;
 mod output;
 mod paired;
 mod point;
@@ -16,10 +17,9 @@ mod study;
 #[cfg(test)]
 mod tests;
 
+pub use decision::{jam_rate, poisson_rates_p, Adjusted, Knob, KnobVerdict, MIN_REPLICAS};
 pub use output::{chart, table, wall_table};
 pub use point::Point;
 pub use ratios::{RatioPoint, RATIO_MARGIN};
 pub use report::{report_section, QUICK_USES};
-pub use study::{
-    chosen, fisher_exact, jam_rate, study, SharedPackings, Study, EXPERIMENT, W_MARGIN,
-};
+pub use study::{chosen, fisher_exact, study, SharedPackings, Study, EXPERIMENT, W_MARGIN};

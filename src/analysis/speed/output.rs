@@ -166,7 +166,7 @@ pub fn table(study: &Study) -> String {
             p.settle_cost,
             crate::analysis::fmt_f(p.cost_ratio, 4),
             p.identical,
-            verdict(p),
+            verdict(study, p),
             p.pareto
         );
     }

@@ -1,9 +1,10 @@
 //! The speed–accuracy section's tables where the tier pairs its variants or shares
 //! packings.
 
-use super::point::{verdict, Point};
+use super::decision::jam_rate;
+use super::point::Point;
 use super::ratios::RATIO_MARGIN;
-use super::study::{chosen, jam_rate, Study, W_MARGIN};
+use super::study::{chosen, Study, W_MARGIN};
 use crate::analysis::{container_name, fmt_f, RunSet};
 use crate::math::Real;
 use crate::protocol::Outcome;
@@ -36,37 +37,36 @@ pub(super) fn paired_tables(r: &mut String, study: &Study, set: &RunSet) {
     chosen_model(r, study);
 }
 
-/// The paired comparisons of W: per paired point, ΔW/W over its pairs with the paired t
-/// interval, the partners' correlation and the pairs a ±1.5% half-width needs.
+/// The paired comparisons of W, system by system: per paired point, ΔW/W over its pairs
+/// with the paired t interval and the partners' correlation. Descriptive: the verdict
+/// is the knob's, over all of its systems (the decision table).
 fn paired_w_table(r: &mut String, paired: &[&Point]) {
     let _ = writeln!(
         r,
-        "\n### Paired comparisons of W\n\n\
+        "\n### Paired comparisons of W, system by system\n\n\
          A paired variant discharges from the very packing its reference replica \
          discharged from (the record's `packing_sha256`; a softer material is settled \
          again from it first, its `resettling`), so ΔW/W is taken pair by pair \
          (W_variant/W_reference − 1) and its interval is the paired t interval over the \
          pairs (n − 1 degrees of freedom); a pair whose partner jammed or failed is \
          dropped and counted. r is the correlation between partners: pairing leaves \
-         1 − r of the independent variance. The target is a 90% half-width of at most \
-         ±1.5%, so that ±{m}% can be decided; the last column is the pairs that would \
-         give it at the measured scatter of the differences.\n",
-        m = fmt_f(100.0 * W_MARGIN, 0)
+         1 − r of the independent variance. These rows describe each system on its own and \
+         carry no verdict (their intervals are not adjusted for the other tests): a knob's \
+         verdict comes from all of its systems at once, in the decision table above.\n"
     );
     let _ = writeln!(
         r,
-        "| system | variant | pairs (dropped) | ΔW/W | 90% interval | half-width | r | verdict | pairs for ±1.5% |"
+        "| system | variant | pairs (dropped) | ΔW/W | 90% interval | half-width | r |"
     );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- |");
     for p in paired {
         let q = p.paired.as_ref().expect("paired");
         let e = q.estimate;
         let h = e.half_width(0.90);
-        let sd = e.se * (q.pairs as Real).sqrt();
         let s = p.rates.system;
         let _ = writeln!(
             r,
-            "| {} D = {} α = {}° | {} | {} ({}) | {}% | [{}, {}]% | {}% | {} | {} | {} |",
+            "| {} D = {} α = {}° | {} | {} ({}) | {}% | [{}, {}]% | {}% | {} |",
             container_name(s.container),
             s.outlet_d,
             s.angle_deg,
@@ -78,9 +78,6 @@ fn paired_w_table(r: &mut String, paired: &[&Point]) {
             fmt_f(100.0 * (e.value + h), 2),
             fmt_f(100.0 * h, 2),
             fmt_f(q.correlation, 2),
-            verdict(p),
-            crate::analysis::paired::pairs_for(sd, 0.015)
-                .map_or("—".to_string(), |n| n.to_string()),
         );
     }
 }
@@ -125,7 +122,9 @@ fn ratio_table(r: &mut String, study: &Study) {
          replica and averaged (± its standard error over replicas). Δ is against the \
          reference's ratio: paired replica by replica for a paired variant, else the \
          difference of the two means (Welch). *Equivalent*: the 90% interval of Δ inside \
-         ±{} (a choice: what ±{}% on each rate gives a ratio near 1.2).\n",
+         ±{} (a choice: what ±{}% on each rate gives a ratio near 1.2). The verdict here is \
+         this row's own test, unadjusted; a knob's verdict combines it with its ΔW/W in the \
+         decision table.\n",
         fmt_f(RATIO_MARGIN, 2),
         fmt_f(100.0 * W_MARGIN, 0)
     );
@@ -160,10 +159,10 @@ fn ratio_table(r: &mut String, study: &Study) {
             d,
             iv,
             if q.paired { "yes" } else { "" },
-            if q.delta.is_some() {
-                q.equivalence().word()
-            } else {
-                "reference"
+            match q.delta {
+                None => "reference",
+                Some(d) if !super::decision::enough(&d) => "not testable at this n",
+                Some(_) => q.equivalence().word(),
             }
         );
     }
@@ -212,41 +211,45 @@ fn jam_table(r: &mut String, study: &Study, set: &RunSet) {
 fn chosen_model(r: &mut String, study: &Study) {
     let _ = writeln!(r, "\n### The model this chart justifies\n");
     match chosen(study) {
-        Some(p) => {
+        Some(k) => {
             let _ = writeln!(
                 r,
-                "`{}` ({}): W equivalent within ±{}% on every silo system it runs, \
-                 W(α)/W(0) within ±{} wherever measured, jams not significantly different; \
-                 its cost per discharge is × {} the reference's.",
-                p.variant,
-                p.value,
+                "`{}` ({}): equivalent in the decision table (ΔW/W over its systems within \
+                 ±{}%, W(α)/W(0) within ±{} wherever measured, Holm-adjusted over the knobs; \
+                 its jams per grain not shown to differ, which at these counts is a weak \
+                 check, not a proof of the same jam rate); its cost per discharge is × {} \
+                 the reference's.",
+                k.variant,
+                k.value,
                 fmt_f(100.0 * W_MARGIN, 0),
                 fmt_f(RATIO_MARGIN, 2),
-                fmt_f(p.cost_ratio, 3)
+                fmt_f(k.cost_ratio, 3)
             );
-            if let Some(default) = study
-                .points
-                .iter()
-                .find(|q| q.variant == "p-dt0.1" && q.rates.system == p.rates.system)
-            {
+            if let Some(default) = study.knob("p-dt0.1") {
                 let _ = writeln!(
                     r,
                     "Against the paper's scene at the default 0.1 T_R (`p-dt0.1`, cost × {}), it \
-                     costs × {} per discharge, so the paper's 8820 discharges would take × {} \
-                     of their cost at 0.1 T_R (README's Cost section prices that in core-hours \
-                     at `make bench-discharge`'s rate).",
+                     costs × {} per discharge. At this system's cost per discharge ({} × 10⁹ \
+                     grain-steps, against {} × 10⁹ at 0.1 T_R; smaller outlets discharge for \
+                     longer), the paper's 8820 discharges would take {} × 10¹² grain-steps \
+                     against {} × 10¹²: divide by `make bench-discharge`'s rate for core-hours \
+                     (README's Cost section does, on a named machine).",
                     fmt_f(default.cost_ratio, 3),
-                    fmt_f(p.cost_ratio / default.cost_ratio, 3),
-                    fmt_f(p.cost_ratio / default.cost_ratio, 3)
+                    fmt_f(k.cost_ratio / default.cost_ratio, 3),
+                    fmt_f(k.cost * 1e-9, 2),
+                    fmt_f(default.cost * 1e-9, 2),
+                    fmt_f(8820.0 * k.cost * 1e-12, 1),
+                    fmt_f(8820.0 * default.cost * 1e-12, 1)
                 );
             }
         }
         None => {
             let _ = writeln!(
                 r,
-                "None yet: no variant is shown equivalent on W (±{}%) on every silo system it \
-                 runs, on W(α)/W(0) (±{}) and on the jams. Nothing cheaper than the reference \
-                 is justified by this chart at this n.",
+                "None yet: no knob is shown equivalent in the decision table (ΔW/W over its \
+                 systems within ±{}% and W(α)/W(0) within ±{}, Holm-adjusted, jams not shown \
+                 to differ). Nothing cheaper than the reference is justified by this chart at \
+                 this n.",
                 fmt_f(100.0 * W_MARGIN, 0),
                 fmt_f(RATIO_MARGIN, 2)
             );

@@ -1,7 +1,7 @@
 //! One point of the speed–accuracy study: a variant (or the reference) on one system,
 //! and its verdict in words.
 
-use crate::analysis::stats::Equivalence;
+use crate::analysis::stats::{Equivalence, Estimate};
 use crate::analysis::SystemRates;
 use crate::math::Real;
 
@@ -16,10 +16,14 @@ pub struct Point {
     pub value: String,
     /// Rates and outcomes.
     pub rates: SystemRates,
-    /// (W − W_ref)/W_ref and its standard error (both means independent).
+    /// (W − W_ref)/W_ref and its standard error: `estimate`'s value and error.
     pub deviation: (Real, Real),
-    /// The deviation as an estimate with its Welch degrees of freedom, and its
-    /// equivalence verdict against ±[`super::W_MARGIN`] (two one-sided tests at 5%).
+    /// The deviation with its degrees of freedom: paired where the variant is, else of
+    /// two independent means (Welch).
+    pub estimate: Estimate,
+    /// This system's own equivalence test against ±[`super::W_MARGIN`] (two one-sided
+    /// tests at 5%, not adjusted for the other tests): descriptive; the verdict is the
+    /// knob's ([`super::Knob`]).
     pub equivalence: Equivalence,
     /// Half-width of the deviation's 90% interval (NaN without one).
     pub deviation_h90: Real,
@@ -50,39 +54,19 @@ pub struct Point {
     pub paired: Option<crate::analysis::paired::Paired>,
 }
 
-impl Point {
-    /// Whether W is shown equivalent to the reference's within ±[`super::W_MARGIN`].
-    pub fn within_margin(&self) -> bool {
-        self.equivalence == Equivalence::Equivalent
-    }
-
-    /// Whether the variant may replace the reference on this evidence: identical, or
-    /// W equivalent within the margin and jams not significantly more (or less)
-    /// frequent (Fisher p ≥ 0.05, a weak check at these counts).
-    pub fn usable(&self) -> bool {
-        self.identical || (self.within_margin() && self.jam_p >= 0.05)
-    }
-}
-
-/// A point's verdict in the tables: reference, identical, failed, not testable,
-/// equivalent, or why not.
-pub(super) fn verdict(p: &Point) -> &'static str {
+/// A point's verdict in the tables: reference, identical or failed from the point
+/// itself, else its knob's, from the decision table ([`super::Knob`]: all of the knob's
+/// systems at once, Holm-adjusted over the knobs).
+pub(super) fn verdict(study: &super::Study, p: &Point) -> &'static str {
     if p.variant == "reference" {
         "reference"
     } else if p.identical {
         "identical"
     } else if p.rates.rates.is_empty() {
         "failed"
-    } else if !p.deviation.1.is_finite() || p.equivalence == Equivalence::NotTestable {
-        // One realisation in every system of the point: no scatter to compare with.
-        "not testable at this n"
-    } else if p.usable() {
-        "equivalent"
     } else {
-        match p.equivalence {
-            Equivalence::Different => "W differs",
-            Equivalence::Unresolved => "not resolved at this n",
-            _ => "jams differ",
-        }
+        study
+            .knob(&p.variant)
+            .map_or("not testable at this n", |k| k.verdict.word())
     }
 }

@@ -107,10 +107,13 @@ pub(super) fn ratios(set: &RunSet, manifest: &Manifest, points: &[Point]) -> Vec
             .map(|p| p.rates.system.angle_deg)
             .collect();
         for angle in angles {
-            // Only where the two angles of a replica share their packing's seed.
+            // Only where the two angles of a replica share their packing's seed, in
+            // every replica that has run both (an unfinished folder may lack some).
             let shares = |v: Option<&str>| {
                 let (a, b) = (seeds(v, 0.0), seeds(v, angle));
-                !a.is_empty() && a.iter().all(|x| b.contains(x))
+                let both: Vec<&(u32, u64)> =
+                    a.iter().filter(|x| b.iter().any(|y| y.0 == x.0)).collect();
+                !both.is_empty() && both.iter().all(|x| b.contains(x))
             };
             if !shares(None) {
                 continue;

@@ -1,10 +1,10 @@
 //! The speed–accuracy section of REPORT.md: the chart, the table in words, the
 //! conclusion.
 
+use super::decision::{Knob, KnobVerdict};
 use super::paired::paired_tables;
-use super::point::{verdict, Point};
+use super::point::verdict;
 use super::study::{SharedPackings, Study, W_MARGIN};
-use crate::analysis::stats::Equivalence;
 use crate::analysis::RunSet;
 use crate::math::Real;
 
@@ -38,17 +38,22 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
          under its run above); each variant turns one knob and runs on the silo at α = 0 \
          (common random numbers: on both silo angles). ΔW/W is against the reference on the \
          same system, ± the standard error of the difference of two independent means \
-         (Welch degrees of freedom). *Equivalent* means the 90% interval of ΔW/W lies inside \
-         ±{m}% (two one-sided tests at 5%) and the jams are not significantly more or less \
-         frequent (two-sided Fisher exact test, p ≥ 0.05); *W differs* means the 95% \
-         interval excludes 0; *not resolved at this n* means neither. Cost is the median number of grain-steps per \
+         (Welch degrees of freedom), or of the paired differences for a paired variant. \
+         The verdict is the knob's, one per variant from all of its systems at once and \
+         Holm-adjusted over the variants (the decision table below says how): \
+         *equivalent* means ΔW/W (and W(α)/W(0), where measured) is shown inside its margin \
+         and the jams per grain are not shown to differ; *W differs* means a difference \
+         from 0 is shown; *not resolved at this n* means neither; *not testable at this n* \
+         means fewer than {min} replicas. Cost is the median number of grain-steps per \
          discharge (pour, settling and discharge), counted, so these bytes are the same on \
          every run: divide by the benchmark's rate (README) for seconds; measured wall \
          times are in `tables/speed_accuracy_wall.csv` (not hashed). Table: \
          `tables/speed_accuracy.csv`.\n",
-        m = 100.0 * W_MARGIN
+        m = 100.0 * W_MARGIN,
+        min = super::MIN_REPLICAS
     );
     points_table(&mut r, study);
+    knob_table(&mut r, study);
     paired_tables(&mut r, study, set);
     conclusion(&mut r, study);
     r
@@ -89,7 +94,7 @@ fn points_table(r: &mut String, study: &Study) {
             } else {
                 fmt_f(p.jam_p, 2)
             },
-            verdict(p),
+            verdict(study, p),
             fmt_f(p.cost * 1e-9, 3),
             if p.rates.rates.is_empty() {
                 "—".to_string()
@@ -101,39 +106,139 @@ fn points_table(r: &mut String, study: &Study) {
     }
 }
 
-/// What the chart shows, variant by variant, and what it says of the `quick` tier.
+/// The decision table's heading and its method in words.
+fn knob_table_words(r: &mut String) {
+    use crate::analysis::fmt_f;
+    use std::fmt::Write as _;
+    let _ = writeln!(
+        r,
+        "\n### The decision table: one verdict per knob\n\n\
+         Whether a knob may replace the reference is one question, so it gets one row and \
+         one verdict, from every system it runs. ΔW/W here is its mean over the knob's \
+         systems: for a paired knob, taken replica by replica (the mean over the systems \
+         of W_knob/W_reference − 1, where every system of the replica paired; the systems \
+         of a replica share one packing, so they are averaged inside it and never counted \
+         as independent) with the paired t interval over the replicas; for an independent \
+         knob on one system, the difference of two independent means (Welch). \
+         Δ[W(α)/W(0)] is the W(α)/W(0) table's Δ, where the knob measures it. *Equivalent* \
+         is an intersection–union test: ΔW/W inside ±{m}% and every Δ[W(α)/W(0)] inside \
+         ±{rm} (two one-sided tests each; the largest p-value is the row's); *differs*: \
+         ΔW/W or a Δ[W(α)/W(0)] differs from 0 (two-sided, × the number of them); *jams*: \
+         jams per grain discharged against the reference's on the same systems (exact \
+         conditional binomial test, two-sided). Each of the three is Holm-adjusted over \
+         the rows that can be tested (p̃), and read at 5%. A row needs {min} replicas \
+         (**choice**: below that a scatter estimate is uncertain by more than ±40% and the \
+         normality the t interval rests on cannot be seen); the intervals shown are the \
+         unadjusted 90% ones. The last column is the replicas that would give a paired \
+         knob's ΔW/W a 90% half-width of ±1.5% at its measured scatter (only from a row \
+         with {min} replicas).\n",
+        m = fmt_f(100.0 * W_MARGIN, 0),
+        rm = fmt_f(super::RATIO_MARGIN, 2),
+        min = super::MIN_REPLICAS
+    );
+}
+
+/// The decision table: one row per knob, its tests over all of its systems, Holm-adjusted
+/// over the knobs ([`super::decision`]).
+fn knob_table(r: &mut String, study: &Study) {
+    use crate::analysis::fmt_f;
+    use std::fmt::Write as _;
+    if study.knobs.is_empty() {
+        return;
+    }
+    knob_table_words(r);
+    let _ = writeln!(
+        r,
+        "| variant | value | systems | replicas (dropped) | ΔW/W | 90% interval | Δ[W(α)/W(0)] | 90% interval | jams: knob, reference (per 10⁶ grains) | p̃ equivalent | p̃ differs | p̃ jams | verdict | cost × reference | replicas for ±1.5% |"
+    );
+    let _ = writeln!(
+        r,
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+    );
+    let interval = |e: &crate::analysis::stats::Estimate, scale: Real, digits: usize| {
+        let h = e.half_width(0.90);
+        if h.is_finite() {
+            format!(
+                "[{}, {}]",
+                fmt_f(scale * (e.value - h), digits),
+                fmt_f(scale * (e.value + h), digits)
+            )
+        } else {
+            "—".to_string()
+        }
+    };
+    let per = |(j, g): (usize, u64)| {
+        format!(
+            "{j} in {g} ({})",
+            fmt_f(1e6 * j as Real / g.max(1) as Real, 0)
+        )
+    };
+    for k in &study.knobs {
+        let p = |f: fn(&super::Adjusted) -> Real| {
+            k.adjusted
+                .as_ref()
+                .map_or("—".to_string(), |a| fmt_f(f(a), 3))
+        };
+        let contrasts = |f: &dyn Fn(&crate::analysis::stats::Estimate) -> String| {
+            if k.contrasts.is_empty() {
+                "—".to_string()
+            } else {
+                k.contrasts.iter().map(f).collect::<Vec<_>>().join("; ")
+            }
+        };
+        let _ = writeln!(
+            r,
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {}; {} | {} | {} | {} | {} | {} | {} |",
+            k.variant,
+            k.value,
+            k.systems,
+            k.replicas,
+            k.dropped,
+            if k.level.value.is_finite() {
+                format!("{}%", fmt_f(100.0 * k.level.value, 2))
+            } else {
+                "—".to_string()
+            },
+            match interval(&k.level, 100.0, 2) {
+                i if i == "—" => i,
+                i => format!("{i}%"),
+            },
+            contrasts(&|c| fmt_f(c.value, 4)),
+            contrasts(&|c| interval(c, 1.0, 4)),
+            per(k.jams),
+            per(k.reference_jams),
+            p(|a| a.equivalent),
+            p(|a| a.differs),
+            p(|a| a.jams),
+            k.verdict.word(),
+            fmt_f(k.cost_ratio, 3),
+            k.replicas_for(0.015)
+                .map_or("—".to_string(), |n| n.to_string()),
+        );
+    }
+}
+
+/// What the chart shows, knob by knob, and what it says of the `quick` tier.
 fn conclusion(r: &mut String, study: &Study) {
     use crate::analysis::fmt_f;
     use std::fmt::Write as _;
     let _ = writeln!(r, "\n### Conclusion\n");
-    let variants: Vec<&Point> = study
-        .points
-        .iter()
-        .filter(|p| p.variant != "reference" && p.rates.system.angle_deg == 0.0)
-        .collect();
-    let list = |f: &dyn Fn(&Point) -> bool| {
-        let v: Vec<String> = variants
+    let knobs: Vec<&Knob> = study.knobs.iter().collect();
+    let list = |f: &dyn Fn(&Knob) -> bool| {
+        let v: Vec<String> = knobs
             .iter()
-            .filter(|p| f(p))
-            .map(|p| {
-                if p.rates.rates.is_empty() {
-                    return format!(
-                        "`{}` ({}: {} of {} failed)",
-                        p.variant, p.value, p.rates.other, p.rates.realisations
-                    );
+            .filter(|k| f(k))
+            .map(|k| {
+                if k.verdict == KnobVerdict::Failed {
+                    return format!("`{}` ({}: every realisation failed)", k.variant, k.value);
                 }
-                let dev = {
-                    format!(
-                        "{} ± {}%",
-                        fmt_f(100.0 * p.deviation.0, 1),
-                        fmt_f(100.0 * p.deviation.1, 1)
-                    )
-                };
                 format!(
-                    "`{}` ({}: {dev}, cost × {})",
-                    p.variant,
-                    p.value,
-                    fmt_f(p.cost_ratio, 2)
+                    "`{}` ({}: {} ± {}%, cost × {})",
+                    k.variant,
+                    k.value,
+                    fmt_f(100.0 * k.level.value, 1),
+                    fmt_f(100.0 * k.level.se, 1),
+                    fmt_f(k.cost_ratio, 2)
                 )
             })
             .collect();
@@ -143,63 +248,67 @@ fn conclusion(r: &mut String, study: &Study) {
             v.join("; ")
         }
     };
+    let is = |v: KnobVerdict| move |k: &Knob| k.verdict == v;
     let _ = writeln!(
         r,
         "- Not approximations (n(t) and W bit for bit the reference's, replica by replica; \
          only the wall time changes): {}.",
-        list(&|p| p.identical)
+        list(&is(KnobVerdict::Identical))
     );
     let _ = writeln!(
         r,
-        "- Keep W equivalent (within ±{}%), jams as frequent (p ≥ 0.05), and cost less: {}.",
+        "- Keep W equivalent (within ±{}%), jams not shown to differ, and cost less: {}.",
         fmt_f(100.0 * W_MARGIN, 0),
-        list(&|p| !p.identical && p.usable() && p.cost_ratio < 1.0)
+        list(&|k| k.verdict == KnobVerdict::Equivalent && k.cost_ratio < 1.0)
     );
     let _ = writeln!(
         r,
-        "- Change W (its 95% interval excludes 0): {}.",
-        list(&|p| p.equivalence == Equivalence::Different)
+        "- Change W (a difference from 0 shown, Holm-adjusted): {}.",
+        list(&is(KnobVerdict::WDiffers))
     );
     let _ = writeln!(
         r,
         "- Not resolved at this n (neither equivalent nor shown to differ): {}.",
-        list(&|p| p.equivalence == Equivalence::Unresolved)
+        list(&is(KnobVerdict::Unresolved))
     );
     let _ = writeln!(
         r,
-        "- Change the jam frequency (p < 0.05): {}.",
-        list(&|p| !p.identical && p.jam_p < 0.05)
+        "- Not testable at this n (fewer than {} replicas): {}.",
+        super::MIN_REPLICAS,
+        list(&is(KnobVerdict::NotTestable))
+    );
+    let _ = writeln!(
+        r,
+        "- Change the jams per grain (Holm-adjusted p < 0.05): {}.",
+        list(&is(KnobVerdict::JamsDiffer))
     );
     let _ = writeln!(
         r,
         "- Fail (every realisation stopped with an error, see their records): {}.",
-        list(&|p| p.rates.rates.is_empty() && p.rates.other > 0)
+        list(&is(KnobVerdict::Failed))
     );
+    let narrowest = knobs
+        .iter()
+        .map(|k| k.level.half_width(0.90))
+        .filter(|&e| e > 0.0)
+        .fold(Real::INFINITY, Real::min);
     let _ = writeln!(
         r,
         "- The statistical error itself is the limit of this tier: with {} reference \
-         realisations the narrowest 90% interval of a deviation is ± {}%, against the ±{}% \
-         that equivalence needs; a larger tier narrows it.",
+         realisations the narrowest 90% interval of a knob's ΔW/W is ± {}%, against the \
+         ±{}% that equivalence needs; a larger tier narrows it.",
         study
             .points
             .iter()
             .find(|p| p.variant == "reference" && p.rates.system.angle_deg == 0.0)
             .map_or(0, |p| p.rates.rates.len()),
-        fmt_f(
-            100.0
-                * variants
-                    .iter()
-                    .map(|p| p.deviation_h90)
-                    .filter(|&e| e > 0.0)
-                    .fold(Real::INFINITY, Real::min),
-            1
-        ),
+        fmt_f(100.0 * narrowest, 1),
         fmt_f(100.0 * W_MARGIN, 0)
     );
     if let Some(c) = &study.shared {
         common_random_numbers(r, c);
     }
-    quick_uses(r, &variants);
+    quick_uses(r, study);
 }
 
 /// What common random numbers did to the variance of W(α)/W(0), and what they save.
@@ -232,34 +341,43 @@ fn common_random_numbers(r: &mut String, c: &SharedPackings) {
 
 /// Whether the chart justifies each reduction the `quick` tier of the figure
 /// manifests uses.
-fn quick_uses(r: &mut String, variants: &[&Point]) {
+fn quick_uses(r: &mut String, study: &Study) {
     use crate::analysis::fmt_f;
     use std::fmt::Write as _;
+    if QUICK_USES
+        .iter()
+        .all(|(name, _)| study.knob(name).is_none())
+    {
+        // Not this tier's question (the full tier's knobs are paired ones).
+        return;
+    }
     let _ = writeln!(r, "- The `quick` tier of the figure manifests uses:");
     for (name, what) in QUICK_USES {
-        let verdict = match variants.iter().find(|p| p.variant == name) {
+        let verdict = match study.knob(name) {
             None => "not measured in this tier".to_string(),
-            Some(p) => format!(
-                "`{name}`: ΔW/W = {} ± {}%, jams p = {}: {}; cost × {}",
-                fmt_f(100.0 * p.deviation.0, 1),
-                fmt_f(100.0 * p.deviation.1, 1),
-                fmt_f(p.jam_p, 2),
-                if p.usable() {
+            Some(k) => format!(
+                "`{name}`: ΔW/W = {} ± {}%, jams per grain p = {}{}: {} ({}); cost × {}",
+                fmt_f(100.0 * k.level.value, 1),
+                fmt_f(100.0 * k.level.se, 1),
+                fmt_f(k.jam_p, 2),
+                k.adjusted.map_or(String::new(), |a| format!(
+                    " (Holm p̃ = {})",
+                    fmt_f(a.jams, 2)
+                )),
+                k.verdict.word(),
+                if k.usable() {
                     "justified by this chart"
                 } else {
                     "not justified by this chart"
                 },
-                fmt_f(p.cost_ratio, 2)
+                fmt_f(k.cost_ratio, 2)
             ),
         };
         let _ = writeln!(r, "  - {what}: {verdict}.");
     }
-    let all = QUICK_USES.iter().all(|(name, _)| {
-        variants
-            .iter()
-            .find(|p| p.variant == *name)
-            .is_some_and(|p| p.usable())
-    });
+    let all = QUICK_USES
+        .iter()
+        .all(|(name, _)| study.knob(name).is_some_and(|k| k.usable()));
     let _ = writeln!(
         r,
         "\n{}",

@@ -1,6 +1,7 @@
 //! The study of one speed–accuracy run folder: every variant on every system against the
 //! reference, its cost, its Pareto front, and what shared packings buy.
 
+use super::decision::Knob;
 use super::point::Point;
 use super::ratios::{ratios, RatioPoint};
 use crate::analysis::stats::{Equivalence, Estimate};
@@ -73,50 +74,27 @@ pub struct Study {
     pub ratios: Vec<RatioPoint>,
     /// The manifest's variants.
     pub variants: Vec<Variant>,
+    /// The decision table: one row per variant, its tests pooled over its systems and
+    /// Holm-adjusted over the rows.
+    pub knobs: Vec<Knob>,
 }
 
-/// Jams per grain discharged of a point's runs: (jams, grains discharged in all, the
-/// rate per grain and its exact 95% Poisson interval). A run is exposed for every grain
-/// that left, up to its end (finished, jammed or stopped).
-pub fn jam_rate(records: &[&Record]) -> (usize, u64, Real, (Real, Real)) {
-    let jams = records
-        .iter()
-        .filter(|r| r.outcome == Outcome::Jammed)
-        .count();
-    let grains: u64 = records
-        .iter()
-        .filter_map(|r| Some((r.remaining.first()?.1 - r.remaining.last()?.1) as u64))
-        .sum();
-    let g = grains.max(1) as Real;
-    let (lo, hi) = crate::analysis::stats::poisson_interval(jams as u64, 0.95);
-    (jams, grains, jams as Real / g, (lo / g, hi / g))
+impl Study {
+    /// The decision table's row of `variant`.
+    pub fn knob(&self, variant: &str) -> Option<&Knob> {
+        self.knobs.iter().find(|k| k.variant == variant)
+    }
 }
 
-/// The model the chart justifies: the cheapest variant whose W is equivalent to the
-/// reference's on every silo system it runs (±[`W_MARGIN`]), whose W(α)/W(0) is
-/// equivalent (±[`super::RATIO_MARGIN`]) wherever measured, and whose jams are not
-/// significantly more or less frequent (Fisher p ≥ 0.05, a weak check at these
-/// counts); `None` when no variant is.
-pub fn chosen(study: &Study) -> Option<&Point> {
-    let ok = |name: &str| {
-        let mine: Vec<&Point> = study.points.iter().filter(|p| p.variant == name).collect();
-        let ratios_ok = study
-            .ratios
-            .iter()
-            .filter(|r| r.variant == name)
-            .all(|r| r.equivalence() == Equivalence::Equivalent);
-        !mine.is_empty() && mine.iter().all(|p| p.usable()) && ratios_ok
-    };
+/// The model the chart justifies: the cheapest knob of the decision table whose verdict
+/// is *identical* or *equivalent* ([`super::decision`]: W's level over its systems and
+/// every W(α)/W(0) it measures shown inside their margins, Holm-adjusted over the
+/// knobs, and its jams per grain not shown to differ); `None` when no knob is.
+pub fn chosen(study: &Study) -> Option<&Knob> {
     study
-        .points
+        .knobs
         .iter()
-        .filter(|p| {
-            p.variant != "reference"
-                && p.rates.system.container == Container::Silo
-                && p.rates.system.angle_deg == 0.0
-                && p.cost_ratio.is_finite()
-                && ok(&p.variant)
-        })
+        .filter(|k| k.usable() && k.cost_ratio.is_finite())
         .min_by(|a, b| a.cost_ratio.total_cmp(&b.cost_ratio))
 }
 
@@ -183,9 +161,11 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
         }
     }
     mark_pareto(&mut points);
+    let ratios = ratios(set, manifest, &points);
     Study {
         shared: shared_packings(set, manifest, &points),
-        ratios: ratios(set, manifest, &points),
+        knobs: super::decision::knobs(set, &points, &ratios, &manifest.variants),
+        ratios,
         variants: manifest.variants.clone(),
         points,
     }
@@ -215,8 +195,8 @@ fn point(
         crate::analysis::paired::compare(&sides, |a, b| b / a - 1.0)
     });
     let identical = name.is_some() && identical_runs(mine, ref_records);
-    let (deviation, equivalence, deviation_h90) =
-        deviation_of(name.is_none(), identical, paired.as_ref(), &rates, base);
+    let estimate = deviation_of(name.is_none(), identical, paired.as_ref(), &rates, base);
+    let (equivalence, deviation_h90) = equivalence_of(name.is_none(), identical, &estimate);
     let jam_p = fisher_exact(
         rates.jammed,
         rates.realisations,
@@ -274,7 +254,8 @@ fn point(
         knob: v.knob.clone(),
         value: v.value.clone(),
         rates,
-        deviation,
+        deviation: (estimate.value, estimate.se),
+        estimate,
         equivalence,
         deviation_h90,
         cost,
@@ -304,37 +285,56 @@ fn identical_runs(mine: &[&Record], ref_records: &[&Record]) -> bool {
     })
 }
 
-/// The deviation of a point's W from the reference's, (ΔW/W, its SE), its equivalence
-/// verdict and its 90% half-width: none for the reference itself, zero when identical,
-/// paired where the variant is, else of two independent means (Welch df).
+/// A point's own equivalence test and 90% half-width: none for the reference, exact
+/// for an identical point, else its estimate's against ±[`W_MARGIN`].
+fn equivalence_of(reference: bool, identical: bool, e: &Estimate) -> (Equivalence, Real) {
+    if reference {
+        (Equivalence::NotTestable, Real::NAN)
+    } else if identical {
+        (Equivalence::Equivalent, 0.0)
+    } else {
+        (e.equivalence(W_MARGIN), e.half_width(0.90))
+    }
+}
+
+/// The deviation of a point's W from the reference's, ΔW/W with its standard error
+/// and degrees of freedom: the reference's own relative error (no df) for the reference,
+/// zero when identical, paired where the variant is, else of two independent means
+/// (Welch df).
 fn deviation_of(
     reference: bool,
     identical: bool,
     paired: Option<&crate::analysis::paired::Paired>,
     rates: &SystemRates,
     base: &SystemRates,
-) -> ((Real, Real), Equivalence, Real) {
+) -> Estimate {
     let (w, se) = (rates.mean, rates.se);
     let (w0, se0) = (base.mean, base.se);
     if reference {
-        ((0.0, se0 / w0), Equivalence::NotTestable, Real::NAN)
+        Estimate {
+            value: 0.0,
+            se: se0 / w0,
+            df: Real::NAN,
+        }
     } else if identical {
         // The same n(t) replica by replica: no deviation at all.
-        ((0.0, 0.0), Equivalence::Equivalent, 0.0)
+        Estimate {
+            value: 0.0,
+            se: 0.0,
+            df: Real::NAN,
+        }
     } else if let Some(p) = paired {
-        let e = p.estimate;
-        ((e.value, e.se), e.equivalence(W_MARGIN), e.half_width(0.90))
+        p.estimate
     } else {
         let parts = [
             ((se / w0).powi(2), rates.df as Real),
             ((w * se0 / (w0 * w0)).powi(2), base.df as Real),
         ];
-        let e = Estimate {
+        Estimate {
             value: w / w0 - 1.0,
             se: (parts[0].0 + parts[1].0).sqrt(),
             df: crate::analysis::stats::welch_df(&parts),
-        };
-        ((e.value, e.se), e.equivalence(W_MARGIN), e.half_width(0.90))
+        }
     }
 }
 

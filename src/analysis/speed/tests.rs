@@ -75,3 +75,215 @@ fn the_paired_w_verdict_is_its_90_percent_interval_against_the_margin() {
     assert_eq!(verdict(W_MARGIN - h - 1e-6), Equivalence::Equivalent);
     assert_ne!(verdict(W_MARGIN - h + 1e-6), Equivalence::Equivalent);
 }
+
+/// A `speed_accuracy` manifest whose only variant is `v`.
+fn manifest_with(v: crate::manifest::Variant) -> crate::manifest::Manifest {
+    let text = include_str!("../../../experiments/speed_accuracy.ron");
+    let mut m = crate::manifest::parse(text, std::path::Path::new("speed_accuracy.ron"))
+        .expect("the committed manifest parses");
+    m.variants = vec![v];
+    m
+}
+
+/// A run folder's records, made up: per replica and angle (0°, 45° of the silo at
+/// D = 6.5 d, one seed per replica), the reference's W and the knob `k`'s.
+fn paired_set(rates: &[[(Option<Real>, Option<Real>); 2]]) -> crate::analysis::RunSet {
+    use crate::analysis::synthetic::record;
+    let mut records = vec![];
+    for (rep, pair) in rates.iter().enumerate() {
+        for (a, &(w_ref, w_k)) in [0.0, 45.0].iter().zip(pair) {
+            let seed = 1000 + rep as u64;
+            records.push(record(None, "silo", 6.5, *a, rep as u32, seed, w_ref));
+            records.push(record(Some("k"), "silo", 6.5, *a, rep as u32, seed, w_k));
+        }
+    }
+    crate::analysis::RunSet {
+        experiment: EXPERIMENT.into(),
+        tier: "synthetic".into(),
+        dir: std::path::PathBuf::from("/nonexistent"),
+        reductions: vec![],
+        planned: records.len(),
+        records,
+        ignored: vec![],
+    }
+}
+
+fn paired_knob() -> crate::manifest::Variant {
+    crate::manifest::Variant {
+        name: "k".into(),
+        knob: "time step".into(),
+        value: "made up".into(),
+        paired: Some(true),
+        ..Default::default()
+    }
+}
+
+/// The knob's level over two angles that share a packing: its 90% interval covers the
+/// true mean deviation at its nominal rate when the two angles' discharge noise is
+/// correlated, because each replica's two differences are averaged before the t
+/// interval; treating the 8 differences as independent (the defect this replaces)
+/// covers far less. The synthetic pairs share a packing effect between reference and
+/// knob and between the angles; the knob multiplies W by (1 + δ_angle)(1 + ε), ε
+/// correlated ρ between the angles.
+#[test]
+fn the_knob_level_covers_with_correlated_angles_and_the_naive_pool_does_not() {
+    let mut rng = crate::rng::Stream::new(35);
+    let manifest = manifest_with(paired_knob());
+    let mut run = |delta: [Real; 2], rho: Real, trials: usize| -> (Real, Real) {
+        let truth = 0.5 * (delta[0] + delta[1]);
+        let (mut ours, mut naive) = (0, 0);
+        for _ in 0..trials {
+            let rates: Vec<[(Option<Real>, Option<Real>); 2]> = (0..4)
+                .map(|_| {
+                    let packing = 0.02 * rng.normal();
+                    let z = rng.normal();
+                    let mut pair = [(None, None); 2];
+                    for (a, w0) in [3.0e-6, 3.45e-6].into_iter().enumerate() {
+                        let w_ref = w0 * (1.0 + packing + 0.01 * rng.normal());
+                        let e = 0.01 * (rho * z + (1.0 - rho * rho).sqrt() * rng.normal());
+                        pair[a] = (Some(w_ref), Some(w_ref * (1.0 + delta[a]) * (1.0 + e)));
+                    }
+                    pair
+                })
+                .collect();
+            let study = study(&paired_set(&rates), &manifest);
+            let k = study.knob("k").expect("the knob's row");
+            assert_eq!((k.replicas, k.dropped, k.systems), (4, 0, 2));
+            ours += ((k.level.value - truth).abs() <= k.level.half_width(0.90)) as usize;
+            let d: Vec<Real> = rates
+                .iter()
+                .flatten()
+                .map(|&(a, b)| b.unwrap() / a.unwrap() - 1.0)
+                .collect();
+            let e = crate::analysis::paired::mean_estimate(&d);
+            naive += ((e.value - truth).abs() <= e.half_width(0.90)) as usize;
+        }
+        (
+            ours as Real / trials as Real,
+            naive as Real / trials as Real,
+        )
+    };
+    let n = 2000;
+    let band = 3.0 * (0.09 / n as Real).sqrt();
+    let (ours, naive) = run([0.005, 0.005], 0.8, n);
+    println!("90% coverage, angles correlated 0.8: ours {ours}, naive {naive}");
+    assert!((ours - 0.90).abs() <= band, "correlated: ours {ours}");
+    assert!(naive < 0.85, "correlated: naive {naive} should under-cover");
+    let (ours, _) = run([0.02, -0.01], 0.3, n);
+    println!("90% coverage, unequal angles: ours {ours}");
+    assert!((ours - 0.90).abs() <= band, "unequal angles: ours {ours}");
+}
+
+/// A knob's row: fewer than [`MIN_REPLICAS`] complete replicas give no verdict, however
+/// tight; a jammed partner drops its replica and is counted; four tight replicas are
+/// equivalent.
+#[test]
+fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
+    let manifest = manifest_with(paired_knob());
+    let tight = |rep: usize| {
+        let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
+        let (x, y) = (
+            1.0 + 0.001 * (rep % 2) as Real,
+            1.0 + 0.0015 * (rep % 3) as Real,
+        );
+        [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
+    };
+    let verdict = |rates: Vec<[(Option<Real>, Option<Real>); 2]>| {
+        let s = study(&paired_set(&rates), &manifest);
+        let k = s.knob("k").unwrap().clone();
+        (k.verdict, k.replicas, k.dropped)
+    };
+    assert_eq!(
+        verdict((0..4).map(tight).collect()),
+        (KnobVerdict::Equivalent, 4, 0)
+    );
+    assert_eq!(
+        verdict((0..3).map(tight).collect()),
+        (KnobVerdict::NotTestable, 3, 0)
+    );
+    let mut jammed: Vec<_> = (0..5).map(tight).collect();
+    jammed[2][1].1 = None;
+    assert_eq!(verdict(jammed), (KnobVerdict::Equivalent, 4, 1));
+}
+
+/// Holm over the knobs: one knob at a raw p of 0.03 is equivalent on its own; two at
+/// 0.03 and 0.04 are adjusted to 0.06 and 0.06 and neither is; a knob shown equivalent
+/// whose jams differ is not usable.
+#[test]
+fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
+    let row = |p_eq: Real, jam_p: Real| Knob {
+        variant: "k".into(),
+        value: String::new(),
+        paired: true,
+        systems: 2,
+        level: Estimate {
+            value: 0.0,
+            se: 0.01,
+            df: 3.0,
+        },
+        replicas: 4,
+        dropped: 0,
+        contrasts: vec![],
+        jams: (0, 1),
+        reference_jams: (0, 1),
+        jam_p,
+        raw: (p_eq, 1.0),
+        adjusted: None,
+        cost_ratio: 0.5,
+        cost: 1e9,
+        verdict: KnobVerdict::NotTestable,
+    };
+    let mut one = vec![row(0.03, 1.0)];
+    decision::adjust(&mut one);
+    assert_eq!(one[0].verdict, KnobVerdict::Equivalent);
+    let mut two = vec![row(0.03, 1.0), row(0.04, 1.0)];
+    decision::adjust(&mut two);
+    assert!(two.iter().all(|k| k.verdict == KnobVerdict::Unresolved));
+    assert!((two[0].adjusted.unwrap().equivalent - 0.06).abs() < 1e-12);
+    let mut jams = vec![row(0.001, 0.001)];
+    decision::adjust(&mut jams);
+    assert_eq!(jams[0].verdict, KnobVerdict::JamsDiffer);
+    assert!(!jams[0].usable());
+    // Not testable rows stay out of the family.
+    let mut mixed = vec![row(0.03, 1.0), row(Real::NAN, 1.0)];
+    decision::adjust(&mut mixed);
+    assert_eq!(mixed[0].verdict, KnobVerdict::Equivalent);
+    assert_eq!(mixed[1].verdict, KnobVerdict::NotTestable);
+}
+
+/// The jam test per grain: exact, symmetric in its sides, and at its size under the
+/// null (equal rates) within the binomial error or below (exact tests are
+/// conservative).
+#[test]
+fn the_jam_rate_test_holds_its_size() {
+    assert_eq!(poisson_rates_p(3, 1000, 3, 1000), 1.0);
+    let (a, b) = (
+        poisson_rates_p(7, 2000, 1, 1000),
+        poisson_rates_p(1, 1000, 7, 2000),
+    );
+    assert!((a - b).abs() < 1e-12, "{a} {b}");
+    let mut rng = crate::rng::Stream::new(36);
+    let poisson = |rng: &mut crate::rng::Stream, mean: Real| {
+        let (mut k, mut t) = (0, 0.0);
+        loop {
+            t -= (1.0 - rng.range(0.0..1.0)).ln() / mean;
+            if t > 1.0 {
+                return k;
+            }
+            k += 1;
+        }
+    };
+    let n = 4000;
+    let rejected = (0..n)
+        .filter(|_| {
+            let (x, y) = (poisson(&mut rng, 4.0), poisson(&mut rng, 6.0));
+            poisson_rates_p(x, 20_000, y, 30_000) < 0.05
+        })
+        .count();
+    let size = rejected as Real / n as Real;
+    assert!(
+        size <= 0.05 + 3.0 * (0.0475 / n as Real).sqrt(),
+        "size {size}"
+    );
+    assert!(size > 0.01, "size {size}: the test never rejects");
+}

@@ -1,0 +1,439 @@
+//! The decision table of the speed–accuracy study: one row per knob (variant), each
+//! tested on all of its data at once and Holm-adjusted over the knobs.
+//!
+//! A knob's question is whether it may replace the reference, which is one question per
+//! knob, not one per system: so its tests pool every system it runs. Two estimates
+//! carry them:
+//! - the *level*: ΔW/W averaged over the knob's systems. A paired knob takes it per
+//!   replica (the mean over its systems of W_knob/W_reference − 1, where every system of
+//!   the replica paired) and then the paired t interval over the replicas; the systems
+//!   of one replica share a packing, so they are averaged inside the replica and never
+//!   counted as independent. An independent knob on one system is its point's Welch
+//!   difference; on several, each replica's mean of W/W̄_reference over its systems,
+//!   against the reference's, as two independent means (Welch).
+//! - the *contrast*: Δ[W(α)/W(0)] against the reference's ratio, wherever the knob runs
+//!   both angles from one packing ([`super::ratios`]).
+//!
+//! *Equivalent* is an intersection–union test: the level inside ±[`W_MARGIN`] and every
+//! contrast inside ±[`RATIO_MARGIN`] (two one-sided tests each, the largest p-value
+//! decides); *W differs*: the level or a contrast differs from 0 (Bonferroni inside the
+//! row). Both p-values, and the jams' (per grain discharged, exact conditional test), are
+//! Holm-adjusted over the knobs' rows before a verdict is read at
+//! [`FAMILY_ALPHA`]. Below [`MIN_REPLICAS`] replicas a row gets no verdict.
+
+use super::point::Point;
+use super::ratios::RATIO_MARGIN;
+use crate::analysis::stats::{
+    holm, p_equivalent, p_two_sided, testable, welch_df, Estimate, FAMILY_ALPHA, W_MARGIN,
+};
+use crate::analysis::{RunSet, System};
+use crate::math::Real;
+use crate::protocol::Outcome;
+use crate::record::Record;
+
+/// The fewest replicas (complete pairs, for a paired knob) a knob's level needs before
+/// its row gets a verdict: 4 **(choice)**, the full tier's design. The t interval is
+/// exact for normal scatter at any n ≥ 2, but below 4 its standard deviation is
+/// uncertain by more than ±40% (1/√(2 df)) and the normality it rests on cannot be seen
+/// in the data, so a verdict would claim more than the runs show.
+pub const MIN_REPLICAS: usize = 4;
+
+/// A knob's verdict, from the fixed set of the chart.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KnobVerdict {
+    /// n(t) and W bit for bit the reference's, replica by replica: no test needed.
+    Identical,
+    /// Every realisation failed.
+    Failed,
+    /// Fewer than [`MIN_REPLICAS`] replicas, or no scatter to test with.
+    NotTestable,
+    /// Level and contrasts shown inside their margins (Holm-adjusted p < α), jams not
+    /// shown to differ.
+    Equivalent,
+    /// W shown equivalent, but the jams per grain shown to differ.
+    JamsDiffer,
+    /// The level or a contrast shown to differ from 0, and not shown equivalent.
+    WDiffers,
+    /// Neither.
+    Unresolved,
+}
+
+impl KnobVerdict {
+    /// Its words in the report and tables.
+    pub fn word(self) -> &'static str {
+        match self {
+            KnobVerdict::Identical => "identical",
+            KnobVerdict::Failed => "failed",
+            KnobVerdict::NotTestable => "not testable at this n",
+            KnobVerdict::Equivalent => "equivalent",
+            KnobVerdict::JamsDiffer => "jams differ",
+            KnobVerdict::WDiffers => "W differs",
+            KnobVerdict::Unresolved => "not resolved at this n",
+        }
+    }
+}
+
+/// The Holm-adjusted p-values of one knob's row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Adjusted {
+    /// Of "equivalent" (level and contrasts inside their margins).
+    pub equivalent: Real,
+    /// Of "differs from 0" (level or a contrast).
+    pub differs: Real,
+    /// Of "jams per grain differ".
+    pub jams: Real,
+}
+
+/// One row of the decision table.
+#[derive(Clone, Debug)]
+pub struct Knob {
+    /// Variant name.
+    pub variant: String,
+    /// Its value, in words.
+    pub value: String,
+    /// Whether it discharges from its reference replica's packing.
+    pub paired: bool,
+    /// The systems it runs.
+    pub systems: usize,
+    /// ΔW/W averaged over its systems, with its standard error and degrees of freedom.
+    pub level: Estimate,
+    /// Replicas (complete pairs, if paired) behind `level`.
+    pub replicas: usize,
+    /// Replicas run on every system where a pair lacks a rate (jammed or failed), so
+    /// dropped from `level`.
+    pub dropped: usize,
+    /// Δ[W(α)/W(0)] against the reference's, per ratio it measures.
+    pub contrasts: Vec<Estimate>,
+    /// Its jams and grains discharged, over its systems.
+    pub jams: (usize, u64),
+    /// The reference's on the same systems.
+    pub reference_jams: (usize, u64),
+    /// Two-sided exact p-value of "jams per grain as frequent as the reference's".
+    pub jam_p: Real,
+    /// Raw p-values of "equivalent" and "differs" (NaN when not testable).
+    pub raw: (Real, Real),
+    /// Holm-adjusted p-values over the table's testable rows.
+    pub adjusted: Option<Adjusted>,
+    /// Mean over its systems of the cost per discharge relative to the reference.
+    pub cost_ratio: Real,
+    /// Mean over its systems of its grain-steps per discharge as a model of its own
+    /// (its points' `cost`).
+    pub cost: Real,
+    /// The verdict.
+    pub verdict: KnobVerdict,
+}
+
+impl Knob {
+    /// Whether the knob may replace the reference on this evidence.
+    pub fn usable(&self) -> bool {
+        matches!(
+            self.verdict,
+            KnobVerdict::Identical | KnobVerdict::Equivalent
+        )
+    }
+
+    /// Replicas that would give the level a 90% half-width of `h` at its measured
+    /// scatter, once the row has [`MIN_REPLICAS`] (else `None`: a planning number from
+    /// fewer would rest on a scatter known to ±70%).
+    pub fn replicas_for(&self, h: Real) -> Option<usize> {
+        (self.replicas >= MIN_REPLICAS && self.paired).then_some(())?;
+        let sd = self.level.se * (self.replicas as Real).sqrt();
+        crate::analysis::paired::pairs_for(sd, h)
+    }
+}
+
+/// Jams per grain discharged of a point's runs: (jams, grains discharged in all, the
+/// rate per grain and its exact 95% Poisson interval). A run is exposed for every grain
+/// that left, up to its end (finished, jammed or stopped).
+pub fn jam_rate(records: &[&Record]) -> (usize, u64, Real, (Real, Real)) {
+    let jams = records
+        .iter()
+        .filter(|r| r.outcome == Outcome::Jammed)
+        .count();
+    let grains: u64 = records
+        .iter()
+        .filter_map(|r| Some((r.remaining.first()?.1 - r.remaining.last()?.1) as u64))
+        .sum();
+    let g = grains.max(1) as Real;
+    let (lo, hi) = crate::analysis::stats::poisson_interval(jams as u64, 0.95);
+    (jams, grains, jams as Real / g, (lo / g, hi / g))
+}
+
+/// The mean of the finite values of `v` (NaN without one).
+fn mean(v: &[Real]) -> Real {
+    let f: Vec<Real> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    if f.is_empty() {
+        Real::NAN
+    } else {
+        f.iter().sum::<Real>() / f.len() as Real
+    }
+}
+
+/// Two-sided exact test that two Poisson counts have one rate per unit exposure: `a`
+/// events in exposure `ga` against `b` in `gb`. Given a + b events, a is binomial with
+/// p = ga/(ga + gb); the p-value sums the probabilities of every count at most as likely
+/// as `a` (1 with no events).
+///
+/// ```
+/// use silo::analysis::speed::poisson_rates_p;
+/// assert_eq!(poisson_rates_p(0, 1000, 0, 1000), 1.0);
+/// // 6 against 0 at equal exposure: 2 × 0.5⁶.
+/// assert!((poisson_rates_p(6, 1000, 0, 1000) - 2.0 * 0.5f64.powi(6)).abs() < 1e-12);
+/// ```
+pub fn poisson_rates_p(a: usize, ga: u64, b: usize, gb: u64) -> Real {
+    let n = a + b;
+    if n == 0 || ga + gb == 0 {
+        return 1.0;
+    }
+    let p = ga as Real / (ga + gb) as Real;
+    let ln_choose = |n: usize, r: usize| -> Real {
+        (0..r)
+            .map(|i| ((n - i) as Real).ln() - ((i + 1) as Real).ln())
+            .sum()
+    };
+    let prob = |x: usize| -> Real {
+        let (lp, lq) = (p.ln(), (1.0 - p).ln());
+        let term = |k: usize, l: Real| if k == 0 { 0.0 } else { k as Real * l };
+        (ln_choose(n, x) + term(x, lp) + term(n - x, lq)).exp()
+    };
+    let seen = prob(a);
+    (0..=n)
+        .map(prob)
+        .filter(|&q| q <= seen * (1.0 + 1e-9))
+        .sum::<Real>()
+        .min(1.0)
+}
+
+/// The level of a paired knob: per replica, the mean over `systems` of W_knob/W_ref − 1
+/// where every system paired; then the mean over replicas with its paired t interval.
+/// Returns (estimate, complete replicas, dropped replicas).
+fn paired_level(set: &RunSet, name: &str, systems: &[System]) -> (Estimate, usize, usize) {
+    let rate = |variant: Option<&str>, s: System, rep: u32| -> Option<Option<Real>> {
+        let r = set
+            .records
+            .iter()
+            .find(|r| r.variant.as_deref() == variant && System::of(r) == s && r.replica == rep)?;
+        Some(r.rate.map(|f| f.rate))
+    };
+    let mut replicas: Vec<u32> = set
+        .records
+        .iter()
+        .filter(|r| r.variant.as_deref() == Some(name))
+        .map(|r| r.replica)
+        .collect();
+    replicas.sort_unstable();
+    replicas.dedup();
+    let (mut d, mut dropped) = (vec![], 0);
+    for rep in replicas {
+        // Run on every system, on both sides: else not yet run, not dropped.
+        let sides: Option<Vec<(Option<Real>, Option<Real>)>> = systems
+            .iter()
+            .map(|&s| Some((rate(None, s, rep)?, rate(Some(name), s, rep)?)))
+            .collect();
+        let Some(sides) = sides else { continue };
+        let each: Option<Vec<Real>> = sides.iter().map(|&(a, b)| Some(b? / a? - 1.0)).collect();
+        match each {
+            Some(v) => d.push(v.iter().sum::<Real>() / v.len() as Real),
+            None => dropped += 1,
+        }
+    }
+    let n = d.len();
+    (crate::analysis::paired::mean_estimate(&d), n, dropped)
+}
+
+/// The level of an independent knob on several systems: each replica's mean over the
+/// systems of W/W̄_ref(system), the knob's against the reference's, as a ratio of two
+/// independent means (delta method, Welch df). Returns (estimate, replicas).
+fn independent_level(set: &RunSet, name: &str, systems: &[(System, Real)]) -> (Estimate, usize) {
+    let per_replica = |variant: Option<&str>| -> Vec<Real> {
+        let mut reps: Vec<u32> = set
+            .records
+            .iter()
+            .filter(|r| r.variant.as_deref() == variant)
+            .map(|r| r.replica)
+            .collect();
+        reps.sort_unstable();
+        reps.dedup();
+        reps.into_iter()
+            .filter_map(|rep| {
+                let v: Option<Vec<Real>> = systems
+                    .iter()
+                    .map(|&(s, mean)| {
+                        let r = set.records.iter().find(|r| {
+                            r.variant.as_deref() == variant
+                                && System::of(r) == s
+                                && r.replica == rep
+                        })?;
+                        Some(r.rate?.rate / mean)
+                    })
+                    .collect();
+                v.map(|v| v.iter().sum::<Real>() / v.len() as Real)
+            })
+            .collect()
+    };
+    let (x, y) = (per_replica(Some(name)), per_replica(None));
+    let (ex, ey) = (
+        crate::analysis::paired::mean_estimate(&x),
+        crate::analysis::paired::mean_estimate(&y),
+    );
+    let parts = [
+        ((ex.se / ey.value).powi(2), ex.df),
+        ((ex.value * ey.se / (ey.value * ey.value)).powi(2), ey.df),
+    ];
+    let e = Estimate {
+        value: ex.value / ey.value - 1.0,
+        se: (parts[0].0 + parts[1].0).sqrt(),
+        df: welch_df(&parts),
+    };
+    (e, x.len())
+}
+
+/// The decision table of a study's points: one row per variant, Holm-adjusted over the
+/// rows that can be tested.
+pub(super) fn knobs(
+    set: &RunSet,
+    points: &[Point],
+    ratios: &[super::RatioPoint],
+    variants: &[crate::manifest::Variant],
+) -> Vec<Knob> {
+    let mut rows: Vec<Knob> = variants
+        .iter()
+        .filter_map(|v| {
+            let mine: Vec<&Point> = points.iter().filter(|p| p.variant == v.name).collect();
+            (!mine.is_empty()).then(|| row(set, v, &mine, points, ratios))
+        })
+        .collect();
+    adjust(&mut rows);
+    rows
+}
+
+/// Holm-adjusts the rows' p-values over the rows that can be tested (both raw p-values
+/// finite) and reads their verdicts at [`FAMILY_ALPHA`]; the others keep theirs.
+pub(super) fn adjust(rows: &mut [Knob]) {
+    let tested: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].raw.0.is_finite() && rows[i].raw.1.is_finite())
+        .collect();
+    let pick =
+        |f: &dyn Fn(&Knob) -> Real| -> Vec<Real> { tested.iter().map(|&i| f(&rows[i])).collect() };
+    let (eq, diff, jam) = (
+        holm(&pick(&|k| k.raw.0)),
+        holm(&pick(&|k| k.raw.1)),
+        holm(&pick(&|k| k.jam_p)),
+    );
+    for (j, &i) in tested.iter().enumerate() {
+        let a = Adjusted {
+            equivalent: eq[j],
+            differs: diff[j],
+            jams: jam[j],
+        };
+        let k = &mut rows[i];
+        k.adjusted = Some(a);
+        k.verdict = match (a.equivalent < FAMILY_ALPHA, a.jams < FAMILY_ALPHA) {
+            (true, false) => KnobVerdict::Equivalent,
+            (true, true) => KnobVerdict::JamsDiffer,
+            _ if a.differs < FAMILY_ALPHA => KnobVerdict::WDiffers,
+            (false, true) => KnobVerdict::JamsDiffer,
+            (false, false) => KnobVerdict::Unresolved,
+        };
+    }
+}
+
+/// Whether an estimate can carry a verdict: an error to test with, from at least
+/// [`MIN_REPLICAS`] replicas (df + 1; Welch df may be fractional).
+pub(super) fn enough(e: &Estimate) -> bool {
+    testable(e) && e.df + 1.0 >= MIN_REPLICAS as Real - 1e-9
+}
+
+/// One knob's row before the adjustment: its level, contrasts, jams, raw p-values and
+/// the verdicts that need no test.
+fn row(
+    set: &RunSet,
+    v: &crate::manifest::Variant,
+    mine: &[&Point],
+    points: &[Point],
+    ratios: &[super::RatioPoint],
+) -> Knob {
+    let systems: Vec<System> = mine.iter().map(|p| p.rates.system).collect();
+    let paired = v.paired == Some(true);
+    let (level, replicas, dropped) = if paired {
+        paired_level(set, &v.name, &systems)
+    } else if let [p] = mine {
+        (p.estimate, p.rates.rates.len(), 0)
+    } else {
+        let means: Vec<(System, Real)> = systems
+            .iter()
+            .filter_map(|&s| {
+                let r = points
+                    .iter()
+                    .find(|p| p.variant == "reference" && p.rates.system == s)?;
+                Some((s, r.rates.mean))
+            })
+            .collect();
+        let (e, n) = independent_level(set, &v.name, &means);
+        (e, n, 0)
+    };
+    let contrasts: Vec<Estimate> = ratios
+        .iter()
+        .filter(|r| r.variant == v.name)
+        .filter_map(|r| r.delta)
+        .collect();
+    let records = |name: Option<&str>| -> Vec<&Record> {
+        set.records
+            .iter()
+            .filter(|r| r.variant.as_deref() == name && systems.contains(&System::of(r)))
+            .collect()
+    };
+    let (j, g, _, _) = jam_rate(&records(Some(&v.name)));
+    let (rj, rg, _, _) = jam_rate(&records(None));
+    let costs: Vec<Real> = mine
+        .iter()
+        .map(|p| p.cost_ratio)
+        .filter(|c| c.is_finite())
+        .collect();
+    let can_test = replicas >= MIN_REPLICAS && enough(&level) && contrasts.iter().all(enough);
+    let raw = if can_test {
+        let equivalent = contrasts
+            .iter()
+            .map(|c| p_equivalent(*c, RATIO_MARGIN))
+            .fold(p_equivalent(level, W_MARGIN), Real::max);
+        let differs = contrasts
+            .iter()
+            .map(|c| p_two_sided(*c))
+            .fold(p_two_sided(level), Real::min);
+        (
+            equivalent,
+            (differs * (1 + contrasts.len()) as Real).min(1.0),
+        )
+    } else {
+        (Real::NAN, Real::NAN)
+    };
+    let verdict = if mine.iter().all(|p| p.identical) {
+        KnobVerdict::Identical
+    } else if mine.iter().all(|p| p.rates.rates.is_empty()) {
+        KnobVerdict::Failed
+    } else {
+        KnobVerdict::NotTestable
+    };
+    Knob {
+        variant: v.name.clone(),
+        value: v.value.clone(),
+        paired,
+        systems: systems.len(),
+        level,
+        replicas,
+        dropped,
+        contrasts,
+        jams: (j, g),
+        reference_jams: (rj, rg),
+        jam_p: poisson_rates_p(j, g, rj, rg),
+        raw: if verdict == KnobVerdict::NotTestable {
+            raw
+        } else {
+            (Real::NAN, Real::NAN)
+        },
+        adjusted: None,
+        cost_ratio: mean(&costs),
+        cost: mean(&mine.iter().map(|p| p.cost).collect::<Vec<_>>()),
+        verdict,
+    }
+}

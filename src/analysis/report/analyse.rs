@@ -52,7 +52,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         root,
         written: vec![],
     };
-    let d = 1e-3;
+    let d = folder_grain_diameter(root, &sets)?;
     // Beverloo, the findings on W and the jams on every run of the Figs. 4–5 run's
     // scene (#15 item 2, #37 items 2 and 5).
     let (scene, fit_runs) = same_scene_records(&sets, "fig4_5_rates");
@@ -116,6 +116,41 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     write_sums(root, &files).map_err(|e| AnalysisError::Io(root.to_path_buf(), e))?;
     written.push("SHA256SUMS".into());
     Ok(written)
+}
+
+/// The grain diameter (m) of every record in the folder, from the records' grain
+/// volume π d³/6, rounded to 12 significant digits so that the manifest's 1e-3 reads
+/// back as the same double; an error naming the folder when its runs disagree (the
+/// Beverloo fit and the profiles' bins are in units of one d), and 1 mm (the SPEC's
+/// d) when it holds no record.
+fn folder_grain_diameter(root: &Path, sets: &[RunSet]) -> Result<Real, AnalysisError> {
+    let round = |x: Real| {
+        let scale = (10.0 as Real).powi(11 - x.log10().floor() as i32);
+        (x * scale).round() / scale
+    };
+    let mut seen: Vec<Real> = vec![];
+    for s in sets {
+        for r in &s.records {
+            let d = round(crate::analysis::units::grain_diameter([r]));
+            if !seen.contains(&d) {
+                seen.push(d);
+            }
+        }
+    }
+    match seen.as_slice() {
+        [] => Ok(1e-3),
+        [d] => Ok(*d),
+        many => Err(AnalysisError::Format(
+            root.to_path_buf(),
+            format!(
+                "its runs' grains differ in diameter ({} m): analyse one grain size per folder",
+                many.iter()
+                    .map(|d| format!("{d:e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        )),
+    }
 }
 
 /// The files an analysis writes under its root, in the order written (the ones
@@ -355,4 +390,53 @@ fn same_scene_records(sets: &[RunSet], experiment: &str) -> (Vec<Record>, Vec<St
         }
     }
     (records, runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn set_of(volumes: &[Real]) -> RunSet {
+        let records = volumes
+            .iter()
+            .map(|&v| {
+                let mut r = crate::analysis::synthetic::record(None, "silo", 5.0, 0.0, 0, 1, None);
+                r.grain_volume = v;
+                r
+            })
+            .collect();
+        RunSet {
+            experiment: "e".into(),
+            tier: "t".into(),
+            dir: PathBuf::from("/nonexistent"),
+            reductions: vec![],
+            planned: volumes.len(),
+            records,
+            ignored: vec![],
+        }
+    }
+
+    /// The grain diameter comes from the records, reads the manifest's 1e-3 back as the
+    /// same double, and a folder of two grain sizes is refused by name.
+    #[test]
+    fn the_grain_diameter_is_the_records_and_must_be_one() {
+        let v = |d: Real| std::f64::consts::PI * d * d * d / 6.0;
+        let root = Path::new("results/x");
+        assert_eq!(
+            folder_grain_diameter(root, &[set_of(&[v(1e-3)])]).unwrap(),
+            1e-3
+        );
+        assert_eq!(
+            folder_grain_diameter(root, &[set_of(&[v(2.5e-3), v(2.5e-3)])]).unwrap(),
+            2.5e-3
+        );
+        assert_eq!(folder_grain_diameter(root, &[]).unwrap(), 1e-3);
+        let err = folder_grain_diameter(root, &[set_of(&[v(1e-3)]), set_of(&[v(2e-3)])])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("results/x") && err.contains("differ in diameter"),
+            "{err}"
+        );
+    }
 }

@@ -34,8 +34,13 @@ pub struct RunStatus {
     pub stale: usize,
     /// Grain-steps and wall time (s) of the done ones whose timing is known.
     pub measured: (Real, Real),
-    /// The pending ones' expected grain-steps.
+    /// The pending ones' expected grain-steps, by the protocol's estimate
+    /// ([`crate::manifest::RealisationSpec::expected_grain_steps`]).
     pub expected: Real,
+    /// The same, calibrated on the done ones' own cost: each pending realisation's
+    /// estimate times (grain-steps ÷ estimate) summed over the done ones of its variant
+    /// (of all the done ones where its variant has none); `expected` when none is done.
+    pub calibrated: Real,
 }
 
 /// Reads the records of `dir` against `plan`.
@@ -44,11 +49,19 @@ pub fn run_status(dir: &Path, plan: &Plan) -> RunStatus {
         total: plan.realisations.len(),
         ..RunStatus::default()
     };
+    // Per variant: (grain-steps, estimate) of the done; (variant, estimate) of the pending.
+    let mut done: Vec<(Option<String>, Real, Real)> = vec![];
+    let mut pending: Vec<(Option<String>, Real)> = vec![];
     for spec in &plan.realisations {
         let key = crate::record::spec_sha256(plan, spec);
         match crate::record::read_record(dir, spec, &key) {
             Some(r) => {
                 s.done += 1;
+                done.push((
+                    spec.variant.clone(),
+                    r.grain_steps as Real,
+                    spec.expected_grain_steps(),
+                ));
                 match r.outcome {
                     Outcome::Jammed => s.jammed += 1,
                     Outcome::Failed => s.failed.push(spec.index),
@@ -66,10 +79,30 @@ pub fn run_status(dir: &Path, plan: &Plan) -> RunStatus {
                 s.stale += usize::from(std::fs::symlink_metadata(file).is_ok());
                 s.pending.push(spec.index);
                 s.expected += spec.expected_grain_steps();
+                pending.push((spec.variant.clone(), spec.expected_grain_steps()));
             }
         }
     }
+    s.calibrated = calibrated(&done, &pending);
     s
+}
+
+/// The pending realisations' estimates `(variant, estimate)`, each times the done ones'
+/// grain-steps over their estimates `(variant, grain-steps, estimate)` summed over its
+/// variant, or over all the done where its variant has none (1 where none is done).
+fn calibrated(done: &[(Option<String>, Real, Real)], pending: &[(Option<String>, Real)]) -> Real {
+    let factor = |v: Option<&Option<String>>| {
+        let (a, e) = done
+            .iter()
+            .filter(|d| v.is_none_or(|v| &d.0 == v))
+            .fold((0.0, 0.0), |(a, e), d| (a + d.1, e + d.2));
+        (e > 0.0).then_some(a / e)
+    };
+    let all = factor(None).unwrap_or(1.0);
+    pending
+        .iter()
+        .map(|(v, e)| e * factor(Some(v)).unwrap_or(all))
+        .sum()
 }
 
 /// The runs holding `dir`'s lock now (see [`crate::record::lock_folder`]: on `.lock`
@@ -183,12 +216,33 @@ pub fn local_status(dir: &Path, manifest: Option<&Path>) -> Result<String, Strin
         let rate = steps / wall;
         let _ = writeln!(
             out,
-            "ETA: about {} of one core for the pending ones ({:.3e} expected grain-steps at \
-             the finished ones' {:.2} M grain-steps/s; divide by the jobs in parallel)",
-            duration(s.expected / rate),
+            "ETA: about {} of one core for the pending ones ({:.3e} grain-steps: the \
+             protocol's estimate of {:.3e} scaled, variant by variant, by what the finished \
+             ones cost against theirs; at the finished ones' {:.2} M grain-steps/s; divide \
+             by the jobs in parallel)",
+            duration(s.calibrated / rate),
+            s.calibrated,
             s.expected,
             rate / 1e6
         );
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::calibrated;
+
+    /// A pending realisation's estimate is scaled by what its variant's done ones cost
+    /// against theirs, else by all the done ones', else kept.
+    #[test]
+    fn the_eta_scales_each_estimate_by_its_variants_measured_cost() {
+        let v = |s: &str| Some(s.to_string());
+        let done = [(v("a"), 50.0, 100.0), (None, 300.0, 100.0)];
+        // a: × 0.5; the reference: × 3; b has none done: × 350/200.
+        let pending = [(v("a"), 10.0), (None, 10.0), (v("b"), 10.0)];
+        let c = calibrated(&done, &pending);
+        assert!((c - (5.0 + 30.0 + 17.5)).abs() < 1e-9, "{c}");
+        assert_eq!(calibrated(&[], &pending), 30.0);
+    }
 }

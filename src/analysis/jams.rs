@@ -245,7 +245,7 @@ fn weibull(runs: &[(bool, Real)]) -> ((Real, Real, Real), Real, (Real, Real)) {
 /// binomial tests at 2.5% that the fraction lies within ±`margin` (absolute) of
 /// `paper` (below 0.05 exactly when the interval lies inside); against, the exact
 /// two-sided binomial test of `paper` (the probabilities no larger than the observed
-/// one, summed).
+/// one, summed: [`binomial_two_sided`]).
 pub fn fraction_test(
     k: u64,
     n: u64,
@@ -268,11 +268,30 @@ pub fn fraction_test(
     } else {
         inc_beta((n - k) as Real, (k + 1) as Real, 1.0 - b)
     };
+    Some((
+        (k as Real / n as Real, lo, hi),
+        crate::analysis::stats::Evidence {
+            for_claim: (2.0 * above.max(below)).min(1.0),
+            against: binomial_two_sided(k, n, paper),
+        },
+    ))
+}
+
+/// The exact two-sided binomial test that `k` of `n` come from a success probability
+/// `p` (0 < p < 1): the probabilities of every count no more likely than `k`, summed.
+///
+/// ```
+/// use silo::analysis::jams::binomial_two_sided;
+/// // 0 of 10 at p = 0.5: 2 × 0.5¹⁰ (the counts 0 and 10).
+/// assert!((binomial_two_sided(0, 10, 0.5) - 2.0 / 1024.0).abs() < 1e-12);
+/// assert!((binomial_two_sided(5, 10, 0.5) - 1.0).abs() < 1e-12);
+/// ```
+pub fn binomial_two_sided(k: u64, n: u64, p: Real) -> Real {
     let ln_pmf = |x: u64| {
         let (x, nn) = (x as Real, n as Real);
         libm::lgamma(nn + 1.0) - libm::lgamma(x + 1.0) - libm::lgamma(nn - x + 1.0)
-            + x * libm::log(paper)
-            + (nn - x) * libm::log(1.0 - paper)
+            + x * libm::log(p)
+            + (nn - x) * libm::log(1.0 - p)
     };
     let observed = ln_pmf(k);
     let two_sided: Real = (0..=n)
@@ -280,13 +299,7 @@ pub fn fraction_test(
         .filter(|&l| l <= observed + 1e-7)
         .map(libm::exp)
         .sum();
-    Some((
-        (k as Real / n as Real, lo, hi),
-        crate::analysis::stats::Evidence {
-            for_claim: (2.0 * above.max(below)).min(1.0),
-            against: two_sided.min(1.0),
-        },
-    ))
+    two_sided.min(1.0)
 }
 
 /// The exact (Clopper–Pearson) two-sided `level` interval of a binomial proportion

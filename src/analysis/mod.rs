@@ -2,6 +2,7 @@
 //! velocity profiles; `silo analyse` turns them into tables, figures and REPORT.md.
 
 pub mod beverloo;
+pub mod clogging;
 pub mod dk_curve;
 pub mod figures;
 pub mod findings;

@@ -16,15 +16,19 @@
 //! Synthetic tests of every interval's coverage and every test's size and power are
 //! in `tests.rs`.
 
+mod analyse;
 pub mod collapse;
+mod figure;
 pub mod fits;
 pub mod rates;
+mod report;
 pub mod sizes;
 pub mod study;
 #[cfg(test)]
 mod tests;
 pub mod weibull;
 
+pub use analyse::analyse;
 pub use rates::two_rates;
 
 /// The experiment's name: a results folder whose runs are this experiment's alone

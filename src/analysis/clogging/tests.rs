@@ -434,6 +434,12 @@ fn records_pool_and_a_point_without_a_clog_is_not_testable() {
     assert_eq!((empty.runs, empty.failed, empty.complete()), (1, 1, 0));
     assert!(empty.mean_size().0.is_infinite());
     assert_eq!(s.tails[1].3, TailVerdict::NotTestable);
+    let md = super::report::report(&s, "runs/clogging/x", "x", 5, 5);
+    let csv = super::report::points_csv(&s, "x");
+    for text in [&md, &csv] {
+        let mut words = text.split(|c: char| !c.is_alphanumeric());
+        assert!(!words.any(|w| w == "NaN" || w == "inf"), "{text}");
+    }
     // A record of another protocol.
     let mut plain = record(None, "silo", 2.5, 0.0, 0, 1, Some(1e-7));
     plain.replica = 3;

@@ -34,6 +34,11 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     {
         return crate::analysis::dk_curve::analyse(root);
     }
+    if crate::analysis::sole_experiment(root).as_deref()
+        == Some(crate::analysis::clogging::EXPERIMENT)
+    {
+        return crate::analysis::clogging::analyse(root);
+    }
     let sets = load_runs(root)?;
     for set in &sets {
         for p in &set.ignored {

@@ -544,11 +544,16 @@ fn the_foxglove_layout_frames_the_silo_and_names_real_topics() {
 /// analysis): its table, figure, REPORT.md and SHA256SUMS written, the same bytes on a
 /// second analysis; returns the REPORT.
 fn analysed_alone(name: &str, out: &Path) -> String {
+    let (table, figure) = (format!("tables/{name}.csv"), format!("figures/{name}.svg"));
+    analysed_alone_writing(name, out, &[&table, &figure])
+}
+
+/// [`analysed_alone`] for an analysis that writes `outputs` beside REPORT.md and
+/// SHA256SUMS.
+fn analysed_alone_writing(name: &str, out: &Path, outputs: &[&str]) -> String {
     copy_smoke(name, out);
     let files = silo::analysis::report::analyse(out).unwrap();
-    let table = format!("tables/{name}.csv");
-    let figure = format!("figures/{name}.svg");
-    for f in [table.as_str(), figure.as_str(), "REPORT.md", "SHA256SUMS"] {
+    for f in outputs.iter().copied().chain(["REPORT.md", "SHA256SUMS"]) {
         assert!(
             files.iter().any(|p| p.to_str() == Some(f)),
             "{f} not written"
@@ -648,6 +653,68 @@ fn dk_curve_smoke_analysis_says_what_it_cannot_fit_and_measures_the_edges() {
         assert!((20.0..=90.0).contains(&theta), "μ = {mu}: θ_s {theta}");
     }
     assert_eq!(report.matches("| not testable |").count(), 3, "{report}");
+}
+
+/// The clogging study's analysis (`silo analyse` on a folder holding only the clogging
+/// runs, issue #41 steps 4–5): the smoke tier's three points (2.5 d: the flat silo, the
+/// 45° bevel and hopper, a few avalanches each) give the per-point table with their
+/// avalanches pooled and censored, and every test below its minimum says *not
+/// testable*; the quick tier's runs are not beside the folder, and step 5 says so;
+/// the same bytes on a second analysis.
+#[test]
+fn clogging_smoke_analysis_writes_its_section_and_says_what_it_cannot_test() {
+    let out = tempfile::tempdir().unwrap();
+    let report = analysed_alone_writing(
+        "clogging",
+        out.path(),
+        &[
+            "tables/clogging_points.csv",
+            "tables/clogging_fits.csv",
+            "tables/clogging_collapse.csv",
+            "tables/clogging_jams.csv",
+            "figures/clogging.svg",
+        ],
+    );
+    assert!(
+        report.starts_with("# Beyond the paper: clogging"),
+        "{report}"
+    );
+    assert!(
+        report.contains("3 of 3 planned realisations present"),
+        "{report}"
+    );
+    let csv = std::fs::read_to_string(out.path().join("tables/clogging_points.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    // Each point's n and S are its record's avalanches and open one.
+    for rec in records(shared_smoke("clogging")) {
+        let c = rec.clogging.as_ref().unwrap();
+        let s: u32 = c.avalanches.iter().map(|a| a.size).sum::<u32>() + c.open_size;
+        let key = format!(
+            "smoke,{},{},{},1,0,{},{},{s},",
+            if rec.container == silo::engine::geometry::Container::Silo {
+                "silo"
+            } else {
+                "hopper"
+            },
+            rec.angle_deg,
+            rec.outlet_d,
+            c.avalanches.len(),
+            c.open_size
+        );
+        assert!(
+            rows.iter().any(|r| r.starts_with(&key)),
+            "{key} not in\n{csv}"
+        );
+    }
+    assert_eq!(
+        report.matches("| not testable at this n |").count(),
+        6,
+        "{report}"
+    );
+    assert!(report.contains("not testable: no exit velocity in the records"));
+    assert!(report.contains("Not compared: `../quick/runs/fig4_5_rates/quick`"));
+    assert!(!report.contains("NaN"), "{report}");
 }
 
 /// The `full` tier's design in seconds (`smoke-full`): a paired variant starts from the

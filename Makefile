@@ -99,11 +99,13 @@ dk-curve: build
 
 ## Beyond the paper (issue #41): clogging by avalanche statistics, its `paper` tier (the
 ## reduced scene of experiments/clogging.ron, about 7.9 core-hours; resumable), into
-## results/clogging/. The analysis of avalanche sizes is not written yet (#41 steps
-## 4-5): `silo analyse` gives only the general report of its runs.
+## results/clogging/, then its analysis (#41 steps 4-5: ⟨s⟩ per point, the tail tests,
+## the two forms of ⟨s⟩(D), which opening governs clogging, and the clogs per grain
+## against results/quick's jams; src/analysis/clogging/).
 clogging: build
 	nice $(SILO) run experiments/clogging.ron --tier paper --out results/clogging/runs --jobs $(JOBS)
-	$(SILO) verify results/clogging/runs/clogging/paper
+	$(SILO) analyse results/clogging
+	$(SILO) verify results/clogging
 
 analyse: build
 	$(SILO) analyse results/$(TIER)

@@ -172,7 +172,8 @@ fn mean(v: &[Real]) -> Real {
 /// Two-sided exact test that two Poisson counts have one rate per unit exposure: `a`
 /// events in exposure `ga` against `b` in `gb`. Given a + b events, a is binomial with
 /// p = ga/(ga + gb); the p-value sums the probabilities of every count at most as likely
-/// as `a` (1 with no events).
+/// as `a` ([`crate::analysis::jams::binomial_two_sided`]; 1 with no events or no
+/// exposure on a side).
 ///
 /// ```
 /// use silo::analysis::speed::poisson_rates_p;
@@ -181,27 +182,11 @@ fn mean(v: &[Real]) -> Real {
 /// assert!((poisson_rates_p(6, 1000, 0, 1000) - 2.0 * 0.5f64.powi(6)).abs() < 1e-12);
 /// ```
 pub fn poisson_rates_p(a: usize, ga: u64, b: usize, gb: u64) -> Real {
-    let n = a + b;
-    if n == 0 || ga + gb == 0 {
+    if a + b == 0 || ga == 0 || gb == 0 {
         return 1.0;
     }
-    let p = ga as Real / (ga + gb) as Real;
-    let ln_choose = |n: usize, r: usize| -> Real {
-        (0..r)
-            .map(|i| ((n - i) as Real).ln() - ((i + 1) as Real).ln())
-            .sum()
-    };
-    let prob = |x: usize| -> Real {
-        let (lp, lq) = (p.ln(), (1.0 - p).ln());
-        let term = |k: usize, l: Real| if k == 0 { 0.0 } else { k as Real * l };
-        (ln_choose(n, x) + term(x, lp) + term(n - x, lq)).exp()
-    };
-    let seen = prob(a);
-    (0..=n)
-        .map(prob)
-        .filter(|&q| q <= seen * (1.0 + 1e-9))
-        .sum::<Real>()
-        .min(1.0)
+    let share = ga as Real / (ga + gb) as Real;
+    crate::analysis::jams::binomial_two_sided(a as u64, (a + b) as u64, share)
 }
 
 /// The level of a paired knob: per replica, the mean over `systems` of W_knob/W_ref − 1

@@ -121,6 +121,10 @@ pub struct Knob {
     pub cost: Real,
     /// The verdict.
     pub verdict: KnobVerdict,
+    /// A knob that stops at the rate window's end, where its W is its twin's bit for
+    /// bit in every run its twin has ([`twin_of`]): the twin's name. Its W tests are
+    /// then the twin's (one hypothesis, tested once, not twice in the family).
+    pub same_w_as: Option<String>,
 }
 
 impl Knob {
@@ -288,8 +292,77 @@ pub(super) fn knobs(
             (!mine.is_empty()).then(|| row(set, v, &mine, points, ratios))
         })
         .collect();
+    // A stop whose W is its twin's bit for bit tests no hypothesis of its own.
+    let same: Vec<(usize, usize)> = (0..rows.len())
+        .filter_map(|i| {
+            let v = variants.iter().find(|v| v.name == rows[i].variant)?;
+            let twin = twin_of(v, variants)?;
+            let j = rows.iter().position(|k| k.variant == twin.name)?;
+            same_w(set, &v.name, &twin.name).then_some((i, j))
+        })
+        .collect();
+    for &(i, j) in &same {
+        rows[i].raw = (Real::NAN, Real::NAN);
+        rows[i].same_w_as = Some(rows[j].variant.clone());
+    }
     adjust(&mut rows);
+    for &(i, j) in &same {
+        let twin = rows[j].clone();
+        let k = &mut rows[i];
+        (k.level, k.replicas, k.dropped) = (twin.level, twin.replicas, twin.dropped);
+        k.contrasts = twin.contrasts;
+        k.raw = twin.raw;
+        // Its jams are its own (it sees fewer grains), tested alone and unadjusted:
+        // stricter than an adjusted p-value would be.
+        let jams = k.jam_p;
+        k.adjusted = twin.adjusted.map(|a| Adjusted { jams, ..a });
+        k.verdict = match twin.verdict {
+            KnobVerdict::Equivalent if jams < FAMILY_ALPHA => KnobVerdict::JamsDiffer,
+            v => v,
+        };
+    }
     rows
+}
+
+/// The variant that `v`, a knob stopping at the rate window's end, differs from only by
+/// the stop: the same overrides, pairing, factors and systems.
+pub(super) fn twin_of<'a>(
+    v: &crate::manifest::Variant,
+    all: &'a [crate::manifest::Variant],
+) -> Option<&'a crate::manifest::Variant> {
+    if v.stop_at_window != Some(true) {
+        return None;
+    }
+    all.iter().find(|w| {
+        w.stop_at_window != Some(true)
+            && w.set == v.set
+            && w.paired == v.paired
+            && w.young_factor == v.young_factor
+            && w.width_factor == v.width_factor
+            && w.grains_factor == v.grains_factor
+            && w.systems == v.systems
+    })
+}
+
+/// Whether `stop` has a record for every (system, replica) `twin` has, each with the
+/// same outcome and the same W bit for bit (at least one).
+fn same_w(set: &RunSet, stop: &str, twin: &str) -> bool {
+    let of = |name: &str| -> Vec<&Record> {
+        set.records
+            .iter()
+            .filter(|r| r.variant.as_deref() == Some(name))
+            .collect()
+    };
+    let (mine, theirs) = (of(stop), of(twin));
+    !theirs.is_empty()
+        && theirs.iter().all(|t| {
+            mine.iter().any(|m| {
+                System::of(m) == System::of(t)
+                    && m.replica == t.replica
+                    && m.rate.is_some()
+                    && m.rate == t.rate
+            })
+        })
 }
 
 /// Holm-adjusts the rows' p-values over the rows that can be tested (both raw p-values
@@ -420,5 +493,6 @@ fn row(
         cost_ratio: mean(&costs),
         cost: mean(&mine.iter().map(|p| p.cost).collect::<Vec<_>>()),
         verdict,
+        same_w_as: None,
     }
 }

@@ -264,15 +264,7 @@ fn stops(r: &mut String, study: &Study, set: &RunSet) {
     use std::fmt::Write as _;
     let all = &study.variants;
     for v in all.iter().filter(|v| v.stop_at_window == Some(true)) {
-        let Some(twin) = all.iter().find(|w| {
-            w.stop_at_window != Some(true)
-                && w.set == v.set
-                && w.paired == v.paired
-                && w.young_factor == v.young_factor
-                && w.width_factor == v.width_factor
-                && w.grains_factor == v.grains_factor
-                && w.systems == v.systems
-        }) else {
+        let Some(twin) = super::decision::twin_of(v, all) else {
             continue;
         };
         type Run = (

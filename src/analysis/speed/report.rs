@@ -129,7 +129,10 @@ fn knob_table_words(r: &mut String) {
          the rows that can be tested (p̃), and read at 5%. A row needs {min} replicas \
          (**choice**: below that a scatter estimate is uncertain by more than ±40% and the \
          normality the t interval rests on cannot be seen); the intervals shown are the \
-         unadjusted 90% ones. The last column is the replicas that would give a paired \
+         unadjusted 90% ones. A knob that stops at the rate window's end and has its twin's W \
+         bit for bit in every run its twin has (the twin: the same knob without the stop) \
+         tests no hypothesis of its own: it takes its twin's W tests and stays out of the \
+         family; its jams are its own, tested alone. The last column is the replicas that would give a paired \
          knob's ΔW/W a 90% half-width of ±1.5% at its measured scatter (only from a row \
          with {min} replicas).\n",
         m = fmt_f(100.0 * W_MARGIN, 0),
@@ -210,7 +213,10 @@ fn knob_table(r: &mut String, study: &Study) {
             p(|a| a.equivalent),
             p(|a| a.differs),
             p(|a| a.jams),
-            k.verdict.word(),
+            match &k.same_w_as {
+                Some(twin) => format!("{} (as `{twin}`: W bit for bit)", k.verdict.word()),
+                None => k.verdict.word().to_string(),
+            },
             fmt_f(k.cost_ratio, 3),
             k.replicas_for(0.015)
                 .map_or("—".to_string(), |n| n.to_string()),

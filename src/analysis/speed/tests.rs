@@ -232,6 +232,7 @@ fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
         cost_ratio: 0.5,
         cost: 1e9,
         verdict: KnobVerdict::NotTestable,
+        same_w_as: None,
     };
     let mut one = vec![row(0.03, 1.0)];
     decision::adjust(&mut one);
@@ -286,4 +287,55 @@ fn the_jam_rate_test_holds_its_size() {
         "size {size}"
     );
     assert!(size > 0.01, "size {size}: the test never rejects");
+}
+
+/// A stop whose W is its twin's bit for bit takes its twin's verdict and stays out of
+/// Holm's family (the twin's adjusted p is its raw one, as alone); one differing W
+/// makes it a knob of its own, tested in the family.
+#[test]
+fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
+    let stop = crate::manifest::Variant {
+        name: "k-stop".into(),
+        stop_at_window: Some(true),
+        ..paired_knob()
+    };
+    let mut manifest = manifest_with(paired_knob());
+    manifest.variants.push(stop);
+    let tight = |rep: usize| {
+        let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
+        let (x, y) = (1.0 + 0.001 * (rep % 2) as Real, 1.0 + 0.0015 * (rep % 3) as Real);
+        [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
+    };
+    let with_stop = |change: bool| {
+        let mut set = paired_set(&(0..4).map(tight).collect::<Vec<_>>());
+        let mut copies: Vec<crate::record::Record> = set
+            .records
+            .iter()
+            .filter(|r| r.variant.as_deref() == Some("k"))
+            .cloned()
+            .map(|mut r| {
+                r.variant = Some("k-stop".into());
+                r
+            })
+            .collect();
+        if change {
+            let f = copies[0].rate.as_mut().unwrap();
+            f.rate *= 1.0 + 1e-12;
+        }
+        set.records.append(&mut copies);
+        study(&set, &manifest)
+    };
+    let s = with_stop(false);
+    let (k, stop) = (s.knob("k").unwrap(), s.knob("k-stop").unwrap());
+    assert_eq!(stop.same_w_as.as_deref(), Some("k"));
+    assert_eq!(stop.verdict, k.verdict);
+    assert_eq!(k.verdict, KnobVerdict::Equivalent);
+    assert_eq!(k.adjusted.unwrap().equivalent, k.raw.0, "a family of one");
+    let s = with_stop(true);
+    let (k, stop) = (s.knob("k").unwrap(), s.knob("k-stop").unwrap());
+    assert_eq!(stop.same_w_as, None);
+    assert!(
+        k.adjusted.unwrap().equivalent > k.raw.0,
+        "a family of two: Holm doubles the smaller p"
+    );
 }

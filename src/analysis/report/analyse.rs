@@ -332,8 +332,14 @@ fn profile_outputs(
 /// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
 /// REPORT section.
 fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
-    let (loaded, _) = crate::analysis::folder_plan(&set.dir, &set.tier)?;
-    let study = crate::analysis::speed::study(set, &loaded.manifest);
+    let (loaded, plan) = crate::analysis::folder_plan(&set.dir, &set.tier)?;
+    let mut planned: Vec<String> = plan
+        .realisations
+        .iter()
+        .filter_map(|r| r.variant.clone())
+        .collect();
+    planned.dedup();
+    let study = crate::analysis::speed::study_of_plan(set, &loaded.manifest, &planned);
     out.put(
         "tables/speed_accuracy.csv",
         crate::analysis::speed::table(&study).as_bytes(),

@@ -18,8 +18,10 @@
 //! contrast inside ±[`RATIO_MARGIN`] (two one-sided tests each, the largest p-value
 //! decides); *W differs*: the level or a contrast differs from 0 (Bonferroni inside the
 //! row). Both p-values, and the jams' (per grain discharged, exact conditional test), are
-//! Holm-adjusted over the knobs' rows before a verdict is read at
-//! [`FAMILY_ALPHA`]. Below [`MIN_REPLICAS`] replicas a row gets no verdict.
+//! Holm-adjusted over the family before a verdict is read at [`FAMILY_ALPHA`]: every
+//! knob of the tier that makes a claim by design, a knob not yet testable counting with
+//! p = 1, so that the family is the tier's plan, not the runs that have landed. Below
+//! [`MIN_REPLICAS`] replicas a row gets no verdict.
 
 use super::point::Point;
 use super::ratios::RATIO_MARGIN;
@@ -125,6 +127,11 @@ pub struct Knob {
     /// bit in every run its twin has ([`twin_of`]): the twin's name. Its W tests are
     /// then the twin's (one hypothesis, tested once, not twice in the family).
     pub same_w_as: Option<String>,
+    /// Whether it is one of Holm's family: every knob that makes a statistical claim by
+    /// design (not identical, not failed, not a stop that shares its twin's W), tested
+    /// or not yet testable (then with p = 1, so that the family is the tier's plan and
+    /// not what has landed so far).
+    pub family: bool,
 }
 
 impl Knob {
@@ -161,6 +168,30 @@ pub fn jam_rate(records: &[&Record]) -> (usize, u64, Real, (Real, Real)) {
     let g = grains.max(1) as Real;
     let (lo, hi) = crate::analysis::stats::poisson_interval(jams as u64, 0.95);
     (jams, grains, jams as Real / g, (lo / g, hi / g))
+}
+
+impl Knob {
+    /// The replicas that would make this paired knob *equivalent* if its means and
+    /// scatter stayed as measured: the fewest n at which its level and every contrast
+    /// pass their two one-sided tests at α/`family` (Bonferroni, what Holm asks of the
+    /// first row: a planning bound, not a promise). `None` below [`MIN_REPLICAS`], for
+    /// an independent knob, or beyond 1000.
+    pub fn replicas_for_verdict(&self, family: usize) -> Option<usize> {
+        (self.replicas >= MIN_REPLICAS && self.paired && family > 0).then_some(())?;
+        let at = |e: &Estimate, n: usize| Estimate {
+            value: e.value,
+            se: e.se * ((e.df + 1.0) / n as Real).sqrt(),
+            df: n as Real - 1.0,
+        };
+        let alpha = FAMILY_ALPHA / family as Real;
+        (MIN_REPLICAS..=1000).find(|&n| {
+            p_equivalent(at(&self.level, n), W_MARGIN) < alpha
+                && self
+                    .contrasts
+                    .iter()
+                    .all(|c| p_equivalent(at(c, n), RATIO_MARGIN) < alpha)
+        })
+    }
 }
 
 /// The mean of the finite values of `v` (NaN without one).
@@ -284,26 +315,44 @@ pub(super) fn knobs(
     points: &[Point],
     ratios: &[super::RatioPoint],
     variants: &[crate::manifest::Variant],
+    planned: &[String],
 ) -> Vec<Knob> {
     let mut rows: Vec<Knob> = variants
         .iter()
         .filter_map(|v| {
             let mine: Vec<&Point> = points.iter().filter(|p| p.variant == v.name).collect();
-            (!mine.is_empty()).then(|| row(set, v, &mine, points, ratios))
+            if !mine.is_empty() {
+                Some(row(set, v, &mine, points, ratios))
+            } else {
+                // Planned, nothing landed yet: a member of the family, not testable.
+                planned.contains(&v.name).then(|| not_run(v))
+            }
         })
         .collect();
-    // A stop whose W is its twin's bit for bit tests no hypothesis of its own.
-    let same: Vec<(usize, usize)> = (0..rows.len())
-        .filter_map(|i| {
-            let v = variants.iter().find(|v| v.name == rows[i].variant)?;
-            let twin = twin_of(v, variants)?;
-            let j = rows.iter().position(|k| k.variant == twin.name)?;
-            same_w(set, &v.name, &twin.name).then_some((i, j))
-        })
-        .collect();
-    for &(i, j) in &same {
-        rows[i].raw = (Real::NAN, Real::NAN);
-        rows[i].same_w_as = Some(rows[j].variant.clone());
+    // A stop has its twin's W by design (its tests prove it): no hypothesis of its own,
+    // unless a W of its differs from its twin's. Until every run is in, not testable.
+    let mut same = vec![];
+    for i in 0..rows.len() {
+        let Some(v) = variants.iter().find(|v| v.name == rows[i].variant) else {
+            continue;
+        };
+        let Some(twin) = twin_of(v, variants) else {
+            continue;
+        };
+        let j = rows.iter().position(|k| k.variant == twin.name);
+        match (identity(set, &v.name, &twin.name), j) {
+            (Identity::Refuted, _) => {}
+            (Identity::Same, Some(j)) => {
+                rows[i].raw = (Real::NAN, Real::NAN);
+                rows[i].same_w_as = Some(rows[j].variant.clone());
+                rows[i].family = false;
+                same.push((i, j));
+            }
+            _ => {
+                rows[i].raw = (Real::NAN, Real::NAN);
+                rows[i].family = false;
+            }
+        }
     }
     adjust(&mut rows);
     for &(i, j) in &same {
@@ -344,9 +393,19 @@ pub(super) fn twin_of<'a>(
     })
 }
 
-/// Whether `stop` has a record for every (system, replica) `twin` has, each with the
-/// same outcome and the same W bit for bit (at least one).
-fn same_w(set: &RunSet, stop: &str, twin: &str) -> bool {
+/// What a stop's W is against its twin's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Identity {
+    /// The same bit for bit in every run its twin has.
+    Same,
+    /// Different in a run both have.
+    Refuted,
+    /// The same where both have a run, but some are missing.
+    Incomplete,
+}
+
+/// `stop`'s W against `twin`'s, run by run (system and replica).
+fn identity(set: &RunSet, stop: &str, twin: &str) -> Identity {
     let of = |name: &str| -> Vec<&Record> {
         set.records
             .iter()
@@ -354,31 +413,47 @@ fn same_w(set: &RunSet, stop: &str, twin: &str) -> bool {
             .collect()
     };
     let (mine, theirs) = (of(stop), of(twin));
-    !theirs.is_empty()
-        && theirs.iter().all(|t| {
-            mine.iter().any(|m| {
-                System::of(m) == System::of(t)
-                    && m.replica == t.replica
-                    && m.rate.is_some()
-                    && m.rate == t.rate
-            })
-        })
+    let partner = |t: &Record| {
+        mine.iter()
+            .find(|m| System::of(m) == System::of(t) && m.replica == t.replica)
+    };
+    if theirs
+        .iter()
+        .any(|t| partner(t).is_some_and(|m| m.rate != t.rate))
+    {
+        Identity::Refuted
+    } else if !theirs.is_empty()
+        && theirs
+            .iter()
+            .all(|t| partner(t).is_some_and(|m| m.rate.is_some()))
+    {
+        Identity::Same
+    } else {
+        Identity::Incomplete
+    }
 }
 
-/// Holm-adjusts the rows' p-values over the rows that can be tested (both raw p-values
-/// finite) and reads their verdicts at [`FAMILY_ALPHA`]; the others keep theirs.
+/// Holm-adjusts the p-values of the family's rows (a member not yet testable counts
+/// with p = 1) and reads the verdicts of those tested (both raw p-values finite) at
+/// [`FAMILY_ALPHA`]; the others keep theirs.
 pub(super) fn adjust(rows: &mut [Knob]) {
-    let tested: Vec<usize> = (0..rows.len())
-        .filter(|&i| rows[i].raw.0.is_finite() && rows[i].raw.1.is_finite())
-        .collect();
-    let pick =
-        |f: &dyn Fn(&Knob) -> Real| -> Vec<Real> { tested.iter().map(|&i| f(&rows[i])).collect() };
+    let family: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].family).collect();
+    let tested = |i: usize| rows[i].raw.0.is_finite() && rows[i].raw.1.is_finite();
+    // A member not yet testable enters with p = 1: it counts, and rejects nothing.
+    let pick = |f: &dyn Fn(&Knob) -> Real| -> Vec<Real> {
+        family
+            .iter()
+            .map(|&i| if tested(i) { f(&rows[i]) } else { 1.0 })
+            .collect()
+    };
     let (eq, diff, jam) = (
         holm(&pick(&|k| k.raw.0)),
         holm(&pick(&|k| k.raw.1)),
         holm(&pick(&|k| k.jam_p)),
     );
-    for (j, &i) in tested.iter().enumerate() {
+    let tested: Vec<usize> = family.iter().copied().filter(|&i| tested(i)).collect();
+    for &i in &tested {
+        let j = family.iter().position(|&f| f == i).expect("a member");
         let a = Adjusted {
             equivalent: eq[j],
             differs: diff[j],
@@ -400,6 +475,35 @@ pub(super) fn adjust(rows: &mut [Knob]) {
 /// [`MIN_REPLICAS`] replicas (df + 1; Welch df may be fractional).
 pub(super) fn enough(e: &Estimate) -> bool {
     testable(e) && e.df + 1.0 >= MIN_REPLICAS as Real - 1e-9
+}
+
+/// The row of a planned knob with no record yet: not testable, in the family.
+fn not_run(v: &crate::manifest::Variant) -> Knob {
+    let none = Estimate {
+        value: Real::NAN,
+        se: Real::NAN,
+        df: Real::NAN,
+    };
+    Knob {
+        variant: v.name.clone(),
+        value: v.value.clone(),
+        paired: v.paired == Some(true),
+        systems: 0,
+        level: none,
+        replicas: 0,
+        dropped: 0,
+        contrasts: vec![],
+        jams: (0, 0),
+        reference_jams: (0, 0),
+        jam_p: 1.0,
+        raw: (Real::NAN, Real::NAN),
+        adjusted: None,
+        cost_ratio: Real::NAN,
+        cost: Real::NAN,
+        verdict: KnobVerdict::NotTestable,
+        same_w_as: None,
+        family: true,
+    }
 }
 
 /// One knob's row before the adjustment: its level, contrasts, jams, raw p-values and
@@ -492,6 +596,7 @@ fn row(
         adjusted: None,
         cost_ratio: mean(&costs),
         cost: mean(&mine.iter().map(|p| p.cost).collect::<Vec<_>>()),
+        family: verdict == KnobVerdict::NotTestable,
         verdict,
         same_w_as: None,
     }

@@ -22,4 +22,6 @@ pub use output::{chart, table, wall_table};
 pub use point::Point;
 pub use ratios::{RatioPoint, RATIO_MARGIN};
 pub use report::{report_section, QUICK_USES};
-pub use study::{chosen, fisher_exact, study, SharedPackings, Study, EXPERIMENT, W_MARGIN};
+pub use study::{
+    chosen, fisher_exact, study, study_of_plan, SharedPackings, Study, EXPERIMENT, W_MARGIN,
+};

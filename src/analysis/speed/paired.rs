@@ -225,7 +225,19 @@ fn chosen_model(r: &mut String, study: &Study) {
                 fmt_f(RATIO_MARGIN, 2),
                 fmt_f(k.cost_ratio, 3)
             );
-            if let Some(default) = study.knob("p-dt0.1") {
+            if k.variant == "p-dt0.1" {
+                let _ = writeln!(
+                    r,
+                    "That is the paper's scene at the default 0.1 T_R itself: the 0.05 T_R \
+                     reference's extra cost is not needed, and nothing cheaper is justified \
+                     yet. At this system's cost per discharge ({} × 10⁹ grain-steps; smaller \
+                     outlets discharge for longer), the paper's 8820 discharges take {} × 10¹² \
+                     grain-steps: divide by `make bench-discharge`'s rate for core-hours \
+                     (README's Cost section does, on a named machine).",
+                    fmt_f(k.cost * 1e-9, 2),
+                    fmt_f(8820.0 * k.cost * 1e-12, 1)
+                );
+            } else if let Some(default) = study.knob("p-dt0.1") {
                 let _ = writeln!(
                     r,
                     "Against the paper's scene at the default 0.1 T_R (`p-dt0.1`, cost × {}), it \

@@ -126,15 +126,20 @@ fn knob_table_words(r: &mut String) {
          ΔW/W or a Δ[W(α)/W(0)] differs from 0 (two-sided, × the number of them); *jams*: \
          jams per grain discharged against the reference's on the same systems (exact \
          conditional binomial test, two-sided). Each of the three is Holm-adjusted over \
-         the rows that can be tested (p̃), and read at 5%. A row needs {min} replicas \
+         the family (p̃) and read at 5%: every knob of the tier that makes a claim by \
+         design (not identical, not failed, not a stop that shares its twin's W), a knob \
+         not yet testable counting with p = 1, so that the family is the tier's plan and \
+         not the runs that have landed so far. A row needs {min} replicas \
          (**choice**: below that a scatter estimate is uncertain by more than ±40% and the \
          normality the t interval rests on cannot be seen); the intervals shown are the \
          unadjusted 90% ones. A knob that stops at the rate window's end and has its twin's W \
          bit for bit in every run its twin has (the twin: the same knob without the stop) \
          tests no hypothesis of its own: it takes its twin's W tests and stays out of the \
          family; its jams are its own, tested alone. The last column is the replicas that would give a paired \
-         knob's ΔW/W a 90% half-width of ±1.5% at its measured scatter (only from a row \
-         with {min} replicas).\n",
+         knob's ΔW/W a 90% half-width of ±1.5% at its measured scatter, and the replicas \
+         at which its level and contrasts would pass at 5%/(the family's size) if their \
+         means and scatter stayed as measured (a planning bound; both only from a paired \
+         row with {min} replicas).\n",
         m = fmt_f(100.0 * W_MARGIN, 0),
         rm = fmt_f(super::RATIO_MARGIN, 2),
         min = super::MIN_REPLICAS
@@ -152,11 +157,11 @@ fn knob_table(r: &mut String, study: &Study) {
     knob_table_words(r);
     let _ = writeln!(
         r,
-        "| variant | value | systems | replicas (dropped) | ΔW/W | 90% interval | Δ[W(α)/W(0)] | 90% interval | jams: knob, reference (per 10⁶ grains) | p̃ equivalent | p̃ differs | p̃ jams | verdict | cost × reference | replicas for ±1.5% |"
+        "| variant | value | systems | replicas (dropped) | ΔW/W | 90% interval | Δ[W(α)/W(0)] | 90% interval | jams: knob, reference (per 10⁶ grains) | p̃ equivalent | p̃ differs | p̃ jams | verdict | cost × reference | replicas for ±1.5% | replicas for a verdict |"
     );
     let _ = writeln!(
         r,
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
     );
     let interval = |e: &crate::analysis::stats::Estimate, scale: Real, digits: usize| {
         let h = e.half_width(0.90);
@@ -176,6 +181,7 @@ fn knob_table(r: &mut String, study: &Study) {
             fmt_f(1e6 * j as Real / g.max(1) as Real, 0)
         )
     };
+    let family = study.knobs.iter().filter(|k| k.family).count();
     for k in &study.knobs {
         let p = |f: fn(&super::Adjusted) -> Real| {
             k.adjusted
@@ -191,7 +197,7 @@ fn knob_table(r: &mut String, study: &Study) {
         };
         let _ = writeln!(
             r,
-            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {}; {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {}; {} | {} | {} | {} | {} | {} | {} | {} |",
             k.variant,
             k.value,
             k.systems,
@@ -219,6 +225,10 @@ fn knob_table(r: &mut String, study: &Study) {
             },
             fmt_f(k.cost_ratio, 3),
             k.replicas_for(0.015)
+                .map_or("—".to_string(), |n| n.to_string()),
+            k.family
+                .then(|| k.replicas_for_verdict(family))
+                .flatten()
                 .map_or("—".to_string(), |n| n.to_string()),
         );
     }

@@ -127,8 +127,17 @@ fn median(mut v: Vec<Real>) -> Real {
     }
 }
 
-/// The study of a `speed_accuracy` run folder; `manifest` is its `manifest.ron`.
+/// The study of a `speed_accuracy` run folder; `manifest` is its `manifest.ron`. Its
+/// decision table's family is the variants with records; [`study_of_plan`] names the
+/// tier's plan instead.
 pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
+    study_of_plan(set, manifest, &[])
+}
+
+/// The study of a run folder whose tier plans the variants `planned`: each is a member
+/// of the decision table's family ([`super::Knob::family`]) whether or not its records
+/// have landed.
+pub fn study_of_plan(set: &RunSet, manifest: &Manifest, planned: &[String]) -> Study {
     let reference = system_rates_of(&set.records, None);
     let mut points = vec![];
     let of = |v: Option<&str>, s: System| -> Vec<&Record> {
@@ -164,7 +173,7 @@ pub fn study(set: &RunSet, manifest: &Manifest) -> Study {
     let ratios = ratios(set, manifest, &points);
     Study {
         shared: shared_packings(set, manifest, &points),
-        knobs: super::decision::knobs(set, &points, &ratios, &manifest.variants),
+        knobs: super::decision::knobs(set, &points, &ratios, &manifest.variants, planned),
         ratios,
         variants: manifest.variants.clone(),
         points,

@@ -208,7 +208,7 @@ fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
 
 /// Holm over the knobs: one knob at a raw p of 0.03 is equivalent on its own; two at
 /// 0.03 and 0.04 are adjusted to 0.06 and 0.06 and neither is; a knob shown equivalent
-/// whose jams differ is not usable.
+/// whose jams differ is not usable; a member not yet testable counts.
 #[test]
 fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
     let row = |p_eq: Real, jam_p: Real| Knob {
@@ -233,6 +233,7 @@ fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
         cost: 1e9,
         verdict: KnobVerdict::NotTestable,
         same_w_as: None,
+        family: true,
     };
     let mut one = vec![row(0.03, 1.0)];
     decision::adjust(&mut one);
@@ -245,11 +246,16 @@ fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
     decision::adjust(&mut jams);
     assert_eq!(jams[0].verdict, KnobVerdict::JamsDiffer);
     assert!(!jams[0].usable());
-    // Not testable rows stay out of the family.
+    // A member not yet testable counts (p = 1): the family is the plan.
     let mut mixed = vec![row(0.03, 1.0), row(Real::NAN, 1.0)];
     decision::adjust(&mut mixed);
-    assert_eq!(mixed[0].verdict, KnobVerdict::Equivalent);
+    assert_eq!(mixed[0].verdict, KnobVerdict::Unresolved);
+    assert!((mixed[0].adjusted.unwrap().equivalent - 0.06).abs() < 1e-12);
     assert_eq!(mixed[1].verdict, KnobVerdict::NotTestable);
+    // One outside the family (identical, failed, a stop with its twin's W) does not.
+    mixed[1].family = false;
+    decision::adjust(&mut mixed);
+    assert_eq!(mixed[0].verdict, KnobVerdict::Equivalent);
 }
 
 /// The jam test per grain: exact, symmetric in its sides, and at its size under the
@@ -303,7 +309,10 @@ fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
     manifest.variants.push(stop);
     let tight = |rep: usize| {
         let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
-        let (x, y) = (1.0 + 0.001 * (rep % 2) as Real, 1.0 + 0.0015 * (rep % 3) as Real);
+        let (x, y) = (
+            1.0 + 0.001 * (rep % 2) as Real,
+            1.0 + 0.0015 * (rep % 3) as Real,
+        );
         [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
     };
     let with_stop = |change: bool| {
@@ -338,4 +347,50 @@ fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
         k.adjusted.unwrap().equivalent > k.raw.0,
         "a family of two: Holm doubles the smaller p"
     );
+}
+
+/// The planning bound inverts its test: at the n it names, the level passes at
+/// α/family, one replica fewer it does not; a larger family needs more.
+#[test]
+fn the_replicas_for_a_verdict_invert_the_equivalence_test() {
+    let level = Estimate {
+        value: 0.015,
+        se: 0.006,
+        df: 3.0,
+    };
+    let k = Knob {
+        variant: "k".into(),
+        value: String::new(),
+        paired: true,
+        systems: 2,
+        level,
+        replicas: 4,
+        dropped: 0,
+        contrasts: vec![],
+        jams: (0, 1),
+        reference_jams: (0, 1),
+        jam_p: 1.0,
+        raw: (0.5, 0.5),
+        adjusted: None,
+        cost_ratio: 0.5,
+        cost: 1e9,
+        verdict: KnobVerdict::Unresolved,
+        same_w_as: None,
+        family: true,
+    };
+    let p_at = |n: usize, m: usize| {
+        let e = Estimate {
+            value: level.value,
+            se: level.se * (4.0 / n as Real).sqrt(),
+            df: n as Real - 1.0,
+        };
+        crate::analysis::stats::p_equivalent(e, W_MARGIN) < 0.05 / m as Real
+    };
+    let (n1, n6) = (
+        k.replicas_for_verdict(1).unwrap(),
+        k.replicas_for_verdict(6).unwrap(),
+    );
+    assert!(p_at(n1, 1) && !p_at(n1 - 1, 1), "{n1}");
+    assert!(p_at(n6, 6) && !p_at(n6 - 1, 6), "{n6}");
+    assert!(n6 > n1, "{n1} {n6}");
 }

@@ -108,6 +108,17 @@ fn paired_set(rates: &[[(Option<Real>, Option<Real>); 2]]) -> crate::analysis::R
     }
 }
 
+/// Replica `rep` of a knob within 0.3% of its reference at both angles, its scatter
+/// small and different at the two angles (so that every estimate has an error).
+fn tight(rep: usize) -> [(Option<Real>, Option<Real>); 2] {
+    let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
+    let (x, y) = (
+        1.0 + 0.001 * (rep % 2) as Real,
+        1.0 + 0.0015 * (rep % 3) as Real,
+    );
+    [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
+}
+
 fn paired_knob() -> crate::manifest::Variant {
     crate::manifest::Variant {
         name: "k".into(),
@@ -180,14 +191,6 @@ fn the_knob_level_covers_with_correlated_angles_and_the_naive_pool_does_not() {
 #[test]
 fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
     let manifest = manifest_with(paired_knob());
-    let tight = |rep: usize| {
-        let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
-        let (x, y) = (
-            1.0 + 0.001 * (rep % 2) as Real,
-            1.0 + 0.0015 * (rep % 3) as Real,
-        );
-        [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
-    };
     let verdict = |rates: Vec<[(Option<Real>, Option<Real>); 2]>| {
         let s = study(&paired_set(&rates), &manifest);
         let k = s.knob("k").unwrap().clone();
@@ -307,14 +310,6 @@ fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
     };
     let mut manifest = manifest_with(paired_knob());
     manifest.variants.push(stop);
-    let tight = |rep: usize| {
-        let w = 3.0e-6 * (1.0 + 0.01 * rep as Real);
-        let (x, y) = (
-            1.0 + 0.001 * (rep % 2) as Real,
-            1.0 + 0.0015 * (rep % 3) as Real,
-        );
-        [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
-    };
     let with_stop = |change: bool| {
         let mut set = paired_set(&(0..4).map(tight).collect::<Vec<_>>());
         let mut copies: Vec<crate::record::Record> = set
@@ -393,4 +388,47 @@ fn the_replicas_for_a_verdict_invert_the_equivalence_test() {
     assert!(p_at(n1, 1) && !p_at(n1 - 1, 1), "{n1}");
     assert!(p_at(n6, 6) && !p_at(n6 - 1, 6), "{n6}");
     assert!(n6 > n1, "{n1} {n6}");
+}
+
+/// The knob's "equivalent" is its two one-sided tests at 5%: in a family of one, a
+/// level whose 90% interval ends just inside ±[`W_MARGIN`] is equivalent, just outside
+/// it is not.
+#[test]
+fn a_knob_is_equivalent_just_inside_the_margin_and_not_just_outside() {
+    let verdict = |value: Real| {
+        let level = Estimate {
+            value,
+            se: 0.004,
+            df: 3.0,
+        };
+        let mut k = vec![Knob {
+            variant: "k".into(),
+            value: String::new(),
+            paired: true,
+            systems: 2,
+            level,
+            replicas: 4,
+            dropped: 0,
+            contrasts: vec![],
+            jams: (0, 1),
+            reference_jams: (0, 1),
+            jam_p: 1.0,
+            raw: (
+                crate::analysis::stats::p_equivalent(level, W_MARGIN),
+                crate::analysis::stats::p_two_sided(level),
+            ),
+            adjusted: None,
+            cost_ratio: 0.5,
+            cost: 1e9,
+            verdict: KnobVerdict::NotTestable,
+            same_w_as: None,
+            family: true,
+        }];
+        decision::adjust(&mut k);
+        k[0].verdict
+    };
+    let h = t_quantile(0.95, 3.0) * 0.004;
+    assert_eq!(verdict(W_MARGIN - h - 1e-6), KnobVerdict::Equivalent);
+    assert_ne!(verdict(W_MARGIN - h + 1e-6), KnobVerdict::Equivalent);
+    assert_eq!(verdict(-(W_MARGIN - h - 1e-6)), KnobVerdict::Equivalent);
 }

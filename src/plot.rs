@@ -406,7 +406,8 @@ type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoor
 type PxBox = (i32, i32, i32, i32);
 
 /// The notes of a panel, each on the first side of its point, in the order preferred
-/// side, other side, then the four diagonals a line above or below, where its box stays
+/// side, other side, then the diagonals one, two and three lines above or below (each
+/// pair of lines both sides before the next), where its box stays
 /// inside the axes and clear of the notes already placed, the markers and the error
 /// bars (its own point's included); failing that, the first clear of the notes and
 /// markers alone (text may cross a bar); failing that, its preferred side.
@@ -452,7 +453,7 @@ fn draw_notes<DB: DrawingBackend>(
             Side::Left => [-1, 1],
         };
         let mut tries = vec![];
-        for dy in [0, -h, h] {
+        for dy in [0, -h, h, -2 * h, 2 * h, -3 * h, 3 * h] {
             for sx in sides {
                 tries.push((sx, dy));
             }

@@ -331,6 +331,78 @@ fn mcap_trajectory_reads_back_with_its_schema_channels_and_frames() {
     assert!(bytes.windows(12).any(|w| w == b"silo-mcap-v1"));
 }
 
+/// Issue #35: the full tier was finished at 4 replicas, then its manifest raised them to
+/// 6. A run under the new manifest reopens the finished folder (it must not go on
+/// claiming the old plan is complete), keeps every old record without rerunning it, and
+/// ends with the very bytes one run of the new plan gives.
+#[test]
+fn a_finished_folder_whose_manifest_plans_more_reopens_and_ends_as_one_run() {
+    let name = "fig3_discharge";
+    let text = std::fs::read_to_string(manifest(name)).unwrap();
+    let one = "\"smoke\": (\n            description: \"seconds: a tiny scene for the tests\",\n            realisations: 1,";
+    assert!(text.contains(one), "the smoke tier moved");
+    let edited = tempfile::tempdir().unwrap();
+    let path = edited.path().join("fig3_discharge.ron");
+    let two = one.replace("realisations: 1", "realisations: 2");
+    std::fs::write(&path, text.replacen(one, &two, 1)).unwrap();
+    let loaded = load(&path).unwrap();
+    let run_two = |out: &Path, only| {
+        let opts = RunOptions {
+            tier: "smoke".into(),
+            out: out.to_path_buf(),
+            jobs: 2,
+            only,
+            progress: false,
+        };
+        run(&loaded, &opts).unwrap()
+    };
+    let out = tempfile::tempdir().unwrap();
+    let dir = copy_smoke(name, out.path());
+    let old = records(&dir).len();
+    assert_eq!(old, 4);
+    // Replica 0 at the silo's 0° is index 0 in the new plan: done, nothing to run; the
+    // folder reopens.
+    let first = run_two(&out.path().join("runs"), Some(0..1));
+    assert_eq!((first.ran, first.skipped, first.finalised), (0, 1, false));
+    for gone in ["SHA256SUMS", "run.json", "summary.csv", "manifest.ron"] {
+        assert!(!dir.join(gone).exists(), "{gone} still claims the old plan");
+    }
+    let ledgers: Vec<String> = std::fs::read_dir(dir.join("ledger"))
+        .unwrap()
+        .map(|e| std::fs::read_to_string(e.unwrap().path()).unwrap())
+        .collect();
+    assert_eq!(ledgers.len(), old, "a ledger per old record");
+    assert!(
+        ledgers
+            .iter()
+            .any(|l| l.lines().count() == 2 && l.contains("  trajectories/")),
+        "the trajectory's hash came back with its record's"
+    );
+    let verify = |strict: bool| {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_silo"));
+        c.arg("verify");
+        if strict {
+            c.arg("--strict");
+        }
+        c.arg(out.path()).output().unwrap()
+    };
+    let v = verify(true);
+    assert!(
+        v.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&v.stdout),
+        String::from_utf8_lossy(&v.stderr)
+    );
+    // The rest runs, the old records stay, and the folder ends as one run of the new
+    // plan would leave it.
+    let rest = run_two(&out.path().join("runs"), None);
+    assert_eq!((rest.ran, rest.skipped, rest.finalised), (4, 4, true));
+    let fresh = tempfile::tempdir().unwrap();
+    let whole = run_two(fresh.path(), None);
+    assert_eq!(sums(&rest.dir), sums(&whole.dir));
+    assert!(verify(true).status.success());
+}
+
 #[test]
 fn verify_reports_a_changed_file() {
     let out = tempfile::tempdir().unwrap();

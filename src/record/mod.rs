@@ -32,7 +32,8 @@ pub use lock::{lock_folder, lock_for_run, lock_path, remove_orphans, FolderLock}
 pub use outline::WallOutline;
 pub use profiles::{Profiles, SLICES_D};
 pub use realisation::{
-    read_ledger, read_record, record_json, reject, tier_dir, write_realisation, Record,
+    read_ledger, read_record, record_json, reject, tier_dir, write_ledger, write_realisation,
+    Record,
 };
 pub use recorder::FrameHasher;
 pub use sums::{

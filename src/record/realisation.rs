@@ -123,6 +123,25 @@ pub fn read_ledger(dir: &Path, stem: &str) -> BTreeMap<String, String> {
     out
 }
 
+/// Writes the ledger of realisation `stem`: the hash of its record and, if it has one,
+/// of its trajectory (`(path, hash)`), in `sha256sum` format, trajectory first.
+pub fn write_ledger(
+    dir: &Path,
+    stem: &str,
+    record_sha256: &str,
+    trajectory: Option<(&str, &str)>,
+) -> std::io::Result<()> {
+    let mut ledger = String::new();
+    if let Some((t, h)) = trajectory {
+        ledger.push_str(&format!("{h}  {t}\n"));
+    }
+    ledger.push_str(&format!("{record_sha256}  realisations/{stem}.json\n"));
+    write_atomic(
+        &dir.join("ledger").join(format!("{stem}.sha256")),
+        ledger.as_bytes(),
+    )
+}
+
 /// The bytes of a record file.
 pub fn record_json(rec: &Record) -> std::io::Result<Vec<u8>> {
     Ok((serde_json::to_string_pretty(rec).map_err(std::io::Error::other)? + "\n").into_bytes())
@@ -165,21 +184,21 @@ pub fn write_realisation(
     // Before the ledger: a folder at the record's name fails the run here,
     // with nothing written.
     super::check_writable_name(&rec_path)?;
-    let mut ledger = String::new();
-    if let Some(t) = &rec.trajectory {
-        let p = dir.join(t);
-        let h = file_sha256(&p)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
-        ledger.push_str(&format!("{h}  {t}\n"));
-    }
-    ledger.push_str(&format!(
-        "{}  realisations/{stem}.json\n",
-        bytes_sha256(json)
-    ));
+    let trajectory = match &rec.trajectory {
+        Some(t) => {
+            let p = dir.join(t);
+            let h = file_sha256(&p)
+                .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", p.display())))?;
+            Some((t.as_str(), h))
+        }
+        None => None,
+    };
     // The ledger first: a record on disk always has the hash it is checked against.
-    write_atomic(
-        &dir.join("ledger").join(format!("{stem}.sha256")),
-        ledger.as_bytes(),
+    write_ledger(
+        dir,
+        &stem,
+        &bytes_sha256(json),
+        trajectory.as_ref().map(|(t, h)| (*t, h.as_str())),
     )?;
     let timing = format!(
         "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",

@@ -122,3 +122,73 @@ pub fn check_realisation(
         files,
     }
 }
+
+/// Reopens tier folder `dir` where a run finished it under another plan: its
+/// `run.json` names another manifest (by hash) or tier than `plan`'s, or cannot be read.
+/// A manifest edited to plan more (another replica, a variant added) then extends the
+/// folder, which would otherwise go on claiming to be finished under the old plan while
+/// the new records land unvouched beside it. Every record and trajectory the folder's
+/// `SHA256SUMS` lists (`sums`) gets its ledger back, with the very hashes `SHA256SUMS`
+/// gave (so nothing is trusted that was not); then `SHA256SUMS` goes, and after it
+/// `run.json`, `summary.csv` and `manifest.ron`, which the run writes again when the new
+/// plan is complete. Stopped anywhere, it is done again by the next run. Returns the
+/// number of ledgers written, or `None` where the folder was not finished under another
+/// plan.
+pub(super) fn reopen_if_replanned(
+    dir: &Path,
+    plan: &Plan,
+    sums: &BTreeMap<String, String>,
+) -> std::io::Result<Option<usize>> {
+    let run_json = dir.join("run.json");
+    let run: Option<serde_json::Value> = match crate::record::read_text(&run_json) {
+        Ok(text) => serde_json::from_str(&text).ok(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(_) => None,
+    };
+    let same = run.is_some_and(|r| {
+        r["manifest_sha256"].as_str() == Some(plan.manifest_sha256.as_str())
+            && r["tier"].as_str() == Some(plan.tier.as_str())
+    });
+    if same {
+        return Ok(None);
+    }
+    // Per stem: its record's hash, and its trajectory's path and hash.
+    type Vouched<'a> = (Option<&'a str>, Option<(&'a str, &'a str)>);
+    let mut ledgers: BTreeMap<&str, Vouched> = BTreeMap::new();
+    for (path, hash) in sums {
+        if let Some(stem) = path
+            .strip_prefix("realisations/")
+            .and_then(|p| p.strip_suffix(".json"))
+        {
+            ledgers.entry(stem).or_default().0 = Some(hash);
+        } else if let Some(stem) = path
+            .strip_prefix("trajectories/")
+            .and_then(|p| p.strip_suffix(".mcap"))
+        {
+            ledgers.entry(stem).or_default().1 = Some((path, hash));
+        }
+    }
+    if !ledgers.is_empty() {
+        crate::record::make_dirs(dir, &["ledger"])?;
+    }
+    let mut written = 0;
+    for (stem, (record, trajectory)) in &ledgers {
+        // A trajectory without its record has nothing to vouch for it.
+        if let Some(record) = record {
+            crate::record::write_ledger(dir, stem, record, *trajectory)?;
+            written += 1;
+        }
+    }
+    for name in ["SHA256SUMS", "run.json", "summary.csv", "manifest.ron"] {
+        match std::fs::remove_file(dir.join(name)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(std::io::Error::new(
+                    e.kind(),
+                    format!("{}: {e}", dir.join(name).display()),
+                ))
+            }
+            _ => {}
+        }
+    }
+    Ok(Some(written))
+}

@@ -190,7 +190,19 @@ fn open_tier(
             BTreeMap::new()
         }
     };
-    Ok((dir, lock, sums))
+    match super::resume::reopen_if_replanned(&dir, plan, &sums).map_err(RunnerError::Output)? {
+        Some(n) => {
+            say(&format!(
+                "{}: finished under another manifest or tier than this one; reopened for \
+                 this plan ({n} records keep the hashes SHA256SUMS gave them, now in their \
+                 ledgers; SHA256SUMS, run.json, summary.csv and manifest.ron are written \
+                 again once the plan is complete)",
+                dir.display()
+            ));
+            Ok((dir, lock, BTreeMap::new()))
+        }
+        None => Ok((dir, lock, sums)),
+    }
 }
 
 /// What the run must do in `range`: each realisation [`check_realisation`] does not

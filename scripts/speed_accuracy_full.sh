@@ -6,26 +6,30 @@
 #
 #   scripts/speed_accuracy_full.sh            # 2 realisations at a time, in ORDER
 #   JOBS=1 scripts/speed_accuracy_full.sh     # leave a core free
-#   ORDER="0..64" scripts/speed_accuracy_full.sh  # plain index order, one `silo run`
+#   ORDER="0..88" scripts/speed_accuracy_full.sh  # plain index order, one `silo run`
 #
 # ORDER is a list of index ranges run one after another (`silo run --only`). The default
-# is a pilot first: every paired knob on the two finished 0° references (replicas 0
-# and 1), so that the partners' correlation and the paired scatter are measured before
-# the rest is spent; then the 45° references and their knobs, then replicas 2 and 3,
-# then the independent widths. Indices (from `Loaded::plan`): references a0 r0–3 = 0–3,
-# a45 r0–3 = 4–7; then per variant 8 in the same order: p-dt0.1 8–15, p-dt0.2 16–23,
-# p-dt0.4 24–31, p-young0.1 32–39, p-dt0.2-stop 40–47, width0.67-dt0.1 48–55,
-# width0.5-dt0.1 56–63. A finished range is verified and skipped in seconds.
+# is the order the campaign ran in: a pilot first (every paired knob on the two first 0°
+# references, replicas 0 and 1, so that the partners' correlation and the paired
+# scatter are measured before the rest is spent), then the 45° references and their
+# knobs, then replicas 2 and 3, then the independent widths, then replicas 4 and 5 (the
+# references, then the knobs that need them for a verdict, then the rest). Indices (from
+# `Loaded::plan`; 6 replicas, the widths 4): references a0 r0–5 = 0–5, a45 r0–5 = 6–11;
+# then per paired variant 12 in the same order: p-dt0.1 12–23, p-dt0.2 24–35,
+# p-dt0.4 36–47, p-young0.1 48–59, p-dt0.2-stop 60–71; then per width 8 (a0 r0–3,
+# a45 r0–3): width0.67-dt0.1 72–79, width0.5-dt0.1 80–87. A finished range is verified
+# and skipped in seconds.
 #
 # Commit what landed with: git add results/full/runs/speed_accuracy/full
 set -euo pipefail
 cd "$(dirname "$0")/.."
 make build
 silo="${CARGO_TARGET_DIR:-target}/release/silo"
-pilot="8..10 16..18 24..26 40..42 32..34"
-a45="4..6 12..14 20..22 28..30 44..46 36..38"
-rest="2..4 10..12 18..20 26..28 42..44 34..36 6..8 14..16 22..24 30..32 46..48 38..40"
-order="${ORDER:-$pilot $a45 $rest 48..64}"
+pilot="0..2 12..14 24..26 36..38 60..62 48..50"
+a45="6..8 18..20 30..32 42..44 66..68 54..56"
+rest="2..4 14..16 26..28 38..40 62..64 50..52 8..10 20..22 32..34 44..46 68..70 56..58"
+r45="4..6 10..12 28..30 34..36 40..42 46..48 52..54 58..60 16..18 22..24 64..66 70..72"
+order="${ORDER:-$pilot $a45 $rest 72..88 $r45}"
 for range in $order; do
   echo "== speed_accuracy full: --only $range ($(date -u +%FT%TZ))"
   nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \

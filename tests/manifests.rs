@@ -212,7 +212,7 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         .filter(|r| r.protocol.grains == 6000)
         .map(silo::record::packing_key)
         .collect();
-    assert_eq!(packings.len(), 4, "one packing per replica at full width");
+    assert_eq!(packings.len(), 6, "one packing per replica at full width");
 }
 
 #[test]

@@ -303,28 +303,48 @@ fn conclusion(r: &mut String, study: &Study) {
         "- Fail (every realisation stopped with an error, see their records): {}.",
         list(&is(KnobVerdict::Failed))
     );
-    let narrowest = knobs
+    let narrowest = narrowest_interval(&study.knobs);
+    let wide = narrowest >= W_MARGIN;
+    let references = study
+        .points
         .iter()
-        .map(|k| k.level.half_width(0.90))
-        .filter(|&e| e > 0.0)
-        .fold(Real::INFINITY, Real::min);
-    let _ = writeln!(
-        r,
-        "- The statistical error itself is the limit of this tier: with {} reference \
-         realisations the narrowest 90% interval of a knob's ΔW/W is ± {}%, against the \
-         ±{}% that equivalence needs; a larger tier narrows it.",
-        study
-            .points
-            .iter()
-            .find(|p| p.variant == "reference" && p.rates.system.angle_deg == 0.0)
-            .map_or(0, |p| p.rates.rates.len()),
-        fmt_f(100.0 * narrowest, 1),
-        fmt_f(100.0 * W_MARGIN, 0)
-    );
+        .find(|p| p.variant == "reference" && p.rates.system.angle_deg == 0.0)
+        .map_or(0, |p| p.rates.rates.len());
+    let (narrowest, margin) = (fmt_f(100.0 * narrowest, 1), fmt_f(100.0 * W_MARGIN, 0));
+    if wide {
+        let _ = writeln!(
+            r,
+            "- The statistical error itself is the limit of this tier: with {references} \
+             reference realisations the narrowest 90% interval of a knob's ΔW/W is \
+             ± {narrowest}%, against the ±{margin}% that equivalence needs; a larger tier \
+             narrows it."
+        );
+    } else {
+        let _ = writeln!(
+            r,
+            "- The error in W alone is not what holds a knob back here: with {references} \
+             reference realisations the narrowest 90% interval of a knob's ΔW/W is \
+             ± {narrowest}%, inside the ±{margin}% margin. A knob not resolved at this n \
+             fails one of its tests (ΔW/W, or a Δ[W(α)/W(0)] against ±{}) at the level \
+             Holm's correction over the family asks; the decision table's last column \
+             gives the replicas that would resolve it if its mean and scatter held.",
+            fmt_f(super::ratios::RATIO_MARGIN, 2)
+        );
+    }
     if let Some(c) = &study.shared {
         common_random_numbers(r, c);
     }
     quick_uses(r, study);
+}
+
+/// The half-width of the narrowest 90% interval of a knob's ΔW/W (infinite where no
+/// knob has one). At or above the ±3% margin, the error itself is the tier's limit.
+fn narrowest_interval(knobs: &[Knob]) -> Real {
+    knobs
+        .iter()
+        .map(|k| k.level.half_width(0.90))
+        .filter(|&e| e > 0.0)
+        .fold(Real::INFINITY, Real::min)
 }
 
 /// What common random numbers did to the variance of W(α)/W(0), and what they save.

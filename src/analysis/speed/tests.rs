@@ -432,3 +432,33 @@ fn a_knob_is_equivalent_just_inside_the_margin_and_not_just_outside() {
     assert_ne!(verdict(W_MARGIN - h + 1e-6), KnobVerdict::Equivalent);
     assert_eq!(verdict(-(W_MARGIN - h - 1e-6)), KnobVerdict::Equivalent);
 }
+
+/// The conclusion calls the error the tier's limit only where even the narrowest 90%
+/// interval of a knob's ΔW/W is as wide as the ±3% margin; narrower, it says what does
+/// hold an unresolved knob back.
+#[test]
+fn the_conclusion_blames_the_error_only_where_intervals_are_wider_than_the_margin() {
+    let manifest = manifest_with(paired_knob());
+    let says = |rates: Vec<[(Option<Real>, Option<Real>); 2]>| {
+        let set = paired_set(&rates);
+        super::report::report_section(&study(&set, &manifest), &set)
+    };
+    let narrow = says((0..4).map(tight).collect());
+    assert!(
+        narrow.contains("The error in W alone is not what holds a knob back"),
+        "{narrow}"
+    );
+    assert!(!narrow.contains("statistical error itself"), "{narrow}");
+    // The knob off by ±8% or ±4% from replica to replica: its interval is wider than ±3%.
+    let wide = (0..4)
+        .map(|rep| {
+            let f = 1.0 + [0.08, -0.08, 0.04, -0.04][rep];
+            tight(rep).map(|(w_ref, w_k)| (w_ref, w_k.map(|w| w * f)))
+        })
+        .collect();
+    let wide = says(wide);
+    assert!(
+        wide.contains("The statistical error itself is the limit of this tier"),
+        "{wide}"
+    );
+}

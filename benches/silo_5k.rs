@@ -12,6 +12,12 @@
 //! list and Verlet list) and `step` (one full velocity-Verlet step). Throughput is in
 //! grains, so criterion's "elem/s" is grain-steps per second.
 //!
+//! `silo_5k_wall_kinds/contacts` is `silo_5k/contacts` with plates of another material
+//! than the floor (glass-like, `material.wall_kinds`), so that every wall contact takes
+//! its wall's constants lane by lane ([`silo::engine::kernel::law_per_lane`]): its
+//! ratio to `silo_5k/contacts`, measured in one run, is what walls of several
+//! materials cost.
+//!
 //! `law/pairs` is the batched contact law alone ([`silo::engine::kernel::law`]) on one
 //! full batch of seeded touching pairs (overlaps up to 2 µm, springs and velocities of
 //! the flowing bed's order), each time restoring the inputs the law overwrites; its
@@ -99,10 +105,36 @@ fn law_group(c: &mut Criterion) {
     g.finish();
 }
 
+/// `contacts` of `flowing` with glass-like plates on the grains' own floor.
+fn wall_kinds_group(c: &mut Criterion, flowing: &Scene) {
+    use silo::engine::material::{Elasticity, WallKinds, WallMaterial};
+    let glass = WallMaterial {
+        elasticity: Elasticity::Elastic {
+            young: 6.3e10,
+            poisson: 0.23,
+        },
+        restitution: 0.9,
+        friction: 0.2,
+    };
+    let mut s = flowing.clone();
+    s.set_material(Material {
+        wall_kinds: WallKinds {
+            plates: Some(glass),
+            ..WallKinds::NONE
+        },
+        ..s.material
+    });
+    let mut g = c.benchmark_group("silo_5k_wall_kinds");
+    g.throughput(Throughput::Elements(s.particles.len() as u64));
+    g.bench_function("contacts", |b| b.iter(|| s.contact_forces().overlap));
+    g.finish();
+}
+
 fn benches(c: &mut Criterion) {
     law_group(c);
     let mut flowing = silo_5k_flowing_scene(grains("silo_5k_flowing.bin"));
     flowing.run_steps(10).expect("fixture steps");
+    wall_kinds_group(c, &flowing);
     group(c, "silo_5k", flowing);
     let mut settled = silo_5k_scene(grains("silo_5k.bin"));
     settled.run_steps(10).expect("fixture steps");

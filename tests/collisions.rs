@@ -3,7 +3,7 @@
 mod common;
 use common::*;
 use silo::engine::geometry::Wall;
-use silo::engine::material::{Elasticity, Material, WallMaterial};
+use silo::engine::material::{Elasticity, Material, WallKind, WallKinds, WallMaterial};
 use silo::math::{pow, Real, Vec3};
 
 /// Two grains approaching head-on at relative speed `v`; returns the measured
@@ -127,35 +127,46 @@ fn restitution_on_floor_and_plate_within_1_percent() {
     assert!((on_plate - 0.5).abs() <= 0.005, "plate: {on_plate}");
 }
 
-/// What a grain of material `m` dropped normally at speed `v` onto the plane z = 0,
-/// gravity off, with Δt = `fraction`·T_R, shows by the time it leaves or by 1 ms.
+/// What a grain of material `m` thrown normally at speed `v` at a wall shows, gravity
+/// off, with Δt = `fraction`·T_R, by the time it leaves or by 1 ms.
 struct Drop {
     /// Time from the first step that ends touching to the first that ends apart (s);
     /// `None` if still touching at 1 ms.
     duration: Option<Real>,
-    /// The largest overlap R − z at the end of a step (m).
+    /// The largest overlap at the end of a step (m).
     max_overlap: Real,
     /// The overlap at the end (m).
     last_overlap: Real,
-    /// −v_z at the end / v_z before: the restitution once the grain has left.
+    /// The velocity along the wall's normal at the end / the speed before: the
+    /// restitution once the grain has left.
     restitution: Real,
     /// The time step (s).
     dt: Real,
+    /// Whether it ever touched another of the walls.
+    touched_other: bool,
 }
 
-fn drop_on_plane(m: Material, v: Real, fraction: Real) -> Drop {
+/// A grain of material `m` started at `at` with speed `v` against the normal `n` of
+/// wall `target` of `walls` (which it must reach before any other): what
+/// [`Drop`] says.
+fn impact(
+    m: Material,
+    walls: &[Wall],
+    target: usize,
+    at: Vec3,
+    n: Vec3,
+    v: Real,
+    fraction: Real,
+) -> Drop {
     let p = params(&m, fraction, Vec3::ZERO);
-    let plane = Wall::Plane {
-        normal: Vec3::Z,
-        offset: 0.0,
-    };
-    let at = Vec3::new(0.0, 0.0, 1.01 * R);
-    let mut s = scene(&[(at, Vec3::new(0.0, 0.0, -v))], vec![plane], None, m, p);
+    let mut s = scene(&[(at, -v * n)], walls.to_vec(), None, m, p);
     let (mut start, mut end, mut max_overlap) = (None, None, 0.0);
-    let mut overlap = 0.0;
+    let (mut overlap, mut touched_other) = (0.0, false);
     while end.is_none() && s.time < 1e-3 {
         s.step().unwrap();
-        overlap = R - s.particles.pos[0].z;
+        let x = s.particles.pos[0];
+        overlap = walls[target].contact(x, R).map_or(0.0, |c| c.overlap);
+        touched_other |= (0..walls.len()).any(|w| w != target && walls[w].contact(x, R).is_some());
         max_overlap = Real::max(max_overlap, overlap);
         match (start, overlap > 0.0) {
             (None, true) => start = Some(s.time),
@@ -167,9 +178,27 @@ fn drop_on_plane(m: Material, v: Real, fraction: Real) -> Drop {
         duration: end.map(|end| end - start.unwrap()),
         max_overlap,
         last_overlap: overlap,
-        restitution: s.particles.vel[0].z / v,
+        restitution: s.particles.vel[0].dot(n) / v,
         dt: p.dt,
+        touched_other,
     }
+}
+
+/// [`impact`] on the plane z = 0, dropped from just above it.
+fn drop_on_plane(m: Material, v: Real, fraction: Real) -> Drop {
+    let plane = Wall::Plane {
+        normal: Vec3::Z,
+        offset: 0.0,
+    };
+    impact(
+        m,
+        &[plane],
+        0,
+        Vec3::new(0.0, 0.0, 1.01 * R),
+        Vec3::Z,
+        v,
+        fraction,
+    )
 }
 
 /// Hertz's undamped normal impact at speed `v` with effective values Y*, R*, m*:
@@ -189,8 +218,13 @@ fn hertz_impact(y_eff: Real, r_eff: Real, m_eff: Real, v: Real) -> (Real, Real) 
 /// 1e-3 at ~500 steps a contact); the overlap's sampled maximum misses the true one by
 /// (5/8)(vΔt/δ_max)² relative (≈ 1e-6 here), so 1e-3 covers the integrator.
 fn assert_hertz(m: Material, y_eff: Real) {
+    assert_hertz_with(y_eff, |v| drop_on_plane(m, v, 0.005));
+}
+
+/// [`assert_hertz`] for the impacts `drop(v)` at 0.5, 1 and 2 m/s.
+fn assert_hertz_with(y_eff: Real, drop: impl Fn(Real) -> Drop) {
     for v in [0.5, 1.0, 2.0] {
-        let d = drop_on_plane(m, v, 0.005);
+        let d = drop(v);
         let (max, t_c) = hertz_impact(y_eff, R, mass(), v);
         let t = d.duration.expect("the grain leaves");
         assert!(
@@ -204,6 +238,7 @@ fn assert_hertz(m: Material, y_eff: Real) {
             d.max_overlap
         );
         assert!((d.restitution - 1.0).abs() < 1e-3, "e = {}", d.restitution);
+        assert!(!d.touched_other, "v = {v}: it touched another wall");
     }
 }
 
@@ -243,6 +278,92 @@ fn a_sphere_on_a_wall_of_another_material_matches_hertz() {
     for v in [0.1, 1.0] {
         let e = drop_on_plane(on_wall(wall, 0.8), v, 0.005).restitution;
         assert!((e - 0.8).abs() <= 0.01 * 0.8, "v = {v}: e = {e}");
+    }
+}
+
+/// The grains' material (restitution 0.3) with every wall of `wall`'s stiff steel-like
+/// one but the plates, which are `plates`, and the floor, `floor`: a contact that took
+/// the grains' or `wall`'s material, or the other kind's, would show it.
+fn plates_and_floor(plates: WallMaterial, floor: WallMaterial) -> Material {
+    let steel = Elasticity::Elastic {
+        young: 2e11,
+        poisson: 0.3,
+    };
+    Material {
+        wall: Some(WallMaterial {
+            elasticity: steel,
+            restitution: 0.6,
+            friction: 0.7,
+        }),
+        wall_kinds: WallKinds {
+            plates: Some(plates),
+            floor: Some(floor),
+            sides: None,
+        },
+        ..material(0.3, 0.5)
+    }
+}
+
+/// Plates and floor of different materials in the closed silo: a grain dropped onto
+/// the floor between the plates meets Hertz's closed forms with the floor's Y*, one
+/// thrown across the gap at a plate with the plate's, each bounces with its own wall's
+/// e, and swapping the two materials swaps the results.
+#[test]
+fn each_wall_kind_has_its_own_material() {
+    let m = Material::PAPER;
+    let (young, poisson) = (1e8, 0.25);
+    let elastic = WallMaterial {
+        elasticity: Elasticity::Elastic { young, poisson },
+        restitution: 1.0,
+        friction: 0.5,
+    };
+    let rigid = WallMaterial {
+        elasticity: Elasticity::Rigid,
+        ..elastic
+    };
+    let grain = (1.0 - m.poisson * m.poisson) / m.young;
+    let y_rigid = 1.0 / grain;
+    let y_mixed = 1.0 / (grain + (1.0 - poisson * poisson) / young);
+    let walls = silo(5.5, 0.0).walls(true);
+    assert_eq!(walls.len(), 3);
+    // Impacts on wall `target` from `at` along its normal `n`, of material m.
+    let walls = &walls;
+    let toward = |target: usize, at: Vec3, n: Vec3| {
+        move |m: Material| move |v| impact(m, walls, target, at, n, v, 0.005)
+    };
+    // Onto the floor (wall 2), midway between the plates, well away from them; from
+    // mid-gap across to the plate at y = +l/2 (wall 1, normal −y), far above the floor.
+    let onto_floor = toward(2, Vec3::new(10.0 * D, 0.0, 1.01 * R), Vec3::Z);
+    let at_plate = toward(1, Vec3::new(10.0 * D, 0.0, 20.0 * D), Vec3::NEG_Y);
+    let glass_on_rigid = plates_and_floor(elastic, rigid);
+    assert_hertz_with(y_rigid, onto_floor(glass_on_rigid));
+    assert_hertz_with(y_mixed, at_plate(glass_on_rigid));
+    let rigid_on_glass = plates_and_floor(rigid, elastic);
+    assert_hertz_with(y_mixed, onto_floor(rigid_on_glass));
+    assert_hertz_with(y_rigid, at_plate(rigid_on_glass));
+    // Damped, each kind's own restitution: plates 0.8, floor 0.4 (the grains' 0.3,
+    // `wall`'s 0.6).
+    let damped = plates_and_floor(
+        WallMaterial {
+            restitution: 0.8,
+            ..elastic
+        },
+        WallMaterial {
+            restitution: 0.4,
+            ..rigid
+        },
+    );
+    for v in [0.1, 1.0] {
+        let floor = onto_floor(damped)(v).restitution;
+        assert!(
+            (floor - 0.4).abs() <= 0.01 * 0.4,
+            "v = {v}: floor e = {floor}"
+        );
+        let plate = at_plate(damped)(v).restitution;
+        assert!(
+            (plate - 0.8).abs() <= 0.01 * 0.8,
+            "v = {v}: plate e = {plate}"
+        );
     }
 }
 
@@ -286,10 +407,10 @@ fn e_zero_is_not_perfectly_plastic() {
 }
 
 /// A sphere sliding at v0 without spin on the floor, of material `m`: friction μmg
-/// (μ the wall's) decelerates it and spins it up until v = Rω, at v = (5/7) v0 after
+/// (μ the floor's) decelerates it and spins it up until v = Rω, at v = (5/7) v0 after
 /// t = 2 v0 / (7 μ g).
 fn rolls_at_five_sevenths(m: Material) {
-    let mu = m.walls().friction;
+    let mu = m.wall_of(WallKind::Floor).friction;
     let g = 9.81;
     let p = params(&m, 0.1, Vec3::new(0.0, 0.0, -g));
     let cell = silo(5.5, 0.0);
@@ -339,6 +460,24 @@ fn sliding_grain_starts_rolling_at_five_sevenths() {
         }),
         ..material(0.5, 0.5)
     });
+    // On a floor of its own μ, the floor's: not the plates' nor `wall`'s.
+    let floor = WallMaterial {
+        elasticity: Elasticity::Rigid,
+        restitution: 0.5,
+        friction: 0.2,
+    };
+    let m = plates_and_floor(
+        WallMaterial {
+            friction: 0.9,
+            ..floor
+        },
+        floor,
+    );
+    assert_eq!(
+        (m.wall_of(WallKind::Floor).friction, m.walls().friction),
+        (0.2, 0.7)
+    );
+    rolls_at_five_sevenths(m);
 }
 
 #[test]

@@ -6,6 +6,7 @@
 mod common;
 use common::*;
 use silo::engine::geometry::{Cell, Container};
+use silo::engine::material::Material;
 use silo::engine::scene::{Params, Scene};
 use silo::fixture::{load, silo_5k_flowing_scene};
 use silo::pour::pour;
@@ -37,10 +38,9 @@ fn flowing_silo_is_the_same_bits_batched_and_one_by_one() {
     same_bits_both_ways(scene, 3000, 500);
 }
 
-#[test]
-fn draining_hopper_is_the_same_bits_batched_and_one_by_one() {
-    // Inclined walls, side walls, the outlet's corner: every wall kind.
-    let m = material(0.5, 0.5);
+/// 120 grains of material `m` poured into a 12 d hopper at 45° with a 3 d outlet,
+/// open: inclined walls, side walls, the outlet's corner, every kind of wall.
+fn draining_hopper(m: Material) -> Scene {
     let cell = Cell::new(Container::Hopper, 12.0 * D, 1.1 * D, 3.0 * D, 45.0, 0.0, D).unwrap();
     let grains = pour(&cell, &m, 120, D, 5, 0.05).unwrap();
     let mut s = Scene::new(
@@ -51,7 +51,96 @@ fn draining_hopper_is_the_same_bits_batched_and_one_by_one() {
         Params::for_grains(&m, D, 0.1),
     );
     s.params.remove_below = Some(cell.lip_z() - 2.0 * D);
+    s
+}
+
+#[test]
+fn draining_hopper_is_the_same_bits_batched_and_one_by_one() {
+    same_bits_both_ways(draining_hopper(material(0.5, 0.5)), 20000, 2000);
+}
+
+/// A material per wall kind, each unlike the others and the grains': glass-like
+/// plates, a rigid floor, elastic side walls.
+fn walls_of_three_materials() -> Material {
+    use silo::engine::material::{Elasticity, WallKinds, WallMaterial};
+    let elastic = |young, poisson| Elasticity::Elastic { young, poisson };
+    let wall = |elasticity, restitution, friction| {
+        Some(WallMaterial {
+            elasticity,
+            restitution,
+            friction,
+        })
+    };
+    Material {
+        wall_kinds: WallKinds {
+            plates: wall(elastic(6.3e10, 0.23), 0.9, 0.2),
+            floor: wall(Elasticity::Rigid, 0.4, 0.6),
+            sides: wall(elastic(1e9, 0.3), 0.7, 0.3),
+        },
+        ..material(0.5, 0.5)
+    }
+}
+
+/// Walls whose kinds have different materials, each contact evaluated with its own
+/// wall's constants: the flowing silo (plates staged in vector registers, and the
+/// floor) and the draining hopper (every kind) stay the same bits batched and one
+/// contact at a time, and the silo on 1 and 2 threads; the materials act (another
+/// state than the grains' material gives).
+#[test]
+fn walls_of_several_materials_are_the_same_bits_batched_and_one_by_one() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
+    let base = silo_5k_flowing_scene(load(&path).expect("fixture"));
+    let mut kinds = base.clone();
+    kinds.set_material(walls_of_three_materials());
+    let c = &kinds.wall_contacts;
+    assert!(c[0] == c[1] && c[0] != c[2], "plates alike, floor not");
+    let mut runs = vec![];
+    for threads in [1, 2] {
+        let (mut s, mut uniform) = (kinds.clone(), base.clone());
+        s.set_threads_and_parts(threads, threads).expect("threads");
+        s.run_steps(400).expect("steps");
+        uniform.run_steps(400).expect("steps");
+        assert_ne!(
+            s.state_hash(),
+            uniform.state_hash(),
+            "the wall materials act"
+        );
+        runs.push(s.state_hash());
+    }
+    assert_eq!(runs[0], runs[1], "2 threads");
+    same_bits_both_ways(kinds, 3000, 500);
+
+    let s = draining_hopper(walls_of_three_materials());
+    let c = &s.wall_contacts;
+    assert!(
+        c[2] != c[0] && c[3] != c[0] && c[3] != c[2],
+        "three materials"
+    );
     same_bits_both_ways(s, 20000, 2000);
+}
+
+/// Every wall kind given the grains' own material, and `wall` too, is one material:
+/// the flowing silo gives the bits of walls without a material of their own.
+#[test]
+fn walls_all_of_the_grains_material_give_the_bits_of_no_wall_material() {
+    use silo::engine::material::WallKinds;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
+    let mut plain = silo_5k_flowing_scene(load(&path).expect("fixture"));
+    assert_eq!(plain.material, Material::PAPER);
+    let mut given = plain.clone();
+    let own = Some(Material::PAPER.walls());
+    given.set_material(Material {
+        wall: own,
+        wall_kinds: WallKinds {
+            plates: own,
+            floor: own,
+            sides: own,
+        },
+        ..Material::PAPER
+    });
+    plain.run_steps(300).expect("steps");
+    given.run_steps(300).expect("steps");
+    assert_eq!(plain.state_hash(), given.state_hash());
 }
 
 #[test]

@@ -365,29 +365,58 @@ fn a_friction_variant_changes_its_own_material_only() {
     }
 }
 
-/// A wall material (`material.wall`) is in the key of every realisation it reaches,
-/// and only there: without it the key is what it was, so every committed record keeps
-/// its key; a variant's Young's factor and friction reach an elastic wall too.
+/// A wall material (`material.wall`, or a kind's in `material.wall_kinds`) is in the
+/// key of every realisation it reaches, and only there: without it the key is what it
+/// was, so every committed record keeps its key; a variant's Young's factor and
+/// friction reach an elastic wall too, a kind's as `wall`'s.
 #[test]
 fn a_wall_material_is_in_the_key_only_where_set() {
-    use silo::engine::material::{Elasticity, WallMaterial};
+    use silo::engine::material::{Elasticity, WallKind, WallMaterial};
     let path = Path::new("experiments/speed_accuracy.ron");
     let text = std::fs::read_to_string(path).unwrap();
     let from = "restitution: 0.5, friction: 0.5)";
     assert!(text.contains(from), "the manifest's material moved");
     let unchanged = silo::manifest::load(path).unwrap().plan("smoke").unwrap();
-    for wall in ["rigid", "elastic(young: 2e11, poisson: 0.3)"] {
-        let with = format!(
-            "restitution: 0.5, friction: 0.5, wall: (elasticity: {wall}, restitution: 0.9, friction: 0.3))"
-        );
+    let steel = "elastic(young: 2e11, poisson: 0.3)";
+    let wall = |e: &str| format!("(elasticity: {e}, restitution: 0.9, friction: 0.3)");
+    let cases = [
+        (format!("wall: {}", wall("rigid")), vec!["wall"]),
+        (format!("wall: {}", wall(steel)), vec!["wall"]),
+        (
+            format!(
+                "wall_kinds: (plates: {}, floor: {})",
+                wall(steel),
+                wall("rigid")
+            ),
+            vec!["wall_kinds.plates", "wall_kinds.floor"],
+        ),
+        (
+            format!(
+                "wall: {}, wall_kinds: (sides: {})",
+                wall("rigid"),
+                wall(steel)
+            ),
+            vec!["wall", "wall_kinds.sides"],
+        ),
+    ];
+    for (given, places) in cases {
+        let with = format!("restitution: 0.5, friction: 0.5, {given})");
         let plan = smoke_plan(&text.replacen(from, &with, 1), path);
         for (r, before) in plan.realisations.iter().zip(&unchanged.realisations) {
-            let w: WallMaterial = r.material.wall.expect("the wall material");
-            assert_eq!(before.material.wall, None);
-            assert_eq!((w.restitution, w.friction), (0.9, 0.3));
-            if let Elasticity::Elastic { young, .. } = w.elasticity {
-                let factor = r.material.young / before.material.young;
-                assert_eq!(young, 2e11 * factor, "{:?}", r.variant);
+            let walls: Vec<_> = r.material.wall_materials().collect();
+            let at: Vec<&str> = walls.iter().map(|(at, _)| *at).collect();
+            assert_eq!(at, places, "{given}");
+            assert_eq!(before.material.wall_materials().count(), 0);
+            for (_, w) in walls {
+                assert_eq!((w.restitution, w.friction), (0.9, 0.3));
+                if let Elasticity::Elastic { young, .. } = w.elasticity {
+                    let factor = r.material.young / before.material.young;
+                    assert_eq!(young, 2e11 * factor, "{:?}", r.variant);
+                }
+            }
+            if given.contains("plates") {
+                assert_eq!(r.material.wall_of(WallKind::Plates).friction, 0.3);
+                assert_eq!(r.material.wall_of(WallKind::Sides), r.material.walls());
             }
             assert_ne!(
                 silo::record::spec_sha256(&plan, r),
@@ -399,6 +428,9 @@ fn a_wall_material_is_in_the_key_only_where_set() {
             );
         }
     }
+    // Unset, neither is serialised (so no committed key moves).
+    let json = serde_json::to_value(unchanged.realisations[0].material).unwrap();
+    assert!(json.get("wall").is_none() && json.get("wall_kinds").is_none());
     // The reference names the wall material's fields, the elastic wall's among them.
     let w = WallMaterial {
         elasticity: Elasticity::Elastic {
@@ -421,4 +453,29 @@ fn a_wall_material_is_in_the_key_only_where_set() {
     for k in names {
         assert!(listed.contains(&k.as_str()), "Wall material: {k}");
     }
+}
+
+/// The reference names every wall kind, as serde writes them, and a bad kind's field
+/// is refused naming it (`material.wall_kinds.plates.poisson`, in
+/// `tests/bad_manifests/`).
+#[test]
+fn the_reference_names_every_wall_kind() {
+    use silo::engine::material::{Material, WallKind, WallKinds};
+    let w = Some(Material::PAPER.walls());
+    let all = WallKinds {
+        plates: w,
+        floor: w,
+        sides: w,
+    };
+    let v = serde_json::to_value(all).unwrap();
+    let names: Vec<&String> = v.as_object().unwrap().keys().collect();
+    assert_eq!(names.len(), WallKind::ALL.len());
+    let listed = silo::manifest::reference_fields("Wall kinds");
+    for kind in WallKind::ALL {
+        assert!(names.contains(&&kind.name().to_string()), "{kind:?}");
+        assert!(listed.contains(&kind.name()), "Wall kinds: {}", kind.name());
+    }
+    assert!(silo::manifest::reference_fields("Material").contains(&"wall_kinds"));
+    assert!(message("wall_kinds_plates_poisson_above_half.ron")
+        .contains("material.wall_kinds.plates.poisson = 0.73"));
 }

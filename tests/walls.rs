@@ -192,3 +192,48 @@ fn a_grain_in_a_concave_corner_touches_both_walls() {
     );
     assert!(matches!(silo_walls[1], Wall::Plane { .. }));
 }
+
+/// Every wall of every cell is of the kind a researcher names it: the two plates, the
+/// floor (the outlet's profile, the hopper's inclined walls, the lid), the hopper's
+/// side walls; a kind keeps its index when the lid is removed.
+#[test]
+fn every_wall_is_of_its_kind() {
+    use silo::engine::geometry::WallKind::{self, Floor, Plates, Sides};
+    let kinds = |c: Container, alpha: Real, closed: bool| -> Vec<WallKind> {
+        let cell = Cell::paper(c, 5.5, alpha).unwrap();
+        cell.walls(closed).iter().map(Wall::kind).collect()
+    };
+    for alpha in [0.0, 30.0] {
+        for closed in [true, false] {
+            assert_eq!(
+                kinds(Container::Silo, alpha, closed),
+                [Plates, Plates, Floor]
+            );
+        }
+        assert_eq!(
+            kinds(Container::Hopper, alpha, false),
+            [Plates, Plates, Floor, Sides, Sides]
+        );
+    }
+    assert_eq!(
+        kinds(Container::Hopper, 0.0, true),
+        [Plates, Plates, Floor, Sides, Sides]
+    );
+    assert_eq!(
+        kinds(Container::Hopper, 30.0, true),
+        [Plates, Plates, Floor, Sides, Sides, Floor]
+    );
+    // A bare plane: a horizontal or inclined one is a floor, a vertical one facing y a
+    // plate, one facing x a side wall.
+    let plane = |normal: Vec3| {
+        Wall::Plane {
+            normal,
+            offset: 0.0,
+        }
+        .kind()
+    };
+    assert_eq!(plane(Vec3::Z), Floor);
+    assert_eq!(plane(Vec3::new(0.6, 0.0, 0.8)), Floor);
+    assert_eq!(plane(Vec3::NEG_Y), Plates);
+    assert_eq!(plane(Vec3::new(0.6, 0.8, 0.0)), Sides);
+}

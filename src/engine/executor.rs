@@ -7,6 +7,7 @@
 
 use crate::engine::contact::Worst;
 use crate::engine::integrate::{self, kick_drift, kick_each, Kick, Kicks, Moves};
+use crate::engine::material::WallConstants;
 use crate::engine::parts::Forces;
 use crate::engine::scene::Scene;
 use crate::engine::staging::ForcesStart;
@@ -139,6 +140,11 @@ impl Executor {
     /// the force arrays hold (the one-by-one stage writes gravity in any case).
     /// Returns the largest overlap, the first largest in that order.
     pub(crate) fn contacts(self, s: &mut Scene, start: ForcesStart) -> Worst {
+        assert_eq!(
+            s.walls.len(),
+            s.wall_contacts.len(),
+            "walls changed without Scene::set_walls"
+        );
         let Executor::Parts { r, m, .. } = self else {
             s.settle_walls();
             let g = s.params.gravity;
@@ -159,7 +165,7 @@ impl Executor {
         let (pairs, springs) = s.neighbours.spring_buffers();
         let forces = Forces {
             c: s.contact,
-            wall_c: s.wall_contact,
+            wall_c: WallConstants::of(&s.wall_contacts),
             dt: s.params.dt,
             periodic: s.periodic_x,
             gravity: s.params.gravity,

@@ -24,6 +24,11 @@
 //! - the relative surface velocity as `dv − s (w × n)` (a pair: dv = vᵢ − vⱼ,
 //!   w = Rᵢωᵢ + Rⱼωⱼ, s = 1, and 1·x = x exactly; a wall: dv = vᵢ, w = ωᵢ, s = Rᵢ,
 //!   which is `vᵢ − Rᵢ (ωᵢ × n)` as in the one-contact code).
+//!
+//! The law's constants are the same for every contact of a batch ([`law`]: pairs, and
+//! walls of one material), or each entry's own ([`law_per_lane`]: walls whose kinds
+//! have different materials), copied into [`Batch::lane`] from its wall's, with the
+//! same operations.
 
 use crate::engine::contact::{
     carried_spring, normal_part, tangential_part, torque, Kinematics, NormalPart,
@@ -32,8 +37,25 @@ use crate::engine::isa::Isa;
 use crate::engine::material::ContactParams;
 use crate::math::{rsqrt, Real, Vec3};
 
-/// Contacts per batch: 20 arrays of 128 values, 20 KiB, stay in the L1 cache.
+/// Contacts per batch: 20 arrays of 128 values, 20 KiB, stay in the L1 cache (25 with
+/// [`Batch::lane`], read only by [`law_per_lane`]).
 pub const CHUNK: usize = 128;
+
+/// Each entry's own constants of the law: those of [`ContactParams`] that differ
+/// between materials (the clamp is every contact's alike).
+#[derive(Clone, Debug)]
+pub struct LaneConstants {
+    /// (4/3) Y* ([`ContactParams::kn`]).
+    pub kn: [Real; CHUNK],
+    /// 8 G* ([`ContactParams::kt`]).
+    pub kt: [Real; CHUNK],
+    /// The normal damping's factor ([`ContactParams::gn`]).
+    pub gn: [Real; CHUNK],
+    /// The tangential damping's factor ([`ContactParams::gt`]).
+    pub gt: [Real; CHUNK],
+    /// Friction coefficient μ.
+    pub mu: [Real; CHUNK],
+}
 
 /// The constants shared by every contact of a batch (grains of one size).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -84,6 +106,9 @@ pub struct Batch {
     /// Scratch for the caller's staging and for the law (kept here so that it is not
     /// zeroed per use).
     pub scratch: [[Real; CHUNK]; 3],
+    /// Each entry's constants, for [`law_per_lane`] ([`Batch::constants`]); not read
+    /// by [`law`].
+    pub lane: LaneConstants,
 }
 
 impl Batch {
@@ -103,6 +128,13 @@ impl Batch {
             key: [0; CHUNK],
             slot: [0; CHUNK],
             other: [0; CHUNK],
+            lane: LaneConstants {
+                kn: [0.0; CHUNK],
+                kt: [0.0; CHUNK],
+                gn: [0.0; CHUNK],
+                gt: [0.0; CHUNK],
+                mu: [0.0; CHUNK],
+            },
         })
     }
 
@@ -125,6 +157,13 @@ impl Batch {
     pub fn dv_w(&mut self, k: usize, dv: Vec3, w: Vec3) {
         put(&mut self.dv, k, dv);
         put(&mut self.w, k, w);
+    }
+
+    /// Sets entry `k`'s constants of the law, for [`law_per_lane`], to `c`'s.
+    #[inline]
+    pub fn constants(&mut self, k: usize, c: &ContactParams) {
+        let l = &mut self.lane;
+        (l.kn[k], l.kt[k], l.gn[k], l.gt[k], l.mu[k]) = (c.kn, c.kt, c.gn, c.gt, c.mu);
     }
 
     /// Entry `k`'s force, torque and new spring.
@@ -163,41 +202,90 @@ pub fn law(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
 /// [`law`] on a chosen instruction set; one this processor lacks falls back to a
 /// narrower one.
 pub fn law_on(isa: Isa, c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    dispatch::<false>(isa, c, shape, dt, b)
+}
+
+/// [`law`] with each entry's own k_n, k_t, γ_n and γ_t factors and μ, those of
+/// [`Batch::lane`] ([`Batch::constants`]), in place of `c`'s, which gives the clamp
+/// only: each entry the bits of the one-contact law with its own constants.
+#[inline]
+pub fn law_per_lane(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    law_per_lane_on(Isa::detect(), c, shape, dt, b)
+}
+
+/// [`law_per_lane`] on a chosen instruction set, as [`law_on`].
+pub fn law_per_lane_on(isa: Isa, c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+    dispatch::<true>(isa, c, shape, dt, b)
+}
+
+/// [`law_on`] (`PER_LANE` false) or [`law_per_lane_on`].
+#[inline(always)]
+fn dispatch<const PER_LANE: bool>(
+    isa: Isa,
+    c: &ContactParams,
+    shape: &Shape,
+    dt: Real,
+    b: &mut Batch,
+) {
     #[cfg(target_arch = "x86_64")]
     {
         match isa {
             // SAFETY: the processor has every feature of the path, checked at run time.
             Isa::Avx512 if Isa::detect() == Isa::Avx512 => unsafe {
-                return law_avx512(c, shape, dt, b);
+                return law_avx512::<PER_LANE>(c, shape, dt, b);
             },
             // SAFETY: as above.
             Isa::Avx512 | Isa::Avx2 if Isa::detect() != Isa::Baseline => unsafe {
-                return law_avx2(c, shape, dt, b);
+                return law_avx2::<PER_LANE>(c, shape, dt, b);
             },
             _ => {}
         }
     }
     let _ = isa;
-    law_body(c, shape, dt, b)
+    law_body::<PER_LANE>(c, shape, dt, b)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn law_avx512(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
-    law_body(c, shape, dt, b)
+unsafe fn law_avx512<const PER_LANE: bool>(
+    c: &ContactParams,
+    shape: &Shape,
+    dt: Real,
+    b: &mut Batch,
+) {
+    law_body::<PER_LANE>(c, shape, dt, b)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn law_avx2(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
-    law_body(c, shape, dt, b)
+unsafe fn law_avx2<const PER_LANE: bool>(
+    c: &ContactParams,
+    shape: &Shape,
+    dt: Real,
+    b: &mut Batch,
+) {
+    law_body::<PER_LANE>(c, shape, dt, b)
 }
 
 #[inline(always)]
-fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
+fn law_body<const PER_LANE: bool>(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
     match shape.reach {
-        Some(reach) => lanes::<true>(c, shape, reach, dt, b),
-        None => lanes::<false>(c, shape, 0.0, dt, b),
+        Some(reach) => lanes::<true, PER_LANE>(c, shape, reach, dt, b),
+        None => lanes::<false, PER_LANE>(c, shape, 0.0, dt, b),
+    }
+}
+
+/// `c` with entry `k`'s own constants ([`Batch::lane`]) in place of its per-material
+/// ones.
+#[inline(always)]
+fn lane_constants(c: &ContactParams, l: &LaneConstants, k: usize) -> ContactParams {
+    ContactParams {
+        kn: l.kn[k],
+        kt: l.kt[k],
+        gn: l.gn[k],
+        gt: l.gt[k],
+        mu: l.mu[k],
+        ..*c
     }
 }
 
@@ -212,8 +300,9 @@ fn law_body(c: &ContactParams, shape: &Shape, dt: Real, b: &mut Batch) {
 /// short enough for several to overlap (`law/pairs` in `make bench`; BENCHMARKS.md has
 /// the figures). The operations, and so the bits, are the same. The carried spring goes to `scratch`, not back to `spring`: storing into
 /// `spring` either it or the rescaled one made a masked store, slow on AMD.
+/// `PER_LANE`: each lane's constants are its own ([`lane_constants`]), else `c`.
 #[inline(always)]
-fn lanes<const PAIRS: bool>(
+fn lanes<const PAIRS: bool, const PER_LANE: bool>(
     c: &ContactParams,
     shape: &Shape,
     reach: Real,
@@ -253,6 +342,9 @@ fn lanes<const PAIRS: bool>(
             r_eff,
             m_eff,
         };
+        // Not PER_LANE, `own` is unused and compiled away.
+        let own = lane_constants(c, &b.lane, k);
+        let c = if PER_LANE { &own } else { c };
         let p = normal_part(c, &kin);
         put(&mut b.dv, k, p.vt);
         put(&mut b.w, k, Vec3::new(p.s, p.q, p.normal_force));
@@ -270,6 +362,9 @@ fn lanes<const PAIRS: bool>(
             q,
             normal_force,
         };
+        // Not PER_LANE, `own` is unused and compiled away.
+        let own = lane_constants(c, &b.lane, k);
+        let c = if PER_LANE { &own } else { c };
         let f = tangential_part(c, normal, &p, get(&b.scratch, k));
         put(&mut b.spring, k, f.spring);
         put(&mut b.force, k, f.force);
@@ -309,6 +404,63 @@ mod tests {
         b.len = CHUNK;
     }
 
+    /// The law's output `b` for the contacts `input` has, entry by entry, the bits of
+    /// the one-contact law with the constants `c_of(entry)`.
+    fn assert_one_contact_bits(
+        isa: Isa,
+        input: &Batch,
+        b: &Batch,
+        shape: &Shape,
+        c_of: &dyn Fn(usize) -> ContactParams,
+    ) {
+        for k in 0..CHUNK {
+            let d = get(&input.d, k);
+            // Pairs: the one-contact loop's n = d · (1/|d|); walls: n as given.
+            let (normal, overlap) = match shape.reach {
+                Some(reach) => {
+                    let inv = rsqrt(input.dist[k]);
+                    (d * inv, reach - input.dist[k] * inv)
+                }
+                None => (d, input.overlap[k]),
+            };
+            assert_eq!(b.overlap[k].to_bits(), overlap.to_bits());
+            let w = get(&input.w, k);
+            let v_rel = if shape.reach.is_none() {
+                get(&input.dv, k) - shape.w_scale * w.cross(normal)
+            } else {
+                get(&input.dv, k) - w.cross(normal)
+            };
+            let kin = Kinematics {
+                normal,
+                overlap,
+                v_rel,
+                r_eff: shape.r_eff,
+                m_eff: shape.m_eff,
+            };
+            let f = hertz_mindlin(&c_of(k), &kin, get(&input.spring, k), 1.4e-6);
+            let t = torque(shape.r_torque, normal, f.tangential);
+            let (force, tq, spring) = b.out(k);
+            // Same bits, but any NaN equals any NaN: which NaN an invalid
+            // operation gives depends on operand order (Rust does not fix NaN
+            // bits), and a NaN stops the run whatever its bits.
+            let bits = |v: Vec3| v.to_array().map(|x| (!x.is_nan()).then(|| x.to_bits()));
+            assert_eq!(bits(force), bits(f.force), "{isa:?} force {k}");
+            assert_eq!(bits(tq), bits(t), "{isa:?} torque {k}");
+            assert_eq!(bits(spring), bits(f.spring), "{isa:?} spring {k}");
+        }
+    }
+
+    /// A wall's shape: R* = R, m* = m, the torque arm and spin scale R.
+    fn wall_shape() -> Shape {
+        Shape {
+            r_eff: 0.5e-3,
+            m_eff: Material::PAPER.sphere_mass(0.5e-3),
+            w_scale: 0.5e-3,
+            r_torque: 0.5e-3,
+            reach: None,
+        }
+    }
+
     #[test]
     fn every_instruction_set_gives_the_one_contact_laws_bits() {
         let m = Material::PAPER.sphere_mass(0.5e-3);
@@ -321,13 +473,7 @@ mod tests {
             for round in 0..200 {
                 let wall = round % 2 == 1;
                 let shape = if wall {
-                    Shape {
-                        r_eff: 0.5e-3,
-                        m_eff: m,
-                        w_scale: 0.5e-3,
-                        r_torque: 0.5e-3,
-                        reach: None,
-                    }
+                    wall_shape()
                 } else {
                     Shape {
                         r_eff: 0.25e-3,
@@ -342,42 +488,71 @@ mod tests {
                 for isa in Isa::available() {
                     let mut b = input.clone();
                     law_on(isa, &c, &shape, 1.4e-6, &mut b);
+                    assert_one_contact_bits(isa, &input, &b, &shape, &|_| c);
+                }
+            }
+        }
+    }
+
+    /// With each entry's own constants (walls of three materials: the grains', rigid
+    /// and slippery, elastic and elastic-ish), every instruction set gives each entry
+    /// the one-contact law's bits with its own constants; with every entry's the same,
+    /// the bits of [`law`] with those.
+    #[test]
+    fn per_lane_constants_give_each_entry_its_own_laws_bits() {
+        use crate::engine::material::{Elasticity, WallMaterial};
+        let walls = [
+            None,
+            Some(WallMaterial {
+                elasticity: Elasticity::Rigid,
+                restitution: 0.9,
+                friction: 0.1,
+            }),
+            Some(WallMaterial {
+                elasticity: Elasticity::Elastic {
+                    young: 6.3e10,
+                    poisson: 0.23,
+                },
+                restitution: 0.0,
+                friction: 0.8,
+            }),
+        ];
+        let shape = wall_shape();
+        let mut rng = crate::rng::Stream::new(13);
+        for clamp in [false, true] {
+            let cs = walls.map(|wall| {
+                ContactParams::grain_wall(&Material {
+                    clamp_normal: clamp,
+                    wall,
+                    ..Material::PAPER
+                })
+            });
+            assert!(cs[0] != cs[1] && cs[1] != cs[2] && cs[0] != cs[2]);
+            for round in 0..50 {
+                let mut input = Batch::new();
+                fill(&mut rng, &mut input, true);
+                let of = |k: usize| cs[(k * 7 + round) % 3];
+                for k in 0..CHUNK {
+                    input.constants(k, &of(k));
+                }
+                for isa in Isa::available() {
+                    let mut b = input.clone();
+                    law_per_lane_on(isa, &cs[0], &shape, 1.4e-6, &mut b);
+                    assert_one_contact_bits(isa, &input, &b, &shape, &of);
+                    // One material in every entry: law's bits.
+                    let mut same = input.clone();
                     for k in 0..CHUNK {
-                        let d = get(&input.d, k);
-                        // Pairs: the one-contact loop's n = d · (1/|d|); walls: n as given.
-                        let (normal, overlap) = match shape.reach {
-                            Some(reach) => {
-                                let inv = rsqrt(input.dist[k]);
-                                (d * inv, reach - input.dist[k] * inv)
-                            }
-                            None => (d, input.overlap[k]),
-                        };
-                        assert_eq!(b.overlap[k].to_bits(), overlap.to_bits());
-                        let w = get(&input.w, k);
-                        let v_rel = if wall {
-                            get(&input.dv, k) - shape.w_scale * w.cross(normal)
-                        } else {
-                            get(&input.dv, k) - w.cross(normal)
-                        };
-                        let kin = Kinematics {
-                            normal,
-                            overlap,
-                            v_rel,
-                            r_eff: shape.r_eff,
-                            m_eff: shape.m_eff,
-                        };
-                        let f = hertz_mindlin(&c, &kin, get(&input.spring, k), 1.4e-6);
-                        let t = torque(shape.r_torque, normal, f.tangential);
-                        let (force, tq, spring) = b.out(k);
-                        // Same bits, but any NaN equals any NaN: which NaN an invalid
-                        // operation gives depends on operand order (Rust does not fix NaN
-                        // bits), and a NaN stops the run whatever its bits.
-                        let bits =
-                            |v: Vec3| v.to_array().map(|x| (!x.is_nan()).then(|| x.to_bits()));
-                        assert_eq!(bits(force), bits(f.force), "{isa:?} force {k}");
-                        assert_eq!(bits(tq), bits(t), "{isa:?} torque {k}");
-                        assert_eq!(bits(spring), bits(f.spring), "{isa:?} spring {k}");
+                        same.constants(k, &cs[1]);
                     }
+                    let mut shared = same.clone();
+                    law_per_lane_on(isa, &cs[0], &shape, 1.4e-6, &mut same);
+                    law_on(isa, &cs[1], &shape, 1.4e-6, &mut shared);
+                    // Any NaN equals any NaN, as above.
+                    let bits = |b: &Batch| {
+                        [b.force, b.torque, b.spring]
+                            .map(|a| a.map(|x| x.map(|x| (!x.is_nan()).then(|| x.to_bits()))))
+                    };
+                    assert_eq!(bits(&same), bits(&shared), "{isa:?}");
                 }
             }
         }

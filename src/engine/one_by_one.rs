@@ -82,10 +82,10 @@ impl Scene {
     }
 
     /// Stage 5, walls, one contact at a time: adds every grain–wall contact force and
-    /// torque, in (slot, wall) order, merging the stored springs into the new list.
+    /// torque, each with its wall's constants, in (slot, wall) order, merging the
+    /// stored springs into the new list.
     pub(crate) fn wall_forces_one_by_one(&mut self) -> Worst {
         let dt = self.params.dt;
-        let c = self.wall_contact;
         let p = &mut self.particles;
         let mut worst = Worst::default();
         let old = &self.wall_springs;
@@ -94,7 +94,7 @@ impl Scene {
         let mut cursor = 0;
         for i in 0..p.len() {
             let r = p.radius[i];
-            for (w, wall) in self.walls.iter().enumerate() {
+            for (w, (wall, c)) in self.walls.iter().zip(&self.wall_contacts).enumerate() {
                 let Some(wc) = wall.contact(p.pos[i], r) else {
                     continue;
                 };
@@ -115,7 +115,8 @@ impl Scene {
                     r_eff: r,
                     m_eff: p.mass[i],
                 };
-                let f = hertz_mindlin(&c, &kin, spring, dt);
+                // The wall's own constants (its kind's material).
+                let f = hertz_mindlin(c, &kin, spring, dt);
                 p.force[i] += f.force;
                 p.torque[i] += torque(r, n, f.tangential);
                 next.push(WallSpring {

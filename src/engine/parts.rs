@@ -44,7 +44,7 @@ use crate::engine::grid::Reference;
 use crate::engine::integrate::{drift_part, half_kick, Kick, Moves};
 use crate::engine::isa::Isa;
 use crate::engine::kernel::Shape;
-use crate::engine::material::ContactParams;
+use crate::engine::material::{ContactParams, WallConstants};
 use crate::engine::particles::Particles;
 use crate::engine::staging::{contacts, gather_incoming, Ctx, ForcesStart, Part};
 use crate::engine::team::{self, Team};
@@ -265,8 +265,8 @@ fn take_front<'a>(s: &mut &'a mut [Vec3], n: usize) -> &'a mut [Vec3] {
 pub(crate) struct Forces<'a> {
     /// The grain–grain contact constants.
     pub c: ContactParams,
-    /// The grain–wall contact constants.
-    pub wall_c: ContactParams,
+    /// The grain–wall contact constants: one set, or each wall's.
+    pub wall_c: WallConstants<'a>,
     pub dt: Real,
     pub periodic: Option<Real>,
     pub gravity: Vec3,

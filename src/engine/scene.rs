@@ -70,9 +70,11 @@ pub struct Scene {
     pub params: Params,
     /// Grain–grain contact constants derived from `material`.
     pub contact: ContactParams,
-    /// Grain–wall contact constants derived from `material`
-    /// ([`ContactParams::grain_wall`]; the grain–grain ones without a wall material).
-    pub wall_contact: ContactParams,
+    /// Each wall's grain–wall contact constants, by wall index, derived from
+    /// `material` and the wall's kind ([`ContactParams::grain_wall_of`]; the
+    /// grain–grain ones without a wall material). Kept in step with `walls` and
+    /// `material` by the setters.
+    pub wall_contacts: Vec<ContactParams>,
     /// Simulated time (s).
     pub time: Real,
     /// Steps taken.
@@ -101,10 +103,10 @@ impl Scene {
     ) -> Scene {
         let mut s = Scene {
             particles,
+            wall_contacts: wall_contacts(&material, &walls),
             walls,
             periodic_x,
             contact: ContactParams::new(&material),
-            wall_contact: ContactParams::grain_wall(&material),
             material,
             neighbours: Neighbours::new(params.skin),
             params,
@@ -169,14 +171,16 @@ impl Scene {
     /// those of the old material until the next step computes them anew.
     pub fn set_material(&mut self, material: Material) {
         self.contact = ContactParams::new(&material);
-        self.wall_contact = ContactParams::grain_wall(&material);
+        self.wall_contacts = wall_contacts(&material, &self.walls);
         self.material = material;
     }
 
-    /// Replaces the walls (e.g. removes the lid). Springs of walls whose index no
-    /// longer exists are dropped; the others carry over.
+    /// Replaces the walls (e.g. removes the lid), each with its kind's contact
+    /// constants. Springs of walls whose index no longer exists are dropped; the
+    /// others carry over.
     pub fn set_walls(&mut self, walls: Vec<Wall>) {
         let n = walls.len() as u32;
+        self.wall_contacts = wall_contacts(&self.material, &walls);
         self.walls = walls;
         self.wall_springs.retain(|w| w.wall < n);
         self.forces = ForceState::Outdated;
@@ -237,7 +241,8 @@ impl Scene {
         for ws in &self.wall_springs {
             let i = ws.slot as usize;
             if let Some(wc) = self.walls[ws.wall as usize].contact(p.pos[i], p.radius[i]) {
-                e += spring_energy(&self.wall_contact, p.radius[i], wc.overlap, ws.spring);
+                let c = &self.wall_contacts[ws.wall as usize];
+                e += spring_energy(c, p.radius[i], wc.overlap, ws.spring);
             }
         }
         e
@@ -311,6 +316,14 @@ impl Scene {
         }
         hex(&h.finalize())
     }
+}
+
+/// The grain–wall contact constants of each of `walls`, by its kind.
+fn wall_contacts(material: &Material, walls: &[Wall]) -> Vec<ContactParams> {
+    walls
+        .iter()
+        .map(|w| ContactParams::grain_wall_of(material, w.kind()))
+        .collect()
 }
 
 /// Lowercase hex of a byte string.

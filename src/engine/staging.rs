@@ -12,8 +12,8 @@ use crate::engine::contact::{WallSpring, Worst};
 use crate::engine::geometry::periodic::image_dx;
 use crate::engine::geometry::{TwoPlanes, Wall};
 use crate::engine::isa::{multiversion, Isa};
-use crate::engine::kernel::{law, Batch, Shape, CHUNK};
-use crate::engine::material::ContactParams;
+use crate::engine::kernel::{law, law_per_lane, Batch, Shape, CHUNK};
+use crate::engine::material::{ContactParams, WallConstants};
 #[cfg(target_arch = "x86_64")]
 use crate::engine::simd::x86;
 use crate::math::{Real, Vec3};
@@ -74,8 +74,8 @@ impl Part {
 pub(crate) struct Ctx<'a> {
     /// The grain–grain contact constants.
     pub(crate) c: ContactParams,
-    /// The grain–wall contact constants.
-    pub(crate) wall_c: ContactParams,
+    /// The grain–wall contact constants: one set, or each wall's.
+    pub(crate) wall_c: WallConstants<'a>,
     pub(crate) dt: Real,
     pub(crate) periodic: Option<Real>,
     pub(crate) r: Real,
@@ -430,7 +430,8 @@ fn flush_pairs<const INCOMING: bool>(
     b.len = 0;
 }
 
-/// Evaluates a batch of wall contacts (key: slot × walls + wall), adds them to the
+/// Evaluates a batch of wall contacts (key: slot × walls + wall), with one set of
+/// constants or each entry its wall's (copied in by wall index), adds them to the
 /// part's grains (after all its pairs) and keeps their new springs in batch ((slot,
 /// wall)) order.
 #[inline(always)]
@@ -464,7 +465,18 @@ fn flush_walls(
         b.kinematics(e, ctx.vel[i], ctx.omega[i], spring);
     }
     part.wall_at = at;
-    law(&ctx.wall_c, &ctx.wall_shape, ctx.dt, b);
+    match ctx.wall_c {
+        WallConstants::One(c) => law(&c, &ctx.wall_shape, ctx.dt, b),
+        WallConstants::PerWall(per_wall) => {
+            for e in 0..len {
+                b.constants(e, &per_wall[(b.key[e] % nw as u32) as usize]);
+            }
+            // No wall, no entry: nothing to evaluate.
+            if let Some(c) = per_wall.first() {
+                law_per_lane(c, &ctx.wall_shape, ctx.dt, b);
+            }
+        }
+    }
     for e in 0..len {
         let slot = b.slot[e];
         let (f, t, spring) = b.out(e);
@@ -511,7 +523,7 @@ mod tests {
     ) -> Ctx<'a> {
         Ctx {
             c: ContactParams::new(&Material::PAPER),
-            wall_c: ContactParams::new(&Material::PAPER),
+            wall_c: WallConstants::One(ContactParams::new(&Material::PAPER)),
             dt: 1e-6,
             periodic,
             r: shape.r_torque,

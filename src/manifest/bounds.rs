@@ -99,15 +99,16 @@ pub(super) fn check_derived(
     width_d: Real,
 ) -> Result<(), (&'static str, String, String)> {
     let p = protocol;
-    let wall = match material.wall.map(|w| w.elasticity) {
-        Some(Elasticity::Elastic { young, .. }) => Some(young),
-        _ => None,
-    };
-    for (what, young) in [
-        ("Young's modulus (Pa)", Some(material.young)),
-        ("the walls' Young's modulus (Pa)", wall),
-    ] {
-        let Some(young) = young else { continue };
+    let walls = material
+        .wall_materials()
+        .filter_map(|(_, w)| match w.elasticity {
+            Elasticity::Elastic { young, .. } => Some(("the walls' Young's modulus (Pa)", young)),
+            Elasticity::Rigid => None,
+        });
+    for (what, young) in [("Young's modulus (Pa)", material.young)]
+        .into_iter()
+        .chain(walls)
+    {
         if !(young.is_finite() && (1e4..=1e12).contains(&young)) {
             return Err((what, young.to_string(), "[10000, 1000000000000]".into()));
         }

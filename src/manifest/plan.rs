@@ -445,21 +445,21 @@ fn scene(m: &Manifest, t: &Tier, variant: Option<&Variant>) -> Scene {
     }
 }
 
-/// The material of variant `v`: Young's modulus times its factor (an elastic wall's
-/// too, so that the walls stay as much stiffer than the grains), and its friction for
-/// grains and walls alike.
+/// The material of variant `v`: Young's modulus times its factor (every elastic wall
+/// material's too, so that the walls stay as much stiffer than the grains), and its
+/// friction for grains and walls alike.
 fn varied_material(m: &Material, v: &Variant) -> Material {
     let mut material = *m;
     let factor = v.young_factor.unwrap_or(1.0);
     material.young *= factor;
-    if let Some(w) = &mut material.wall {
+    if let Some(mu) = v.friction {
+        material.friction = mu;
+    }
+    for w in material.wall_materials_mut() {
         if let Elasticity::Elastic { young, .. } = &mut w.elasticity {
             *young *= factor;
         }
-    }
-    if let Some(mu) = v.friction {
-        material.friction = mu;
-        if let Some(w) = &mut material.wall {
+        if let Some(mu) = v.friction {
             w.friction = mu;
         }
     }

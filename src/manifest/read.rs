@@ -123,7 +123,7 @@ fn from_ron<T: DeserializeOwned>(text: &str, path: &Path) -> Result<T, ManifestE
 }
 
 /// For a version-1 override written flat in a version-2 tier or variant, how to write
-/// it.
+/// it; for a wall kind that is not one, where that wall belongs.
 fn nested_hint(code: &ron::Error) -> Option<String> {
     let ron::Error::NoSuchStructField {
         found,
@@ -133,6 +133,9 @@ fn nested_hint(code: &ron::Error) -> Option<String> {
     else {
         return None;
     };
+    if outer == "WallKinds" && found == "lid" {
+        return Some("the lid is of the floor's kind: give `floor` its material".into());
+    }
     let section = matches!(outer.as_str(), "Tier" | "Variant");
     (section && Overrides::fields().contains(&found.as_str())).then(|| {
         format!(

@@ -48,7 +48,7 @@ const SECTIONS: &[Section] = &[
     ),
     (
         "Material",
-        "`material: (density: …, young: …, poisson: …, restitution: …, friction: …)`: the grains', and the walls' unless `wall` is set.",
+        "`material: (density: …, young: …, poisson: …, restitution: …, friction: …)`: the grains', and the walls' unless `wall` or `wall_kinds` is set.",
         &[
             ("density", "kg/m³", Range("material.density"), "ρ"),
             ("young", "Pa", Range("material.young"), "Young's modulus Y"),
@@ -57,17 +57,27 @@ const SECTIONS: &[Section] = &[
             ("friction", "", Text("[0, 10]"), "Coulomb friction μ"),
             ("clamp_normal", "", Text("true or false, default false"), "clamp the normal force at zero (LIGGGHTS `limitForce on`), walls too; off in the paper"),
             ("wall", "", Text("see Wall material; default the grains' material"), "the walls' own material"),
+            ("wall_kinds", "", Text("see Wall kinds; default none"), "a material for one kind of wall, over `wall`"),
         ],
     ),
     (
         "Wall material",
-        "`material: (…, wall: (elasticity: rigid, restitution: 0.9, friction: 0.3))`: every wall alike. Y* and G* mix the grains' and the walls' values (SPEC §3); e and μ of a grain–wall contact are the wall's.",
+        "`material: (…, wall: (elasticity: rigid, restitution: 0.9, friction: 0.3))`: every wall alike, but a kind that `wall_kinds` gives its own. Y* and G* mix the grains' and the walls' values (SPEC §3); e and μ of a grain–wall contact are the wall's. A kind's material in `wall_kinds` has these fields too.",
         &[
             ("elasticity", "", Text("`rigid`, or `elastic(young: …, poisson: …)`"), "a rigid wall (Y → ∞: Y* = Y/(1 − ν²) of the grain), or the wall's Young's modulus and Poisson's ratio"),
             ("young", "Pa", Range("material.wall.young"), "the wall's Young's modulus, in `elastic(…)`"),
             ("poisson", "", Text("(-1, 0.5]"), "the wall's Poisson's ratio, in `elastic(…)`"),
             ("restitution", "", Text("[0, 1]"), "e of a grain–wall contact"),
             ("friction", "", Text("[0, 10]"), "μ of a grain–wall contact"),
+        ],
+    ),
+    (
+        "Wall kinds",
+        "`material: (…, wall_kinds: (plates: (elasticity: elastic(young: 6.3e10, poisson: 0.23), restitution: 0.9, friction: 0.2)))`: each kind optional, a Wall material; a kind without one has `wall`'s (or the grains'). Its fields' errors name it, as `material.wall_kinds.plates.young`.",
+        &[
+            ("plates", "", Text("see Wall material; default `wall`'s"), "the front and back plates at y = ±l/2 (glass in real quasi-2D silos)"),
+            ("floor", "", Text("see Wall material; default `wall`'s"), "the floor with its outlet and bevel, the hopper's inclined walls, and the lid that closes the outlet during the pour (the silo's is the flat floor itself)"),
+            ("sides", "", Text("see Wall material; default `wall`'s"), "the hopper's vertical side walls at x = ±width/2 (the silo has none: it is periodic in x)"),
         ],
     ),
     (

@@ -149,7 +149,8 @@ fn check_names(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     Ok(())
 }
 
-/// The grain diameter and the material (SPEC §3), the walls' own where given.
+/// The grain diameter and the material (SPEC §3), the walls' own and each wall kind's
+/// where given.
 fn check_material(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     ck.range("grain_diameter", m.grain_diameter)?;
     if let Err((field, value, range)) = m.material.validate() {
@@ -157,16 +158,16 @@ fn check_material(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
     }
     ck.range("material.density", m.material.density)?;
     ck.range("material.young", m.material.young)?;
-    let mut friction = vec![("material.friction", m.material.friction)];
-    if let Some(w) = &m.material.wall {
+    let mut friction = vec![("material.friction".to_string(), m.material.friction)];
+    for (at, w) in m.material.wall_materials() {
         if let Elasticity::Elastic { young, .. } = w.elasticity {
-            ck.range("material.wall.young", young)?;
+            ck.range(&format!("material.{at}.young"), young)?;
         }
-        friction.push(("material.wall.friction", w.friction));
+        friction.push((format!("material.{at}.friction"), w.friction));
     }
     for (field, mu) in friction {
         if mu > 10.0 {
-            return ck.bad(field, &mu, "[0, 10]");
+            return ck.bad(&field, &mu, "[0, 10]");
         }
     }
     Ok(())

@@ -60,10 +60,11 @@ pub fn floor(cell: &Cell, closed: bool) -> Wall {
     cell.walls(closed)[2].clone()
 }
 
-/// Static overlap of a grain of mass `m` pressed with force `f` on a wall:
-/// f = (4/3) Y* √R δ^{3/2}, Y* the grain–wall one.
+/// Static overlap of a grain of material `m` pressed with force `f` on the floor:
+/// f = (4/3) Y* √R δ^{3/2}, Y* the grain–floor one.
 pub fn equilibrium_overlap(m: &Material, f: Real) -> Real {
-    let c = silo::engine::material::ContactParams::grain_wall(m);
+    use silo::engine::material::{ContactParams, WallKind};
+    let c = ContactParams::grain_wall_of(m, WallKind::Floor);
     silo::math::pow(f / (c.kn * R.sqrt()), 2.0 / 3.0)
 }
 

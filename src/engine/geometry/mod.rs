@@ -14,6 +14,9 @@
 //! one contact, with the exact normal, and a grain on a shared edge is never pushed
 //! twice. Concave junctions (plate and floor, lid and hopper wall) are always between
 //! two different walls, and a grain in such a corner correctly touches both.
+//!
+//! Each wall is of one [`WallKind`] (plates, floor, side walls), which a manifest may
+//! give a material of its own ([`crate::engine::material::WallKinds`]).
 
 mod cell;
 pub mod periodic;
@@ -38,6 +41,39 @@ pub enum Wall {
     Profile(Profile),
 }
 
+/// What a wall is in the cell, as a researcher names it: the closed set of kinds a
+/// manifest may give a material of their own (`material.wall_kinds`).
+///
+/// The kind follows from the wall's shape in the frame of SPEC §1, where y is the
+/// direction across the gap ([`Wall::kind`]): a plane facing ±y is a plate, another
+/// vertical plane a side wall, anything else (a profile, a plane that is not
+/// vertical) the floor. The lid is part of the floor: the silo's
+/// is the flat floor itself while it is closed (one wall), and the hopper's takes the
+/// material of the inclined walls it closes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum WallKind {
+    /// The front and back plates at y = ±l/2 (glass in real quasi-2D silos).
+    Plates,
+    /// The floor with its outlet and bevel, the hopper's inclined walls, the lid.
+    Floor,
+    /// The hopper's vertical side walls at x = ±width/2.
+    Sides,
+}
+
+impl WallKind {
+    /// Every kind, in the order the manifest lists them.
+    pub const ALL: [WallKind; 3] = [WallKind::Plates, WallKind::Floor, WallKind::Sides];
+
+    /// The kind's name in a manifest: `plates`, `floor` or `sides`.
+    pub fn name(self) -> &'static str {
+        match self {
+            WallKind::Plates => "plates",
+            WallKind::Floor => "floor",
+            WallKind::Sides => "sides",
+        }
+    }
+}
+
 /// A contact between a grain and a wall.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct WallContact {
@@ -48,6 +84,25 @@ pub struct WallContact {
 }
 
 impl Wall {
+    /// The wall's [`WallKind`]: a plane whose normal is ±y is a plate, another vertical
+    /// plane (normal in the x–y plane) a side wall; a profile or a plane that is not
+    /// vertical is the floor.
+    ///
+    /// ```
+    /// # use silo::engine::geometry::{Cell, Container, WallKind};
+    /// let hopper = Cell::paper(Container::Hopper, 5.5, 30.0).unwrap();
+    /// let kinds: Vec<WallKind> = hopper.walls(true).iter().map(|w| w.kind()).collect();
+    /// use WallKind::*;
+    /// assert_eq!(kinds, [Plates, Plates, Floor, Sides, Sides, Floor]); // the lid last
+    /// ```
+    pub fn kind(&self) -> WallKind {
+        match self {
+            Wall::Plane { normal, .. } if normal.x == 0.0 && normal.z == 0.0 => WallKind::Plates,
+            Wall::Plane { normal, .. } if normal.z == 0.0 => WallKind::Sides,
+            Wall::Plane { .. } | Wall::Profile(_) => WallKind::Floor,
+        }
+    }
+
     /// The contact of a grain of radius `r` centred at `p` with this wall, if touching.
     #[inline]
     pub fn contact(&self, p: Vec3, r: Real) -> Option<WallContact> {

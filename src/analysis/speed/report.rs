@@ -303,6 +303,19 @@ fn conclusion(r: &mut String, study: &Study) {
         "- Fail (every realisation stopped with an error, see their records): {}.",
         list(&is(KnobVerdict::Failed))
     );
+    limit(r, study);
+    if let Some(c) = &study.shared {
+        common_random_numbers(r, c);
+    }
+    quick_uses(r, study);
+}
+
+/// The conclusion's line on what limits the tier: the error itself, where even the
+/// narrowest 90% interval of a knob's ΔW/W is as wide as the ±3% margin; else what
+/// holds an unresolved knob back.
+fn limit(r: &mut String, study: &Study) {
+    use crate::analysis::fmt_f;
+    use std::fmt::Write as _;
     let narrowest = narrowest_interval(&study.knobs);
     let wide = narrowest >= W_MARGIN;
     let references = study
@@ -331,10 +344,6 @@ fn conclusion(r: &mut String, study: &Study) {
             fmt_f(super::ratios::RATIO_MARGIN, 2)
         );
     }
-    if let Some(c) = &study.shared {
-        common_random_numbers(r, c);
-    }
-    quick_uses(r, study);
 }
 
 /// The half-width of the narrowest 90% interval of a knob's ΔW/W (infinite where no

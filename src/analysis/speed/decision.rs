@@ -330,7 +330,9 @@ pub(super) fn knobs(
         })
         .collect();
     // A stop has its twin's W by design (its tests prove it): no hypothesis of its own,
-    // unless a W of its differs from its twin's. Until every run is in, not testable.
+    // unless a W of its differs from its twin's. Until every run is in, not testable and
+    // a member (p = 1): it may yet differ, and the family is the plan's, whatever order
+    // the runs land in.
     let mut same = vec![];
     for i in 0..rows.len() {
         let Some(v) = variants.iter().find(|v| v.name == rows[i].variant) else {
@@ -348,7 +350,8 @@ pub(super) fn knobs(
                 rows[i].family = false;
                 same.push((i, j));
             }
-            _ => {
+            (Identity::Incomplete, _) => rows[i].raw = (Real::NAN, Real::NAN),
+            (Identity::Same, None) => {
                 rows[i].raw = (Real::NAN, Real::NAN);
                 rows[i].family = false;
             }

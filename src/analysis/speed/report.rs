@@ -287,10 +287,19 @@ fn conclusion(r: &mut String, study: &Study) {
         "- Not resolved at this n (neither equivalent nor shown to differ): {}.",
         list(&is(KnobVerdict::Unresolved))
     );
+    // A knob with enough replicas and no test is a stop whose twin has runs it has not.
+    let waiting = knobs
+        .iter()
+        .any(|k| k.verdict == KnobVerdict::NotTestable && k.replicas >= super::MIN_REPLICAS);
     let _ = writeln!(
         r,
-        "- Not testable at this n (fewer than {} replicas): {}.",
+        "- Not testable at this n (fewer than {} replicas{}): {}.",
         super::MIN_REPLICAS,
+        if waiting {
+            ", or a stop still missing runs its twin has"
+        } else {
+            ""
+        },
         list(&is(KnobVerdict::NotTestable))
     );
     let _ = writeln!(

@@ -300,7 +300,9 @@ fn the_jam_rate_test_holds_its_size() {
 
 /// A stop whose W is its twin's bit for bit takes its twin's verdict and stays out of
 /// Holm's family (the twin's adjusted p is its raw one, as alone); one differing W
-/// makes it a knob of its own, tested in the family.
+/// makes it a knob of its own, tested in the family. A stop still missing a run its
+/// twin has may yet differ: not testable, and a member (p = 1), so that the family does
+/// not depend on the order the runs land in.
 #[test]
 fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
     let stop = crate::manifest::Variant {
@@ -310,12 +312,12 @@ fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
     };
     let mut manifest = manifest_with(paired_knob());
     manifest.variants.push(stop);
-    let with_stop = |change: bool| {
+    let with_stop = |change: bool, missing: bool| {
         let mut set = paired_set(&(0..4).map(tight).collect::<Vec<_>>());
         let mut copies: Vec<crate::record::Record> = set
             .records
             .iter()
-            .filter(|r| r.variant.as_deref() == Some("k"))
+            .filter(|r| r.variant.as_deref() == Some("k") && !(missing && r.replica == 3))
             .cloned()
             .map(|mut r| {
                 r.variant = Some("k-stop".into());
@@ -329,18 +331,30 @@ fn a_stop_with_its_twins_w_is_one_hypothesis_not_two() {
         set.records.append(&mut copies);
         study(&set, &manifest)
     };
-    let s = with_stop(false);
+    let s = with_stop(false, false);
     let (k, stop) = (s.knob("k").unwrap(), s.knob("k-stop").unwrap());
     assert_eq!(stop.same_w_as.as_deref(), Some("k"));
     assert_eq!(stop.verdict, k.verdict);
     assert_eq!(k.verdict, KnobVerdict::Equivalent);
     assert_eq!(k.adjusted.unwrap().equivalent, k.raw.0, "a family of one");
-    let s = with_stop(true);
+    let s = with_stop(true, false);
     let (k, stop) = (s.knob("k").unwrap(), s.knob("k-stop").unwrap());
     assert_eq!(stop.same_w_as, None);
     assert!(
         k.adjusted.unwrap().equivalent > k.raw.0,
         "a family of two: Holm doubles the smaller p"
+    );
+    let s = with_stop(false, true);
+    let (k, stop) = (s.knob("k").unwrap(), s.knob("k-stop").unwrap());
+    assert_eq!(
+        (stop.same_w_as.as_deref(), stop.verdict),
+        (None, KnobVerdict::NotTestable)
+    );
+    assert!(stop.family, "an incomplete stop is a member");
+    assert_eq!(
+        k.adjusted.unwrap().equivalent,
+        2.0 * k.raw.0,
+        "a family of two, the stop at p = 1"
     );
 }
 

@@ -119,6 +119,32 @@ fn tight(rep: usize) -> [(Option<Real>, Option<Real>); 2] {
     [(Some(w), Some(w * x)), (Some(1.15 * w), Some(1.15 * w * y))]
 }
 
+/// A decision-table row made up for the Holm and planning tests: a paired knob `k` on
+/// two systems, 4 replicas, no jams, at `level` with raw p-values `raw` (equivalent,
+/// differs), not yet adjusted.
+fn made_up_knob(level: Estimate, raw: (Real, Real)) -> Knob {
+    Knob {
+        variant: "k".into(),
+        value: String::new(),
+        paired: true,
+        systems: 2,
+        level,
+        replicas: 4,
+        dropped: 0,
+        contrasts: vec![],
+        jams: (0, 1),
+        reference_jams: (0, 1),
+        jam_p: 1.0,
+        raw,
+        adjusted: None,
+        cost_ratio: 0.5,
+        cost: 1e9,
+        verdict: KnobVerdict::NotTestable,
+        same_w_as: None,
+        family: true,
+    }
+}
+
 fn paired_knob() -> crate::manifest::Variant {
     crate::manifest::Variant {
         name: "k".into(),
@@ -215,28 +241,15 @@ fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
 #[test]
 fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
     let row = |p_eq: Real, jam_p: Real| Knob {
-        variant: "k".into(),
-        value: String::new(),
-        paired: true,
-        systems: 2,
-        level: Estimate {
-            value: 0.0,
-            se: 0.01,
-            df: 3.0,
-        },
-        replicas: 4,
-        dropped: 0,
-        contrasts: vec![],
-        jams: (0, 1),
-        reference_jams: (0, 1),
         jam_p,
-        raw: (p_eq, 1.0),
-        adjusted: None,
-        cost_ratio: 0.5,
-        cost: 1e9,
-        verdict: KnobVerdict::NotTestable,
-        same_w_as: None,
-        family: true,
+        ..made_up_knob(
+            Estimate {
+                value: 0.0,
+                se: 0.01,
+                df: 3.0,
+            },
+            (p_eq, 1.0),
+        )
     };
     let mut one = vec![row(0.03, 1.0)];
     decision::adjust(&mut one);
@@ -368,24 +381,8 @@ fn the_replicas_for_a_verdict_invert_the_equivalence_test() {
         df: 3.0,
     };
     let k = Knob {
-        variant: "k".into(),
-        value: String::new(),
-        paired: true,
-        systems: 2,
-        level,
-        replicas: 4,
-        dropped: 0,
-        contrasts: vec![],
-        jams: (0, 1),
-        reference_jams: (0, 1),
-        jam_p: 1.0,
-        raw: (0.5, 0.5),
-        adjusted: None,
-        cost_ratio: 0.5,
-        cost: 1e9,
         verdict: KnobVerdict::Unresolved,
-        same_w_as: None,
-        family: true,
+        ..made_up_knob(level, (0.5, 0.5))
     };
     let p_at = |n: usize, m: usize| {
         let e = Estimate {
@@ -415,29 +412,13 @@ fn a_knob_is_equivalent_just_inside_the_margin_and_not_just_outside() {
             se: 0.004,
             df: 3.0,
         };
-        let mut k = vec![Knob {
-            variant: "k".into(),
-            value: String::new(),
-            paired: true,
-            systems: 2,
+        let mut k = vec![made_up_knob(
             level,
-            replicas: 4,
-            dropped: 0,
-            contrasts: vec![],
-            jams: (0, 1),
-            reference_jams: (0, 1),
-            jam_p: 1.0,
-            raw: (
+            (
                 crate::analysis::stats::p_equivalent(level, W_MARGIN),
                 crate::analysis::stats::p_two_sided(level),
             ),
-            adjusted: None,
-            cost_ratio: 0.5,
-            cost: 1e9,
-            verdict: KnobVerdict::NotTestable,
-            same_w_as: None,
-            family: true,
-        }];
+        )];
         decision::adjust(&mut k);
         k[0].verdict
     };

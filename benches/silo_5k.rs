@@ -122,7 +122,7 @@ fn wall_kinds_group(c: &mut Criterion, flowing: &Scene) {
             plates: Some(glass),
             ..WallKinds::NONE
         },
-        ..s.material
+        ..*s.material()
     });
     let mut g = c.benchmark_group("silo_5k_wall_kinds");
     g.throughput(Throughput::Elements(s.particles.len() as u64));

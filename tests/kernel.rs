@@ -92,7 +92,7 @@ fn walls_of_several_materials_are_the_same_bits_batched_and_one_by_one() {
     let base = silo_5k_flowing_scene(load(&path).expect("fixture"));
     let mut kinds = base.clone();
     kinds.set_material(walls_of_three_materials());
-    let c = &kinds.wall_contacts;
+    let c = kinds.wall_contacts();
     assert!(c[0] == c[1] && c[0] != c[2], "plates alike, floor not");
     let mut runs = vec![];
     for threads in [1, 2] {
@@ -111,7 +111,7 @@ fn walls_of_several_materials_are_the_same_bits_batched_and_one_by_one() {
     same_bits_both_ways(kinds, 3000, 500);
 
     let s = draining_hopper(walls_of_three_materials());
-    let c = &s.wall_contacts;
+    let c = s.wall_contacts();
     assert!(
         c[2] != c[0] && c[3] != c[0] && c[3] != c[2],
         "three materials"
@@ -126,7 +126,7 @@ fn walls_all_of_the_grains_material_give_the_bits_of_no_wall_material() {
     use silo::engine::material::WallKinds;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/fixtures/silo_5k_flowing.bin");
     let mut plain = silo_5k_flowing_scene(load(&path).expect("fixture"));
-    assert_eq!(plain.material, Material::PAPER);
+    assert_eq!(*plain.material(), Material::PAPER);
     let mut given = plain.clone();
     let own = Some(Material::PAPER.walls());
     given.set_material(Material {

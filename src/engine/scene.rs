@@ -60,21 +60,23 @@ pub(crate) enum ForceState {
 pub struct Scene {
     /// Grain state.
     pub particles: Particles,
-    /// Walls, in a fixed order.
-    pub walls: Vec<Wall>,
+    /// Walls, in a fixed order ([`Scene::walls`]; set with [`Scene::set_walls`], which
+    /// keeps `wall_contacts` in step).
+    pub(crate) walls: Vec<Wall>,
     /// Periodic length in x, if periodic; positions are kept in [−w/2, w/2).
     pub periodic_x: Option<Real>,
-    /// Material of the grains and the walls.
-    pub material: Material,
+    /// Material of the grains and the walls ([`Scene::material`]; set with
+    /// [`Scene::set_material`], which keeps the contact constants in step).
+    pub(crate) material: Material,
     /// Numerical parameters.
     pub params: Params,
     /// Grain–grain contact constants derived from `material`.
-    pub contact: ContactParams,
+    pub(crate) contact: ContactParams,
     /// Each wall's grain–wall contact constants, by wall index, derived from
     /// `material` and the wall's kind ([`ContactParams::grain_wall_of`]; the
     /// grain–grain ones without a wall material). Kept in step with `walls` and
     /// `material` by the setters.
-    pub wall_contacts: Vec<ContactParams>,
+    pub(crate) wall_contacts: Vec<ContactParams>,
     /// Simulated time (s).
     pub time: Real,
     /// Steps taken.
@@ -164,6 +166,26 @@ impl Scene {
     /// since positions, velocities and forces are all at the same time between steps.
     pub fn set_time_step(&mut self, dt: Real) {
         self.params.dt = dt;
+    }
+
+    /// Material of the grains and the walls.
+    pub fn material(&self) -> &Material {
+        &self.material
+    }
+
+    /// Walls, in a fixed order.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Grain–grain contact constants derived from the material.
+    pub fn contact(&self) -> &ContactParams {
+        &self.contact
+    }
+
+    /// Each wall's grain–wall contact constants, by wall index.
+    pub fn wall_contacts(&self) -> &[ContactParams] {
+        &self.wall_contacts
     }
 
     /// Replaces the material of grains and walls (the contact constants with it) from

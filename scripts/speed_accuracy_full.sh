@@ -24,20 +24,25 @@
 #
 # Commit what landed with: git add results/full/runs/speed_accuracy/full
 set -euo pipefail
-cd "$(dirname "$0")/.."
-make build
-silo="${CARGO_TARGET_DIR:-target}/release/silo"
-pilot="0..2 12..14 24..26 36..38 60..62 48..50"
-a45="6..8 18..20 30..32 42..44 66..68 54..56"
-rest="2..4 14..16 26..28 38..40 62..64 50..52 8..10 20..22 32..34 44..46 68..70 56..58"
-r45="4..6 10..12 28..30 34..36 40..42 46..48 52..54 58..60 16..18 22..24 64..66 70..72"
-order="${ORDER:-$pilot $a45 $rest 72..88 $r45}"
-for range in $order; do
-  echo "== speed_accuracy full: --only $range ($(date -u +%FT%TZ))"
+# One function, read whole before it runs: bash reads a script as it goes, so an edit
+# to this file while a campaign runs would otherwise change the running loop.
+main() {
+  cd "$(dirname "$0")/.."
+  make build
+  silo="${CARGO_TARGET_DIR:-target}/release/silo"
+  pilot="0..2 12..14 24..26 36..38 60..62 48..50"
+  a45="6..8 18..20 30..32 42..44 66..68 54..56"
+  rest="2..4 14..16 26..28 38..40 62..64 50..52 8..10 20..22 32..34 44..46 68..70 56..58"
+  r45="4..6 10..12 28..30 34..36 40..42 46..48 52..54 58..60 16..18 22..24 64..66 70..72"
+  order="${ORDER:-$pilot $a45 $rest 72..88 $r45}"
+  for range in $order; do
+    echo "== speed_accuracy full: --only $range ($(date -u +%FT%TZ))"
+    nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \
+      --jobs "${JOBS:-2}" --only "$range" ||
+      echo "== silo run --only $range exited $?: a failed realisation (see its record) or the error above"
+  done
+  # One last pass over everything: writes SHA256SUMS once every realisation is done.
   nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \
-    --jobs "${JOBS:-2}" --only "$range" ||
-    echo "== silo run --only $range exited $?: a failed realisation (see its record) or the error above"
-done
-# One last pass over everything: writes SHA256SUMS once every realisation is done.
-nice -n 19 "$silo" run experiments/speed_accuracy.ron --tier full --out results/full/runs \
-  --jobs "${JOBS:-2}"
+    --jobs "${JOBS:-2}"
+}
+main "$@"

@@ -19,7 +19,8 @@
 # p-dt0.4 36–47, p-young0.1 48–59, p-dt0.2-stop 60–71; then per width 8 (a0 r0–3,
 # a45 r0–3): width0.67-dt0.1 72–79, width0.5-dt0.1 80–87; then the combinations, 12
 # each (6 replicas): p-young0.1-dt0.2 88–99, p-young0.1-dt0.4 100–111, width0.5-dt0.4
-# 112–123 (the default ORDER's last pass runs them). A finished range is verified and
+# 112–123; then dt0.4-own 124–135, 0.4 T_R from the pour on (the default ORDER's last
+# pass runs these). A finished range is verified and
 # skipped in seconds.
 #
 # Commit what landed with: git add results/full/runs/speed_accuracy/full

@@ -206,13 +206,21 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
         assert_eq!(runs(&full), in_full, "{}", v.name);
     }
     assert!(full.realisations.iter().all(|r| r.outlet_d == 6.5));
-    let packings: std::collections::BTreeSet<String> = full
-        .realisations
-        .iter()
-        .filter(|r| r.protocol.grains == 6000)
-        .map(silo::record::packing_key)
-        .collect();
-    assert_eq!(packings.len(), 6, "one packing per replica at full width");
+    // One packing per replica for the reference and every paired knob; an
+    // independent knob at full width (the time step from the pour on) settles its own,
+    // one per replica too.
+    let packings = |paired: bool| -> std::collections::BTreeSet<String> {
+        full.realisations
+            .iter()
+            .filter(|r| r.protocol.grains == 6000)
+            .filter(|r| r.variant.is_none() || r.start.is_some() == paired)
+            .map(silo::record::packing_key)
+            .collect()
+    };
+    assert_eq!(packings(true).len(), 6, "one packing per replica at full width");
+    let own = packings(false);
+    assert_eq!(own.len(), 12, "the independent knob's 6 and the reference's 6");
+    assert!(packings(true).is_subset(&own));
 }
 
 #[test]

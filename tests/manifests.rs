@@ -217,9 +217,17 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
             .map(silo::record::packing_key)
             .collect()
     };
-    assert_eq!(packings(true).len(), 6, "one packing per replica at full width");
+    assert_eq!(
+        packings(true).len(),
+        6,
+        "one packing per replica at full width"
+    );
     let own = packings(false);
-    assert_eq!(own.len(), 12, "the independent knob's 6 and the reference's 6");
+    assert_eq!(
+        own.len(),
+        12,
+        "the independent knob's 6 and the reference's 6"
+    );
     assert!(packings(true).is_subset(&own));
 }
 

@@ -225,6 +225,7 @@ fn chosen_model(r: &mut String, study: &Study) {
                 fmt_f(RATIO_MARGIN, 2),
                 fmt_f(k.cost_ratio, 3)
             );
+            paired_scope(r, study, k);
             if k.variant == "p-dt0.1" {
                 let _ = writeln!(
                     r,
@@ -267,6 +268,70 @@ fn chosen_model(r: &mut String, study: &Study) {
             );
         }
     }
+}
+
+/// What a paired model's verdict covers against what its cost charges: it discharged
+/// from a packing its reference settled at the reference's time step, but is priced as
+/// a run on its own, settled at its own ([`super::study`]'s `model_steps`). The knob that
+/// turns the same values from the pour on, unpaired ([`own_of`]), tests that price.
+fn paired_scope(r: &mut String, study: &Study, k: &super::decision::Knob) {
+    if !k.paired {
+        return;
+    }
+    let own = study
+        .variants
+        .iter()
+        .find(|v| v.name == k.variant)
+        .and_then(|v| own_of(v, &study.variants))
+        .and_then(|v| study.knob(&v.name));
+    let tested = match own {
+        Some(o) if !o.level.value.is_finite() => format!(
+            "`{}` ({}), the same values from the pour on with packings of its own, is to test \
+             that price: *{}* yet.",
+            o.variant,
+            o.value,
+            o.verdict.word()
+        ),
+        Some(o) => {
+            let h = o.level.half_width(0.90);
+            format!(
+                "`{}` ({}), the same values from the pour on with packings of its own, \
+                 tests that price: *{}* (ΔW/W = {}%, 90% [{}, {}]%, cost × {}).",
+                o.variant,
+                o.value,
+                o.verdict.word(),
+                fmt_f(100.0 * o.level.value, 2),
+                fmt_f(100.0 * (o.level.value - h), 2),
+                fmt_f(100.0 * (o.level.value + h), 2),
+                fmt_f(o.cost_ratio, 3)
+            )
+        }
+        None => "No knob here settles at its time step, so that part is untested.".into(),
+    };
+    let _ = writeln!(
+        r,
+        "It is paired, so its verdict covers the discharge at its values from a packing \
+         settled at the reference's time step; its cost charges the settling at the knob's \
+         own time step instead, as a run on its own would settle. {tested}"
+    );
+}
+
+/// The unpaired variant that turns the same values as the paired `v` (overrides,
+/// factors, systems; no stop): `v` run from the pour on.
+pub(super) fn own_of<'a>(
+    v: &crate::manifest::Variant,
+    all: &'a [crate::manifest::Variant],
+) -> Option<&'a crate::manifest::Variant> {
+    all.iter().find(|w| {
+        w.paired != Some(true)
+            && w.stop_at_window != Some(true)
+            && w.set == v.set
+            && w.young_factor == v.young_factor
+            && w.width_factor == v.width_factor
+            && w.grains_factor == v.grains_factor
+            && w.friction == v.friction
+            && w.systems == v.systems
+    })
 }
 
 /// For each variant that stops at the rate window's end, whether its W is, replica by

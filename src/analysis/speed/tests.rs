@@ -457,3 +457,39 @@ fn the_conclusion_blames_the_error_only_where_intervals_are_wider_than_the_margi
         "{wide}"
     );
 }
+
+/// A paired knob's price is tested by the variant that turns the same values from the
+/// pour on: unpaired, not a stop, the same overrides and factors; no other.
+#[test]
+fn a_paired_knob_is_priced_by_its_unpaired_twin_only() {
+    use crate::manifest::{Overrides, Variant};
+    let dt = |x| Overrides {
+        dt_fraction: Some(x),
+        ..Default::default()
+    };
+    let paired = Variant {
+        set: dt(0.4),
+        ..paired_knob()
+    };
+    let unpaired = |name: &str| Variant {
+        name: name.into(),
+        paired: None,
+        ..paired.clone()
+    };
+    let other = Variant {
+        set: dt(0.2),
+        ..unpaired("other")
+    };
+    let stop = Variant {
+        stop_at_window: Some(true),
+        ..unpaired("stop")
+    };
+    let softer = Variant {
+        young_factor: Some(0.1),
+        ..unpaired("softer")
+    };
+    let all = [paired.clone(), stop, other, softer, unpaired("own")];
+    let found = super::paired::own_of(&paired, &all).map(|v| v.name.as_str());
+    assert_eq!(found, Some("own"));
+    assert!(super::paired::own_of(&paired, &all[..4]).is_none());
+}

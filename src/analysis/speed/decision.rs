@@ -385,15 +385,19 @@ pub(super) fn twin_of<'a>(
     if v.stop_at_window != Some(true) {
         return None;
     }
-    all.iter().find(|w| {
-        w.stop_at_window != Some(true)
-            && w.set == v.set
-            && w.paired == v.paired
-            && w.young_factor == v.young_factor
-            && w.width_factor == v.width_factor
-            && w.grains_factor == v.grains_factor
-            && w.systems == v.systems
-    })
+    all.iter()
+        .find(|w| w.stop_at_window != Some(true) && w.paired == v.paired && same_values(v, w))
+}
+
+/// Whether variants `a` and `b` turn the same values on the same systems (overrides and
+/// factors), whatever their pairing and stop.
+pub(super) fn same_values(a: &crate::manifest::Variant, b: &crate::manifest::Variant) -> bool {
+    a.set == b.set
+        && a.young_factor == b.young_factor
+        && a.width_factor == b.width_factor
+        && a.grains_factor == b.grains_factor
+        && a.friction == b.friction
+        && a.systems == b.systems
 }
 
 /// What a stop's W is against its twin's.

@@ -325,12 +325,7 @@ pub(super) fn own_of<'a>(
     all.iter().find(|w| {
         w.paired != Some(true)
             && w.stop_at_window != Some(true)
-            && w.set == v.set
-            && w.young_factor == v.young_factor
-            && w.width_factor == v.width_factor
-            && w.grains_factor == v.grains_factor
-            && w.friction == v.friction
-            && w.systems == v.systems
+            && super::decision::same_values(v, w)
     })
 }
 

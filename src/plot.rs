@@ -148,6 +148,9 @@ pub struct Panel {
     pub notes: Vec<Note>,
     /// A smaller panel drawn in this one's upper right corner.
     pub inset: Option<Box<Panel>>,
+    /// The x values (points, notes, guides) are log10 of the quantity shown: ticks
+    /// are evenly spaced in the log and labelled with the quantity itself.
+    pub x_log10: bool,
 }
 
 fn range(values: impl Iterator<Item = Real>) -> (Real, Real) {
@@ -187,6 +190,15 @@ pub fn tick(v: Real, step: Real) -> String {
     } else {
         s
     }
+}
+
+/// `v` to `digits` significant digits, trailing zeros cut (a log axis's tick label).
+fn significant(v: Real, digits: i32) -> String {
+    if !(v.is_finite() && v > 0.0) {
+        return tick(v, 1.0);
+    }
+    let step = 10.0_f64.powi(v.log10().floor() as i32 + 1 - digits);
+    tick((v / step).round() * step, step)
 }
 
 /// Sizes in drawn pixels for a panel `width` shown pixels wide.
@@ -466,7 +478,9 @@ fn draw_notes<DB: DrawingBackend>(
             .find(|&t| clear(boxed(t), &taken) && clear(boxed(t), &bars))
             .or_else(|| tries.iter().copied().find(|&t| clear(boxed(t), &taken)))
             .unwrap_or(tries[0]);
-        taken.push(boxed(pick));
+        // Kept clear by a few pixels more than its text: glyphs outgrow the estimate.
+        let (b, pad) = (boxed(pick), z.i(3.0));
+        taken.push((b.0 - pad, b.1 - pad, b.2 + pad, b.3 + pad));
         let hpos = if pick.0 > 0 { HPos::Left } else { HPos::Right };
         let style = TextStyle::from(("sans-serif", z.text).into_font())
             .color(&BLACK)
@@ -515,7 +529,13 @@ fn build_axes<'a, DB: DrawingBackend + 'a>(
         .x_label_area_size(x_area)
         .y_label_area_size(y_area)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    let xf = |v: &Real| tick(*v, xstep);
+    let xf = |v: &Real| {
+        if p.x_log10 {
+            significant(10.0_f64.powf(*v), 2)
+        } else {
+            tick(*v, xstep)
+        }
+    };
     let yf = |v: &Real| tick(*v, ystep);
     chart
         .configure_mesh()

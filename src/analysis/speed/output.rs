@@ -28,7 +28,14 @@ pub fn chart(study: &Study) -> Result<String, String> {
         .iter()
         .filter(|p| p.rates.system == system)
         .collect();
-    let xy = |p: &Point| (p.cost_ratio, 100.0 * p.deviation.0, 100.0 * p.deviation.1);
+    // Costs span a factor of 30 and crowd at the cheap end: a log axis.
+    let xy = |p: &Point| {
+        (
+            p.cost_ratio.log10(),
+            100.0 * p.deviation.0,
+            100.0 * p.deviation.1,
+        )
+    };
     let margin = 100.0 * super::W_MARGIN;
     let mut panel = Panel {
         title: format!("silo, D = {} d, α = 0: ΔW/W against cost", system.outlet_d),
@@ -37,6 +44,7 @@ pub fn chart(study: &Study) -> Result<String, String> {
             fmt_f(base.cost * 1e-9, 2)
         ),
         y_label: "ΔW / W (%), ± 1 SE".into(),
+        x_log10: true,
         bands: vec![Band {
             y: (-margin, margin),
             label: format!("±{}%: equivalent", fmt_f(margin, 0)),
@@ -57,10 +65,12 @@ pub fn chart(study: &Study) -> Result<String, String> {
             .collect();
         pts.sort_by(|a, b| a.cost_ratio.total_cmp(&b.cost_ratio));
         if pts.len() > 1 {
+            let names = names(&pts);
             panel.notes.extend(
                 pts.iter()
-                    .filter(|p| (p.cost_ratio - 1.0).abs() > NEAR_REFERENCE)
-                    .map(|p| note(p, &mine)),
+                    .zip(names)
+                    .filter(|(p, _)| (p.cost_ratio - 1.0).abs() > NEAR_REFERENCE)
+                    .map(|(p, name)| note(p, name, &mine)),
             );
         }
         panel.series.push(Series {
@@ -89,20 +99,49 @@ pub fn chart(study: &Study) -> Result<String, String> {
 /// marker, and their knobs' legend entries name them.
 const NEAR_REFERENCE: Real = 0.05;
 
-/// A point's name beside it: its value up to any comma or parenthesis ("0.1 T_R"), on the side
-/// where the nearest other point at about its height (within 1.5 points of ΔW/W) is
-/// farther.
-fn note(p: &Point, all: &[&Point]) -> crate::plot::Note {
+/// The names of one knob's points: each value up to any comma or parenthesis ("0.1
+/// T_R"); where they all begin alike, less the words they all share at either end
+/// ("1e7 Pa at 0.2 of its T_R" and "1e7 Pa at 0.4 of its T_R" are "0.2" and "0.4": the
+/// legend names the knob, and the caption says what its values are).
+fn names(pts: &[&Point]) -> Vec<String> {
+    let short: Vec<Vec<&str>> = pts
+        .iter()
+        .map(|p| {
+            let v = p.value.split([',', '(']).next().unwrap_or(&p.value);
+            v.split_whitespace().collect()
+        })
+        .collect();
+    let shortest = short.iter().map(Vec::len).min().unwrap_or(0);
+    let at_start = |i: usize| short.iter().all(|w| w[i] == short[0][i]);
+    let at_end = |i: usize| {
+        let first = short[0][short[0].len() - 1 - i];
+        short.iter().all(|w| w[w.len() - 1 - i] == first)
+    };
+    let head = (0..shortest)
+        .take_while(|&i| at_start(i))
+        .count()
+        .min(shortest.saturating_sub(1));
+    let tail = if head == 0 {
+        0
+    } else {
+        (0..shortest - head - 1).take_while(|&i| at_end(i)).count()
+    };
+    short
+        .iter()
+        .map(|w| w[head..w.len() - tail].join(" "))
+        .collect()
+}
+
+/// A point's name beside it, on the side where the nearest other point at about its
+/// height (within 1.5 points of ΔW/W) is farther.
+fn note(p: &Point, text: String, all: &[&Point]) -> crate::plot::Note {
     use crate::plot::{Note, Side};
-    let text = p
-        .value
-        .split([',', '('])
-        .next()
-        .unwrap_or(&p.value)
-        .trim_end();
     let y = |q: &Point| 100.0 * q.deviation.0;
     // The ends of the x range count as neighbours: there the figure ends.
-    let xs = all.iter().map(|q| q.cost_ratio).filter(|x| x.is_finite());
+    let xs = all
+        .iter()
+        .map(|q| q.cost_ratio.log10())
+        .filter(|x| x.is_finite());
     let ends = [
         xs.clone().fold(Real::MAX, Real::min),
         xs.fold(Real::MIN, Real::max),
@@ -110,9 +149,9 @@ fn note(p: &Point, all: &[&Point]) -> crate::plot::Note {
     let nearest = |right: bool| {
         all.iter()
             .filter(|q| q.variant != p.variant && (y(q) - y(p)).abs() < 1.5)
-            .map(|q| q.cost_ratio)
+            .map(|q| q.cost_ratio.log10())
             .chain(ends)
-            .map(|x| x - p.cost_ratio)
+            .map(|x| x - p.cost_ratio.log10())
             .filter(|&dx| if right { dx >= 0.0 } else { dx <= 0.0 })
             .map(Real::abs)
             .fold(Real::INFINITY, Real::min)
@@ -123,8 +162,8 @@ fn note(p: &Point, all: &[&Point]) -> crate::plot::Note {
         Side::Left
     };
     Note {
-        at: (p.cost_ratio, y(p)),
-        text: text.to_string(),
+        at: (p.cost_ratio.log10(), y(p)),
+        text,
         side,
     }
 }

@@ -33,7 +33,8 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
         "![error in W against cost per discharge](figures/speed_accuracy.svg)\n\n\
          In the chart the reference is the large open diamond at (1, 0), drawn over the \
          points that sit on it; the ±{m}% margin is shaded; the points of a knob turned \
-         more than once are named by their values (not those at the reference's cost). \
+         more than once are named by their values, less the words they all share (not those at \
+         the reference's cost); cost is on a log scale. \
          The reference is the manifest's scene at 0.05 T_R (reduced by the tier as listed \
          under its run above); each variant turns one knob and runs on the silo at α = 0 \
          (common random numbers: on both silo angles). ΔW/W is against the reference on the \

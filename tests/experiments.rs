@@ -423,6 +423,44 @@ fn verify_reports_a_changed_file() {
     assert!(String::from_utf8_lossy(&status.stdout).contains("summary.csv: FAILED"));
 }
 
+/// A tier's folder beside `quick` (as `results/full` is beside `results/quick`) shows
+/// the quick tier's findings in a column of its own, from the quick folder's
+/// `tables/findings.csv` as its `SHA256SUMS` vouches for it, and says where the verdicts
+/// differ; the same runs in both give the same verdicts.
+#[test]
+fn a_tier_beside_quick_shows_the_quick_tiers_findings() {
+    let out = tempfile::tempdir().unwrap();
+    let (quick, full) = (out.path().join("quick"), out.path().join("full"));
+    for name in ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"] {
+        copy_smoke(name, &quick);
+        copy_smoke(name, &full);
+    }
+    silo::analysis::report::analyse(&quick).unwrap();
+    let own = std::fs::read_to_string(quick.join("REPORT.md")).unwrap();
+    assert!(
+        !own.contains("tier `quick`: ours; verdict"),
+        "not beside itself"
+    );
+    silo::analysis::report::analyse(&full).unwrap();
+    let report = std::fs::read_to_string(full.join("REPORT.md")).unwrap();
+    assert!(
+        report.contains("| verdict | tier `quick`: ours; verdict |"),
+        "{report}"
+    );
+    assert!(report.contains("Every verdict is the same in both tiers."));
+    // Tampered after its folder's SHA256SUMS: left out, and the report says why.
+    let csv = quick.join("tables/findings.csv");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    std::fs::write(&csv, text.replacen("consistent", "reproduced", 1)).unwrap();
+    silo::analysis::report::analyse(&full).unwrap();
+    let report = std::fs::read_to_string(full.join("REPORT.md")).unwrap();
+    assert!(!report.contains("tier `quick`: ours; verdict"));
+    assert!(
+        report.contains("The quick tier's findings are not beside these: `../quick/tables/findings.csv`: its hash"),
+        "{report}"
+    );
+}
+
 #[test]
 fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     let out = tempfile::tempdir().unwrap();
@@ -441,6 +479,7 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
         "tables/rates.csv",
         "tables/beverloo.csv",
         "tables/profiles.csv",
+        "tables/findings.csv",
         "REPORT.md",
     ] {
         assert!(

@@ -231,6 +231,57 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
     assert!(packings(true).is_subset(&own));
 }
 
+/// The figures' `full` tier (#36) runs the model the full-scale speed–accuracy chart
+/// names (`results/full/REPORT.md`: half the width at 0.4 T_R, its own packing): every
+/// realisation of it has that knob's protocol, cell and material, but for its seed, so
+/// that neither can drift from the other.
+#[test]
+fn the_full_tier_of_the_figures_is_the_charts_chosen_model() {
+    let chart = load(Path::new("experiments/speed_accuracy.ron")).unwrap();
+    let model = chart
+        .plan("full")
+        .unwrap()
+        .realisations
+        .into_iter()
+        .find(|r| r.variant.as_deref() == Some("width0.5-dt0.4"))
+        .expect("the chart's model");
+    assert!(model.start.is_none(), "the model settles its own packing");
+    assert_eq!(
+        (model.protocol.grains, model.protocol.dt_fraction),
+        (3000, 0.4)
+    );
+    let mut planned = 0;
+    for name in ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"] {
+        let l = load(&Path::new("experiments").join(format!("{name}.ron"))).unwrap();
+        let full = l.plan("full").unwrap();
+        assert!(!full.realisations.is_empty(), "{name}");
+        for r in &full.realisations {
+            let mut p = r.protocol.clone();
+            p.seed = model.protocol.seed;
+            assert_eq!(p, model.protocol, "{name}: {}", r.stem());
+            assert_eq!(r.cell.width, model.cell.width, "{name}: {}", r.stem());
+            assert_eq!(r.cell.gap, model.cell.gap, "{name}: {}", r.stem());
+            assert_eq!(
+                r.cell.bevel_run,
+                model.cell.bevel_run,
+                "{name}: {}",
+                r.stem()
+            );
+            assert_eq!(r.material, model.material, "{name}: {}", r.stem());
+            assert!(
+                r.start.is_none() && r.variant.is_none(),
+                "{name}: {}",
+                r.stem()
+            );
+        }
+        planned += full.realisations.len();
+    }
+    // Figs. 4–5: 3 silo and 3 hopper outlets at 3 angles, 24 each, and the silo's 6.5
+    // and 7 d at the paper's 21 (a tier never runs more than the paper); Figs. 6–8:
+    // 3 × 6 × 6; Fig. 3: 2 containers × 4 angles × 3.
+    assert_eq!(planned, (6 * 24 + 2 * 21) * 3 + 3 * 6 * 6 + 2 * 4 * 3);
+}
+
 #[test]
 fn tiers_and_variants_set_the_same_values_variants_last() {
     // Tier and Variant share one overrides type: a tier may set what only a variant

@@ -15,6 +15,7 @@
 //! (its systems, their runs, the pooled scatter), shown at the row's 5% and at 5%/m, the
 //! level Holm asks of a row when no other row rejects.
 
+mod beside;
 mod beverloo;
 mod power;
 mod profiles;
@@ -23,6 +24,7 @@ mod table;
 #[cfg(test)]
 mod tests;
 
+pub use beside::{findings_csv, parse_findings_csv, quick_beside, Beside, BesideRow, BESIDE_TIER};
 pub use beverloo::{beverloo_rows, C_MARGIN, PAPER_C};
 pub use power::{dk_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
 pub(crate) use profiles::profile_rows;

@@ -1,6 +1,7 @@
 //! The findings table: its rows, their p-values adjusted by Holm over the family, the
 //! verdicts read from them, and the Markdown.
 
+use super::beside::Beside;
 use super::power::dk_power;
 use crate::analysis::stats::{holm, Evidence, Verdict, FAMILY_ALPHA};
 use crate::analysis::{fmt_f, fmt_p};
@@ -99,8 +100,10 @@ pub fn verdicts(rows: &[Row]) -> Vec<Verdict> {
         .collect()
 }
 
-/// The findings table in Markdown, with its family and adjustment stated.
-pub fn table(rows: &[Row]) -> String {
+/// The findings table in Markdown, with its family and adjustment stated; with
+/// `beside`, another tier's estimate and verdict in a column of their own (matched on
+/// the finding), and the findings whose verdicts differ named below it.
+pub fn table(rows: &[Row], beside: Option<&Beside>) -> String {
     let mut r = String::new();
     let m = rows.iter().filter(|x| x.evidence.is_some()).count();
     let _ = writeln!(
@@ -118,11 +121,15 @@ pub fn table(rows: &[Row]) -> String {
          test for the claim at 5%/{m}, what Holm asks of a row when no other rejects: a \
          lower bound on the power in this table.\n"
     );
+    let (head, rule) = match beside {
+        Some(b) => (format!(" tier `{}`: ours; verdict |", b.tier), " --- |"),
+        None => (String::new(), ""),
+    };
     let _ = writeln!(
         r,
-        "| finding | paper | ours (95% interval) | test | power | p for / against (raw) | p for / against (Holm) | verdict |"
+        "| finding | paper | ours (95% interval) | test | power | p for / against (raw) | p for / against (Holm) | verdict |{head}"
     );
-    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(r, "| --- | --- | --- | --- | --- | --- | --- | --- |{rule}");
     let adj = adjusted(rows);
     for (row, a) in rows.iter().zip(&adj) {
         let (raw, holm, verdict) = match (row.evidence, a) {
@@ -137,14 +144,34 @@ pub fn table(rows: &[Row]) -> String {
                 format!("{}: {}", Verdict::NotTestable.word(), row.why),
             ),
         };
+        let other = match beside.map(|b| b.row(&row.finding)) {
+            Some(Some(o)) if o.why.is_empty() => format!(" {}; {} |", o.ours, o.verdict),
+            Some(Some(o)) => format!(" {}; {}: {} |", o.ours, o.verdict, o.why),
+            Some(None) => " — (no such row) |".into(),
+            None => String::new(),
+        };
         let _ = writeln!(
             r,
-            "| {} | {} | {} | {} | {} | {raw} | {holm} | {verdict} |",
+            "| {} | {} | {} | {} | {} | {raw} | {holm} | {verdict} |{other}",
             row.finding,
             row.paper,
             row.ours,
             row.test,
             row.power.cell(m)
+        );
+    }
+    if let Some(b) = beside {
+        let differ = b.disagreements(rows);
+        let _ = writeln!(
+            r,
+            "\nThe tier `{}`'s column is its own findings table (`tables/findings.csv` of its \
+             folder, as its `SHA256SUMS` vouches for it), Holm-adjusted over its own family. {}",
+            b.tier,
+            if differ.is_empty() {
+                "Every verdict is the same in both tiers.".to_string()
+            } else {
+                format!("The two tiers' verdicts differ on: {}.", differ.join("; "))
+            }
         );
     }
     r

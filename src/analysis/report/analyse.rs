@@ -101,7 +101,23 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         scene_rates: fit_rates,
         profile_rows,
     };
-    let mut report = report(&findings, &profile_notes, &out.written);
+    let speed_only = super::prose::speed_only(&sets);
+    let (rows, beside) = if speed_only {
+        (vec![], None)
+    } else {
+        let rows = super::prose::finding_rows(&findings);
+        let csv = crate::analysis::findings::findings_csv(&rows);
+        out.put("tables/findings.csv", csv.as_bytes())?;
+        let tiers: Vec<String> = sets.iter().map(|s| s.tier.clone()).collect();
+        (rows, crate::analysis::findings::quick_beside(root, &tiers))
+    };
+    let mut report = report(
+        &findings,
+        &rows,
+        beside.as_ref(),
+        &profile_notes,
+        &out.written,
+    );
     if !speed_section.is_empty() {
         report.push('\n');
         report.push_str(&speed_section);

@@ -5,8 +5,8 @@ use super::found::Findings;
 use super::jams::jam_report;
 use super::power::power_section;
 use crate::analysis::beverloo::{BOOTSTRAP, BOOTSTRAP_SEED};
-use crate::analysis::findings::Row;
-use crate::analysis::{container_name, fmt_e, fmt_f};
+use crate::analysis::findings::{Beside, Row};
+use crate::analysis::{container_name, fmt_e, fmt_f, RunSet};
 use crate::math::Real;
 use crate::protocol::Outcome;
 use std::fmt::Write as _;
@@ -15,15 +15,20 @@ use std::path::PathBuf;
 /// REPORT.md: the header, the figures, the rates, the Beverloo fit, the findings table,
 /// the power of the tier and the jams, in that order; of a folder that holds the
 /// speed–accuracy run alone, only the header, figures and rates (its own section follows).
-pub(super) fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> String {
+/// `rows` are the findings table's ([`finding_rows`]); `beside`, the quick tier's
+/// findings for a column of their own, or why they are left out.
+pub(super) fn report(
+    f: &Findings,
+    rows: &[Row],
+    beside: Option<&Result<Beside, String>>,
+    profile_notes: &str,
+    written: &[PathBuf],
+) -> String {
     let mut r = String::new();
     header(&mut r, f);
     figure_links(&mut r, written);
     rates_section(&mut r, f);
-    if f.sets
-        .iter()
-        .all(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
-    {
+    if speed_only(f.sets) {
         // A speed–accuracy folder on its own: no scene of Figs. 3–8 to fit or test.
         let _ = writeln!(
             r,
@@ -34,9 +39,8 @@ pub(super) fn report(f: &Findings, profile_notes: &str, written: &[PathBuf]) -> 
         return r;
     }
     beverloo_section(&mut r, f);
-    let rows = finding_rows(f);
-    findings_section(&mut r, &rows, profile_notes);
-    power_section(&mut r, f, &rows);
+    findings_section(&mut r, rows, beside, profile_notes);
+    power_section(&mut r, f, rows);
     r.push_str(&jam_report(&f.scene).1);
     r
 }
@@ -277,16 +281,35 @@ fn beverloo_section(r: &mut String, f: &Findings) {
 
 /// The paper's findings beside ours: one row per finding, each a test with its verdict
 /// ([`crate::analysis::findings`]).
-fn findings_section(r: &mut String, rows: &[Row], profile_notes: &str) {
+fn findings_section(
+    r: &mut String,
+    rows: &[Row],
+    beside: Option<&Result<Beside, String>>,
+    profile_notes: &str,
+) {
     let _ = writeln!(r, "## The paper's findings beside ours\n");
-    let _ = writeln!(r, "{}", crate::analysis::findings::table(rows));
+    let other = beside.and_then(|b| b.as_ref().ok());
+    let _ = writeln!(r, "{}", crate::analysis::findings::table(rows, other));
+    if let Some(Err(why)) = beside {
+        let _ = writeln!(
+            r,
+            "The quick tier's findings are not beside these: {why}.\n"
+        );
+    }
     if !profile_notes.is_empty() {
         let _ = writeln!(r, "{profile_notes}");
     }
 }
 
+/// Whether every run of the folder is the speed–accuracy study's: then there is no
+/// scene of Figs. 3–8 to fit or test, and no findings table.
+pub(super) fn speed_only(sets: &[RunSet]) -> bool {
+    sets.iter()
+        .all(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
+}
+
 /// Every row of the findings table, in its order.
-fn finding_rows(f: &Findings) -> Vec<Row> {
+pub(super) fn finding_rows(f: &Findings) -> Vec<Row> {
     use crate::analysis::findings::{beverloo_rows, rate_rows, RateModel};
     let mut rows = beverloo_rows(&f.silo);
     let model = RateModel::of(&f.scene_rates, &f.silo);

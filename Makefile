@@ -7,6 +7,8 @@ SILO  := $(TARGET)/release/silo
 TIER  ?= quick
 
 EXPERIMENTS := fig3_discharge fig4_5_rates fig6_8_profiles
+## The full tier also checks its model where it extrapolates (experiments/model_check.ron).
+EXPERIMENTS_full := model_check $(EXPERIMENTS)
 JOBS  ?= $(shell nproc 2>/dev/null || echo 2)
 
 .PHONY: all build test test-slurm lint bench bench-peer bench-discharge scaling fixture reproduce runs analyse verify speed-accuracy scale dk-curve clogging drain clean
@@ -69,7 +71,7 @@ drain: build
 reproduce: runs analyse verify
 
 runs: build
-	@for e in $(EXPERIMENTS); do \
+	@for e in $(or $(EXPERIMENTS_$(TIER)),$(EXPERIMENTS)); do \
 	  $(SILO) run experiments/$$e.ron --tier $(TIER) --out results/$(TIER)/runs --jobs $(JOBS) || exit 1; \
 	done
 

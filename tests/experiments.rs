@@ -8,13 +8,14 @@ use silo::runner::{run, RunOptions};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
-const MANIFESTS: [&str; 6] = [
+const MANIFESTS: [&str; 7] = [
     "fig3_discharge",
     "fig4_5_rates",
     "fig6_8_profiles",
     "scale",
     "dk_curve",
     "clogging",
+    "model_check",
 ];
 
 fn manifest(name: &str) -> PathBuf {
@@ -496,6 +497,15 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     );
     let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
     assert!(report.contains("## The paper's findings beside ours"));
+    // The model check: its section and table (one replica: nothing testable yet).
+    assert!(
+        report.contains(
+            "## Where the full tier's model extrapolates (run `model_check`, tier `smoke`)"
+        ),
+        "{report}"
+    );
+    assert!(first.contains("tables/model_check.csv"));
+    assert!(report.contains("The model is not shown equivalent to the full width on: "));
     assert!(
         report.contains("- grains poured: 6000 → 150"),
         "reductions are printed"

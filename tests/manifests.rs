@@ -276,6 +276,30 @@ fn the_full_tier_of_the_figures_is_the_charts_chosen_model() {
         }
         planned += full.realisations.len();
     }
+    // The check of the model where it extrapolates runs that very model against the
+    // full width at the same time step from the pour on (the chart's dt0.4-own).
+    let check = load(Path::new("experiments/model_check.ron")).unwrap();
+    let own = chart
+        .plan("full")
+        .unwrap()
+        .realisations
+        .into_iter()
+        .find(|r| r.variant.as_deref() == Some("dt0.4-own"))
+        .unwrap();
+    let runs = check.plan("full").unwrap().realisations;
+    assert_eq!(
+        runs.len(),
+        2 * 4 * 8,
+        "4 systems, 8 replicas, reference and model"
+    );
+    for r in &runs {
+        let twin = if r.variant.is_some() { &model } else { &own };
+        let mut p = r.protocol.clone();
+        p.seed = twin.protocol.seed;
+        assert_eq!(p, twin.protocol, "model_check: {}", r.stem());
+        assert_eq!(r.cell.width, twin.cell.width, "model_check: {}", r.stem());
+        assert_eq!(r.material, twin.material, "model_check: {}", r.stem());
+    }
     // Figs. 4–5: 3 silo and 3 hopper outlets at 3 angles, 24 each, and the silo's 6.5
     // and 7 d at the paper's 21 (a tier never runs more than the paper); Figs. 6–8:
     // 3 × 6 × 6; Fig. 3: 2 containers × 4 angles × 3.

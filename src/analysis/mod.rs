@@ -8,6 +8,7 @@ pub mod figures;
 pub mod findings;
 mod format;
 pub mod jams;
+pub mod model_check;
 pub mod paired;
 pub mod profiles;
 pub use crate::rate;

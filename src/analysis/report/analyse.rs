@@ -83,13 +83,19 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             Some(set) => profile_outputs(&mut out, set, d)?,
             None => (String::new(), profile_rows(&[], d)),
         };
-    let speed_section = match sets
+    let mut speed_section = match sets
         .iter()
         .find(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
     {
         Some(set) => speed_outputs(&mut out, set)?,
         None => String::new(),
     };
+    if let Some(set) = sets
+        .iter()
+        .find(|s| s.experiment == crate::analysis::model_check::EXPERIMENT)
+    {
+        speed_section.push_str(&check_outputs(&mut out, set)?);
+    }
     let findings = Findings {
         root,
         sets: &sets,
@@ -101,8 +107,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         scene_rates: fit_rates,
         profile_rows,
     };
-    let speed_only = super::prose::speed_only(&sets);
-    let (rows, beside) = if speed_only {
+    let (rows, beside) = if super::prose::no_figure_runs(&sets) {
         (vec![], None)
     } else {
         let rows = super::prose::finding_rows(&findings);
@@ -345,9 +350,12 @@ fn profile_outputs(
     Ok((notes, profile_rows(&profiles, d)))
 }
 
-/// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
-/// REPORT section.
-fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+/// The study of a run with variants against its reference, over its tier's planned
+/// variants, and its table `tables/<experiment>.csv`.
+fn variant_study(
+    out: &mut Outputs<'_>,
+    set: &RunSet,
+) -> Result<crate::analysis::speed::Study, AnalysisError> {
     let (loaded, plan) = crate::analysis::folder_plan(&set.dir, &set.tier)?;
     let mut planned: Vec<String> = plan
         .realisations
@@ -357,9 +365,22 @@ fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, Analysis
     planned.dedup();
     let study = crate::analysis::speed::study_of_plan(set, &loaded.manifest, &planned);
     out.put(
-        "tables/speed_accuracy.csv",
+        &format!("tables/{}.csv", set.experiment),
         crate::analysis::speed::table(&study).as_bytes(),
     )?;
+    Ok(study)
+}
+
+/// The check of the full tier's model where it extrapolates: its table and section.
+fn check_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+    let study = variant_study(out, set)?;
+    Ok(crate::analysis::model_check::section(&study, set))
+}
+
+/// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
+/// REPORT section.
+fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+    let study = variant_study(out, set)?;
     out.svg(
         "figures/speed_accuracy.svg",
         crate::analysis::speed::chart(&study),

@@ -13,8 +13,9 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// REPORT.md: the header, the figures, the rates, the Beverloo fit, the findings table,
-/// the power of the tier and the jams, in that order; of a folder that holds the
-/// speed–accuracy run alone, only the header, figures and rates (its own section follows).
+/// the power of the tier and the jams, in that order; of a folder with no run of
+/// Figs. 3–8, only the header, figures and rates (the speed–accuracy and model-check
+/// sections follow).
 /// `rows` are the findings table's ([`finding_rows`]); `beside`, the quick tier's
 /// findings for a column of their own, or why they are left out.
 pub(super) fn report(
@@ -28,11 +29,11 @@ pub(super) fn report(
     header(&mut r, f);
     figure_links(&mut r, written);
     rates_section(&mut r, f);
-    if speed_only(f.sets) {
+    if no_figure_runs(f.sets) {
         // A speed–accuracy folder on its own: no scene of Figs. 3–8 to fit or test.
         let _ = writeln!(
             r,
-            "This folder holds the speed–accuracy run alone, so the Beverloo fit, the paper's \
+            "This folder holds no run of Figs. 3–8 yet, so the Beverloo fit, the paper's \
              findings and the jams of the Figs. 4–5 scene (which need the figure runs, as in \
              `results/quick`) are not part of this report.\n"
         );
@@ -301,11 +302,15 @@ fn findings_section(
     }
 }
 
-/// Whether every run of the folder is the speed–accuracy study's: then there is no
-/// scene of Figs. 3–8 to fit or test, and no findings table.
-pub(super) fn speed_only(sets: &[RunSet]) -> bool {
-    sets.iter()
-        .all(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
+/// The experiments of Figs. 3–8: the runs the Beverloo fit and the findings use.
+const FIGURE_EXPERIMENTS: [&str; 3] = ["fig3_discharge", "fig4_5_rates", "fig6_8_profiles"];
+
+/// Whether the folder holds no run of Figs. 3–8 (the speed–accuracy study or the model
+/// check alone): then there is no scene to fit or test, and no findings table.
+pub(super) fn no_figure_runs(sets: &[RunSet]) -> bool {
+    !sets
+        .iter()
+        .any(|s| FIGURE_EXPERIMENTS.contains(&s.experiment.as_str()))
 }
 
 /// Every row of the findings table, in its order.

@@ -19,8 +19,10 @@ mod tests;
 
 pub use decision::{jam_rate, poisson_rates_p, Adjusted, Knob, KnobVerdict, MIN_REPLICAS};
 pub use output::{chart, table, wall_table};
+pub(crate) use paired::ratio_table;
 pub use point::Point;
 pub use ratios::{RatioPoint, RATIO_MARGIN};
+pub(crate) use report::{knob_table, points_table};
 pub use report::{report_section, QUICK_USES};
 pub use study::{
     chosen, fisher_exact, study, study_of_plan, SharedPackings, Study, EXPERIMENT, W_MARGIN,

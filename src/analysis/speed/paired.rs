@@ -114,7 +114,7 @@ fn independent_sizes(r: &mut String, independent: &[&Point]) {
 }
 
 /// The silo's W(α)/W(0) per variant against the reference's, with its verdict.
-fn ratio_table(r: &mut String, study: &Study) {
+pub(crate) fn ratio_table(r: &mut String, study: &Study) {
     let _ = writeln!(
         r,
         "\n### W(α)/W(0) of the silo\n\n\

@@ -61,7 +61,7 @@ pub fn report_section(study: &Study, set: &RunSet) -> String {
 }
 
 /// One row per system and variant: W, ΔW/W, jams, verdict, cost.
-fn points_table(r: &mut String, study: &Study) {
+pub(crate) fn points_table(r: &mut String, study: &Study) {
     use crate::analysis::{container_name, fmt_e, fmt_f};
     use std::fmt::Write as _;
     let _ = writeln!(
@@ -149,7 +149,7 @@ fn knob_table_words(r: &mut String) {
 
 /// The decision table: one row per knob, its tests over all of its systems, Holm-adjusted
 /// over the knobs ([`super::decision`]).
-fn knob_table(r: &mut String, study: &Study) {
+pub(crate) fn knob_table(r: &mut String, study: &Study) {
     use crate::analysis::fmt_f;
     use std::fmt::Write as _;
     if study.knobs.is_empty() {

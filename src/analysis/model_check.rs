@@ -1,0 +1,78 @@
+//! Where the full tier's model extrapolates (#36): the model the full-scale
+//! speed–accuracy chart names (half the width at 0.4 T_R) against the full width at the
+//! same time step, on the systems of the figures' `full` tier furthest from the chart's
+//! (`experiments/model_check.ron`). One knob per system, so that each system gets a
+//! verdict of its own from the chart's decision table ([`crate::analysis::speed`]):
+//! ΔW/W (and W(70°)/W(0) where a system runs both angles) inside its margin, jams per
+//! grain not shown to differ, Holm over the knobs.
+
+use crate::analysis::speed::{knob_table, points_table, ratio_table, KnobVerdict, Study};
+use crate::analysis::RunSet;
+use std::fmt::Write as _;
+
+/// The experiment's name in its manifest.
+pub const EXPERIMENT: &str = "model_check";
+
+/// The REPORT.md section: what is compared, the points, the decision table, the ratio
+/// and the conclusion.
+pub fn section(study: &Study, set: &RunSet) -> String {
+    let mut r = String::new();
+    let _ = writeln!(
+        r,
+        "## Where the full tier's model extrapolates (run `{}`, tier `{}`)\n",
+        set.experiment, set.tier
+    );
+    let _ = writeln!(
+        r,
+        "The figures' `full` tier runs the model that the speed–accuracy chart names (half \
+         the width, 3000 grains and 30 d, at 0.4 T_R), but the chart tested it on the silo \
+         at D = 6.5 d, 0° and 45° only. Here the model runs against the full width at the \
+         same 0.4 T_R from the pour on (the reference: the chart's knob dt0.4-own, itself \
+         equivalent to its 0.05 T_R reference) on the systems furthest from the chart's, \
+         one knob per system, so that each gets its own verdict: the decision table's \
+         tests, Holm-adjusted over these knobs. Table: `tables/model_check.csv`.\n"
+    );
+    points_table(&mut r, study);
+    knob_table(&mut r, study);
+    if !study.ratios.is_empty() {
+        ratio_table(&mut r, study);
+    }
+    let _ = writeln!(r, "\n{}\n", conclusion(study));
+    r
+}
+
+/// The conclusion in words, from the knobs' verdicts.
+pub fn conclusion(study: &Study) -> String {
+    let mut held = vec![];
+    let mut not = vec![];
+    for k in &study.knobs {
+        let line = format!("{} ({})", k.value, k.verdict.word());
+        match k.verdict {
+            KnobVerdict::Equivalent | KnobVerdict::Identical => held.push(line),
+            _ => not.push(line),
+        }
+    }
+    if study.knobs.is_empty() {
+        return "No knob of the check has run yet: the model is not tested beyond the chart's \
+                systems."
+            .into();
+    }
+    if not.is_empty() {
+        return format!(
+            "The model is shown equivalent to the full width on every system checked: {}. \
+             The full tier's findings on these systems may rest on it.",
+            held.join("; ")
+        );
+    }
+    format!(
+        "The model is not shown equivalent to the full width on: {}{}. There the full \
+         tier's numbers carry the model's unresolved or measured difference, and a finding \
+         that rests on those systems says so.",
+        not.join("; "),
+        if held.is_empty() {
+            String::new()
+        } else {
+            format!(" (it is on: {})", held.join("; "))
+        }
+    )
+}

@@ -47,7 +47,13 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
     let folders = find_folders(&root.join("runs").join(super::EXPERIMENT), |d| {
         d.join("realisations").is_dir()
     });
-    let mut md = String::from("# Beyond the paper: the whole δk(α) curve, across friction\n\n");
+    let mut md = String::from(
+        "# Beyond the paper: the whole δk(α) curve, across friction\n\n\
+         ![δk against α, one curve per friction](figures/dk_curve.svg)\n\n\
+         δk(α) of the bevelled silo, one curve per friction μ with 95% intervals (the \
+         tables below), the hopper at the anchor's μ as points, and the α = 90° limit \
+         2τ dashed. Table: `tables/dk_curve.csv`.\n\n",
+    );
     let (mut csv, mut panels) = (String::new(), vec![]);
     for dir in &folders {
         let design = design(dir)?;

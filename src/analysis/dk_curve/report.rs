@@ -308,10 +308,7 @@ pub fn table(s: &Study) -> String {
 /// asymptote dashed.
 pub fn figure(s: &Study) -> Panel {
     let mut p = Panel {
-        title: format!(
-            "δk(α; μ), 95% intervals; dashed: the α = 90° limit 2τ = {} d",
-            s.asymptote
-        ),
+        title: format!("δk(α; μ); dashed: 2τ = {} d at α = 90°", s.asymptote),
         x_label: "α (degrees)".into(),
         y_label: "δk (d)".into(),
         guides: vec![(90.0, 7)],

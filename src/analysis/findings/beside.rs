@@ -4,7 +4,7 @@
 //! only as its `SHA256SUMS` vouches for it: [`quick_beside`]) and shows its estimate and
 //! verdict in a column of its own, saying where the two verdicts differ.
 
-use super::table::{verdicts, Row};
+use super::table::{verdicts, Beside, BesideRow, Row};
 use crate::analysis::stats::Verdict;
 use std::path::Path;
 
@@ -16,45 +16,6 @@ const MAX_BYTES: u64 = 1 << 20;
 
 /// The columns of `tables/findings.csv`.
 const HEADER: &str = "finding,ours,verdict,why";
-
-/// One row of another tier's findings table.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BesideRow {
-    /// The finding, in the paper's words: what rows are matched on.
-    pub finding: String,
-    /// That tier's estimate, with its interval.
-    pub ours: String,
-    /// Its verdict's word ([`Verdict::word`]).
-    pub verdict: String,
-    /// Why not testable, where it is not.
-    pub why: String,
-}
-
-/// Another tier's findings: its name and its rows.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Beside {
-    /// The tier.
-    pub tier: String,
-    /// Its rows, in its table's order.
-    pub rows: Vec<BesideRow>,
-}
-
-impl Beside {
-    /// The row for `finding`, if that tier has one.
-    pub fn row(&self, finding: &str) -> Option<&BesideRow> {
-        self.rows.iter().find(|r| r.finding == finding)
-    }
-
-    /// The findings whose verdict here differs from that tier's (a row it lacks counts
-    /// as differing).
-    pub fn disagreements(&self, rows: &[Row]) -> Vec<String> {
-        rows.iter()
-            .zip(verdicts(rows))
-            .filter(|(r, v)| self.row(&r.finding).is_none_or(|b| b.verdict != v.word()))
-            .map(|(r, _)| r.finding.clone())
-            .collect()
-    }
-}
 
 /// `tables/findings.csv`: one line per row, its finding, estimate, verdict (after
 /// Holm, as in the table) and, where not testable, why; fields quoted as RFC 4180 asks.

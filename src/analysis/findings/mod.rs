@@ -24,11 +24,11 @@ mod table;
 #[cfg(test)]
 mod tests;
 
-pub use beside::{findings_csv, parse_findings_csv, quick_beside, Beside, BesideRow, BESIDE_TIER};
+pub use beside::{findings_csv, parse_findings_csv, quick_beside, BESIDE_TIER};
 pub use beverloo::{beverloo_rows, C_MARGIN, PAPER_C};
 pub use power::{dk_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
 pub(crate) use profiles::profile_rows;
 pub use rates::{
     all_up, hopper_above_steps, larger_test, rate_rows, rise_ratios, rise_steps, rise_test, Step,
 };
-pub use table::{adjusted, table, verdicts, Power, Row};
+pub use table::{adjusted, table, verdicts, Beside, BesideRow, Power, Row};

@@ -1,7 +1,6 @@
 //! The findings table: its rows, their p-values adjusted by Holm over the family, the
 //! verdicts read from them, and the Markdown.
 
-use super::beside::Beside;
 use super::power::dk_power;
 use crate::analysis::stats::{holm, Evidence, Verdict, FAMILY_ALPHA};
 use crate::analysis::{fmt_f, fmt_p};
@@ -98,6 +97,45 @@ pub fn verdicts(rows: &[Row]) -> Vec<Verdict> {
         .iter()
         .map(|e| e.map_or(Verdict::NotTestable, |e| e.verdict(FAMILY_ALPHA)))
         .collect()
+}
+
+/// One row of another tier's findings table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BesideRow {
+    /// The finding, in the paper's words: what rows are matched on.
+    pub finding: String,
+    /// That tier's estimate, with its interval.
+    pub ours: String,
+    /// Its verdict's word ([`Verdict::word`]).
+    pub verdict: String,
+    /// Why not testable, where it is not.
+    pub why: String,
+}
+
+/// Another tier's findings: its name and its rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Beside {
+    /// The tier.
+    pub tier: String,
+    /// Its rows, in its table's order.
+    pub rows: Vec<BesideRow>,
+}
+
+impl Beside {
+    /// The row for `finding`, if that tier has one.
+    pub fn row(&self, finding: &str) -> Option<&BesideRow> {
+        self.rows.iter().find(|r| r.finding == finding)
+    }
+
+    /// The findings whose verdict here differs from that tier's (a row it lacks counts
+    /// as differing).
+    pub fn disagreements(&self, rows: &[Row]) -> Vec<String> {
+        rows.iter()
+            .zip(verdicts(rows))
+            .filter(|(r, v)| self.row(&r.finding).is_none_or(|b| b.verdict != v.word()))
+            .map(|(r, _)| r.finding.clone())
+            .collect()
+    }
 }
 
 /// The findings table in Markdown, with its family and adjustment stated; with

@@ -6,7 +6,7 @@ use super::prose::report;
 use crate::analysis::beverloo::{analyse_container as beverloo, Beverloo};
 use crate::analysis::distinct;
 use crate::analysis::figures::{figure3, figure4, figure5, figures678};
-use crate::analysis::findings::{profile_rows, Row};
+use crate::analysis::findings::{profile_rows, Beside, Row};
 use crate::analysis::profiles::{average, Profile};
 use crate::analysis::{
     container_name, fmt_e, fmt_f, load_runs, system_rates, AnalysisError, RunSet, SystemRates,
@@ -83,19 +83,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             Some(set) => profile_outputs(&mut out, set, d)?,
             None => (String::new(), profile_rows(&[], d)),
         };
-    let mut speed_section = match sets
-        .iter()
-        .find(|s| s.experiment == crate::analysis::speed::EXPERIMENT)
-    {
-        Some(set) => speed_outputs(&mut out, set)?,
-        None => String::new(),
-    };
-    if let Some(set) = sets
-        .iter()
-        .find(|s| s.experiment == crate::analysis::model_check::EXPERIMENT)
-    {
-        speed_section.push_str(&check_outputs(&mut out, set)?);
-    }
+    let speed_section = variant_sections(&mut out, &sets)?;
     let findings = Findings {
         root,
         sets: &sets,
@@ -107,15 +95,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         scene_rates: fit_rates,
         profile_rows,
     };
-    let (rows, beside) = if super::prose::no_figure_runs(&sets) {
-        (vec![], None)
-    } else {
-        let rows = super::prose::finding_rows(&findings);
-        let csv = crate::analysis::findings::findings_csv(&rows);
-        out.put("tables/findings.csv", csv.as_bytes())?;
-        let tiers: Vec<String> = sets.iter().map(|s| s.tier.clone()).collect();
-        (rows, crate::analysis::findings::quick_beside(root, &tiers))
-    };
+    let (rows, beside) = findings_rows(&mut out, &findings)?;
     let mut report = report(
         &findings,
         &rows,
@@ -348,6 +328,40 @@ fn profile_outputs(
         "Profiles (Figs. 6–8, `tables/profiles.csv`) average {window}, over up to {PROFILE_REALISATIONS} finished realisations per system; their error bars are ± 1 standard error between realisations (the standard deviation of the realisations' own bin means over √n).\n\n{notes}"
     );
     Ok((notes, profile_rows(&profiles, d)))
+}
+
+/// The findings table's rows, and the quick tier's findings beside them or why not.
+type FindingsRows = (Vec<Row>, Option<Result<Beside, String>>);
+
+/// The findings table's rows (none without a run of Figs. 3–8), written as
+/// `tables/findings.csv`, and the quick tier's beside them where this is another tier's
+/// folder.
+fn findings_rows(out: &mut Outputs<'_>, f: &Findings) -> Result<FindingsRows, AnalysisError> {
+    if super::prose::no_figure_runs(f.sets) {
+        return Ok((vec![], None));
+    }
+    let rows = super::prose::finding_rows(f);
+    let csv = crate::analysis::findings::findings_csv(&rows);
+    out.put("tables/findings.csv", csv.as_bytes())?;
+    let tiers: Vec<String> = f.sets.iter().map(|s| s.tier.clone()).collect();
+    Ok((
+        rows,
+        crate::analysis::findings::quick_beside(f.root, &tiers),
+    ))
+}
+
+/// The sections of the runs with variants: the speed–accuracy chart, then the check of
+/// the full tier's model.
+fn variant_sections(out: &mut Outputs<'_>, sets: &[RunSet]) -> Result<String, AnalysisError> {
+    let find = |name: &str| sets.iter().find(|s| s.experiment == name);
+    let mut r = match find(crate::analysis::speed::EXPERIMENT) {
+        Some(set) => speed_outputs(out, set)?,
+        None => String::new(),
+    };
+    if let Some(set) = find(crate::analysis::model_check::EXPERIMENT) {
+        r.push_str(&check_outputs(out, set)?);
+    }
+    Ok(r)
 }
 
 /// The study of a run with variants against its reference, over its tier's planned

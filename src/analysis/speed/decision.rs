@@ -485,7 +485,7 @@ pub(super) fn enough(e: &Estimate) -> bool {
 }
 
 /// The row of a planned knob with no record yet: not testable, in the family.
-fn not_run(v: &crate::manifest::Variant) -> Knob {
+pub(super) fn not_run(v: &crate::manifest::Variant) -> Knob {
     let none = Estimate {
         value: Real::NAN,
         se: Real::NAN,

@@ -124,24 +124,16 @@ fn tight(rep: usize) -> [(Option<Real>, Option<Real>); 2] {
 /// differs), not yet adjusted.
 fn made_up_knob(level: Estimate, raw: (Real, Real)) -> Knob {
     Knob {
-        variant: "k".into(),
         value: String::new(),
-        paired: true,
         systems: 2,
         level,
         replicas: 4,
-        dropped: 0,
-        contrasts: vec![],
         jams: (0, 1),
         reference_jams: (0, 1),
-        jam_p: 1.0,
         raw,
-        adjusted: None,
         cost_ratio: 0.5,
         cost: 1e9,
-        verdict: KnobVerdict::NotTestable,
-        same_w_as: None,
-        family: true,
+        ..super::decision::not_run(&paired_knob())
     }
 }
 

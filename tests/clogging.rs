@@ -149,3 +149,22 @@ fn the_flow_between_clogs_has_the_rate_of_an_uninterrupted_discharge() {
         "W = {wp:.1} ± {sp:.1} uninterrupted, {wc:.1} ± {sc:.1} between clogs: {plain:?} {clogging:?}"
     );
 }
+
+/// In a steep hopper whose column does not reach up its inclined walls, a grain put
+/// back on top lands on the wall, never inside it: the clogging study's reduced scene
+/// (180 grains, 20 d) at 70° failed on its first reinsertions before (a grain a radius
+/// deep in wall 2 at t = 0.36 s, the overlap guard stopping the run).
+#[test]
+fn grains_put_back_in_a_steep_hopper_land_on_its_wall() {
+    let c = Cell::new(Container::Hopper, 20.0 * D, 1.1 * D, 2.5 * D, 70.0, 0.5 * D, D).unwrap();
+    let mut pr = protocol(180, 41);
+    pr.settle_time_max = 0.4;
+    pr.settle_energy = 3e-5;
+    pr.end_count = 30;
+    pr.clogging = Some(Clogging { avalanches: 3 });
+    pr.discharge_time_max = 1.0;
+    let rep = run(&c, &pr, 1);
+    assert_ne!(rep.outcome, Outcome::Failed, "{rep:?}");
+    let cl = rep.clogging.as_ref().unwrap();
+    assert!(cl.reinserted > 0, "grains were put back: {}", cl.reinserted);
+}

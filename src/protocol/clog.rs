@@ -24,7 +24,8 @@
 //! interval, each grain whose centre is `removal_depth` below the lip is moved, at rest,
 //! onto the column: in id order, each at y = 0 and a uniform random x across the cell
 //! (the hopper's walls kept a radius away), one diameter above the highest grain within
-//! a diameter of that x, so that it overlaps nothing, lands from about a diameter (a
+//! a diameter of that x and never below a steep hopper's inclined wall there (where the
+//! column does not reach up it), so that it overlaps nothing, lands from about a diameter (a
 //! batch placed above the column's highest grain would stack up on the grains still
 //! falling and rain from ever higher: measured, that raised W by 17%), and the head
 //! stays within a few d of its start. The x are drawn from a ChaCha8 stream of its own, seeded from the pour's
@@ -197,8 +198,9 @@ impl<'a> Clogger<'a> {
 
     /// Moves the grains `slots` (in this order) onto the column, at rest: each at a
     /// uniform random x, one diameter above the highest grain centre within a diameter
-    /// of that x (those already moved included; the floor where there is none), so it
-    /// overlaps nothing and falls at most about a diameter.
+    /// of that x (those already moved included; the floor where there is none), and
+    /// never below the hopper's wall there ([`Self::above_wall`]), so it overlaps
+    /// nothing and falls at most about a diameter.
     fn place_on_top(&mut self, scene: &mut Scene, slots: &[usize]) {
         if slots.is_empty() {
             return;
@@ -222,9 +224,25 @@ impl<'a> Clogger<'a> {
                 .filter(|&q| near(q))
                 .map(|q| q.z)
                 .fold(self.cell.lip_z().max(0.0), Real::max);
-            moves.push((i, Vec3::new(x, 0.0, top + d)));
+            moves.push((i, Vec3::new(x, 0.0, (top + d).max(self.above_wall(x)))));
         }
         scene.relocate(&moves);
+    }
+
+    /// The lowest centre height at which a grain at `x` clears the hopper's inclined
+    /// wall there, z = (|x| − D/2) tan α, touching it (−∞ for the silo, whose floor
+    /// is the lip). Where the column does not reach up the wall (a steep hopper with
+    /// few grains), "a diameter above the highest grain near x, or the floor" would put
+    /// the grain inside the wall.
+    fn above_wall(&self, x: Real) -> Real {
+        match self.cell.container {
+            Container::Silo => Real::NEG_INFINITY,
+            Container::Hopper => {
+                let slope = crate::math::tan(crate::math::radians(self.cell.angle_deg));
+                (x.abs() - 0.5 * self.cell.outlet).max(0.0) * slope
+                    + 0.5 * self.d * (1.0 + slope * slope).sqrt()
+            }
+        }
     }
 
     /// Grains that have left by now: those reinserted and those below the lip.

@@ -156,7 +156,16 @@ fn the_flow_between_clogs_has_the_rate_of_an_uninterrupted_discharge() {
 /// deep in wall 2 at t = 0.36 s, the overlap guard stopping the run).
 #[test]
 fn grains_put_back_in_a_steep_hopper_land_on_its_wall() {
-    let c = Cell::new(Container::Hopper, 20.0 * D, 1.1 * D, 2.5 * D, 70.0, 0.5 * D, D).unwrap();
+    let c = Cell::new(
+        Container::Hopper,
+        20.0 * D,
+        1.1 * D,
+        2.5 * D,
+        70.0,
+        0.5 * D,
+        D,
+    )
+    .unwrap();
     let mut pr = protocol(180, 41);
     pr.settle_time_max = 0.4;
     pr.settle_energy = 3e-5;

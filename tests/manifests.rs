@@ -238,13 +238,15 @@ fn speed_accuracy_reference_is_the_papers_scene_at_a_twentieth_of_the_rayleigh_t
 #[test]
 fn the_full_tier_of_the_figures_is_the_charts_chosen_model() {
     let chart = load(Path::new("experiments/speed_accuracy.ron")).unwrap();
-    let model = chart
-        .plan("full")
-        .unwrap()
-        .realisations
-        .into_iter()
-        .find(|r| r.variant.as_deref() == Some("width0.5-dt0.4"))
-        .expect("the chart's model");
+    let chart_full = chart.plan("full").unwrap().realisations;
+    let knob = |name: &str| {
+        chart_full
+            .iter()
+            .find(|r| r.variant.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("the chart's {name}"))
+            .clone()
+    };
+    let model = knob("width0.5-dt0.4");
     assert!(model.start.is_none(), "the model settles its own packing");
     assert_eq!(
         (model.protocol.grains, model.protocol.dt_fraction),
@@ -279,13 +281,7 @@ fn the_full_tier_of_the_figures_is_the_charts_chosen_model() {
     // The check of the model where it extrapolates runs that very model against the
     // full width at the same time step from the pour on (the chart's dt0.4-own).
     let check = load(Path::new("experiments/model_check.ron")).unwrap();
-    let own = chart
-        .plan("full")
-        .unwrap()
-        .realisations
-        .into_iter()
-        .find(|r| r.variant.as_deref() == Some("dt0.4-own"))
-        .unwrap();
+    let own = knob("dt0.4-own");
     let runs = check.plan("full").unwrap().realisations;
     assert_eq!(
         runs.len(),

@@ -43,36 +43,78 @@ pub fn section(study: &Study, set: &RunSet) -> String {
 
 /// The conclusion in words, from the knobs' verdicts.
 pub fn conclusion(study: &Study) -> String {
-    let mut held = vec![];
-    let mut not = vec![];
-    for k in &study.knobs {
-        let line = format!("{} ({})", k.value, k.verdict.word());
-        match k.verdict {
-            KnobVerdict::Equivalent | KnobVerdict::Identical => held.push(line),
-            _ => not.push(line),
-        }
-    }
-    if study.knobs.is_empty() {
+    let verdicts: Vec<(&str, KnobVerdict)> = study
+        .knobs
+        .iter()
+        .map(|k| (k.value.as_str(), k.verdict))
+        .collect();
+    conclusion_of(&verdicts)
+}
+
+/// [`conclusion`] from each knob's value and verdict: the model holds where every
+/// knob is *equivalent* (or *identical*); any other verdict, *not testable* included,
+/// names its system as not shown.
+fn conclusion_of(verdicts: &[(&str, KnobVerdict)]) -> String {
+    if verdicts.is_empty() {
         return "No knob of the check has run yet: the model is not tested beyond the chart's \
                 systems."
             .into();
     }
+    let (held, not): (Vec<_>, Vec<_>) = verdicts
+        .iter()
+        .partition(|(_, v)| matches!(v, KnobVerdict::Equivalent | KnobVerdict::Identical));
+    let words = |x: &[&(&str, KnobVerdict)]| {
+        x.iter()
+            .map(|(value, v)| format!("{value} ({})", v.word()))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
     if not.is_empty() {
         return format!(
             "The model is shown equivalent to the full width on every system checked: {}. \
              The full tier's findings on these systems may rest on it.",
-            held.join("; ")
+            words(&held)
         );
     }
     format!(
         "The model is not shown equivalent to the full width on: {}{}. There the full \
          tier's numbers carry the model's unresolved or measured difference, and a finding \
          that rests on those systems says so.",
-        not.join("; "),
+        words(&not),
         if held.is_empty() {
             String::new()
         } else {
-            format!(" (it is on: {})", held.join("; "))
+            format!(" (it is on: {})", words(&held))
         }
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every knob equivalent: the model holds; one short of that (unresolved, or not
+    /// testable) names that system and the others apart; none run: not tested.
+    #[test]
+    fn the_conclusion_holds_only_where_every_knob_is_equivalent() {
+        let all = conclusion_of(&[
+            ("a", KnobVerdict::Equivalent),
+            ("b", KnobVerdict::Identical),
+        ]);
+        assert!(all.starts_with("The model is shown equivalent"), "{all}");
+        let one = conclusion_of(&[
+            ("a", KnobVerdict::Equivalent),
+            ("b", KnobVerdict::Unresolved),
+        ]);
+        assert!(
+            one.contains("not shown equivalent to the full width on: b (not resolved at this n) (it is on: a (equivalent))"),
+            "{one}"
+        );
+        let untested = conclusion_of(&[("a", KnobVerdict::NotTestable)]);
+        assert!(
+            untested.contains("on: a (not testable at this n)."),
+            "{untested}"
+        );
+        assert!(conclusion_of(&[]).starts_with("No knob"));
+    }
 }

@@ -38,6 +38,7 @@ use serde::{Deserialize, Serialize};
 
 pub mod arch;
 pub mod clog;
+pub mod exits;
 
 pub use clog::{Avalanche, ClogReport, Clogging};
 
@@ -513,6 +514,7 @@ pub fn discharge(
     }
     if let Some(c) = clog.as_mut() {
         c.push(0.0, c.departed(&scene));
+        c.open_exits(pr.clogging.and_then(|g| g.exit_sample), dt, &scene);
     }
     let stops = Stops::new(pr, cell, &params, remaining[0].1);
     let time_since_open = |s: &Scene| (s.steps - open_step) as Real * dt;
@@ -526,7 +528,10 @@ pub fn discharge(
             u64::MAX
         };
         let target = next_record.min(next_frame);
-        scene.run_steps(target - elapsed)?;
+        match clog.as_mut() {
+            Some(c) => c.run_steps(&mut scene, target - elapsed, time_since_open)?,
+            None => scene.run_steps(target - elapsed)?,
+        }
         let t = time_since_open(&scene);
         if let Some(c) = clog.as_mut().filter(|_| target == next_record) {
             c.reinsert(&mut scene);

@@ -49,7 +49,10 @@ fn run(cell: &Cell, pr: &Protocol, threads: usize) -> Report {
 fn clogs_are_true_arches_and_a_run_is_the_same_bits_on_two_threads() {
     let c = cell(2.5, 0.0);
     let mut pr = protocol(150, 7);
-    pr.clogging = Some(Clogging { avalanches: 4 });
+    pr.clogging = Some(Clogging {
+        avalanches: 4,
+        exit_sample: None,
+    });
     pr.discharge_time_max = 3.0;
     let rep = run(&c, &pr, 1);
     assert_eq!(
@@ -128,7 +131,10 @@ fn the_flow_between_clogs_has_the_rate_of_an_uninterrupted_discharge() {
         let fit = silo::rate::fit_rate(&once.remaining, v, pr.end_count as u32, 0.2, 0.8);
         let plain = fit.unwrap().rate / v;
         // … and the clogging protocol's flow between clogs, in grains/s.
-        pr.clogging = Some(Clogging { avalanches: 100 });
+        pr.clogging = Some(Clogging {
+            avalanches: 100,
+            exit_sample: None,
+        });
         pr.discharge_time_max = 0.8;
         let rep = discharge(s, &c, &pr, FRAMES, &mut [], &mut |_, _| {}).unwrap();
         (
@@ -170,10 +176,68 @@ fn grains_put_back_in_a_steep_hopper_land_on_its_wall() {
     pr.settle_time_max = 0.4;
     pr.settle_energy = 3e-5;
     pr.end_count = 30;
-    pr.clogging = Some(Clogging { avalanches: 3 });
+    pr.clogging = Some(Clogging {
+        avalanches: 3,
+        exit_sample: None,
+    });
     pr.discharge_time_max = 1.0;
     let rep = run(&c, &pr, 1);
     assert_ne!(rep.outcome, Outcome::Failed, "{rep:?}");
     let cl = rep.clogging.as_ref().unwrap();
     assert!(cl.reinserted > 0, "grains were put back: {}", cl.reinserted);
+}
+
+/// The look at the exits (SPEC §9, `protocol::exits`) changes nothing: the run with it
+/// has the same avalanches and final state as the run without. It sees every grain
+/// that left once (a grain may bounce back above the lip and cross again, so at
+/// least once), and the flat outlet's flow converges: grains off the centre move
+/// inwards as they leave, and every cos θ lies in (0, 1].
+#[test]
+fn the_look_at_the_exits_changes_nothing_and_sees_every_exit() {
+    let c = cell(3.0, 0.0);
+    let mut pr = protocol(150, 11);
+    pr.clogging = Some(Clogging {
+        avalanches: 3,
+        exit_sample: None,
+    });
+    pr.discharge_time_max = 2.0;
+    let plain = run(&c, &pr, 1);
+    pr.clogging = Some(Clogging {
+        avalanches: 3,
+        exit_sample: Some(5e-4),
+    });
+    let looked = run(&c, &pr, 2);
+    assert_eq!(plain.final_hash, looked.final_hash);
+    let (a, b) = (
+        plain.clogging.as_ref().unwrap(),
+        looked.clogging.as_ref().unwrap(),
+    );
+    assert_eq!(a.avalanches, b.avalanches);
+    assert_eq!(a.departed, b.departed);
+    assert!(a.exits.is_none());
+    let ex = b.exits.as_ref().unwrap();
+    let left = *b.departed.last().unwrap() as u64;
+    assert!(left >= 20, "{left} grains left");
+    let sum = |f: &dyn Fn(&silo::protocol::exits::ExitBlock, usize) -> f64, bin: usize| -> f64 {
+        ex.blocks.iter().map(|k| f(k, bin)).sum()
+    };
+    let bins = ex.blocks[0].count.len();
+    assert_eq!(bins, 4, "|x| up to D/2 − R = 1 d in quarter diameters");
+    let count: Vec<f64> = (0..bins)
+        .map(|b| sum(&|k, b| k.count[b] as f64, b))
+        .collect();
+    let total: f64 = count.iter().sum();
+    assert!(
+        total >= left as f64 && total <= 1.05 * left as f64 + 2.0,
+        "{total} crossings, {left} left"
+    );
+    for (b, &n) in count.iter().enumerate() {
+        let cos = sum(&|k, b| k.cos[b], b);
+        assert!(cos > 0.0 && cos <= n + 1e-9, "bin {b}");
+    }
+    let outer = (2..bins).map(|b| sum(&|k, b| k.inward[b], b)).sum::<f64>();
+    assert!(
+        outer > 0.0,
+        "the flow converges: Σu = {outer} m/s off the centre"
+    );
 }

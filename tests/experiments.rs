@@ -833,9 +833,56 @@ fn clogging_smoke_analysis_writes_its_section_and_says_what_it_cannot_test() {
         6,
         "{report}"
     );
-    assert!(report.contains("not testable: no exit velocity in the records"));
+    assert!(report.contains("not testable: no exit velocities beside"));
     assert!(report.contains("Not compared: `../quick/runs/fig4_5_rates/quick`"));
     assert!(!report.contains("NaN"), "{report}");
+}
+
+/// The tier `smoke-exits` beside `smoke` (`silo analyse` pairs a tier T with T-exits):
+/// its runs are the smoke runs looking at their exits, so their avalanches are the
+/// smoke runs', clog for clog; the section on the exits gives each point's D⊥ below D
+/// (converging flow) and the table a row per point; the collapse's third candidate is
+/// no longer missing its exits (here it has no flat fit: one D).
+#[test]
+fn clogging_smoke_exits_give_each_point_its_projected_opening() {
+    let out = tempfile::tempdir().unwrap();
+    copy_smoke("clogging", out.path());
+    let loaded = load(&manifest("clogging")).unwrap();
+    let opts = RunOptions {
+        tier: "smoke-exits".into(),
+        out: out.path().join("runs"),
+        jobs: 2,
+        only: None,
+        progress: false,
+    };
+    let r = run(&loaded, &opts).unwrap();
+    assert!(r.finalised && r.failed.is_empty(), "{r:?}");
+    let files = silo::analysis::report::analyse(out.path()).unwrap();
+    assert!(files
+        .iter()
+        .any(|p| p.to_str() == Some("tables/clogging_exits.csv")));
+    let report = std::fs::read_to_string(out.path().join("REPORT.md")).unwrap();
+    assert!(
+        report.contains("## Exit velocities: tier `smoke-exits` (`runs/clogging/smoke-exits`), for tier `smoke`"),
+        "{report}"
+    );
+    assert!(
+        report.contains(
+            "of 3 runs with a run of the same system and replica in tier `smoke`, 3 have"
+        ),
+        "{report}"
+    );
+    assert!(!report.contains("no exit velocities beside"), "{report}");
+    assert!(!report.contains("NaN"), "{report}");
+    let csv = std::fs::read_to_string(out.path().join("tables/clogging_exits.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!(f[0], "smoke-exits");
+        let (d, perp): (f64, f64) = (f[2].parse().unwrap(), f[6].parse().unwrap());
+        assert!(perp > 0.5 * d && perp < d, "{row}");
+    }
 }
 
 /// The `full` tier's design in seconds (`smoke-full`): a paired variant starts from the

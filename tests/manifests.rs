@@ -384,14 +384,19 @@ fn the_manifest_reference_is_generated_and_names_every_field() {
     // A tier's and a variant's own fields (serde writes all of them, set or not).
     check("Tiers", keys(&v["tiers"]["quick"]));
     check("Variants", keys(&v["variants"][0]));
-    // Every override is a protocol field, or the cell's width, under the same name.
+    // Every override is a protocol field, or the cell's width, under the same name, or
+    // (the look at the exits) a field of the protocol's `clogging`.
     for o in silo::manifest::Overrides::fields() {
         let both = [
             silo::manifest::reference_fields("Protocol"),
             silo::manifest::reference_fields("Cell"),
         ]
         .concat();
-        assert!(both.contains(&o), "override {o}");
+        let nested = format!("clogging.{o}");
+        assert!(
+            both.contains(&o) || both.contains(&nested.as_str()),
+            "override {o}"
+        );
     }
 }
 

@@ -30,7 +30,7 @@ pub const MAX_GRAIN_STEPS: Real = 1e12;
 
 /// The documented range of every real-valued field: (field, low, high, low included).
 /// Lengths in d, times in s, energies in J, speeds in m/s.
-pub(super) const RANGES: [(&str, Real, Real, bool, &str); 17] = [
+pub(super) const RANGES: [(&str, Real, Real, bool, &str); 18] = [
     ("grain_diameter", 1e-5, 0.1, true, " m"),
     ("material.density", 100.0, 1e5, true, " kg/m³"),
     ("material.young", 1e4, 1e12, true, " Pa"),
@@ -47,6 +47,7 @@ pub(super) const RANGES: [(&str, Real, Real, bool, &str); 17] = [
     ("jam_interval", 1e-4, 100.0, true, " s"),
     ("discharge_time_max", 0.0, 1000.0, false, " s"),
     ("removal_depth_d", 0.0, 100.0, false, " d"),
+    ("exit_sample", 0.0, 100.0, false, " s"),
     ("frames.interval", 1e-4, 100.0, true, " s"),
 ];
 
@@ -128,6 +129,15 @@ pub(super) fn check_derived(
                 p.settle_time_max.min(p.discharge_time_max)
             ),
         ));
+    }
+    if let Some(e) = p.clogging.and_then(|c| c.exit_sample) {
+        if e > p.record_interval {
+            return Err((
+                "clogging.exit_sample (s)",
+                e.to_string(),
+                format!("<= the record interval, here {} s", p.record_interval),
+            ));
+        }
     }
     if p.jam_interval > p.discharge_time_max {
         return Err((

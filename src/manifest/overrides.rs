@@ -38,6 +38,9 @@ pub struct Overrides {
     pub settle_time_max: Option<Real>,
     /// Longest discharge (s).
     pub discharge_time_max: Option<Real>,
+    /// The clogging protocol's look at the exits (s): `protocol.clogging.exit_sample`,
+    /// which must be there to take it.
+    pub exit_sample: Option<Real>,
 }
 
 /// One value an override sets: an integer (a count) or a real.
@@ -86,7 +89,7 @@ fn put<T>(to: &mut T, v: Option<T>) {
 
 impl Overrides {
     /// Every field, in declaration order: name, words and value.
-    pub fn entries(&self) -> [Entry; 10] {
+    pub fn entries(&self) -> [Entry; 11] {
         let Overrides {
             grains,
             end_count,
@@ -98,6 +101,7 @@ impl Overrides {
             settle_speed,
             settle_time_max,
             discharge_time_max,
+            exit_sample,
         } = *self;
         let (int, real) = (
             |v: Option<i64>| v.map(Value::Integer),
@@ -134,6 +138,11 @@ impl Overrides {
                 "longest discharge (s)",
                 real(discharge_time_max),
             ),
+            (
+                "exit_sample",
+                "look at the exits every (s)",
+                real(exit_sample),
+            ),
         ]
     }
 
@@ -155,6 +164,7 @@ impl Overrides {
             settle_speed: Some(protocol.settle_speed),
             settle_time_max: Some(protocol.settle_time_max),
             discharge_time_max: Some(protocol.discharge_time_max),
+            exit_sample: protocol.clogging.and_then(|c| c.exit_sample),
         }
     }
 
@@ -174,6 +184,7 @@ impl Overrides {
             settle_speed,
             settle_time_max,
             discharge_time_max,
+            exit_sample,
         } = *self;
         put(&mut protocol.grains, set_grains);
         put(&mut protocol.end_count, end_count);
@@ -185,6 +196,9 @@ impl Overrides {
         put(&mut protocol.settle_speed, settle_speed);
         put(&mut protocol.settle_time_max, settle_time_max);
         put(&mut protocol.discharge_time_max, discharge_time_max);
+        if let Some(c) = protocol.clogging.as_mut() {
+            put(&mut c.exit_sample, exit_sample.map(Some));
+        }
         if kinetic_energy.is_none() && protocol.grains != grains {
             protocol.kinetic_energy = per_grain(energy, grains, protocol.grains as Real);
         }
@@ -206,6 +220,7 @@ impl Overrides {
                 (Some(b), Some(a)) if b != a => {
                     Some(format!("{words}: {} → {}", b.shown(), a.shown()))
                 }
+                (None, Some(a)) => Some(format!("{words}: none → {}", a.shown())),
                 _ => None,
             })
             .collect()
@@ -230,6 +245,6 @@ mod tests {
         serde.sort_unstable();
         ours.sort_unstable();
         assert_eq!(serde, ours);
-        assert_eq!(Overrides::fields().len(), 10);
+        assert_eq!(Overrides::fields().len(), 11);
     }
 }

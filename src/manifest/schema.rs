@@ -111,6 +111,10 @@ pub struct ProtocolSpec {
 pub struct CloggingSpec {
     /// The run ends at the clog that closes this many avalanches.
     pub avalanches: i64,
+    /// Record the grains' velocities as they cross the lip, looking every this many
+    /// seconds ([`crate::protocol::exits`]): absent, none are recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exit_sample: Option<Real>,
 }
 
 impl ProtocolSpec {
@@ -135,6 +139,7 @@ impl ProtocolSpec {
             stop_at_window: false,
             clogging: self.clogging.map(|c| crate::protocol::Clogging {
                 avalanches: c.avalanches as u32,
+                exit_sample: c.exit_sample,
             }),
         }
     }

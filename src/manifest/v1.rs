@@ -122,6 +122,7 @@ impl Tier {
                 settle_speed,
                 settle_time_max,
                 discharge_time_max,
+                exit_sample: None,
             },
         }
     }
@@ -177,6 +178,7 @@ impl Variant {
                 settle_speed,
                 settle_time_max,
                 discharge_time_max,
+                exit_sample: None,
             },
         }
     }

@@ -222,6 +222,9 @@ fn check_protocol(m: &Manifest, ck: &Check<'_>) -> Result<(), ManifestError> {
                 "an integer in [1, 100000]",
             );
         }
+        if let Some(e) = c.exit_sample {
+            ck.range("protocol.clogging.exit_sample", e)?;
+        }
     }
     ck.range("protocol.dt_fraction", p.dt_fraction)?;
     if let Some((lo, hi)) = m.frames.profile_window {
@@ -383,7 +386,7 @@ fn check_tier(m: &Manifest, name: &str, t: &Tier, ck: &Check<'_>) -> Result<(), 
             }
         }
     }
-    check_overrides(&t.set, &format!("tiers.{name}"), ck)?;
+    check_overrides(m, &t.set, &format!("tiers.{name}"), ck)?;
     let (tp, _) = m.values(t, None);
     if tp.end_count >= tp.grains {
         return ck.bad(
@@ -514,7 +517,7 @@ fn check_variant(
             );
         }
     }
-    check_overrides(&v.set, &format!("variants[{i}]"), ck)?;
+    check_overrides(m, &v.set, &format!("variants[{i}]"), ck)?;
     if v.paired == Some(true) {
         // What the pour and settling depend on stays the reference's.
         let real = |x: Option<Real>| x.map(|v| v.to_string());
@@ -644,8 +647,21 @@ fn check_variant_grains(
 }
 
 /// The values `set` gives, each in its range: counts in [1, [`MAX_GRAINS`]], reals in
-/// [`in_range`]'s table; `at` names the section (`tiers.quick`, `variants[2]`).
-fn check_overrides(set: &Overrides, at: &str, ck: &Check<'_>) -> Result<(), ManifestError> {
+/// [`in_range`]'s table; `at` names the section (`tiers.quick`, `variants[2]`). The
+/// look at the exits only where `m` runs the clogging protocol.
+fn check_overrides(
+    m: &Manifest,
+    set: &Overrides,
+    at: &str,
+    ck: &Check<'_>,
+) -> Result<(), ManifestError> {
+    if set.exit_sample.is_some() && m.protocol.clogging.is_none() {
+        return ck.bad(
+            &format!("{at}.exit_sample"),
+            &"set",
+            "only where protocol.clogging is set (the exits are the clogging protocol's)",
+        );
+    }
     for (x, _, v) in set.entries() {
         match v {
             Some(Value::Integer(v)) if !(1..=MAX_GRAINS).contains(&v) => {

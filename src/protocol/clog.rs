@@ -33,6 +33,7 @@
 //! function of its protocol.
 
 use super::arch::{find_arch, Arch};
+use super::exits::{ExitSampler, Exits};
 use super::{emit, Phase, Recorder, Stops, Transition};
 use crate::engine::geometry::periodic::wrap_dx;
 use crate::engine::geometry::{Cell, Container};
@@ -48,6 +49,11 @@ use serde::{Deserialize, Serialize};
 pub struct Clogging {
     /// The run ends (finished) at the clog that closes this many avalanches.
     pub avalanches: u32,
+    /// Look for grains crossing the lip every this many seconds and record their
+    /// velocities ([`super::exits`]). In the key only where set, so every key made
+    /// before it existed is unchanged.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exit_sample: Option<Real>,
 }
 
 /// One avalanche and the clog that ended it. Times are seconds since the opening.
@@ -88,6 +94,10 @@ pub struct ClogReport {
     pub open_size: u32,
     /// When the open avalanche started (s).
     pub open_start: Real,
+    /// The grains' velocities as they crossed the lip, where
+    /// [`Clogging::exit_sample`] is set (absent from the record otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub exits: Option<Exits>,
 }
 
 impl ClogReport {
@@ -128,6 +138,8 @@ pub(super) struct Clogger<'a> {
     start_k: usize,
     /// The time of every count (s since the opening).
     times: Vec<Real>,
+    /// The look at the grains crossing the lip, where asked for.
+    exits: Option<ExitSampler>,
     /// The record being built.
     pub(super) report: ClogReport,
 }
@@ -150,8 +162,36 @@ impl<'a> Clogger<'a> {
             d,
             start_k: 0,
             times: vec![],
+            exits: None,
             report: ClogReport::default(),
         }
+    }
+
+    /// Starts the look at the exits, where asked for (`every` s, steps of `dt`), from
+    /// the grains of `scene` as they are at the opening.
+    pub(super) fn open_exits(&mut self, every: Option<Real>, dt: Real, scene: &Scene) {
+        self.exits = every.map(|e| ExitSampler::new(e, dt, self.cell, self.d, scene));
+    }
+
+    /// Runs `n` steps of `scene`, looking at the exits in between where asked for;
+    /// `t` gives the time since the opening of a scene.
+    pub(super) fn run_steps(
+        &mut self,
+        scene: &mut Scene,
+        n: u64,
+        t: impl Fn(&Scene) -> Real,
+    ) -> Result<(), crate::engine::pipeline::StepError> {
+        let Some(ex) = self.exits.as_mut() else {
+            return scene.run_steps(n);
+        };
+        let mut done = 0;
+        while done < n {
+            let k = ex.steps().min(n - done);
+            scene.run_steps(k)?;
+            done += k;
+            ex.look(scene, t(scene));
+        }
+        Ok(())
     }
 
     /// The count just taken at `t` (s since the opening), `left` grains above the lip:
@@ -323,6 +363,7 @@ impl<'a> Clogger<'a> {
         let (dep, k0) = (&self.report.departed, self.start_k);
         self.report.open_size = dep[dep.len() - 1] - dep[k0];
         self.report.open_start = self.times[k0];
+        self.report.exits = self.exits.map(ExitSampler::finish);
         self.report
     }
 }

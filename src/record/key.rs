@@ -290,7 +290,10 @@ mod tests {
         let mut open = spec.clone();
         open.protocol.stop_at_window = true;
         assert_eq!(packing_key(&open), base, "stop_at_window");
-        open.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 5 });
+        open.protocol.clogging = Some(crate::protocol::Clogging {
+            avalanches: 5,
+            exit_sample: None,
+        });
         assert_eq!(packing_key(&open), base, "clogging");
     }
 
@@ -305,9 +308,15 @@ mod tests {
         let value = serde_json::to_value(&spec.protocol).unwrap();
         assert!(value.get("clogging").is_none());
         let base = spec_sha256(&plan, &spec);
-        spec.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 5 });
+        spec.protocol.clogging = Some(crate::protocol::Clogging {
+            avalanches: 5,
+            exit_sample: None,
+        });
         let five = spec_sha256(&plan, &spec);
-        spec.protocol.clogging = Some(crate::protocol::Clogging { avalanches: 6 });
+        spec.protocol.clogging = Some(crate::protocol::Clogging {
+            avalanches: 6,
+            exit_sample: None,
+        });
         let six = spec_sha256(&plan, &spec);
         assert!(base != five && five != six && base != six);
     }

@@ -3,8 +3,9 @@
 //!
 //! Three candidates per angle: the real opening D; the effective opening D + δk(α) d
 //! (SPEC §9, δk from [`DK_INPUT`]); the opening projected along the exiting grains'
-//! mean velocity (Thomas & Durian), which these records cannot test (they carry no
-//! exit velocity; see [`Candidate::Projected`]).
+//! velocity, D⊥ (Thomas & Durian), measured by the tier `exits`
+//! ([`super::exits`]), where it lies beside the study's. For D⊥ the flat silo's own
+//! points move too: its curve is taken at its own D⊥.
 //!
 //! **The test** (per angle and candidate): a likelihood ratio on the avalanche sizes'
 //! likelihood ([`super::fits`]). Under the null the angle's points lie on the flat
@@ -19,13 +20,19 @@
 //! **Verdicts**: *does not collapse* where the Holm-adjusted p is below 0.05. Else
 //! *collapses* where the test would have seen the other candidate: its power, by
 //! simulation ([`detectable_shift`]), reaches 80% at a shift of the abscissa no larger
-//! than δk(α) (the distance between the two candidates) towards the other candidate;
-//! else *not resolved at this n*. *Not testable* without points in range or a flat
-//! fit.
+//! than the distance between the candidates towards the other one; else *not
+//! resolved at this n*. The other candidate of D is D + δk d and that of D + δk d is D,
+//! a distance δk(α); that of D⊥ is D (the hypothesis that the real opening governs,
+//! which puts each of the angle's points at the flat silo's D⊥ of the same D), at a
+//! distance of the mean over the angle's points of |D⊥(D, α) − D⊥(D, 0°)|. *Not
+//! testable* without points in range or a flat fit. The abscissas are taken as exact:
+//! δk without an error, D⊥ with its jackknife interval shown beside the test.
 
+use super::exits::{opening_of, Projection};
 use super::fits::{fit_exp, saturated, ExpFit, Obs};
-use super::sizes::{curve_obs, curves, Point};
+use super::sizes::{curves, Point};
 use crate::analysis::stats::{chi2_tail, gamma_q, holm, FAMILY_ALPHA};
+use crate::analysis::System;
 use crate::engine::geometry::Container;
 use crate::math::Real;
 use crate::rng::Stream;
@@ -68,10 +75,8 @@ pub enum Candidate {
     Opening,
     /// D + δk(α) d.
     Effective,
-    /// D projected along the exiting grains' mean velocity: not testable from these
-    /// records, which hold no exit velocity (no velocity profiles either:
-    /// `frames.profile_realisations` is 0). An `Avalanche` field with the mean velocity
-    /// (v_x, v_z) of its grains as they cross the lip would make it testable.
+    /// D⊥, D projected along the exiting grains' velocity ([`super::exits`]),
+    /// measured by the tier `exits`.
     Projected,
 }
 
@@ -88,17 +93,22 @@ impl Candidate {
         match self {
             Candidate::Opening => "D",
             Candidate::Effective => "D + δk d",
-            Candidate::Projected => "D along the exit velocity",
+            Candidate::Projected => "D⊥ (along the exit velocity)",
         }
     }
 
-    /// The abscissa of an opening `d` (d) of an angle with `dk`, or None (not
-    /// testable).
-    pub fn abscissa(self, d: Real, dk: Option<Real>) -> Option<Real> {
+    /// The abscissa of `system` with `dk` (δk of its angle) and the exits' table
+    /// `exits`, or None (not testable).
+    pub fn abscissa(
+        self,
+        system: System,
+        dk: Option<Real>,
+        exits: Option<&[Projection]>,
+    ) -> Option<Real> {
         match self {
-            Candidate::Opening => Some(d),
-            Candidate::Effective => dk.map(|k| d + k),
-            Candidate::Projected => None,
+            Candidate::Opening => Some(system.outlet_d),
+            Candidate::Effective => dk.map(|k| system.outlet_d + k),
+            Candidate::Projected => exits.and_then(|t| opening_of(t, system)),
         }
     }
 }
@@ -271,6 +281,9 @@ pub struct Collapse {
     pub candidate: Candidate,
     /// δk(α) input (d), where listed.
     pub dk: Option<Real>,
+    /// The distance to the other candidate (d) that a verdict of *collapses* needs
+    /// the power for (see the module docs), where known.
+    pub distance: Option<Real>,
     /// The test, where made.
     pub test: Option<Test>,
     /// Its Holm-adjusted p (NaN where not tested).
@@ -285,23 +298,36 @@ pub struct Collapse {
 }
 
 /// Why a test could not be made: the first reason that applies.
-fn why_not(cand: Candidate, dk: Option<Real>, flat: Option<&ExpFit>) -> &'static str {
-    match (cand, dk, flat) {
-        (Candidate::Projected, _, _) => "no exit velocity in the records",
-        (Candidate::Effective, None, _) => "no δk input for this angle",
-        (_, _, None) => "no exp fit of the flat silo (fewer than 2 sizes or no clog)",
+fn why_not(
+    cand: Candidate,
+    dk: Option<Real>,
+    exits: Option<&[Projection]>,
+    flat: Option<&ExpFit>,
+) -> &'static str {
+    match (cand, dk, exits, flat) {
+        (Candidate::Projected, _, None, _) => {
+            "no exit velocities beside (the tier `exits` of experiments/clogging.ron)"
+        }
+        (Candidate::Effective, None, _, _) => "no δk input for this angle",
+        (_, _, _, None) => "no exp fit of the flat silo (fewer than 2 sizes or no clog)",
+        (Candidate::Projected, ..) => "no D⊥ for every point of the angle and the flat silo",
         _ => "no point inside the flat silo's D",
     }
 }
 
 /// The points of one curve as observations at a candidate's abscissa (None where
-/// the candidate has none).
-fn observations(points: &[&Point], c: Candidate, dk: Option<Real>) -> Option<Vec<Obs>> {
+/// the candidate has none for one of them).
+fn observations(
+    points: &[&Point],
+    c: Candidate,
+    dk: Option<Real>,
+    exits: Option<&[Projection]>,
+) -> Option<Vec<Obs>> {
     points
         .iter()
         .map(|p| {
             Some(Obs {
-                x: c.abscissa(p.system.outlet_d, dk)?,
+                x: c.abscissa(p.system, dk, exits)?,
                 n: p.complete(),
                 s: p.exposure() as Real,
             })
@@ -309,58 +335,96 @@ fn observations(points: &[&Point], c: Candidate, dk: Option<Real>) -> Option<Vec
         .collect()
 }
 
-/// The collapse study of `points` (see the module docs); power simulations seeded
-/// from `seed` (one stream per test, seed + its index).
-pub fn study(points: &[Point], seed: u64) -> Vec<Collapse> {
+/// The distance from D⊥ to D for the points `other` of an angle (signed: the mean
+/// over them of D⊥(D, α) − D⊥(D, 0°), the flat silo's D⊥ at the same D), or None
+/// where one lacks either.
+fn projected_distance(other: &[&Point], exits: Option<&[Projection]>) -> Option<Real> {
+    let t = exits?;
+    let gaps: Option<Vec<Real>> = other
+        .iter()
+        .map(|p| {
+            let flat = System::of_parts(Container::Silo, p.system.outlet_d, 0.0);
+            Some(opening_of(t, p.system)? - opening_of(t, flat)?)
+        })
+        .collect();
+    let gaps = gaps?;
+    (!gaps.is_empty()).then(|| gaps.iter().sum::<Real>() / gaps.len() as Real)
+}
+
+/// The collapse study of `points` (see the module docs), D⊥ from `exits` where
+/// given; power simulations seeded from `seed` (one stream per test, seed + its
+/// index).
+pub fn study(points: &[Point], exits: Option<&[Projection]>, seed: u64) -> Vec<Collapse> {
     let of = |c: Container, a: Real| -> Vec<&Point> {
         points
             .iter()
             .filter(|p| p.system.container == c && p.system.angle_deg == a)
             .collect()
     };
-    let flat = curve_obs(points, (Container::Silo, 0.0));
-    let truth = fit_exp(&flat);
+    // The flat silo at each candidate's abscissa (its own δk is 0), and its fit there.
+    let flat_at = |cand: Candidate| observations(&of(Container::Silo, 0.0), cand, Some(0.0), exits);
+    let flats: Vec<(Option<Vec<Obs>>, Option<ExpFit>)> = Candidate::ALL
+        .iter()
+        .map(|&c| {
+            let f = flat_at(c);
+            let fit = f.as_ref().and_then(|f| fit_exp(f));
+            (f, fit)
+        })
+        .collect();
     let curves: Vec<(Container, Real)> = curves(points)
         .into_iter()
         .filter(|&c| c != (Container::Silo, 0.0))
         .collect();
     let mut out: Vec<Collapse> = vec![];
-    let mut obs: Vec<Option<Vec<Obs>>> = vec![];
+    let mut obs: Vec<(Option<Vec<Obs>>, usize)> = vec![];
     for &(c, a) in &curves {
         let dk = dk_input(c, a);
-        for cand in Candidate::ALL {
-            let o = observations(&of(c, a), cand, dk);
+        for (ci, cand) in Candidate::ALL.into_iter().enumerate() {
+            let o = observations(&of(c, a), cand, dk, exits);
+            let (flat, truth) = &flats[ci];
+            let distance = match cand {
+                Candidate::Projected => projected_distance(&of(c, a), exits),
+                _ => dk,
+            };
             out.push(Collapse {
                 curve: (c, a),
                 candidate: cand,
                 dk,
-                test: o.as_ref().and_then(|o| lr_test(&flat, o)),
+                distance,
+                test: o
+                    .as_ref()
+                    .zip(flat.as_ref())
+                    .and_then(|(o, f)| lr_test(f, o)),
                 adjusted: Real::NAN,
                 shift80: Real::NAN,
                 verdict: Verdict::NotTestable,
-                why: why_not(cand, dk, truth.as_ref()),
+                why: why_not(cand, dk, exits, truth.as_ref()),
             });
-            obs.push(o);
+            obs.push((o, ci));
         }
     }
     let raw: Vec<Real> = out.iter().filter_map(|c| c.test.map(|t| t.p)).collect();
     let (adjusted, level) = (holm(&raw), FAMILY_ALPHA / raw.len().max(1) as Real);
     let mut next = adjusted.into_iter();
     for (i, c) in out.iter_mut().enumerate() {
-        let (Some(_), Some(o), Some(truth)) = (c.test, &obs[i], &truth) else {
+        let (o, ci) = &obs[i];
+        let (Some(_), Some(o), (Some(flat), Some(truth))) = (c.test, o, &flats[*ci]) else {
             continue;
         };
         c.adjusted = next.next().unwrap_or(Real::NAN);
-        let sign = if c.candidate == Candidate::Opening {
-            1.0
-        } else {
-            -1.0
+        // Towards the other candidate: D + δk d lies above D; D (for D⊥) lies on the
+        // other side of the signed distance.
+        let sign = match c.candidate {
+            Candidate::Opening => 1.0,
+            Candidate::Effective => -1.0,
+            Candidate::Projected => -c.distance.map_or(1.0, Real::signum),
         };
-        c.shift80 = detectable_shift(&flat, o, truth, sign, level, seed + i as u64);
+        c.shift80 = detectable_shift(flat, o, truth, sign, level, seed + i as u64);
         c.why = "";
+        let distance = c.distance.map(Real::abs);
         c.verdict = if c.adjusted < FAMILY_ALPHA {
             Verdict::DoesNotCollapse
-        } else if c.dk.is_some_and(|k| k > 0.0 && c.shift80 <= k) {
+        } else if distance.is_some_and(|k| k > 0.0 && c.shift80 <= k) {
             Verdict::Collapses
         } else {
             Verdict::NotResolved

@@ -8,8 +8,9 @@
 //! 2. ⟨s⟩(D) per angle by exp(C D²) and by the power-law divergence, by likelihood,
 //!    compared by AIC ([`fits`]);
 //! 3. which opening governs clogging: each angle's points against the flat silo's
-//!    curve at D, at D + δk(α) d and (not testable from these records) along the exit
-//!    velocity, with the power of each test ([`collapse`]);
+//!    curve at D, at D + δk(α) d and at D⊥, the opening projected along the exit
+//!    velocity that the tier `exits` measures ([`exits`]), with the power of each test
+//!    ([`collapse`]);
 //! 4. the clogs per grain of the flat silo against the quick tier's jam rate at the
 //!    same D, where its runs lie beside the analysed folder ([`rates`]).
 //!
@@ -18,6 +19,7 @@
 
 mod analyse;
 pub mod collapse;
+pub mod exits;
 mod figure;
 pub mod fits;
 pub mod rates;

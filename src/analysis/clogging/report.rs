@@ -1,6 +1,7 @@
 //! The clogging study's REPORT section and CSV tables.
 
-use super::collapse::{Collapse, Verdict, DK_INPUT, POWER_TARGET, POWER_TRIALS, SHIFT_MAX};
+use super::collapse::{Candidate, Collapse, DK_INPUT, POWER_TARGET, POWER_TRIALS, SHIFT_MAX};
+use super::exits::Projection;
 use super::fits::{Forms, AIC_MARGIN};
 use super::rates::QUICK_FOLDER;
 use super::sizes::{clog_probability, Interval, MIN_TAIL_AVALANCHES};
@@ -180,14 +181,16 @@ fn collapse_table(s: &Study) -> String {
          exp(C D²) curve at the candidate abscissa (likelihood ratio, Holm over the {tested} \
          tests made); Δ₈₀ is the shift of the abscissa towards the other candidate that the \
          test detects with {:.0}% power at the Bonferroni level {} (a lower bound of \
-         Holm's power), *collapses* needing Δ₈₀ ≤ δk:\n\n\
-         | angle | abscissa | δk (d, input) | points (left out) | LR (df) | p raw | p Holm | Δ₈₀ (d) | verdict |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+         Holm's power), *collapses* needing Δ₈₀ no larger than the distance to the other \
+         candidate (δk for D and D + δk d; for D⊥, the mean |D⊥(D, α) − D⊥(D, 0°)|):\n\n\
+         | angle | abscissa | δk (d, input) | distance (d) | points (left out) | LR (df) | p raw | p Holm | Δ₈₀ (d) | verdict |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
         100.0 * POWER_TARGET,
         fmt_f(FAMILY_ALPHA / tested.max(1) as Real, 4)
     );
     for c in &s.collapse {
         let dk = c.dk.map_or("—".into(), |k| fmt_f(k, 2));
+        let distance = c.distance.map_or("—".into(), |k| fmt_f(k.abs(), 2));
         let (pts, lr) = match c.test {
             Some(t) => (
                 format!("{} ({})", t.df, t.left_out),
@@ -202,7 +205,7 @@ fn collapse_table(s: &Study) -> String {
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {dk} | {pts} | {lr} | {} | {} | {shift} | {} |",
+            "| {} | {} | {dk} | {distance} | {pts} | {lr} | {} | {} | {shift} | {} |",
             curve_name(c.curve),
             c.candidate.words(),
             fmt_p(c.test.map_or(Real::NAN, |t| t.p)),
@@ -210,16 +213,115 @@ fn collapse_table(s: &Study) -> String {
             verdict_words(c)
         );
     }
+    let projected = s
+        .collapse
+        .iter()
+        .any(|c| c.candidate == Candidate::Projected && c.test.is_some());
+    if projected {
+        md.push_str(
+            "\nD⊥ is the opening projected along the exiting grains' velocity (Thomas & \
+             Durian), measured by the tier of exit velocities (its section below, with each \
+             D⊥'s interval); the test takes it as exact, as it takes δk. For D⊥ the flat \
+             silo's own points sit at their own D⊥.\n",
+        );
+    } else {
+        md.push_str(
+            "\nThe third candidate, D⊥, the opening projected along the exiting grains' \
+             velocity (Thomas & Durian), needs the exit velocities that the tier `exits` of \
+             `experiments/clogging.ron` measures (`silo run experiments/clogging.ron --tier \
+             exits`, beside this tier's runs).\n",
+        );
+    }
+    md
+}
+
+/// The section on the exit velocities of the tier `exits` (its folder, tier, records
+/// and planned count in `at`), for the study tier `study`, with the check that its runs'
+/// avalanches are the study tier's ((compared, agreeing, the systems that differ)).
+pub fn exits_section(
+    table: &[Projection],
+    at: (&str, &str, usize, usize),
+    study: &str,
+    check: (usize, usize, Vec<crate::analysis::System>),
+) -> String {
+    let (folder, tier, records, planned) = at;
+    let mut md = format!(
+        "## Exit velocities: tier `{tier}` (`{folder}`), for tier `{study}`\n\n\
+         {records} of {planned} planned realisations present. Each run looked for grains \
+         crossing the lip every few steps and kept their velocities there \
+         (`src/protocol/exits.rs`). D⊥ = D · mean over the |x| bins (a quarter diameter, \
+         out to D/2 − R) of cos θ̄, θ̄ the bin's mean exit direction from the vertical; \
+         95% interval by a delete-one jackknife over 1 s blocks (t with blocks − 1 df; \
+         coverage tested on synthetic blocks); one run, one packing, a point. θ̄ at the edge \
+         is the outermost bin's; ⟨cos θ⟩ is over the grains (their scatter lowers it too; \
+         shown, not tested).\n\n\
+         | container | D (d) | α (°) | crossings | blocks | D⊥ (d) [95%] | D⊥/D | θ̄ at the edge (°) | ⟨cos θ⟩ grains |\n\
+         |---|---|---|---|---|---|---|---|---|\n"
+    );
+    for p in table {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            container_name(p.system.container),
+            p.system.outlet_d,
+            p.system.angle_deg,
+            p.crossings,
+            p.blocks,
+            interval((p.opening, p.lo, p.hi), 3),
+            fmt_f(p.opening / p.system.outlet_d, 3),
+            fmt_f(p.edge_deg, 1),
+            fmt_f(p.cos_grains, 3)
+        );
+    }
+    let (compared, agree, differ) = check;
     let _ = writeln!(
         md,
-        "\nThe third candidate, the opening projected along the exiting grains' mean velocity \
-         (Thomas & Durian), is **{}** from these records: they hold no exit velocity (no \
-         velocity profiles either, `frames.profile_realisations` is 0). A field of each \
-         avalanche with the mean velocity (v_x, v_z) of its grains as they cross the lip \
-         would make it testable.",
-        Verdict::NotTestable.word()
+        "\nThe look changes nothing: of {compared} runs with a run of the same system and \
+         replica in tier `{study}`, {agree} have that run's first avalanches, size for size \
+         and clog for clog{}.\n",
+        if differ.is_empty() {
+            String::new()
+        } else {
+            let names: Vec<String> = differ
+                .iter()
+                .map(|s| {
+                    format!(
+                        "{} D = {} d, α = {}°",
+                        container_name(s.container),
+                        s.outlet_d,
+                        s.angle_deg
+                    )
+                })
+                .collect();
+            format!("; **these differ**: {}", names.join(", "))
+        }
     );
     md
+}
+
+/// `tables/clogging_exits.csv`: the projected openings of the tier `tier`.
+pub fn exits_csv(table: &[Projection], tier: &str) -> String {
+    let mut csv = String::from(
+        "tier,container,outlet_d,angle_deg,crossings,blocks,d_perp_d,se_d,lo_d,hi_d,edge_deg,cos_grains\n",
+    );
+    for p in table {
+        let _ = writeln!(
+            csv,
+            "{tier},{},{},{},{},{},{},{},{},{},{},{}",
+            container_name(p.system.container),
+            p.system.outlet_d,
+            p.system.angle_deg,
+            p.crossings,
+            p.blocks,
+            cell(p.opening, 4, false),
+            cell(p.se, 4, false),
+            cell(p.lo, 4, false),
+            cell(p.hi, 4, false),
+            cell(p.edge_deg, 2, false),
+            cell(p.cos_grains, 4, false)
+        );
+    }
+    csv
 }
 
 fn jams_section(s: &Study) -> String {
@@ -348,8 +450,10 @@ fn methods() -> String {
          exposures from the flat silo's fit, the angle's at its abscissa shifted towards \
          the other candidate, {POWER_TRIALS} trials per shift with common random numbers \
          (seed {POWER_SEED}, stream {POWER_SEED} + the test's row), the shift Δ₈₀ of \
-         {:.0}% power by bisection up to {SHIFT_MAX} d; *collapses* needs Δ₈₀ ≤ δk(α), \
-         the distance between the candidates.\n\
+         {:.0}% power by bisection up to {SHIFT_MAX} d; *collapses* needs Δ₈₀ no larger \
+         than the distance to the other candidate: δk(α) between D and D + δk d; for D⊥, \
+         whose other candidate is D (each point at the flat silo's D⊥ of the same D), the \
+         mean over the angle's points of |D⊥(D, α) − D⊥(D, 0°)|.\n\
          - **δk(α) is an input, not measured here**: {} (the comment of \
          `experiments/clogging.ron`, from the scale study's W(α)/W(0)), without errors.\n\
          - **Step 5.** Clogs over grains at risk against the quick runs' jams over the \
@@ -464,7 +568,7 @@ pub fn fits_csv(s: &Study, tier: &str) -> String {
 /// `tables/clogging_collapse.csv`'s rows of one tier (with its header).
 pub fn collapse_csv(s: &Study, tier: &str) -> String {
     let mut csv = String::from(
-        "tier,container,angle_deg,abscissa,dk_d,points,left_out,lr,df,p,p_holm,shift80_d,verdict\n",
+        "tier,container,angle_deg,abscissa,dk_d,distance_d,points,left_out,lr,df,p,p_holm,shift80_d,verdict\n",
     );
     for c in &s.collapse {
         let (pts, out, lr, p) = c.test.map_or((0, 0, Real::NAN, Real::NAN), |t| {
@@ -472,6 +576,7 @@ pub fn collapse_csv(s: &Study, tier: &str) -> String {
         });
         let nums = [
             cell(c.dk.unwrap_or(Real::NAN), 2, false),
+            cell(c.distance.map_or(Real::NAN, Real::abs), 3, false),
             pts.to_string(),
             out.to_string(),
             cell(lr, 4, false),

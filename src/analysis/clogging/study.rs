@@ -3,6 +3,7 @@
 //! jams, from its records.
 
 use super::collapse::{self, Collapse};
+use super::exits::Projection;
 use super::fits::{compare as compare_forms, Forms};
 use super::rates::{compare as compare_jams, JamComparison, Quick};
 use super::sizes::{curve_obs, curves, points, tail_tests, Point, TailVerdict};
@@ -35,25 +36,37 @@ pub struct Study {
     pub tails: Vec<Tail>,
     /// Both forms of ⟨s⟩(D) per angle (container, α), in the points' order.
     pub forms: Vec<((Container, Real), Forms)>,
+    /// The projected openings D⊥ of the tier `exits` beside, where there.
+    pub exits: Option<Vec<Projection>>,
     /// The collapse tests, angle by angle, each candidate.
     pub collapse: Vec<Collapse>,
     /// Step 5.
     pub jams: Jams,
 }
 
-/// The study of `records`, the quick tier's runs `quick` where found.
-pub fn study(records: &[Record], quick: Option<&Quick>) -> Result<Study, String> {
-    Ok(of_points(points(records)?, quick))
+/// The study of `records`, the quick tier's runs `quick` and the projected openings
+/// `exits` where found.
+pub fn study(
+    records: &[Record],
+    quick: Option<&Quick>,
+    exits: Option<Vec<Projection>>,
+) -> Result<Study, String> {
+    Ok(of_points(points(records)?, quick, exits))
 }
 
-/// The study of `points` (in system order), the quick tier's runs `quick` where found.
-pub fn of_points(points: Vec<Point>, quick: Option<&Quick>) -> Study {
+/// The study of `points` (in system order), the quick tier's runs `quick` and the
+/// projected openings `exits` where found.
+pub fn of_points(
+    points: Vec<Point>,
+    quick: Option<&Quick>,
+    exits: Option<Vec<Projection>>,
+) -> Study {
     let tails = tail_tests(&points);
     let forms = curves(&points)
         .into_iter()
         .map(|c| (c, compare_forms(&curve_obs(&points, c))))
         .collect();
-    let collapse = collapse::study(&points, POWER_SEED);
+    let collapse = collapse::study(&points, exits.as_deref(), POWER_SEED);
     let jams = match quick {
         None => Jams::Absent,
         Some(q) => {
@@ -65,6 +78,7 @@ pub fn of_points(points: Vec<Point>, quick: Option<&Quick>) -> Study {
         points,
         tails,
         forms,
+        exits,
         collapse,
         jams,
     }

@@ -304,7 +304,7 @@ fn paper_points(rng: &mut Stream, shift: Real) -> Vec<Point> {
 fn at_the_paper_design_the_collapse_tests_resolve_the_steep_angles() {
     let mut rng = Stream::new(4105);
     let t = std::time::Instant::now();
-    let rows = collapse::study(&paper_points(&mut rng, 0.0), 4141);
+    let rows = collapse::study(&paper_points(&mut rng, 0.0), None, 4141);
     println!("study: {:.2} s", t.elapsed().as_secs_f64());
     for r in &rows {
         println!(
@@ -349,7 +349,7 @@ fn the_collapse_verdicts_come_at_their_rates() {
                 let off = if a == 0.0 { 0.0 } else { 0.91 + shift };
                 pts.extend(angle_points(&mut rng, (c, a), w, |d| flat_mean(d + off)));
             }
-            for r in collapse::study(&pts, 7000 + t as u64) {
+            for r in collapse::study(&pts, None, 7000 + t as u64) {
                 let k = r.verdict as usize;
                 match r.candidate {
                     Candidate::Effective => eff[k] += 1,
@@ -400,6 +400,7 @@ fn clog_record(
         avalanches: sizes.iter().map(|&s| avalanche(s)).collect(),
         open_size: open,
         open_start: 9.0,
+        exits: None,
     });
     r
 }
@@ -419,7 +420,7 @@ fn records_pool_and_a_point_without_a_clog_is_not_testable() {
         failed,
         clog_record("silo", 2.5, 45.0, 0, &[1, 2], 0),
     ];
-    let s = study(&records, None).unwrap();
+    let s = study(&records, None, None).unwrap();
     let p = &s.points[0];
     assert_eq!((p.runs, p.complete(), p.exposure()), (2, 4, 110));
     assert_eq!(p.censored, vec![7, 3]);
@@ -577,4 +578,142 @@ fn the_jam_comparison_counts_each_quick_run_once() {
         "{ratio} {lo} {hi}"
     );
     assert!(p > 0.0 && p <= 1.0, "{p}");
+}
+
+/// Exit blocks of a run at outlet `d_out` (d): `blocks` blocks, each bin b a Poisson
+/// count of mean `per_bin` of grains at speed 0.1 m/s whose direction from the vertical
+/// is normal about `theta(b)` (radians) with spread `spread`. Symmetric scatter keeps
+/// the mean velocity's direction at θ(b), so the true D⊥ is D · Σ Δx cos θ(b) / Σ Δx.
+fn exit_blocks(
+    rng: &mut Stream,
+    d_out: Real,
+    blocks: usize,
+    per_bin: Real,
+    theta: &dyn Fn(usize) -> Real,
+    spread: Real,
+) -> Vec<crate::protocol::exits::ExitBlock> {
+    let bins = ((0.5 * d_out - 0.5) / crate::protocol::exits::BIN_D).ceil() as usize;
+    (0..blocks)
+        .map(|_| {
+            let mut b = crate::protocol::exits::ExitBlock {
+                count: vec![0; bins],
+                inward: vec![0.0; bins],
+                downward: vec![0.0; bins],
+                cos: vec![0.0; bins],
+            };
+            for k in 0..bins {
+                let n = poisson_draw(rng.uniform(0.0, 1.0), per_bin);
+                for _ in 0..n {
+                    // Box–Muller for the direction's scatter.
+                    let (u1, u2) = (rng.uniform(1e-12, 1.0), rng.uniform(0.0, 1.0));
+                    let z = (-2.0 * libm::log(u1)).sqrt() * libm::cos(std::f64::consts::TAU * u2);
+                    let th = theta(k) + spread * z;
+                    b.count[k] += 1;
+                    b.inward[k] += 0.1 * libm::sin(th);
+                    b.downward[k] += 0.1 * libm::cos(th);
+                    b.cos[k] += libm::cos(th);
+                }
+            }
+            b
+        })
+        .collect()
+}
+
+/// D⊥ of exact exits (every grain at its bin's direction) is D · mean cos θ(b), the
+/// last bin weighted by its width; the jackknife of identical blocks is 0.
+#[test]
+fn the_projected_opening_of_exact_exits() {
+    use super::exits::projection;
+    let mut rng = Stream::new(1);
+    // D = 2.5 d: bins [0, .25), [.25, .5), [.5, .75) d, all whole.
+    let theta = |b: usize| [0.0, 0.3, 0.6][b];
+    let blocks = exit_blocks(&mut rng, 2.5, 4, 50.0, &theta, 0.0);
+    let p = projection(System::of_parts(Container::Silo, 2.5, 0.0), &blocks).unwrap();
+    let want = 2.5 * (1.0 + libm::cos(0.3) + libm::cos(0.6)) / 3.0;
+    assert!((p.opening - want).abs() < 1e-12, "{} {want}", p.opening);
+    assert!((p.edge_deg - 0.6f64.to_degrees()).abs() < 1e-9);
+    // Identical blocks: the jackknife sees no scatter.
+    let same = vec![blocks[0].clone(); 5];
+    let q = projection(System::of_parts(Container::Silo, 2.5, 0.0), &same).unwrap();
+    assert!(q.se.abs() < 1e-12 && q.blocks == 5);
+    // Without a crossing there is none.
+    let mut empty = blocks[0].clone();
+    empty.count.iter_mut().for_each(|c| *c = 0);
+    assert!(projection(System::of_parts(Container::Silo, 2.5, 0.0), &[empty]).is_none());
+}
+
+/// The jackknife interval of D⊥ covers the true D⊥ at 95% (within 3 binomial standard
+/// errors, 1000 runs) at the exits tier's thinnest design, D = 2.5 d with ~10 blocks
+/// of ~15 grains a bin, and at D = 5 d (8 bins, ~60 a bin), the directions scattered by
+/// 0.4 rad about a converging mean.
+#[test]
+fn the_projected_opening_interval_covers_at_95() {
+    use super::exits::projection;
+    let mut rng = Stream::new(4107);
+    for (d_out, per_bin) in [(2.5, 15.0), (5.0, 60.0)] {
+        let bins = ((0.5 * d_out - 0.5) / 0.25) as usize;
+        let theta = move |b: usize| 0.8 * (b as Real + 0.5) / bins as Real;
+        let truth = d_out * (0..bins).map(|b| libm::cos(theta(b))).sum::<Real>() / bins as Real;
+        let trials = 1000;
+        let mut hits = 0;
+        for _ in 0..trials {
+            let blocks = exit_blocks(&mut rng, d_out, 10, per_bin, &theta, 0.4);
+            let p = projection(System::of_parts(Container::Silo, d_out, 0.0), &blocks).unwrap();
+            hits += usize::from(p.lo <= truth && truth <= p.hi);
+        }
+        println!("D = {d_out} d: {hits} of {trials} cover D⊥ = {truth:.4} d");
+        assert!(
+            near(hits, trials, 0.95),
+            "D = {d_out} d: {hits} of {trials}"
+        );
+    }
+}
+
+/// With D⊥ beside, the third candidate is tested: data that collapse exactly in D⊥ (the
+/// flat silo's and the 70° bevel's ⟨s⟩ both the flat curve at their D⊥, the bevel's
+/// D⊥ 0.9 d above the flat silo's at each D) give *collapses* for D⊥ (its distance the
+/// 0.9 d) and *does not collapse* for D; without an exits table it is not testable.
+#[test]
+fn the_projected_candidate_is_tested_where_the_exits_are_beside() {
+    use super::exits::Projection;
+    let mut rng = Stream::new(4108);
+    let ratio_flat = |d: Real| 1.0 - 0.25 / d;
+    let perp = |a: Real, d: Real| d * ratio_flat(d) + if a == 0.0 { 0.0 } else { 0.9 };
+    let mut pts = vec![];
+    let mut table = vec![];
+    for (c, a, w) in [W_DESIGN[0], W_DESIGN[3]] {
+        // ⟨s⟩ at D⊥ on the flat curve, which runs in D⊥ as flat_mean runs in D.
+        pts.extend(angle_points(&mut rng, (c, a), w, |d| {
+            flat_mean(d + (perp(a, d) - d * ratio_flat(d)))
+        }));
+        for d in [2.5, 3.0, 4.0, 5.0] {
+            let o = perp(a, d);
+            table.push(Projection {
+                system: System::of_parts(c, d, a),
+                crossings: 1000,
+                blocks: 10,
+                opening: o,
+                se: 0.01,
+                lo: o - 0.02,
+                hi: o + 0.02,
+                edge_deg: 30.0,
+                cos_grains: 0.9,
+            });
+        }
+    }
+    pts.sort_by_key(|p| p.system.sort_key());
+    let rows = collapse::study(&pts, Some(&table), 4142);
+    let row = |c: Candidate| rows.iter().find(|r| r.candidate == c).unwrap();
+    let proj = row(Candidate::Projected);
+    println!("{proj:?}");
+    assert!((proj.distance.unwrap() - 0.9).abs() < 1e-12);
+    assert_eq!(proj.verdict, Verdict::Collapses, "{proj:?}");
+    assert_eq!(row(Candidate::Opening).verdict, Verdict::DoesNotCollapse);
+    let none = collapse::study(&pts, None, 4142);
+    let p = none
+        .iter()
+        .find(|r| r.candidate == Candidate::Projected)
+        .unwrap();
+    assert_eq!(p.verdict, Verdict::NotTestable);
+    assert!(p.why.contains("exits"));
 }

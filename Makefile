@@ -103,9 +103,12 @@ dk-curve: build
 ## reduced scene of experiments/clogging.ron, about 7.9 core-hours; resumable), into
 ## results/clogging/, then its analysis (#41 steps 4-5: ⟨s⟩ per point, the tail tests,
 ## the two forms of ⟨s⟩(D), which opening governs clogging, and the clogs per grain
-## against results/quick's jams; src/analysis/clogging/).
+## against results/quick's jams; src/analysis/clogging/). Then the tier paper-exits
+## (about 0.7 core-hours): each system's first replica again, its first 10 s, looking at
+## the grains as they cross the lip, for the opening projected along their velocity.
 clogging: build
 	nice $(SILO) run experiments/clogging.ron --tier paper --out results/clogging/runs --jobs $(JOBS)
+	nice $(SILO) run experiments/clogging.ron --tier paper-exits --out results/clogging/runs --jobs $(JOBS)
 	$(SILO) analyse results/clogging
 	$(SILO) verify results/clogging
 

@@ -18,11 +18,19 @@ fn python() -> PathBuf {
 
 /// Runs the smoke tier of each named manifest into `out`.
 fn smoke(out: &Path, names: &[&str]) {
-    for name in names {
+    tiers(
+        out,
+        &names.iter().map(|&n| (n, "smoke")).collect::<Vec<_>>(),
+    );
+}
+
+/// Runs each (manifest, tier) into `out`.
+fn tiers(out: &Path, runs: &[(&str, &str)]) {
+    for &(name, tier) in runs {
         let loaded =
             silo::manifest::load(&Path::new("experiments").join(format!("{name}.ron"))).unwrap();
         let opts = silo::runner::RunOptions {
-            tier: "smoke".into(),
+            tier: tier.into(),
             out: out.to_path_buf(),
             jobs: 2,
             only: None,
@@ -35,13 +43,14 @@ fn smoke(out: &Path, names: &[&str]) {
 #[test]
 fn records_validate_against_the_schema_and_load_in_pandas() {
     let out = tempfile::tempdir().unwrap();
-    smoke(
+    tiers(
         out.path(),
         &[
-            "fig3_discharge",
-            "fig6_8_profiles",
-            "speed_accuracy",
-            "clogging",
+            ("fig3_discharge", "smoke"),
+            ("fig6_8_profiles", "smoke"),
+            ("speed_accuracy", "smoke"),
+            ("clogging", "smoke"),
+            ("clogging", "smoke-exits"),
         ],
     );
     let py = python();

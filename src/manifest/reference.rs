@@ -106,7 +106,7 @@ const SECTIONS: &[Section] = &[
             ("discharge_time_max", "s", Range("discharge_time_max"), "the discharge stops (timed out) after this long (*override*)"),
             ("removal_depth_d", "d", Range("removal_depth_d"), "grains are removed this far below the lip (*override*)"),
             ("clogging", "", Text("`(avalanches: …)`, an integer in [1, 100000]; default none"), "the clogging protocol (SPEC §9): clogs are broken and the flow goes on, grains that left put back on top, until this many avalanches or `discharge_time_max`"),
-            ("clogging.exit_sample", "s", Range("exit_sample"), "look for grains crossing the lip this often and record their velocities there (SPEC §9, exit velocities); at most `record_interval`; default none (*override*, where `clogging` is set)"),
+            ("clogging.exit_sample", "s", Range("exit_sample"), "look for grains crossing the lip this often and record their velocities there (the clogging study, `src/protocol/exits.rs`); at most `record_interval`; default none (*override*, where `clogging` is set)"),
         ],
     ),
     (

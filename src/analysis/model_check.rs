@@ -41,12 +41,36 @@ pub fn section(study: &Study, set: &RunSet) -> String {
     r
 }
 
-/// The conclusion in words, from the knobs' verdicts.
+/// The conclusion in words, from the knobs' verdicts; a knob whose every run jammed
+/// (no W to test) says so.
 pub fn conclusion(study: &Study) -> String {
+    let all_jammed = |variant: &str| {
+        let mut mine = study
+            .points
+            .iter()
+            .filter(|p| p.variant == variant)
+            .peekable();
+        mine.peek().is_some() && mine.all(|p| p.rates.finished == 0 && p.rates.jammed > 0)
+    };
+    let values: Vec<String> = study
+        .knobs
+        .iter()
+        .map(|k| {
+            if all_jammed(&k.variant) {
+                format!(
+                    "{}, where every run jammed before its rate window closed",
+                    k.value
+                )
+            } else {
+                k.value.clone()
+            }
+        })
+        .collect();
     let verdicts: Vec<(&str, KnobVerdict)> = study
         .knobs
         .iter()
-        .map(|k| (k.value.as_str(), k.verdict))
+        .zip(&values)
+        .map(|(k, v)| (v.as_str(), k.verdict))
         .collect();
     conclusion_of(&verdicts)
 }

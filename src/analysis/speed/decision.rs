@@ -45,7 +45,7 @@ pub const MIN_REPLICAS: usize = 4;
 pub enum KnobVerdict {
     /// n(t) and W bit for bit the reference's, replica by replica: no test needed.
     Identical,
-    /// Every realisation failed.
+    /// No W and no jam: every realisation failed (stopped on an error or timed out).
     Failed,
     /// Fewer than [`MIN_REPLICAS`] replicas, or no scatter to test with.
     NotTestable,
@@ -578,7 +578,12 @@ fn row(
     };
     let verdict = if mine.iter().all(|p| p.identical) {
         KnobVerdict::Identical
-    } else if mine.iter().all(|p| p.rates.rates.is_empty()) {
+    } else if mine
+        .iter()
+        .all(|p| p.rates.rates.is_empty() && p.rates.jammed == 0)
+    {
+        // No W and no jam: every realisation stopped on an error (or timed out). A knob
+        // whose runs all jammed has no W either, but nothing failed: not testable.
         KnobVerdict::Failed
     } else {
         KnobVerdict::NotTestable

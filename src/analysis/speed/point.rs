@@ -54,14 +54,16 @@ pub struct Point {
     pub paired: Option<crate::analysis::paired::Paired>,
 }
 
-/// A point's verdict in the tables: reference, identical or failed from the point
-/// itself, else its knob's, from the decision table ([`super::Knob`]: all of the knob's
+/// A point's verdict in the tables: reference, identical, failed or "every run jammed"
+/// (no W, so not testable) from the point itself, else its knob's, from the decision table ([`super::Knob`]: all of the knob's
 /// systems at once, Holm-adjusted over the knobs).
 pub(super) fn verdict(study: &super::Study, p: &Point) -> &'static str {
     if p.variant == "reference" {
         "reference"
     } else if p.identical {
         "identical"
+    } else if p.rates.rates.is_empty() && p.rates.jammed > 0 && p.rates.finished == 0 {
+        "not testable: every run jammed"
     } else if p.rates.rates.is_empty() {
         "failed"
     } else {

@@ -205,7 +205,7 @@ fn the_knob_level_covers_with_correlated_angles_and_the_naive_pool_does_not() {
 
 /// A knob's row: fewer than [`MIN_REPLICAS`] complete replicas give no verdict, however
 /// tight; a jammed partner drops its replica and is counted; four tight replicas are
-/// equivalent.
+/// equivalent; a knob whose every run jammed is not testable (no W), not *failed*.
 #[test]
 fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
     let manifest = manifest_with(paired_knob());
@@ -225,6 +225,16 @@ fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
     let mut jammed: Vec<_> = (0..5).map(tight).collect();
     jammed[2][1].1 = None;
     assert_eq!(verdict(jammed), (KnobVerdict::Equivalent, 4, 1));
+    // Every run of the knob jammed: no W to test, but nothing failed.
+    let all: Vec<_> = (0..4)
+        .map(|r| {
+            let mut t = tight(r);
+            t[0].1 = None;
+            t[1].1 = None;
+            t
+        })
+        .collect();
+    assert_eq!(verdict(all).0, KnobVerdict::NotTestable);
 }
 
 /// Holm over the knobs: one knob at a raw p of 0.03 is equivalent on its own; two at

@@ -28,6 +28,16 @@ impl System {
         }
     }
 
+    /// The system in words, for tables and messages: "silo D = 5.5 d, α = 45°".
+    pub fn name(&self) -> String {
+        format!(
+            "{} D = {} d, α = {}°",
+            crate::analysis::container_name(self.container),
+            self.outlet_d,
+            self.angle_deg
+        )
+    }
+
     /// The system of a record.
     pub fn of(r: &Record) -> System {
         System {

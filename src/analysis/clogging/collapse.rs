@@ -272,6 +272,20 @@ pub fn detectable_shift(
     hi
 }
 
+/// A tested row's verdict (see the module docs): *does not collapse* below the family's
+/// level after Holm (`adjusted`); else *collapses* where the shift seen with 80% power
+/// (`shift80`, d) is no larger than the distance to the other candidate (`distance`,
+/// d, its sign ignored; none or 0: nothing to see); else *not resolved at this n*.
+pub fn verdict_of(adjusted: Real, shift80: Real, distance: Option<Real>) -> Verdict {
+    if adjusted < FAMILY_ALPHA {
+        Verdict::DoesNotCollapse
+    } else if distance.is_some_and(|k| k.abs() > 0.0 && shift80 <= k.abs()) {
+        Verdict::Collapses
+    } else {
+        Verdict::NotResolved
+    }
+}
+
 /// One angle × candidate of the collapse study.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Collapse {
@@ -421,14 +435,7 @@ pub fn study(points: &[Point], exits: Option<&[Projection]>, seed: u64) -> Vec<C
         };
         c.shift80 = detectable_shift(flat, o, truth, sign, level, seed + i as u64);
         c.why = "";
-        let distance = c.distance.map(Real::abs);
-        c.verdict = if c.adjusted < FAMILY_ALPHA {
-            Verdict::DoesNotCollapse
-        } else if distance.is_some_and(|k| k > 0.0 && c.shift80 <= k) {
-            Verdict::Collapses
-        } else {
-            Verdict::NotResolved
-        };
+        c.verdict = verdict_of(c.adjusted, c.shift80, c.distance);
     }
     out
 }

@@ -57,7 +57,7 @@ pub struct Projection {
 }
 
 /// Per-bin sums of `blocks` (all, or all but `skip`): (count, Σu, Σw, Σcos).
-fn sums(blocks: &[ExitBlock], skip: Option<usize>) -> Vec<(Real, Real, Real, Real)> {
+fn sums(blocks: &[&ExitBlock], skip: Option<usize>) -> Vec<(Real, Real, Real, Real)> {
     let bins = blocks.first().map_or(0, |b| b.count.len());
     let mut out = vec![(0.0, 0.0, 0.0, 0.0); bins];
     for (k, blk) in blocks.iter().enumerate() {
@@ -98,10 +98,9 @@ fn ratio(s: &[(Real, Real, Real, Real)], width: Real, reach: Real) -> Option<(Re
 /// without a crossing (see the module docs).
 pub fn projection(system: System, blocks: &[ExitBlock]) -> Option<Projection> {
     let reach = 0.5 * system.outlet_d - 0.5;
-    let used: Vec<ExitBlock> = blocks
+    let used: Vec<&ExitBlock> = blocks
         .iter()
         .filter(|b| b.count.iter().any(|&c| c > 0))
-        .cloned()
         .collect();
     let all = sums(&used, None);
     let (r, angles) = ratio(&all, BIN_D, reach)?;
@@ -150,15 +149,7 @@ pub fn projections(records: &[Record]) -> Result<Vec<Projection>, String> {
     let mut out: Vec<Projection> = vec![];
     for r in records {
         let system = System::of(r);
-        let name = || {
-            format!(
-                "{} D = {} d, α = {}°, replica {}",
-                crate::analysis::container_name(r.container),
-                r.outlet_d,
-                r.angle_deg,
-                r.replica
-            )
-        };
+        let name = || format!("{}, replica {}", system.name(), r.replica);
         if r.outcome == Outcome::Failed {
             return Err(format!("{}: the exits run failed", name()));
         }

@@ -282,17 +282,7 @@ pub fn exits_section(
         if differ.is_empty() {
             String::new()
         } else {
-            let names: Vec<String> = differ
-                .iter()
-                .map(|s| {
-                    format!(
-                        "{} D = {} d, α = {}°",
-                        container_name(s.container),
-                        s.outlet_d,
-                        s.angle_deg
-                    )
-                })
-                .collect();
+            let names: Vec<String> = differ.iter().map(|s| s.name()).collect();
             format!("; **these differ**: {}", names.join(", "))
         }
     );

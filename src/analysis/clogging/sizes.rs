@@ -170,11 +170,9 @@ pub fn points(records: &[Record]) -> Result<Vec<Point>, String> {
         }
         let Some(c) = &r.clogging else {
             return Err(format!(
-                "{} D = {} d, α = {}°, replica {}: a {} record with no clogging report \
+                "{}, replica {}: a {} record with no clogging report \
                  (not a run of the clogging protocol)",
-                crate::analysis::container_name(r.container),
-                r.outlet_d,
-                r.angle_deg,
+                system.name(),
                 r.replica,
                 r.outcome.name()
             ));

@@ -3,7 +3,7 @@
 //! collapse verdicts and their power at the paper tier's design, and what a point
 //! without a complete avalanche gives.
 
-use super::collapse::{self, lr_test, poisson_draw, Candidate, Verdict};
+use super::collapse::{self, lr_test, poisson_draw, verdict_of, Candidate, Verdict};
 use super::fits::{compare, fit_exp, Favoured, Obs};
 use super::rates::two_rates;
 use super::sizes::{points, tail_tests, Point, TailVerdict};
@@ -636,6 +636,12 @@ fn the_projected_opening_of_exact_exits() {
     let same = vec![blocks[0].clone(); 5];
     let q = projection(System::of_parts(Container::Silo, 2.5, 0.0), &same).unwrap();
     assert!(q.se.abs() < 1e-12 && q.blocks == 5);
+    // One block: no scatter to estimate, so no interval (NaN, shown as "—").
+    let one = projection(System::of_parts(Container::Silo, 2.5, 0.0), &blocks[..1]).unwrap();
+    assert!(one.se.is_nan() && one.lo.is_nan() && one.hi.is_nan() && one.blocks == 1);
+    // Two blocks: the smallest jackknife, finite.
+    let two = projection(System::of_parts(Container::Silo, 2.5, 0.0), &blocks[..2]).unwrap();
+    assert!(two.se.is_finite() && two.lo <= two.opening && two.opening <= two.hi);
     // Without a crossing there is none.
     let mut empty = blocks[0].clone();
     empty.count.iter_mut().for_each(|c| *c = 0);
@@ -716,4 +722,27 @@ fn the_projected_candidate_is_tested_where_the_exits_are_beside() {
         .unwrap();
     assert_eq!(p.verdict, Verdict::NotTestable);
     assert!(p.why.contains("exits"));
+}
+
+/// The collapse verdict at its edges: Holm p just below 0.05 rejects, just at it does
+/// not; Δ₈₀ just inside the distance (either sign) collapses, just outside is not
+/// resolved; without a distance, or at 0, nothing is resolved.
+#[test]
+fn the_collapse_verdict_at_its_edges() {
+    let eps = 1e-9;
+    assert_eq!(
+        verdict_of(0.05 - eps, 0.1, Some(0.5)),
+        Verdict::DoesNotCollapse
+    );
+    assert_eq!(verdict_of(0.05, 0.1, Some(0.5)), Verdict::Collapses);
+    assert_eq!(verdict_of(0.5, 0.5, Some(0.5)), Verdict::Collapses);
+    assert_eq!(verdict_of(0.5, 0.5 - eps, Some(-0.5)), Verdict::Collapses);
+    assert_eq!(verdict_of(0.5, 0.5 + eps, Some(0.5)), Verdict::NotResolved);
+    assert_eq!(verdict_of(0.5, 0.5 + eps, Some(-0.5)), Verdict::NotResolved);
+    assert_eq!(verdict_of(0.5, 0.0, Some(0.0)), Verdict::NotResolved);
+    assert_eq!(verdict_of(0.5, 0.0, None), Verdict::NotResolved);
+    assert_eq!(
+        verdict_of(0.5, Real::INFINITY, Some(1.0)),
+        Verdict::NotResolved
+    );
 }

@@ -1,7 +1,7 @@
 //! The scale study's profile comparison: each reduced scene's mean |v_z| profile
 //! against the paper scene's, beside the distance noise alone gives.
 
-use super::scenes::{system_name, Scene};
+use super::scenes::Scene;
 use crate::analysis::fmt_f;
 use crate::analysis::profiles::{average, Profile};
 use crate::math::Real;
@@ -109,7 +109,7 @@ pub fn profile_section(records: &[Record], scenes: &[Scene], d: Real) -> String 
             };
             rows.push(format!(
                 "| {} | {} | {} / {} | {} | {} |",
-                system_name(&sys),
+                sys.name(),
                 sc.name(),
                 q.realisations,
                 p.realisations,

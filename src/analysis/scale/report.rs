@@ -2,7 +2,7 @@
 //! scene, the scatter per scene, the jams.
 
 use super::findings::findings;
-use super::scenes::{short_name, system_name, Scene, RATIO_MARGIN, W_MARGIN};
+use super::scenes::{short_name, Scene, RATIO_MARGIN, W_MARGIN};
 use crate::analysis::stats::Estimate;
 use crate::analysis::{container_name, fmt_e, fmt_f, fmt_p, p_is, per_10k, System};
 use crate::math::Real;
@@ -167,7 +167,7 @@ fn system_rows(md: &mut String, scenes: &[Scene]) {
             let _ = writeln!(
                 md,
                 "| {} | {} | {} | {} ({}) | {} | {} | {ratio} | {} | {} |",
-                system_name(sys),
+                sys.name(),
                 sc.name(),
                 sc.grains,
                 s.rates.realisations,

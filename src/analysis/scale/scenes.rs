@@ -328,16 +328,6 @@ pub fn scenes(records: &[Record]) -> Vec<Scene> {
     out
 }
 
-/// A system in the tables: "silo D = 5.5 d, α = 45°".
-pub(super) fn system_name(s: &System) -> String {
-    format!(
-        "{} D = {} d, α = {}°",
-        container_name(s.container),
-        s.outlet_d,
-        s.angle_deg
-    )
-}
-
 /// A system in lists: "silo 5.5 45°".
 pub(super) fn short_name(s: &System) -> String {
     format!(

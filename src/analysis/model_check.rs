@@ -8,6 +8,7 @@
 
 use crate::analysis::speed::{knob_table, points_table, ratio_table, KnobVerdict, Study};
 use crate::analysis::RunSet;
+use crate::math::Real;
 use std::fmt::Write as _;
 
 /// The experiment's name in its manifest.
@@ -57,9 +58,14 @@ pub fn conclusion(study: &Study) -> String {
         .iter()
         .map(|k| {
             if all_jammed(&k.variant) {
+                let per = |(j, g): (usize, u64)| format!("{j} jams in {g} grains");
                 format!(
-                    "{}, where every run jammed before its rate window closed",
-                    k.value
+                    "{}, where every run jammed before its rate window closed (the jams per \
+                     grain, {} against the full width's {}: p̃ = {})",
+                    k.value,
+                    per(k.jams),
+                    per(k.reference_jams),
+                    crate::analysis::fmt_f(k.adjusted.map_or(Real::NAN, |a| a.jams), 2)
                 )
             } else {
                 k.value.clone()

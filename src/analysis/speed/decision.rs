@@ -52,7 +52,8 @@ pub enum KnobVerdict {
     /// Level and contrasts shown inside their margins (Holm-adjusted p < α), jams not
     /// shown to differ.
     Equivalent,
-    /// W shown equivalent, but the jams per grain shown to differ.
+    /// The jams per grain shown to differ (with W equivalent, not shown to differ, or
+    /// not testable: the jams' test needs no W).
     JamsDiffer,
     /// The level or a contrast shown to differ from 0, and not shown equivalent.
     WDiffers,
@@ -442,7 +443,10 @@ fn identity(set: &RunSet, stop: &str, twin: &str) -> Identity {
 
 /// Holm-adjusts the p-values of the family's rows (a member not yet testable counts
 /// with p = 1) and reads the verdicts of those tested (both raw p-values finite) at
-/// [`FAMILY_ALPHA`]; the others keep theirs.
+/// [`FAMILY_ALPHA`]; the others keep theirs. The jams' test needs no W: it is every
+/// member's own p-value (1 with no exposure on a side, [`poisson_rates_p`]), and a
+/// member with no W test but jams on both sides ([`jams_testable`]) gets its adjusted
+/// jams p-value (the others NaN) and *jams differ* where it rejects.
 pub(super) fn adjust(rows: &mut [Knob]) {
     let family: Vec<usize> = (0..rows.len()).filter(|&i| rows[i].family).collect();
     let tested = |i: usize| rows[i].raw.0.is_finite() && rows[i].raw.1.is_finite();
@@ -453,20 +457,29 @@ pub(super) fn adjust(rows: &mut [Knob]) {
             .map(|&i| if tested(i) { f(&rows[i]) } else { 1.0 })
             .collect()
     };
-    let (eq, diff, jam) = (
-        holm(&pick(&|k| k.raw.0)),
-        holm(&pick(&|k| k.raw.1)),
-        holm(&pick(&|k| k.jam_p)),
-    );
-    let tested: Vec<usize> = family.iter().copied().filter(|&i| tested(i)).collect();
-    for &i in &tested {
-        let j = family.iter().position(|&f| f == i).expect("a member");
+    let (eq, diff) = (holm(&pick(&|k| k.raw.0)), holm(&pick(&|k| k.raw.1)));
+    let jam = holm(&family.iter().map(|&i| rows[i].jam_p).collect::<Vec<_>>());
+    let tested: Vec<bool> = family.iter().map(|&i| tested(i)).collect();
+    for (j, &i) in family.iter().enumerate() {
+        let k = &mut rows[i];
+        if !tested[j] {
+            if jams_testable(k) {
+                k.adjusted = Some(Adjusted {
+                    equivalent: Real::NAN,
+                    differs: Real::NAN,
+                    jams: jam[j],
+                });
+                if jam[j] < FAMILY_ALPHA {
+                    k.verdict = KnobVerdict::JamsDiffer;
+                }
+            }
+            continue;
+        }
         let a = Adjusted {
             equivalent: eq[j],
             differs: diff[j],
             jams: jam[j],
         };
-        let k = &mut rows[i];
         k.adjusted = Some(a);
         k.verdict = match (a.equivalent < FAMILY_ALPHA, a.jams < FAMILY_ALPHA) {
             (true, false) => KnobVerdict::Equivalent,
@@ -476,6 +489,13 @@ pub(super) fn adjust(rows: &mut [Knob]) {
             (false, false) => KnobVerdict::Unresolved,
         };
     }
+}
+
+/// Whether a knob's jams per grain can be tested against the reference's without a W:
+/// both sides discharged grains and at least one jammed (else the exact test has
+/// nothing to weigh).
+pub(super) fn jams_testable(k: &Knob) -> bool {
+    k.jams.1 > 0 && k.reference_jams.1 > 0 && k.jams.0 + k.reference_jams.0 > 0
 }
 
 /// Whether an estimate can carry a verdict: an error to test with, from at least

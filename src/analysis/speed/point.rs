@@ -55,7 +55,8 @@ pub struct Point {
 }
 
 /// A point's verdict in the tables: reference, identical, failed or "every run jammed"
-/// (no W, so not testable) from the point itself, else its knob's, from the decision table ([`super::Knob`]: all of the knob's
+/// (no W, so not testable, unless its knob's jams differ) from the point itself, else
+/// its knob's, from the decision table ([`super::Knob`]: all of the knob's
 /// systems at once, Holm-adjusted over the knobs).
 pub(super) fn verdict(study: &super::Study, p: &Point) -> &'static str {
     if p.variant == "reference" {
@@ -63,7 +64,11 @@ pub(super) fn verdict(study: &super::Study, p: &Point) -> &'static str {
     } else if p.identical {
         "identical"
     } else if p.rates.rates.is_empty() && p.rates.jammed > 0 && p.rates.finished == 0 {
-        "not testable: every run jammed"
+        // No W to test, but the knob's jams per grain are tested without one.
+        match study.knob(&p.variant).map(|k| k.verdict) {
+            Some(super::KnobVerdict::JamsDiffer) => "jams differ (every run jammed: no W)",
+            _ => "not testable: every run jammed",
+        }
     } else if p.rates.rates.is_empty() {
         "failed"
     } else {

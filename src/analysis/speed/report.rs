@@ -126,7 +126,8 @@ fn knob_table_words(r: &mut String) {
          ±{rm} (two one-sided tests each; the largest p-value is the row's); *differs*: \
          ΔW/W or a Δ[W(α)/W(0)] differs from 0 (two-sided, × the number of them); *jams*: \
          jams per grain discharged against the reference's on the same systems (exact \
-         conditional binomial test, two-sided). Each of the three is Holm-adjusted over \
+         conditional binomial test, two-sided; it needs no W, so a knob whose every run \
+         jammed is tested on its jams alone). Each of the three is Holm-adjusted over \
          the family (p̃) and read at 5%: every knob of the tier that makes a claim by \
          design (not identical, not failed, not a stop that shares its twin's W), a knob \
          not yet testable counting with p = 1, so that the family is the tier's plan and \

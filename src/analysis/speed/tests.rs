@@ -205,7 +205,8 @@ fn the_knob_level_covers_with_correlated_angles_and_the_naive_pool_does_not() {
 
 /// A knob's row: fewer than [`MIN_REPLICAS`] complete replicas give no verdict, however
 /// tight; a jammed partner drops its replica and is counted; four tight replicas are
-/// equivalent; a knob whose every run jammed is not testable (no W), not *failed*.
+/// equivalent; a knob whose every run jammed has no W to test, is not *failed*, and is
+/// tested on its jams.
 #[test]
 fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
     let manifest = manifest_with(paired_knob());
@@ -225,7 +226,8 @@ fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
     let mut jammed: Vec<_> = (0..5).map(tight).collect();
     jammed[2][1].1 = None;
     assert_eq!(verdict(jammed), (KnobVerdict::Equivalent, 4, 1));
-    // Every run of the knob jammed: no W to test, but nothing failed.
+    // Every run of the knob jammed: no W to test, but nothing failed, and its 8 jams
+    // against the reference's none are tested without a W.
     let all: Vec<_> = (0..4)
         .map(|r| {
             let mut t = tight(r);
@@ -234,7 +236,10 @@ fn a_knob_needs_min_replicas_and_a_jam_drops_its_replica() {
             t
         })
         .collect();
-    assert_eq!(verdict(all).0, KnobVerdict::NotTestable);
+    let s = study(&paired_set(&all), &manifest);
+    let k = s.knob("k").unwrap();
+    assert_eq!((k.jams.0, k.reference_jams.0), (8, 0), "{:?}", k.jams);
+    assert_eq!(k.verdict, KnobVerdict::JamsDiffer);
 }
 
 /// Holm over the knobs: one knob at a raw p of 0.03 is equivalent on its own; two at
@@ -274,6 +279,58 @@ fn the_knobs_verdicts_are_holm_adjusted_over_the_family() {
     mixed[1].family = false;
     decision::adjust(&mut mixed);
     assert_eq!(mixed[0].verdict, KnobVerdict::Equivalent);
+}
+
+/// The jams' test needs no W: a member whose every run jammed (no W test) is adjusted
+/// with the family on its jams alone, and its jams p-value weighs on the others'; it is
+/// *jams differ* where that rejects, else stays *not testable*; with no jam on either
+/// side it has nothing to test and no adjusted p-value.
+#[test]
+fn a_knob_with_no_w_is_tested_on_its_jams() {
+    let w = Estimate {
+        value: 0.0,
+        se: 0.01,
+        df: 3.0,
+    };
+    let none = decision::not_run(&paired_knob()).level;
+    let jammed = |a: usize, b: usize| {
+        let (jams, reference_jams) = ((a, 1000), (b, 1000));
+        Knob {
+            jams,
+            reference_jams,
+            jam_p: poisson_rates_p(a, 1000, b, 1000),
+            ..made_up_knob(none, (Real::NAN, Real::NAN))
+        }
+    };
+    let mut rows = vec![
+        Knob {
+            jam_p: 0.03,
+            ..made_up_knob(w, (0.001, 1.0))
+        },
+        jammed(9, 0),
+    ];
+    decision::adjust(&mut rows);
+    let p = poisson_rates_p(9, 1000, 0, 1000);
+    assert!((p - 2.0 * 0.5f64.powi(9)).abs() < 1e-12);
+    let a = rows[1].adjusted.expect("its jams are adjusted");
+    assert!((a.jams - 2.0 * p).abs() < 1e-12, "Holm over two: {a:?}");
+    assert!(a.equivalent.is_nan() && a.differs.is_nan());
+    assert_eq!(rows[1].verdict, KnobVerdict::JamsDiffer);
+    assert!(!rows[1].usable());
+    // The tested member's jams are adjusted with the jammed member's p in the family.
+    let t = rows[0].adjusted.unwrap();
+    assert!((t.jams - 0.03).abs() < 1e-12, "second of two: {t:?}");
+    assert_eq!(rows[0].verdict, KnobVerdict::JamsDiffer);
+    // Equal jams: not testable, with its adjusted jams p shown.
+    let mut rows = vec![jammed(8, 8)];
+    decision::adjust(&mut rows);
+    assert_eq!(rows[0].verdict, KnobVerdict::NotTestable);
+    assert_eq!(rows[0].adjusted.unwrap().jams, 1.0);
+    // No jam on either side: nothing to test.
+    let mut rows = vec![jammed(0, 0)];
+    decision::adjust(&mut rows);
+    assert_eq!(rows[0].verdict, KnobVerdict::NotTestable);
+    assert!(rows[0].adjusted.is_none());
 }
 
 /// The jam test per grain: exact, symmetric in its sides, and at its size under the

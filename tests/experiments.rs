@@ -1041,6 +1041,7 @@ fn campaign_status_reports_a_local_run_folder() {
         "{done}"
     );
     assert!(!done.contains("ETA"), "{done}");
+    assert!(done.contains("on the 4 timed of the 4 done"), "{done}");
     // A shard's folder: one record, no manifest.ron yet; the output root is walked.
     let a = tempfile::tempdir().unwrap();
     let ra = smoke(name, a.path(), 1, Some(0..1));
@@ -1049,7 +1050,9 @@ fn campaign_status_reports_a_local_run_folder() {
         part.contains("local run of experiments/fig3_discharge.ron: 1 of 4 done")
             && part.contains("3 pending")
             && part.contains("pending indices: 1..4")
-            && part.contains("ETA: about "),
+            && part.contains("ETA: about ")
+            && part.contains("spent: ")
+            && part.contains(" of one core on the 1 timed of the 1 done ("),
         "{part}"
     );
     let s = silo::campaign::run_status(

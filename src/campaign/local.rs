@@ -34,6 +34,8 @@ pub struct RunStatus {
     pub stale: usize,
     /// Grain-steps and wall time (s) of the done ones whose timing is known.
     pub measured: (Real, Real),
+    /// How many done ones have a timing (`timings/<stem>.json`).
+    pub timed: usize,
     /// The pending ones' expected grain-steps, by the protocol's estimate
     /// ([`crate::manifest::RealisationSpec::expected_grain_steps`]).
     pub expected: Real,
@@ -70,6 +72,7 @@ pub fn run_status(dir: &Path, plan: &Plan) -> RunStatus {
                 if let Some(wall) = crate::analysis::wall_time(dir, &r) {
                     s.measured.0 += r.grain_steps as Real;
                     s.measured.1 += wall;
+                    s.timed += 1;
                 }
             }
             None => {
@@ -177,8 +180,9 @@ fn duration(s: Real) -> String {
 }
 
 /// The report of the local run folder `dir`: its plan from [`crate::manifest::load_for_run_folder`], then what
-/// [`run_status`] finds, the run writing it, the pending and failed indices, and the
-/// time the pending ones should take on one core at the finished ones' rate.
+/// [`run_status`] finds, the run writing it, the pending and failed indices, the time
+/// the timed ones took (the cost measured so far) and the time the pending ones should
+/// take on one core at the finished ones' rate.
 pub fn local_status(dir: &Path, manifest: Option<&Path>) -> Result<String, String> {
     let (loaded, from) = crate::manifest::load_for_run_folder(dir, manifest)?;
     let tier = dir
@@ -212,6 +216,18 @@ pub fn local_status(dir: &Path, manifest: Option<&Path>) -> Result<String, Strin
         let _ = writeln!(out, "failed indices: {}", super::ranges(&s.failed));
     }
     let (steps, wall) = s.measured;
+    if wall > 0.0 {
+        let _ = writeln!(
+            out,
+            "spent: {} of one core on the {} timed of the {} done ({:.3e} grain-steps, {:.2} \
+             M grain-steps/s; wall times from timings/, measured where they ran)",
+            duration(wall),
+            s.timed,
+            s.done,
+            steps,
+            steps / wall / 1e6
+        );
+    }
     if !s.pending.is_empty() && steps > 0.0 && wall > 0.0 {
         let rate = steps / wall;
         let _ = writeln!(

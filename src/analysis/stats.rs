@@ -401,22 +401,6 @@ pub fn within(e: Estimate, centre: Real, margin: Real) -> Option<Evidence> {
     })
 }
 
-/// "The value is about `paper`, and not 0" from an estimate: for, the two-sided test
-/// of 0 (below 0.05 when the 95% interval excludes 0); against, the two-sided test of
-/// `paper` (below 0.05 when the 95% interval excludes it). None without an error.
-pub fn about(e: Estimate, paper: Real) -> Option<Evidence> {
-    if !testable(&e) {
-        return None;
-    }
-    Some(Evidence {
-        for_claim: p_two_sided(e),
-        against: p_two_sided(Estimate {
-            value: e.value - paper,
-            ..e
-        }),
-    })
-}
-
 /// The equivalence margin on W, relative to the reference's W: ±3%, a fifth of the
 /// paper's smallest effect (the 15% rise of W from α = 0 to 45°).
 pub const W_MARGIN: Real = 0.03;
@@ -639,13 +623,6 @@ mod tests {
         );
         assert!(steps_up(&[e(1.0, Real::NAN, 12.0)]).is_none());
         assert!(steps_up(&[]).is_none());
-        // About a value: excludes 0 and contains the paper's; excludes the paper's;
-        // wide.
-        let v = |x: Estimate| about(x, 0.5).unwrap().verdict(0.05);
-        assert_eq!(v(e(0.51, 0.07, 12.0)), Verdict::Reproduced);
-        assert_eq!(v(e(0.51, 0.3, 12.0)), Verdict::Consistent);
-        assert_eq!(v(e(0.1, 0.03, 12.0)), Verdict::Contradicted);
-        assert!(about(e(0.5, 0.1, 0.0), 0.5).is_none());
         // Within ±10% of 1.32: the interval of 1.27 ± 2.179 × 0.039 reaches 1.185 <
         // 1.188, consistent; ± 2.179 × 0.037 reaches 1.189, reproduced.
         let v = |x: Estimate| within(x, 1.32, 0.1).unwrap().verdict(0.05);

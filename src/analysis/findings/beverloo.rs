@@ -3,28 +3,39 @@
 use super::power::PAPER_DK;
 use super::table::{Power, Row};
 use crate::analysis::beverloo::Beverloo;
-use crate::analysis::stats::{about, testable, within, Estimate};
+use crate::analysis::stats::{testable, within, Estimate};
 use crate::analysis::{fmt_e, fmt_f};
 use crate::math::Real;
 
 /// The paper's common C̃ in its apparent units ("cm": W in mm³/s, D in mm, g in m/s²).
 pub const PAPER_C: Real = 1.32;
-/// The margin of "C̃ ≈ 1.32" **(choice)**: ±10%, for a scene reduced from the paper's.
-pub const C_MARGIN: Real = 0.10;
+/// The margin of the paper's values that this table tests, C̃ ≈ 1.32 "cm", δk(45°) ≈
+/// 0.5 d and δk(70°) ≈ 0.9 d **(choice)**: ±10% of each, for a scene reduced from the
+/// paper's and for values the paper reads off its Fig. 5b to one decimal. A point test
+/// of the paper's value would call a difference of a few hundredths of d a
+/// contradiction once the tier's interval is that narrow, finer than the paper states.
+pub const PAPER_MARGIN: Real = 0.10;
 
-/// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d.
+/// The test of a band row, in words: `centre` ± [`PAPER_MARGIN`], the band's edges at
+/// `digits`.
+fn band_test(centre: Real, digits: usize) -> String {
+    let (lo, hi) = (centre * (1.0 - PAPER_MARGIN), centre * (1.0 + PAPER_MARGIN));
+    format!(
+        "for: 95% interval inside {centre} ± {:.0}% ({} – {}; two one-sided t tests at \
+         2.5%); against: 95% interval wholly outside it",
+        100.0 * PAPER_MARGIN,
+        fmt_f(lo, digits),
+        fmt_f(hi, digits)
+    )
+}
+
+/// C̃ against the paper's 1.32(1) "cm", δk(45°) and δk(70°) against ≈ 0.5 and 0.9 d,
+/// each within ±[`PAPER_MARGIN`] ([`within`]).
 pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {
     // C̃ in the paper's apparent units: W in mm³/s, D in mm, g in m/s² gives a number
     // the paper writes as 1.32(1) "cm" (W_mm / D_mm^1.5 = 10^4.5 W_m / D_m^1.5, then /10).
     let paper_units = 1e9 / 1e3f64.powf(1.5) / 10.0;
-    let (lo_band, hi_band) = (PAPER_C * (1.0 - C_MARGIN), PAPER_C * (1.0 + C_MARGIN));
-    let c_test = format!(
-        "for: 95% interval inside {PAPER_C} ± {:.0}% ({} – {}; two one-sided t tests at \
-         2.5%); against: 95% interval wholly outside it",
-        100.0 * C_MARGIN,
-        fmt_f(lo_band, 4),
-        fmt_f(hi_band, 4)
-    );
+    let c_test = band_test(PAPER_C, 4);
     let mut rows = vec![];
     let c = Estimate {
         value: b.c_common.0 * paper_units,
@@ -45,8 +56,13 @@ pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {
                 fmt_e(b.c_common.0)
             ),
             test: c_test,
-            power: Power::Text("—".into()),
-            evidence: within(c, PAPER_C, C_MARGIN),
+            power: Power::Band {
+                se: c.se,
+                centre: PAPER_C,
+                margin: PAPER_MARGIN,
+                df: c.df,
+            },
+            evidence: within(c, PAPER_C, PAPER_MARGIN),
             why: String::new(),
         });
     } else {
@@ -72,7 +88,7 @@ pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {
                 df: b.df as Real,
             })
             .filter(testable);
-        let test = format!("for: 95% interval excludes 0; against: it excludes {paper}");
+        let test = band_test(paper, 3);
         rows.push(match dk {
             Some(e) => {
                 let h = e.half_width(0.95);
@@ -86,8 +102,13 @@ pub fn beverloo_rows(b: &Beverloo) -> Vec<Row> {
                         fmt_f(e.value + h, 2)
                     ),
                     test,
-                    power: Power::Dk(e.se, paper, e.df),
-                    evidence: about(e, paper),
+                    power: Power::Band {
+                        se: e.se,
+                        centre: paper,
+                        margin: PAPER_MARGIN,
+                        df: e.df,
+                    },
+                    evidence: within(e, paper, PAPER_MARGIN),
                     why: String::new(),
                 }
             }

@@ -25,8 +25,8 @@ mod table;
 mod tests;
 
 pub use beside::{findings_csv, parse_findings_csv, quick_beside, BESIDE_TIER};
-pub use beverloo::{beverloo_rows, C_MARGIN, PAPER_C};
-pub use power::{dk_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
+pub use beverloo::{beverloo_rows, PAPER_C, PAPER_MARGIN};
+pub use power::{band_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
 pub(crate) use profiles::profile_rows;
 pub use rates::{
     all_up, hopper_above_steps, larger_test, rate_rows, rise_ratios, rise_steps, rise_test, Step,

@@ -1,6 +1,6 @@
 //! The power model of the findings: the paper's effects through Beverloo's law, the
 //! power of each row's test on the tier's design by simulation, and the normal
-//! approximation for δk.
+//! approximation for the rows tested against a band about the paper's value (C̃, δk).
 
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::stats::{Evidence, FAMILY_ALPHA};
@@ -20,15 +20,29 @@ pub fn phi(x: Real) -> Real {
     0.5 * (1.0 + libm::erf(x / std::f64::consts::SQRT_2))
 }
 
-/// The probability that δk's two-sided test of 0 rejects at `alpha_for` and its test
-/// of the paper's value does not at `alpha_against` (error `e`, `df` degrees of
-/// freedom) if the paper is right, v ~ N(paper, e): v in [max(t_f e, paper − t_a e),
-/// paper + t_a e] (normal approximation; the bootstrap fit is too slow to simulate a
-/// few thousand times).
-pub fn dk_power(e: Real, paper: Real, df: Real, alpha_for: Real, alpha_against: Real) -> Real {
-    let t = |a: Real| crate::analysis::stats::t_quantile(1.0 - 0.5 * a, df);
-    let (tf, ta) = (t(alpha_for), t(alpha_against));
-    (phi(ta) - phi((tf * e).max(paper - ta * e) / e - paper / e)).max(0.0)
+/// The probability of a *reproduced* verdict from [`crate::analysis::stats::within`] at
+/// level `alpha` (its (1 − α) interval inside centre ± margin, relative) if the paper
+/// is right, v ~ N(centre, e): |v − centre| ≤ centre·margin − t e, with t the
+/// t quantile at 1 − α/2 on `df` degrees of freedom (normal approximation of v; the
+/// bootstrap fit is too slow to simulate a few thousand times). Its *against* test
+/// (the 95% interval wholly outside) cannot reject where the interval lies inside.
+///
+/// ```
+/// use silo::analysis::findings::band_power;
+/// // The margin is 0.05; at e = 0.01 and t ≈ 1.96 the interval fits if |v − 0.5| ≤ 0.0304.
+/// let p = band_power(0.01, 0.5, 0.1, 1e6, 0.05);
+/// assert!((p - 0.9978).abs() < 1e-3, "{p}");
+/// // An interval wider than the band never fits.
+/// assert_eq!(band_power(0.03, 0.5, 0.1, 1e6, 0.05), 0.0);
+/// ```
+pub fn band_power(e: Real, centre: Real, margin: Real, df: Real, alpha: Real) -> Real {
+    let t = crate::analysis::stats::t_quantile(1.0 - 0.5 * alpha, df);
+    let room = (centre * margin).abs() / e - t;
+    if room > 0.0 {
+        2.0 * phi(room) - 1.0
+    } else {
+        0.0
+    }
 }
 
 /// The paper's effects on W through Beverloo's law with our k(0) (W ∝ (D − k d)^1.5,

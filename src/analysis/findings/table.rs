@@ -1,7 +1,7 @@
 //! The findings table: its rows, their p-values adjusted by Holm over the family, the
 //! verdicts read from them, and the Markdown.
 
-use super::power::dk_power;
+use super::power::band_power;
 use crate::analysis::stats::{holm, Evidence, Verdict, FAMILY_ALPHA};
 use crate::analysis::{fmt_f, fmt_p};
 use crate::math::Real;
@@ -15,9 +15,18 @@ pub enum Power {
     /// Simulated: the row's *for* p-value in each draw (+∞ where the draw contradicts
     /// the claim or has no test), so that the power at a level α is the share below it.
     Draws(Vec<Real>),
-    /// δk's interval test, by its normal approximation ([`dk_power`]): the error, the
-    /// paper's value and the degrees of freedom.
-    Dk(Real, Real, Real),
+    /// A test against a band about the paper's value, by its normal approximation
+    /// ([`band_power`]).
+    Band {
+        /// The estimate's standard error.
+        se: Real,
+        /// The paper's value.
+        centre: Real,
+        /// The band's half-width, relative to `centre`.
+        margin: Real,
+        /// The error's degrees of freedom.
+        df: Real,
+    },
 }
 
 impl Power {
@@ -31,7 +40,12 @@ impl Power {
             Power::Draws(p) => {
                 Some(p.iter().filter(|&&x| x < alpha).count() as Real / p.len().max(1) as Real)
             }
-            Power::Dk(e, paper, df) => Some(dk_power(*e, *paper, *df, alpha, FAMILY_ALPHA)),
+            Power::Band {
+                se,
+                centre,
+                margin,
+                df,
+            } => Some(band_power(*se, *centre, *margin, *df, alpha)),
         }
     }
 

@@ -3,8 +3,8 @@
 
 use super::*;
 use crate::analysis::beverloo::Beverloo;
-use crate::analysis::stats::Evidence;
 use crate::analysis::stats::Verdict;
+use crate::analysis::stats::{Estimate, Evidence};
 use crate::analysis::{pool, System, SystemRates};
 use crate::engine::geometry::Container;
 use crate::math::Real;
@@ -191,15 +191,62 @@ fn the_c_row_tests_its_interval_against_the_band() {
     );
     let none = beverloo_rows(&b(4e-4, Real::NAN)).remove(0);
     assert!(none.evidence.is_none());
-    // δk rows: excludes 0 and contains the paper's → reproduced; excludes the
-    // paper's → contradicted; too wide → consistent.
+    // δk rows: the 95% interval inside 0.5 ± 10% (0.45 – 0.55) → reproduced; wholly
+    // outside → contradicted; straddling an edge or too wide → consistent. A narrow
+    // interval a few hundredths from 0.5 is inside the band, not a contradiction.
     let dk = |v: Real, e: Real| {
         let mut x = b(4e-4, 1e-5);
         x.angles = vec![0.0, 45.0, 70.0];
         x.dk = vec![(0.0, 0.0), (v, e), (0.9, 0.04)];
-        beverloo_rows(&x)[1].evidence.unwrap().verdict(0.05)
+        beverloo_rows(&x).remove(1)
     };
-    assert_eq!(dk(0.47, 0.03), Verdict::Reproduced);
-    assert_eq!(dk(0.2, 0.03), Verdict::Contradicted);
-    assert_eq!(dk(0.3, 0.3), Verdict::Consistent);
+    let w = |v: Real, h: Real| dk(v, h / t).evidence.unwrap().verdict(0.05);
+    assert_eq!(w(0.47, 0.0199), Verdict::Reproduced);
+    assert_eq!(w(0.47, 0.0201), Verdict::Consistent, "reaches below 0.45");
+    assert_eq!(w(0.2, 0.09), Verdict::Contradicted);
+    assert_eq!(w(0.3, 0.3), Verdict::Consistent);
+    assert_eq!(w(0.56, 0.02), Verdict::Consistent, "straddles 0.55");
+    assert_eq!(w(0.57, 0.0199), Verdict::Contradicted, "wholly above 0.55");
+    let row = dk(0.47, 0.01);
+    assert!(
+        row.test.contains("inside 0.5 ± 10% (0.450 – 0.550"),
+        "{}",
+        row.test
+    );
+    assert!(matches!(row.power, Power::Band { centre, .. } if centre == 0.5));
+}
+
+/// The band rows' power: the normal approximation ([`band_power`]) against a
+/// simulation of the verdict it predicts, estimates drawn about the paper's value with
+/// their error and the row's own test ([`within`]) applied; and no power where the
+/// interval is wider than the band.
+#[test]
+fn the_band_power_matches_a_simulation_of_its_test() {
+    use crate::analysis::stats::within;
+    let mut rng = crate::rng::Stream::new(5);
+    let normal = |rng: &mut crate::rng::Stream| {
+        let (u, v) = (1.0 - rng.range(0.0..1.0), rng.range(0.0..1.0));
+        (-2.0 * libm::log(u)).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    for (centre, se, alpha) in [(0.5, 0.02, 0.05), (0.9, 0.03, 0.05), (0.5, 0.015, 0.01)] {
+        let df = 200.0;
+        let n = 20000;
+        let hits = (0..n)
+            .filter(|_| {
+                let e = Estimate {
+                    value: centre + se * normal(&mut rng),
+                    se,
+                    df,
+                };
+                within(e, centre, PAPER_MARGIN).unwrap().for_claim < alpha
+            })
+            .count();
+        let sim = hits as Real / n as Real;
+        let p = band_power(se, centre, PAPER_MARGIN, df, alpha);
+        assert!(
+            (sim - p).abs() < 4.0 * (p * (1.0 - p) / n as Real).sqrt() + 1e-3,
+            "centre {centre}, se {se}, α {alpha}: simulated {sim}, formula {p}"
+        );
+    }
+    assert_eq!(band_power(0.05, 0.5, PAPER_MARGIN, 200.0, 0.05), 0.0);
 }

@@ -4,7 +4,8 @@
 use super::found::Findings;
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::findings::{
-    dk_power, larger_test, rise_ratios, Power, RateModel, Row, PAPER_DK, POWER_DRAWS, POWER_SEED,
+    band_power, larger_test, rise_ratios, Power, RateModel, Row, PAPER_DK, PAPER_MARGIN,
+    POWER_DRAWS, POWER_SEED,
 };
 use crate::analysis::fmt_f;
 use crate::analysis::stats::FAMILY_ALPHA;
@@ -31,7 +32,7 @@ pub(super) fn power_section(r: &mut String, f: &Findings, rows: &[Row]) {
     let _ = writeln!(r, "## Power of this tier\n");
     let _ = writeln!(
         r,
-        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict if the paper's effect were true, at the row's own 5% and with its test for the claim at 5%/{family} (what Holm asks of a row of the {family}-row family when no other row rejects: a lower bound on the power in the findings table), and the n per system that gives 80%. For the steps in W, by simulation of the test as the findings table runs it ({} seeded draws, seed {}): every system of the scene ({} systems, {} silo ones with a median of {} runs each) drawn again with its own runs and the measured scatter (s_p = {}% of W per realisation, df = {}), pooled as the analysis pools, the row's test applied; the paper's W from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5); n for 80% with every system at n. For δk, the normal approximation of its interval test (the bootstrap fit is too slow to simulate). The findings table's power column gives the same numbers.\n",
+        "What the tier's realisations per system were chosen for: each finding for which the paper gives an effect size, the probability of a *reproduced* verdict if the paper's effect were true, at the row's own 5% and with its test for the claim at 5%/{family} (what Holm asks of a row of the {family}-row family when no other row rejects: a lower bound on the power in the findings table), and the n per system that gives 80%. For the steps in W, by simulation of the test as the findings table runs it ({} seeded draws, seed {}): every system of the scene ({} systems, {} silo ones with a median of {} runs each) drawn again with its own runs and the measured scatter (s_p = {}% of W per realisation, df = {}), pooled as the analysis pools, the row's test applied; the paper's W from its δk(45°) = 0.5 d and δk(70°) = 0.9 d through Beverloo's law with our k(0) = {} (W ∝ (D − k d)^1.5); n for 80% with every system at n. For δk, the normal approximation of its band test, the 95% interval inside the paper's value ± {}% (the bootstrap fit is too slow to simulate); the findings table gives C̃'s power the same way. The findings table's power column gives the same numbers.\n",
         POWER_DRAWS,
         POWER_SEED,
         m.design.len(),
@@ -39,7 +40,8 @@ pub(super) fn power_section(r: &mut String, f: &Findings, rows: &[Row]) {
         n_now,
         fmt_f(100.0 * m.sp, 1),
         m.df,
-        fmt_f(m.k0, 2)
+        fmt_f(m.k0, 2),
+        fmt_f(100.0 * PAPER_MARGIN, 0)
     );
     let _ = writeln!(
         r,
@@ -55,7 +57,8 @@ pub(super) fn power_section(r: &mut String, f: &Findings, rows: &[Row]) {
 }
 
 /// The power rows of δk(45°) and δk(70°) of the silo: the normal approximation of their
-/// interval test, at the median n now and at the n for 80% (errors scaled as 1/√n).
+/// band test ([`band_power`]), at the median n now and at the n for 80% (errors scaled
+/// as 1/√n).
 fn dk_rows(r: &mut String, b: &Beverloo, n_now: Real, strict: Real) {
     for (a, paper) in PAPER_DK {
         let Some(e) = b
@@ -68,12 +71,12 @@ fn dk_rows(r: &mut String, b: &Beverloo, n_now: Real, strict: Real) {
             continue;
         };
         let power = |n: Real, alpha: Real| {
-            dk_power(
+            band_power(
                 e * (n_now / n).sqrt(),
                 paper,
+                PAPER_MARGIN,
                 b.df as Real,
                 alpha,
-                FAMILY_ALPHA,
             )
         };
         let n80 = |alpha: Real| {
@@ -83,7 +86,8 @@ fn dk_rows(r: &mut String, b: &Beverloo, n_now: Real, strict: Real) {
         };
         let _ = writeln!(
             r,
-            "| δk({a}°), silo: interval contains {paper} and excludes 0 | {paper} d | {}% / {}% | {} ({}; errors scaled as 1/√n from the median {n_now}) |",
+            "| δk({a}°), silo: 95% interval inside {paper} ± {}% | {paper} d | {}% / {}% | {} ({}; errors scaled as 1/√n from the median {n_now}) |",
+            fmt_f(100.0 * PAPER_MARGIN, 0),
             fmt_f(100.0 * power(n_now, FAMILY_ALPHA), 0),
             fmt_f(100.0 * power(n_now, strict), 0),
             n80(FAMILY_ALPHA),

@@ -506,6 +506,13 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     );
     assert!(first.contains("tables/model_check.csv"));
     assert!(report.contains("The model is not shown equivalent to the full width on: "));
+    // It names the containers whose findings rest on a knob not shown equivalent.
+    assert!(
+        report.contains(
+            "The findings table's rows on the hopper's and silo's W, ratios and jams use every outlet size"
+        ),
+        "{report}"
+    );
     assert!(
         report.contains("- grains poured: 6000 → 150"),
         "reductions are printed"

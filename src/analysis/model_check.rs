@@ -43,7 +43,8 @@ pub fn section(study: &Study, set: &RunSet) -> String {
 }
 
 /// The conclusion in words, from the knobs' verdicts; a knob whose every run jammed
-/// (no W to test) says so.
+/// (no W to test) says so, and the containers whose findings rest on a knob not shown
+/// equivalent are named.
 pub fn conclusion(study: &Study) -> String {
     let all_jammed = |variant: &str| {
         let mut mine = study
@@ -78,7 +79,32 @@ pub fn conclusion(study: &Study) -> String {
         .zip(&values)
         .map(|(k, v)| (v.as_str(), k.verdict))
         .collect();
-    conclusion_of(&verdicts)
+    // The containers of the knobs not shown equivalent: every finding on a container's
+    // rates, ratios or jams uses each of its outlet sizes in the figures' scene.
+    let mut containers: Vec<&str> = study
+        .knobs
+        .iter()
+        .filter(|k| !matches!(k.verdict, KnobVerdict::Equivalent | KnobVerdict::Identical))
+        .flat_map(|k| study.points.iter().filter(|p| p.variant == k.variant))
+        .map(|p| crate::analysis::container_name(p.rates.system.container))
+        .collect();
+    containers.sort_unstable();
+    containers.dedup();
+    let mut c = conclusion_of(&verdicts);
+    if !containers.is_empty() {
+        let _ = write!(
+            c,
+            " The findings table's rows on the {} W, ratios and jams use every outlet size \
+             of the figures' scene, these systems included: their verdicts rest on the model \
+             there too.",
+            containers
+                .iter()
+                .map(|c| format!("{c}'s"))
+                .collect::<Vec<_>>()
+                .join(" and ")
+        );
+    }
+    c
 }
 
 /// [`conclusion`] from each knob's value and verdict: the model holds where every
@@ -108,8 +134,7 @@ fn conclusion_of(verdicts: &[(&str, KnobVerdict)]) -> String {
     }
     format!(
         "The model is not shown equivalent to the full width on: {}{}. There the full \
-         tier's numbers carry the model's unresolved or measured difference, and a finding \
-         that rests on those systems says so.",
+         tier's numbers carry the model's unresolved or measured difference.",
         words(&not),
         if held.is_empty() {
             String::new()

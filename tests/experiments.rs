@@ -506,6 +506,11 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     );
     assert!(first.contains("tables/model_check.csv"));
     assert!(report.contains("The model is not shown equivalent to the full width on: "));
+    // The jams section names the scene its records poured, not a tier's constant.
+    assert!(
+        report.contains("scene's runs (150 grains poured, end count 60;"),
+        "{report}"
+    );
     // It names the containers whose findings rest on a knob not shown equivalent.
     assert!(
         report.contains(

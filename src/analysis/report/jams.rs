@@ -113,11 +113,21 @@ fn jammed(v: &[&Record]) -> u64 {
 /// The Jams section's heading, what it counts, and its table: per outlet the fraction,
 /// the start-up and later jams, the hazard and its tests against a constant rate.
 fn outlet_table(r: &mut String, done: &[&Record]) {
+    // The scene, from the records themselves (each tier pours its own count).
+    let counts = |f: fn(&Record) -> u32| {
+        let mut v: Vec<u32> = done.iter().map(|r| f(r)).collect();
+        v.sort_unstable();
+        v.dedup();
+        v.iter()
+            .map(|n| n.to_string())
+            .collect::<Vec<_>>()
+            .join(" or ")
+    };
     let _ = writeln!(r, "\n## Jams against outlet size\n");
     let _ = writeln!(
         r,
-        "Every finished or jammed realisation of the Figs. 4–5 scene's runs (600 grains \
-         and their end count; the speed–accuracy runs are another scene, with their own \
+        "Every finished or jammed realisation of the Figs. 4–5 scene's runs ({} grains \
+         poured, end count {}; the speed–accuracy runs are another scene, with their own \
          section), variants left out, each realisation once. Fractions with Clopper–Pearson \
          95% intervals; start-up jams are those before {STARTUP_GRAINS} grains had left. \
          The hazard (`analysis::jams::Hazard`) is the rate per grain at risk: constant \
@@ -125,7 +135,9 @@ fn outlet_table(r: &mut String, done: &[&Record]) {
          Weibull of shape k (k < 1: a rate that falls along the discharge; 95% \
          profile-likelihood interval), each tested against the constant rate by \
          likelihood ratio (χ², 1 df). Per outlet, so that a mixture of outlets with \
-         different rates does not make a falling hazard by itself.\n"
+         different rates does not make a falling hazard by itself.\n",
+        counts(|r| r.grains),
+        counts(|r| r.end_count)
     );
     let _ = writeln!(
         r,

@@ -506,6 +506,11 @@ fn analysis_of_the_smoke_tiers_is_byte_stable_and_complete() {
     );
     assert!(first.contains("tables/model_check.csv"));
     assert!(report.contains("The model is not shown equivalent to the full width on: "));
+    // The header names the command that regenerates this tier's folder.
+    assert!(
+        report.contains("regenerate everything with `make reproduce TIER=smoke`"),
+        "{report}"
+    );
     // The jams section names the scene its records poured, not a tier's constant.
     assert!(
         report.contains("scene's runs (150 grains poured, end count 60;"),

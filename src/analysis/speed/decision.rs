@@ -494,7 +494,7 @@ pub(super) fn adjust(rows: &mut [Knob]) {
 /// Whether a knob's jams per grain can be tested against the reference's without a W:
 /// both sides discharged grains and at least one jammed (else the exact test has
 /// nothing to weigh).
-pub(super) fn jams_testable(k: &Knob) -> bool {
+fn jams_testable(k: &Knob) -> bool {
     k.jams.1 > 0 && k.reference_jams.1 > 0 && k.jams.0 + k.reference_jams.0 > 0
 }
 

@@ -6,8 +6,10 @@
 //! ΔW/W (and W(70°)/W(0) where a system runs both angles) inside its margin, jams per
 //! grain not shown to differ, Holm over the knobs.
 
-use crate::analysis::speed::{knob_table, points_table, ratio_table, KnobVerdict, Study};
+use crate::analysis::findings::{Check, Measure};
+use crate::analysis::speed::{chosen, knob_table, points_table, ratio_table, KnobVerdict, Study};
 use crate::analysis::RunSet;
+use crate::engine::geometry::Container;
 use crate::math::Real;
 use std::fmt::Write as _;
 
@@ -40,6 +42,61 @@ pub fn section(study: &Study, set: &RunSet) -> String {
     }
     let _ = writeln!(r, "\n{}\n", conclusion(study));
     r
+}
+
+/// The measurements of the full tier's model error on the silo that the findings' band
+/// rows are read against ([`crate::analysis::findings::model_error`]): the chart's
+/// chosen model against the chart's reference, then each knob of this check (half the
+/// width against the full width, both at 0.4 T_R); ΔW/W of a knob that runs the silo
+/// alone, and every Δ[W(α)/W(0)].
+pub fn checks(chart: Option<&Study>, check: &Study) -> Vec<Check> {
+    let mut out = vec![];
+    let mut add = |study: &Study, variant: &str, against: &str| {
+        let silo_only = study
+            .points
+            .iter()
+            .filter(|p| p.variant == variant)
+            .all(|p| p.rates.system.container == Container::Silo);
+        if let Some(k) = study.knob(variant).filter(|_| silo_only) {
+            out.push(Check {
+                variant: variant.into(),
+                what: format!("ΔW/W of `{variant}` ({against})"),
+                measure: Measure::Level,
+                delta: k.level,
+            });
+        }
+        for x in study.ratios.iter().filter(|x| x.variant == variant) {
+            if let Some(delta) = x.delta {
+                out.push(Check {
+                    variant: variant.into(),
+                    what: format!(
+                        "Δ[W({}°)/W(0)] of `{variant}` at D = {} d ({against})",
+                        x.angle_deg, x.outlet_d
+                    ),
+                    measure: Measure::Ratio {
+                        outlet_d: x.outlet_d,
+                        angle_deg: x.angle_deg,
+                    },
+                    delta,
+                });
+            }
+        }
+    };
+    if let Some((chart, model)) = chart.and_then(|c| chosen(c).map(|m| (c, m))) {
+        add(
+            chart,
+            &model.variant,
+            "the chart's model against its reference, the paper's scene at 0.05 T_R",
+        );
+    }
+    for k in &check.knobs {
+        add(
+            check,
+            &k.variant,
+            "half the width against the full width, both at 0.4 T_R",
+        );
+    }
+    out
 }
 
 /// The conclusion in words, from the knobs' verdicts; a knob whose every run jammed

@@ -214,7 +214,7 @@ mod tests {
     fn the_other_tiers_column_and_its_disagreements() {
         let mine = rows();
         let mut other = parse_findings_csv(&findings_csv(&mine), "quick").unwrap();
-        let t = table(&mine, Some(&other));
+        let t = table(&mine, Some(&other), &[]);
         assert!(t.contains("| tier `quick`: ours; verdict |"), "{t}");
         assert!(t.contains("| 0.47 d (0.41 – 0.53); reproduced |"), "{t}");
         assert!(
@@ -223,13 +223,13 @@ mod tests {
         );
         other.rows[1].verdict = "reproduced".into();
         other.rows.remove(0);
-        let t = table(&mine, Some(&other));
+        let t = table(&mine, Some(&other), &[]);
         assert!(t.contains("— (no such row)"), "{t}");
         assert!(
             t.contains("differ on: δk(45°), silo; W rises, \"monotonically\"."),
             "{t}"
         );
-        assert!(!table(&mine, None).contains("tier `quick`"));
+        assert!(!table(&mine, None, &[]).contains("tier `quick`"));
     }
 
     /// The quick tier's table is read from the sibling folder only as its SHA256SUMS

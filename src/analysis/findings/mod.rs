@@ -17,6 +17,7 @@
 
 mod beside;
 mod beverloo;
+mod model_error;
 mod power;
 mod profiles;
 mod rates;
@@ -26,6 +27,7 @@ mod tests;
 
 pub use beside::{findings_csv, parse_findings_csv, quick_beside, BESIDE_TIER};
 pub use beverloo::{beverloo_rows, PAPER_C, PAPER_MARGIN};
+pub use model_error::{model_error, ratio_slope, surviving_shifts, Check, Measure, ModelError};
 pub use power::{band_power, phi, RateModel, PAPER_DK, POWER_DRAWS, POWER_SEED};
 pub(crate) use profiles::profile_rows;
 pub use rates::{

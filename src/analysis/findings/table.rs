@@ -154,8 +154,10 @@ impl Beside {
 
 /// The findings table in Markdown, with its family and adjustment stated; with
 /// `beside`, another tier's estimate and verdict in a column of their own (matched on
-/// the finding), and the findings whose verdicts differ named below it.
-pub fn table(rows: &[Row], beside: Option<&Beside>) -> String {
+/// the finding), and the findings whose verdicts differ named below it. The verdicts of
+/// the findings in `models` are marked as the model's alone
+/// ([`super::model_error`]).
+pub fn table(rows: &[Row], beside: Option<&Beside>, models: &[String]) -> String {
     let mut r = String::new();
     let m = rows.iter().filter(|x| x.evidence.is_some()).count();
     let _ = writeln!(
@@ -188,7 +190,14 @@ pub fn table(rows: &[Row], beside: Option<&Beside>) -> String {
             (Some(e), Some(a)) => (
                 format!("{} / {}", fmt_p(e.for_claim), fmt_p(e.against)),
                 format!("{} / {}", fmt_p(a.for_claim), fmt_p(a.against)),
-                a.verdict(FAMILY_ALPHA).word().to_string(),
+                if models.contains(&row.finding) {
+                    format!(
+                        "{} (the model's: see *The model's error in the band rows*)",
+                        a.verdict(FAMILY_ALPHA).word()
+                    )
+                } else {
+                    a.verdict(FAMILY_ALPHA).word().to_string()
+                },
             ),
             _ => (
                 "—".into(),

@@ -50,7 +50,7 @@ fn holm_over_the_table_decides_the_verdicts() {
     // Contradicted wins over reproduced.
     let v = verdicts(&[row(1e-6, 1e-6)]);
     assert_eq!(v[0], Verdict::Contradicted);
-    let t = table(&rows, None);
+    let t = table(&rows, None, &[]);
     assert!(
         t.contains("0.013 / 1.000 | 0.169 / 1.000 | consistent"),
         "{t}"

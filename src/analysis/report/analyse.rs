@@ -6,7 +6,7 @@ use super::prose::report;
 use crate::analysis::beverloo::{analyse_container as beverloo, Beverloo};
 use crate::analysis::distinct;
 use crate::analysis::figures::{figure3, figure4, figure5, figures678};
-use crate::analysis::findings::{profile_rows, Beside, Row};
+use crate::analysis::findings::{profile_rows, Beside, Check, Row};
 use crate::analysis::profiles::{average, Profile};
 use crate::analysis::{
     container_name, fmt_e, fmt_f, load_runs, system_rates, AnalysisError, RunSet, SystemRates,
@@ -83,7 +83,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
             Some(set) => profile_outputs(&mut out, set, d)?,
             None => (String::new(), profile_rows(&[], d)),
         };
-    let speed_section = variant_sections(&mut out, &sets)?;
+    let (speed_section, model_checks) = variant_sections(&mut out, &sets)?;
     let findings = Findings {
         root,
         sets: &sets,
@@ -94,6 +94,7 @@ pub fn analyse(root: &Path) -> Result<Vec<PathBuf>, AnalysisError> {
         scene,
         scene_rates: fit_rates,
         profile_rows,
+        model_checks,
     };
     let (rows, beside) = findings_rows(&mut out, &findings)?;
     let mut report = report(
@@ -351,17 +352,25 @@ fn findings_rows(out: &mut Outputs<'_>, f: &Findings) -> Result<FindingsRows, An
 }
 
 /// The sections of the runs with variants: the speed–accuracy chart, then the check of
-/// the full tier's model.
-fn variant_sections(out: &mut Outputs<'_>, sets: &[RunSet]) -> Result<String, AnalysisError> {
+/// the full tier's model; and, where the folder checks its model, the measurements of
+/// that model's error that the findings' band rows are read against.
+fn variant_sections(
+    out: &mut Outputs<'_>,
+    sets: &[RunSet],
+) -> Result<(String, Vec<Check>), AnalysisError> {
     let find = |name: &str| sets.iter().find(|s| s.experiment == name);
-    let mut r = match find(crate::analysis::speed::EXPERIMENT) {
-        Some(set) => speed_outputs(out, set)?,
-        None => String::new(),
+    let chart = match find(crate::analysis::speed::EXPERIMENT) {
+        Some(set) => Some(speed_outputs(out, set)?),
+        None => None,
     };
+    let mut r = chart.as_ref().map_or(String::new(), |c| c.0.clone());
+    let mut checks = vec![];
     if let Some(set) = find(crate::analysis::model_check::EXPERIMENT) {
-        r.push_str(&check_outputs(out, set)?);
+        let study = variant_study(out, set)?;
+        r.push_str(&crate::analysis::model_check::section(&study, set));
+        checks = crate::analysis::model_check::checks(chart.as_ref().map(|c| &c.1), &study);
     }
-    Ok(r)
+    Ok((r, checks))
 }
 
 /// The study of a run with variants against its reference, over its tier's planned
@@ -385,15 +394,12 @@ fn variant_study(
     Ok(study)
 }
 
-/// The check of the full tier's model where it extrapolates: its table and section.
-fn check_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
-    let study = variant_study(out, set)?;
-    Ok(crate::analysis::model_check::section(&study, set))
-}
-
 /// The speed–accuracy run: its table, chart, measured wall times (not hashed) and
-/// REPORT section.
-fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, AnalysisError> {
+/// REPORT section, and its study.
+fn speed_outputs(
+    out: &mut Outputs<'_>,
+    set: &RunSet,
+) -> Result<(String, crate::analysis::speed::Study), AnalysisError> {
     let study = variant_study(out, set)?;
     out.svg(
         "figures/speed_accuracy.svg",
@@ -404,7 +410,7 @@ fn speed_outputs(out: &mut Outputs<'_>, set: &RunSet) -> Result<String, Analysis
         let p = out.root.join("tables/speed_accuracy_wall.csv");
         write_atomic(&p, wall.as_bytes()).map_err(|e| AnalysisError::Io(p.clone(), e))?;
     }
-    Ok(crate::analysis::speed::report_section(&study, set))
+    Ok((crate::analysis::speed::report_section(&study, set), study))
 }
 
 /// What makes two runs' W comparable: the records' grains, end count, time step and

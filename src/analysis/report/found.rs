@@ -1,7 +1,7 @@
 //! What the analysis found: what REPORT.md's sections are written from.
 
 use crate::analysis::beverloo::Beverloo;
-use crate::analysis::findings::Row;
+use crate::analysis::findings::{Check, Row};
 use crate::analysis::{RunSet, SystemRates};
 use crate::record::Record;
 use std::path::Path;
@@ -27,4 +27,7 @@ pub(super) struct Findings<'a> {
     pub(super) scene_rates: Vec<SystemRates>,
     /// The findings table's rows on the profiles: the 30° minimum, equal openings.
     pub(super) profile_rows: Vec<Row>,
+    /// The measurements of this tier's model error, where the folder checks its model
+    /// (the band rows are read against them).
+    pub(super) model_checks: Vec<Check>,
 }

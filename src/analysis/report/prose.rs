@@ -40,7 +40,9 @@ pub(super) fn report(
         return r;
     }
     beverloo_section(&mut r, f);
-    findings_section(&mut r, rows, beside, profile_notes);
+    let model = crate::analysis::findings::model_error(&f.silo, rows, &f.model_checks);
+    findings_section(&mut r, rows, beside, &model.models, profile_notes);
+    r.push_str(&model.section);
     power_section(&mut r, f, rows);
     r.push_str(&jam_report(&f.scene).1);
     r
@@ -290,16 +292,21 @@ fn beverloo_section(r: &mut String, f: &Findings) {
 }
 
 /// The paper's findings beside ours: one row per finding, each a test with its verdict
-/// ([`crate::analysis::findings`]).
+/// ([`crate::analysis::findings`]), those in `models` marked as the model's alone.
 fn findings_section(
     r: &mut String,
     rows: &[Row],
     beside: Option<&Result<Beside, String>>,
+    models: &[String],
     profile_notes: &str,
 ) {
     let _ = writeln!(r, "## The paper's findings beside ours\n");
     let other = beside.and_then(|b| b.as_ref().ok());
-    let _ = writeln!(r, "{}", crate::analysis::findings::table(rows, other));
+    let _ = writeln!(
+        r,
+        "{}",
+        crate::analysis::findings::table(rows, other, models)
+    );
     if let Some(Err(why)) = beside {
         let _ = writeln!(
             r,

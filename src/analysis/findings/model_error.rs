@@ -105,7 +105,9 @@ pub fn model_error(b: &Beverloo, rows: &[Row], checks: &[Check]) -> ModelError {
          δk)/(D − k(0)))^{{3/2}}, dR/dδk = 1.5 R^{{1/3}}/(D − k(0)), from this fit. A verdict \
          holds for a shift that keeps the row's 95% interval on its side of the band's edges. \
          A check is at one outlet and the fit is over every D: an error that changes with D \
-         is not bounded by it.\n",
+         is not bounded by it. The other rows compare this tier's systems with each other, \
+         where an error common to them cancels; how the error changes from one system to \
+         the next the checks do not measure, so those rows are not read against it here.\n",
         100.0 * PAPER_MARGIN
     );
     let k0 = b

@@ -537,9 +537,14 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     let traj0 = dir.join("trajectories/silo-D5.5-a0-r000.mcap");
     let rec_bytes = std::fs::read(&rec0).unwrap();
 
-    // A truncated trajectory: redone, the record comes back byte for byte.
+    // A truncated trajectory: redone, the record comes back byte for byte, and the
+    // timing of the run that made the record stays (a committed folder's timings are
+    // its cost record; a rerun for the trajectory alone must leave git status clean).
     let t = std::fs::read(&traj0).unwrap();
     std::fs::write(&traj0, &t[..t.len() / 2]).unwrap();
+    let timing0 = dir.join("timings/silo-D5.5-a0-r000.json");
+    let original_timing = "{\"index\":0,\"wall_time_s\":1234.500,\"grain_steps\":1}\n";
+    std::fs::write(&timing0, original_timing).unwrap();
     let r = smoke(out.path()).unwrap();
     assert_eq!((r.ran, r.redone.len()), (1, 1), "{:?}", r.redone);
     assert!(
@@ -549,6 +554,7 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     );
     assert_eq!(sums(&dir), pinned);
     assert_eq!(std::fs::read(&traj0).unwrap(), t);
+    assert_eq!(std::fs::read_to_string(&timing0).unwrap(), original_timing);
 
     // A record edited to another outcome: redone, not re-pinned.
     let edited = String::from_utf8(rec_bytes.clone())
@@ -558,6 +564,8 @@ fn a_resume_trusts_only_what_it_checks_and_redoes_the_rest() {
     let r = smoke(out.path()).unwrap();
     assert_eq!(r.ran, 1, "{:?}", r.redone);
     assert_eq!(std::fs::read(&rec0).unwrap(), rec_bytes);
+    // Not a rerun of a verified record: the run times itself.
+    assert_ne!(std::fs::read_to_string(&timing0).unwrap(), original_timing);
     assert_eq!(sums(&dir), pinned);
 
     // A record whose seed_string is not its seed, its hash put into SHA256SUMS (an

@@ -169,14 +169,19 @@ pub fn reject(
     super::write_atomic(&rejected, json)
 }
 
-/// Writes a realisation's record `json` and its ledger (`timings/<stem>.json`: wall
-/// time, grain-steps, and the hashes of the record and trajectory just written).
+/// Writes a realisation's record `json`, its ledger (the hashes of the record and
+/// trajectory just written) and its timing (`timings/<stem>.json`: wall time and
+/// grain-steps). A `rerun` (a record that was on disk and verified, run again for its
+/// missing trajectory and giving the same bytes) keeps the timing already there: that
+/// is the cost of the run that made the record, and a committed folder's timings stay as
+/// committed.
 pub fn write_realisation(
     dir: &Path,
     spec: &RealisationSpec,
     rec: &Record,
     json: &[u8],
     wall: f64,
+    rerun: bool,
 ) -> std::io::Result<()> {
     use super::{bytes_sha256, file_sha256};
     let stem = spec.stem();
@@ -200,13 +205,15 @@ pub fn write_realisation(
         &bytes_sha256(json),
         trajectory.as_ref().map(|(t, h)| (*t, h.as_str())),
     )?;
-    let timing = format!(
-        "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
-        spec.index, rec.grain_steps
-    );
-    write_atomic(
-        &dir.join("timings").join(format!("{stem}.json")),
-        timing.as_bytes(),
-    )?;
+    let timing_path = dir.join("timings").join(format!("{stem}.json"));
+    let kept =
+        rerun && std::fs::symlink_metadata(&timing_path).is_ok_and(|m| m.file_type().is_file());
+    if !kept {
+        let timing = format!(
+            "{{\"index\":{},\"wall_time_s\":{wall:.3},\"grain_steps\":{}}}\n",
+            spec.index, rec.grain_steps
+        );
+        write_atomic(&timing_path, timing.as_bytes())?;
+    }
     write_atomic(&rec_path, json)
 }

@@ -9,7 +9,9 @@
 //! - `trajectories/<stem>.mcap`: the MCAP trajectories the manifest selects;
 //! - `summary.csv`: one row per realisation;
 //! - `timings/<stem>.json`: wall time per realisation — the one thing that differs
-//!   between runs, so it is outside `SHA256SUMS`;
+//!   between runs, so it is outside `SHA256SUMS`; a rerun that only regenerates a
+//!   missing trajectory (its record given back byte for byte) keeps the timing of the
+//!   run that made the record;
 //! - `ledger/<stem>.sha256`: the SHA-256 of the record and trajectory a run wrote, which
 //!   a resume checks them against while the tier's `SHA256SUMS` does not exist yet
 //!   (see [`check_realisation`]); removed once `SHA256SUMS` is written, and committed

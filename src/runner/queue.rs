@@ -225,7 +225,7 @@ impl Work<'_> {
             let json = record_json(&rec)?;
             match expect {
                 Some(old) if *old != json => reject(self.dir, spec, &rec, &json)?,
-                _ => write_realisation(self.dir, spec, &rec, &json, wall)?,
+                _ => write_realisation(self.dir, spec, &rec, &json, wall, expect.is_some())?,
             }
             Ok((rec, json))
         });

@@ -87,11 +87,13 @@ pub fn model_error(b: &Beverloo, rows: &[Row], checks: &[Check]) -> ModelError {
     if checks.is_empty() || b.error.is_some() {
         return out;
     }
+    // A row with no test (no fit with an error) has nothing to read again.
     let verdict_of = |finding: &str| {
         rows.iter()
             .zip(verdicts(rows))
             .find(|(r, _)| r.finding == finding)
             .map(|(_, v)| v)
+            .filter(|v| *v != Verdict::NotTestable)
     };
     let r = &mut out.section;
     let _ = writeln!(
@@ -377,6 +379,16 @@ mod tests {
         assert!(wide.section.contains("The shift of `b` reaches outside"));
         let untested = ratio("c", 70.0, 0.0, Real::NAN);
         assert_eq!(model_error(&b, &rows, &[untested]), ModelError::default());
+        // C̃ and δk(70°) with no error: their rows are not testable, and are not read
+        // again.
+        let mut no_error = fit();
+        no_error.c_common.1 = Real::NAN;
+        no_error.dk[2].1 = Real::NAN;
+        let untestable = beverloo_rows(&no_error);
+        let m = model_error(&no_error, &untestable, &[ratio("a", 70.0, 0.0, 0.002)]);
+        assert!(!m.section.contains("δk(70°)"), "{}", m.section);
+        assert!(!m.section.contains("**common C̃**"), "{}", m.section);
+        assert!(m.section.contains("**δk(45°), silo**"), "{}", m.section);
         // The table marks the model's verdicts, and only those.
         let t = crate::analysis::findings::table(&rows, None, &wide.models);
         assert_eq!(t.matches("reproduced (the model's").count(), 2, "{t}");

@@ -13,7 +13,7 @@
 
 use super::beverloo::{band_edges, c_estimate, dk_estimate, PAPER_C, PAPER_MARGIN};
 use super::power::PAPER_DK;
-use super::table::{verdicts, Row};
+use super::table::{verdicts, Row, MODEL_ERROR_SECTION};
 use crate::analysis::beverloo::Beverloo;
 use crate::analysis::fmt_f;
 use crate::analysis::stats::{testable, Estimate, Verdict};
@@ -88,17 +88,18 @@ pub fn model_error(b: &Beverloo, rows: &[Row], checks: &[Check]) -> ModelError {
         return out;
     }
     // A row with no test (no fit with an error) has nothing to read again.
+    let all = verdicts(rows);
     let verdict_of = |finding: &str| {
         rows.iter()
-            .zip(verdicts(rows))
+            .zip(&all)
             .find(|(r, _)| r.finding == finding)
-            .map(|(_, v)| v)
+            .map(|(_, v)| *v)
             .filter(|v| *v != Verdict::NotTestable)
     };
     let r = &mut out.section;
     let _ = writeln!(
         r,
-        "### The model's error in the band rows\n\n\
+        "### {MODEL_ERROR_SECTION}\n\n\
          This tier's numbers are its model's (the reductions above). A band row's margin \
          (±{:.0}% of the paper's value) is narrow enough for the model's error to matter, \
          so each is read again against the checks in this folder that measure that error \
@@ -341,6 +342,43 @@ mod tests {
                 df: 10.0,
             },
         }
+    }
+
+    /// The edge: a check whose 90% shift ends just inside the shifts δk(70°)'s verdict
+    /// survives leaves it standing; just outside, it is the model's.
+    #[test]
+    fn a_check_reaching_just_past_the_surviving_shift_makes_the_verdict_the_models() {
+        let b = fit();
+        let rows = beverloo_rows(&b);
+        let e = dk_estimate(&b, 70.0).unwrap();
+        let h = e.half_width(0.95);
+        let (lo_shift, _) = surviving_shifts(
+            Verdict::Reproduced,
+            (e.value - h, e.value + h),
+            band_edges(0.9),
+        )
+        .unwrap();
+        let slope = ratio_slope(5.5, b.k[0].0, e.value);
+        // A check centred on 0 whose 90% interval reaches a shift of `reach` below 0.
+        let reaching = |reach: Real| {
+            let t = Estimate {
+                value: 0.0,
+                se: 1.0,
+                df: 10.0,
+            }
+            .half_width(0.90);
+            ratio("edge", 70.0, 0.0, reach * slope / t)
+        };
+        let inside = model_error(&b, &rows, &[reaching(-lo_shift * (1.0 - 1e-6))]);
+        assert!(
+            !inside.models.contains(&"δk(70°), silo".to_string()),
+            "{inside:?}"
+        );
+        let outside = model_error(&b, &rows, &[reaching(-lo_shift * (1.0 + 1e-6))]);
+        assert!(
+            outside.models.contains(&"δk(70°), silo".to_string()),
+            "{outside:?}"
+        );
     }
 
     /// A check whose shift stays inside leaves a verdict standing; one that reaches

@@ -7,6 +7,10 @@ use crate::analysis::{fmt_f, fmt_p};
 use crate::math::Real;
 use std::fmt::Write as _;
 
+/// The title of REPORT's section on the model's error in the band rows
+/// ([`super::model_error`]), to which the table points the verdicts it marks.
+pub const MODEL_ERROR_SECTION: &str = "The model's error in the band rows";
+
 /// How a row's power is known.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Power {
@@ -192,8 +196,9 @@ pub fn table(rows: &[Row], beside: Option<&Beside>, models: &[String]) -> String
                 format!("{} / {}", fmt_p(a.for_claim), fmt_p(a.against)),
                 if models.contains(&row.finding) {
                     format!(
-                        "{} (the model's: see *The model's error in the band rows*)",
-                        a.verdict(FAMILY_ALPHA).word()
+                        "{} (the model's: see *{}*)",
+                        a.verdict(FAMILY_ALPHA).word(),
+                        MODEL_ERROR_SECTION
                     )
                 } else {
                     a.verdict(FAMILY_ALPHA).word().to_string()
